@@ -1,1 +1,13 @@
-//! (being written)
+//! The control engine: sans-I/O, per-cycle control of N joints on M CAN buses.
+//!
+//! The shell (`rtd::run`) builds an [`Engine`] from [`EngineSettings`] at startup, then calls
+//! `Engine::cycle` once per period with the time and the buses, and feeds it commands. The engine does no
+//! I/O of its own beyond the buses it is handed, never sleeps past its receive window, and does not allocate,
+//! lock, log or format inside a cycle. It does not parse configuration, own threads or talk IPC.
+
+pub mod settings;
+
+pub use settings::{
+    ControllerSettings, EngineSettings, FeedforwardSettings, FollowingErrorSettings, JointLimits,
+    JointSettings, ProfileShape,
+};

@@ -1,0 +1,196 @@
+//! Validated-at-startup settings the engine is built from.
+//!
+//! The shell converts the TOML configuration into these types (and the `--sim` default comes from
+//! [`EngineSettings::paper_sim`]); [`super::Engine::new`] checks what the engine itself relies on
+//! (node ids, bus indices, limits, a controller that discretizes) and reports the first violation.
+//! This module holds plain data only: no parsing, no I/O, and no physics or control math (those live in
+//! `rtd-model` and `rtd-control`; the engine builds their objects from these numbers at startup).
+
+use core::time::Duration;
+
+/// The controller as a continuous-time transfer function from position error (rad) to `i_q` (A).
+///
+/// Coefficients are in descending powers of `s`. The engine discretizes it (Tustin, f64) at the loop
+/// period when it is built.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ControllerSettings {
+    /// Numerator coefficients, descending powers of `s` (A/rad · s^k).
+    pub numerator: Vec<f64>,
+    /// Denominator coefficients, descending powers of `s`; the leading one must be non-zero.
+    pub denominator: Vec<f64>,
+}
+
+impl ControllerSettings {
+    /// The paper's μ-synthesis controller
+    /// K_r(s) = (173.7 s² + 362.6 s + 95.88) / (s³ + 61.22 s² + 2430 s + 2.414).
+    #[must_use]
+    pub fn paper_kr() -> Self {
+        Self {
+            numerator: vec![173.7, 362.6, 95.88],
+            denominator: vec![1.0, 61.22, 2430.0, 2.414],
+        }
+    }
+}
+
+/// The nominal joint model used for the current feedforward, and whether the feedforward is applied.
+///
+/// The gear ratio is taken from [`JointSettings::gear_ratio`]. The feedforward is
+/// `i_q_ff = (J I · acc + (k_b I + K_d) · vel) / k_t` (computed in `rtd-control`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FeedforwardSettings {
+    /// Add the model's current feedforward to the feedback controller's output.
+    pub enabled: bool,
+    /// Rotor inertia J in kg·m² (> 0). Paper nominal: 9.6e-6.
+    pub inertia_kgm2: f64,
+    /// Motor torque constant k_t in N·m/A (> 0). Paper nominal: 0.132.
+    pub torque_constant_nm_per_a: f64,
+    /// Viscous damping k_b in N·m·s/rad (≥ 0). Paper nominal: 2e-5.
+    pub viscous_damping_nms_per_rad: f64,
+    /// Oil-stirring loss K_d in N·m·s/rad (≥ 0), as in the paper's Eq. 38. 0 for a dry joint.
+    pub oil_damping_nms_per_rad: f64,
+}
+
+impl FeedforwardSettings {
+    /// The paper's nominal values with K_d = 0, feedforward enabled.
+    #[must_use]
+    pub fn paper_nominal() -> Self {
+        Self {
+            enabled: true,
+            inertia_kgm2: 9.6e-6,
+            torque_constant_nm_per_a: 0.132,
+            viscous_damping_nms_per_rad: 2e-5,
+            oil_damping_nms_per_rad: 0.0,
+        }
+    }
+}
+
+/// The motion profile moves are planned with.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ProfileShape {
+    /// Trapezoidal velocity: bounded velocity and acceleration.
+    Trapezoid,
+    /// Jerk-limited (S-curve): bounded velocity, acceleration and jerk.
+    JerkLimited {
+        /// Jerk bound in rad/s³ (> 0).
+        jerk_rad_s3: f64,
+    },
+}
+
+/// Per-joint limits, joint side.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct JointLimits {
+    /// Soft lower position limit in rad (joint side, after homing); must be < `position_max_rad`.
+    pub position_min_rad: f64,
+    /// Soft upper position limit in rad (joint side, after homing).
+    pub position_max_rad: f64,
+    /// Velocity bound in rad/s (> 0) for moves, jog and streams.
+    pub velocity_rad_s: f64,
+    /// Acceleration bound in rad/s² (> 0) for moves, jog, streams and the stop ramp.
+    pub acceleration_rad_s2: f64,
+    /// Current bound |i_q| in A (> 0): the controller output saturates here.
+    pub current_a: f64,
+}
+
+/// Following-error fault threshold: `floor_rad + per_speed_s · |reference velocity|`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FollowingErrorSettings {
+    /// Threshold at rest in rad (> 0).
+    pub floor_rad: f64,
+    /// Extra threshold per unit of reference speed, in rad per rad/s = s (≥ 0).
+    pub per_speed_s: f64,
+}
+
+/// One joint: where its boards are and how it is controlled.
+#[derive(Clone, Debug, PartialEq)]
+pub struct JointSettings {
+    /// Human-readable joint name (unique; used in logs and the state file only, never in the cycle).
+    pub name: String,
+    /// Index of the joint's bus in the `buses` slice given to [`super::Engine::cycle`].
+    pub bus: usize,
+    /// CAN node id of the resolver decoder board (1..=127).
+    pub resolver_node: u8,
+    /// CAN node id of the motor control board (1..=127, different from the resolver's on the same bus).
+    pub motor_node: u8,
+    /// Gear ratio I: motor turns per joint turn (> 0). Paper: 80.
+    pub gear_ratio: f64,
+    /// Resolver mounting offset in rad on the motor shaft, subtracted from the decoded angle.
+    pub resolver_offset_rad: f64,
+    /// Position, velocity, acceleration and current limits.
+    pub limits: JointLimits,
+    /// Following-error fault threshold.
+    pub following_error: FollowingErrorSettings,
+    /// A resolver sample (or motor status) missing for longer than this latches a feedback fault.
+    pub feedback_timeout: Duration,
+    /// Jog deadman and setpoint-stream timeout: no refresh for longer than this and the joint ramps to rest.
+    pub command_timeout: Duration,
+    /// The current command saturated continuously for longer than this latches a fault.
+    pub saturation_timeout: Duration,
+    /// Feedback controller (continuous, discretized at startup).
+    pub controller: ControllerSettings,
+    /// Nominal model feedforward.
+    pub feedforward: FeedforwardSettings,
+    /// Motion profile shape for moves.
+    pub profile: ProfileShape,
+    /// Watchdog the motor board applies to every command frame, in ms (> 0): no command for this long and the
+    /// board disables itself (the second line of defence behind the engine's own fault reaction).
+    pub watchdog_ms: u16,
+}
+
+impl JointSettings {
+    /// The paper's wrist joint as simulated under `rtd --sim`: bus 0, resolver node 1, motor node 2, I = 80,
+    /// K_r, nominal feedforward, and limits chosen so the paper's 3π/2 move meets its experimental figure on the
+    /// nominal plant (see `docs/robustness.md`).
+    #[must_use]
+    pub fn paper_wrist(name: &str) -> Self {
+        Self {
+            name: name.to_owned(),
+            bus: 0,
+            resolver_node: 1,
+            motor_node: 2,
+            gear_ratio: 80.0,
+            resolver_offset_rad: 0.0,
+            limits: JointLimits {
+                position_min_rad: -10.0,
+                position_max_rad: 10.0,
+                velocity_rad_s: 12.0,
+                acceleration_rad_s2: 60.0,
+                current_a: 10.0,
+            },
+            following_error: FollowingErrorSettings {
+                floor_rad: 0.05,
+                per_speed_s: 0.02,
+            },
+            feedback_timeout: Duration::from_millis(10),
+            command_timeout: Duration::from_millis(100),
+            saturation_timeout: Duration::from_millis(500),
+            controller: ControllerSettings::paper_kr(),
+            feedforward: FeedforwardSettings::paper_nominal(),
+            profile: ProfileShape::Trapezoid,
+            watchdog_ms: 20,
+        }
+    }
+}
+
+/// Everything [`super::Engine::new`] needs.
+#[derive(Clone, Debug, PartialEq)]
+pub struct EngineSettings {
+    /// Control period (> 0). Default 1 ms.
+    pub period: Duration,
+    /// How long, from the start of a cycle, the engine waits for the boards' frames after sending SYNC
+    /// (> 0, < `period`). Frames arriving later are counted as late and used in the next cycle.
+    pub rx_window: Duration,
+    /// The joints, at most `rtd_ipc_types::MAX_JOINTS`; their order is the order of the `JointState`s.
+    pub joints: Vec<JointSettings>,
+}
+
+impl EngineSettings {
+    /// The `rtd --sim` default: the paper's single wrist joint at 1 kHz, frames awaited for 0.5 ms.
+    #[must_use]
+    pub fn paper_sim() -> Self {
+        Self {
+            period: Duration::from_millis(1),
+            rx_window: Duration::from_micros(500),
+            joints: vec![JointSettings::paper_wrist("wrist")],
+        }
+    }
+}
