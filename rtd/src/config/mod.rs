@@ -1,1 +1,315 @@
-//! (being written)
+//! The daemon's configuration: TOML in, a validated [`Config`] out, or *every* violation at once.
+//!
+//! Parsing ([`raw`]) rejects unknown keys and wrong types; validation ([`validate`]) checks ranges by
+//! positive containment (so NaN fails), cross-field rules (min < max, unique names and node ids per bus,
+//! timeouts against the period), that each bus carries its joints' frames within the period at its bit
+//! rate (bit math from rtd-can), and that each controller is a proper transfer function that discretizes
+//! at the period (rtd-control). Each [`Violation`] names its key path, the offending value and the fix.
+//!
+//! A [`Config`] only comes out of validation, so the rest of the daemon never re-checks it. This module
+//! does no I/O beyond reading the file it is given and opens no bus; it does not know the engine's
+//! internals either: [`Config::engine_settings`] hands the engine its plain settings.
+
+pub mod raw;
+mod validate;
+
+#[cfg(test)]
+mod tests;
+
+use core::fmt;
+use core::time::Duration;
+use std::path::{Path, PathBuf};
+
+use crate::engine::{EngineSettings, JointSettings};
+use crate::rt::{RtThreadSettings, Strictness};
+
+/// The embedded default configuration used by `rtd --sim` and printed by `--print-default-config`:
+/// the paper's wrist joint simulated in-process.
+pub const SIM_DEFAULT_TOML: &str = include_str!("../../../config/sim.toml");
+
+/// Where a configuration is used: decides the defaults that differ between simulation and hardware.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Mode {
+    /// `--config FILE` / `--check-config FILE`: `rt.strictness` defaults to `fail`, the state file to
+    /// `/var/lib/rtd/state.toml`.
+    Hardware,
+    /// `--sim`: `rt.strictness` defaults to `warn`, the state file to `rtd-state.toml` in the working dir.
+    Sim,
+}
+
+/// A validated configuration.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Config {
+    period: Duration,
+    rx_window: Duration,
+    state_file: PathBuf,
+    rt: RtConfig,
+    buses: Vec<BusConfig>,
+    joints: Vec<JointConfig>,
+}
+
+/// Validated `[rt]`.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct RtConfig {
+    /// What the RT thread gets.
+    pub thread: RtThreadSettings,
+    /// What to do when it is refused.
+    pub strictness: Strictness,
+}
+
+/// A validated bus.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BusConfig {
+    /// Unique name.
+    pub name: String,
+    /// Bit rate, bit/s (10 000..=1 000 000).
+    pub bitrate_bit_s: u64,
+    /// Transport.
+    pub transport: Transport,
+}
+
+/// How a bus reaches its joints.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Transport {
+    /// SocketCAN interface by name.
+    SocketCan {
+        /// Interface name (1..=15 bytes).
+        interface: String,
+    },
+    /// In-process simulated joints.
+    Sim {
+        /// Seed of the simulated boards' noise.
+        seed: u64,
+        /// Resolver angle noise, standard deviation in counts (≥ 0).
+        resolver_noise_counts: f64,
+    },
+}
+
+/// A validated joint: the engine's settings plus, on a sim bus, its simulated plant.
+#[derive(Clone, Debug, PartialEq)]
+pub struct JointConfig {
+    /// What the engine gets for this joint (`bus` is the index into [`Config::buses`]).
+    pub settings: JointSettings,
+    /// The simulated plant; `Some` exactly for joints on a sim bus.
+    pub sim: Option<SimJointConfig>,
+}
+
+/// The simulated plant of one joint.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SimJointConfig {
+    /// Oil-stirring loss.
+    pub oil_loss: OilLoss,
+    /// `Some((seed, index, rel))`: J, k_t, k_b drawn within ±rel (rtd-model's `JointParams::sample`);
+    /// `None`: the paper's nominal plant.
+    pub uncertainty: Option<(u64, u32, f64)>,
+    /// Joint position at start, rad.
+    pub initial_position_rad: f64,
+}
+
+/// Oil-stirring loss of a simulated joint.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum OilLoss {
+    /// K_d = 0.
+    None,
+    /// rtd-model's K_d at the rated depth (1000 m, 2 °C).
+    RatedDepth,
+}
+
+/// One broken rule: where, what, and how to fix it.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Violation {
+    /// Key path, e.g. `joint[1].limits.max_velocity_rad_s`.
+    pub key: String,
+    /// The offending value as written (or as understood), e.g. `-3` or `NaN`.
+    pub value: String,
+    /// What is wrong and how to fix it.
+    pub message: String,
+}
+
+impl fmt::Display for Violation {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{} = {}: {}", self.key, self.value, self.message)
+    }
+}
+
+/// Why a configuration was not accepted.
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigError {
+    /// The file could not be read.
+    #[error("cannot read config file {path}: {source}")]
+    Read {
+        /// The file.
+        path: PathBuf,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+    /// Not valid TOML, an unknown key, or a value of the wrong type (serde stops at the first).
+    #[error("{0}")]
+    Parse(String),
+    /// Parsed, but one or more rules are broken; all of them are listed.
+    #[error("{} configuration error(s):\n{}", .0.len(), ViolationList(.0))]
+    Invalid(Vec<Violation>),
+}
+
+struct ViolationList<'a>(&'a [Violation]);
+
+impl fmt::Display for ViolationList<'_> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        for (i, v) in self.0.iter().enumerate() {
+            if i > 0 {
+                writeln!(f)?;
+            }
+            write!(f, "  {v}")?;
+        }
+        Ok(())
+    }
+}
+
+impl Config {
+    /// Parses and validates TOML text.
+    ///
+    /// # Errors
+    /// [`ConfigError::Parse`] or [`ConfigError::Invalid`] with every violation.
+    pub fn from_toml_str(text: &str, mode: Mode) -> Result<Self, ConfigError> {
+        let raw: raw::RawConfig = toml::from_str(text).map_err(|e| ConfigError::Parse(e.to_string()))?;
+        validate::validate(&raw, mode).map_err(ConfigError::Invalid)
+    }
+
+    /// Reads, parses and validates a file.
+    ///
+    /// # Errors
+    /// As [`Config::from_toml_str`], plus [`ConfigError::Read`].
+    pub fn from_file(path: &Path, mode: Mode) -> Result<Self, ConfigError> {
+        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Read {
+            path: path.to_owned(),
+            source,
+        })?;
+        Self::from_toml_str(&text, mode)
+    }
+
+    /// The embedded `--sim` default ([`SIM_DEFAULT_TOML`]) in [`Mode::Sim`].
+    ///
+    /// # Errors
+    /// Only if the shipped file is broken (a test guarantees it is not).
+    pub fn sim_default() -> Result<Self, ConfigError> {
+        Self::from_toml_str(SIM_DEFAULT_TOML, Mode::Sim)
+    }
+
+    /// Control period.
+    #[must_use]
+    pub fn period(&self) -> Duration {
+        self.period
+    }
+
+    /// Receive window after SYNC (< period).
+    #[must_use]
+    pub fn rx_window(&self) -> Duration {
+        self.rx_window
+    }
+
+    /// The homing state file.
+    #[must_use]
+    pub fn state_file(&self) -> &Path {
+        &self.state_file
+    }
+
+    /// RT settings and strictness.
+    #[must_use]
+    pub fn rt(&self) -> &RtConfig {
+        &self.rt
+    }
+
+    /// Overrides the RT strictness (the command line may force `warn` or `fail`).
+    pub fn set_strictness(&mut self, strictness: Strictness) {
+        self.rt.strictness = strictness;
+    }
+
+    /// Overrides the state file path (tests put it in a temp dir).
+    pub fn set_state_file(&mut self, path: PathBuf) {
+        self.state_file = path;
+    }
+
+    /// The buses, in file order (joint `bus` indices point here).
+    #[must_use]
+    pub fn buses(&self) -> &[BusConfig] {
+        &self.buses
+    }
+
+    /// The joints, in file order (the order of the published joint states).
+    #[must_use]
+    pub fn joints(&self) -> &[JointConfig] {
+        &self.joints
+    }
+
+    /// The engine's settings.
+    #[must_use]
+    pub fn engine_settings(&self) -> EngineSettings {
+        EngineSettings {
+            period: self.period,
+            rx_window: self.rx_window,
+            joints: self.joints.iter().map(|j| j.settings.clone()).collect(),
+        }
+    }
+}
+
+/// The `--check-config` summary.
+impl fmt::Display for Config {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let strict = match self.rt.strictness {
+            Strictness::Fail => "fail",
+            Strictness::Warn => "warn",
+        };
+        writeln!(
+            f,
+            "period {} us ({:.1} Hz), rx window {} us, state file {}",
+            self.period.as_micros(),
+            1.0 / self.period.as_secs_f64(),
+            self.rx_window.as_micros(),
+            self.state_file.display()
+        )?;
+        writeln!(
+            f,
+            "rt: SCHED_FIFO {}, cpus {:?}, lock memory {}, strictness {strict}",
+            self.rt.thread.priority, self.rt.thread.cpus, self.rt.thread.lock_memory
+        )?;
+        for (i, b) in self.buses.iter().enumerate() {
+            let n = self.joints.iter().filter(|j| j.settings.bus == i).count();
+            match &b.transport {
+                Transport::SocketCan { interface } => {
+                    writeln!(
+                        f,
+                        "bus {}: socketcan {interface}, {} bit/s, {n} joint(s)",
+                        b.name, b.bitrate_bit_s
+                    )?;
+                }
+                Transport::Sim { seed, .. } => {
+                    writeln!(
+                        f,
+                        "bus {}: sim (seed {seed}), {} bit/s, {n} joint(s)",
+                        b.name, b.bitrate_bit_s
+                    )?;
+                }
+            }
+        }
+        for j in &self.joints {
+            let s = &j.settings;
+            let bus = self.buses.get(s.bus).map_or("?", |b| b.name.as_str());
+            writeln!(
+                f,
+                "joint {}: bus {bus}, resolver node {}, motor node {}, I = {}, position [{}, {}] rad, \
+                 |v| <= {} rad/s, |a| <= {} rad/s^2, |i_q| <= {} A, feedforward {}",
+                s.name,
+                s.resolver_node,
+                s.motor_node,
+                s.gear_ratio,
+                s.limits.position_min_rad,
+                s.limits.position_max_rad,
+                s.limits.velocity_rad_s,
+                s.limits.acceleration_rad_s2,
+                s.limits.current_a,
+                if s.feedforward.enabled { "on" } else { "off" }
+            )?;
+        }
+        Ok(())
+    }
+}

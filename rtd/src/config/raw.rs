@@ -1,0 +1,213 @@
+//! The TOML file as written: serde types with `deny_unknown_fields` and units in the key names.
+//!
+//! Nothing here is checked beyond TOML types; `validate` turns a [`RawConfig`] into a `Config` and reports
+//! every violation. Optional keys are `Option`s here and get their defaults during validation, so the
+//! defaults live in one place (`validate`) and `--print-default-config` shows a file that spells them out.
+
+use serde::Deserialize;
+
+/// The whole file.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawConfig {
+    /// Control period, µs. Default 1000.
+    pub period_us: Option<u64>,
+    /// Receive window after SYNC, µs. Default: half the period.
+    pub rx_window_us: Option<u64>,
+    /// Homing state file. Default `/var/lib/rtd/state.toml`, or `rtd-state.toml` in the working directory
+    /// under `--sim`.
+    pub state_file: Option<String>,
+    /// Real-time settings.
+    #[serde(default)]
+    pub rt: RawRt,
+    /// The CAN buses.
+    #[serde(default, rename = "bus")]
+    pub buses: Vec<RawBus>,
+    /// The joints.
+    #[serde(default, rename = "joint")]
+    pub joints: Vec<RawJoint>,
+}
+
+/// `[rt]`.
+#[derive(Clone, Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawRt {
+    /// SCHED_FIFO priority 1..=99. Default 80.
+    pub priority: Option<i64>,
+    /// CPUs the RT thread is pinned to. Default: none (no pinning).
+    pub cpu_affinity: Option<Vec<i64>>,
+    /// `fail` or `warn` when SCHED_FIFO or mlockall is refused. Default `fail`, `warn` under `--sim`.
+    pub strictness: Option<RawStrictness>,
+    /// Lock all memory. Default true.
+    pub lock_memory: Option<bool>,
+}
+
+/// `rt.strictness`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum RawStrictness {
+    /// Exit when an RT setting is refused.
+    Fail,
+    /// Continue, labelled degraded.
+    Warn,
+}
+
+/// `[[bus]]`.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawBus {
+    /// Unique bus name, referenced by `joint.bus`.
+    pub name: String,
+    /// Nominal bit rate, bit/s. Default 1 000 000 (the joint boards' rate).
+    pub bitrate_bit_s: Option<u64>,
+    /// How frames reach the bus.
+    pub transport: RawTransport,
+}
+
+/// `bus.transport`: `{ kind = "socketcan", interface = "can0" }` or `{ kind = "sim", ... }`.
+/// (CAN over UDP is a later transport kind.)
+#[derive(Clone, Debug, Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum RawTransport {
+    /// A Linux SocketCAN interface.
+    Socketcan {
+        /// Interface name, e.g. `can0` (at most 15 bytes).
+        interface: String,
+    },
+    /// Simulated joints in-process (rtd-joint-sim's SimBus); the plants come from each joint's `[joint.sim]`.
+    Sim {
+        /// Seed of the simulated boards' noise. Default 1.
+        seed: Option<u64>,
+        /// Resolver angle noise, standard deviation in resolver counts. Default 0.
+        resolver_noise_counts: Option<f64>,
+    },
+}
+
+/// `[[joint]]`.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawJoint {
+    /// Unique joint name (1..=31 bytes).
+    pub name: String,
+    /// Name of the joint's bus.
+    pub bus: String,
+    /// Resolver board node id, 1..=127.
+    pub resolver_node: i64,
+    /// Motor board node id, 1..=127.
+    pub motor_node: i64,
+    /// Gear ratio I (motor turns per joint turn).
+    pub gear_ratio: f64,
+    /// Resolver mounting offset on the motor shaft, rad. Default 0.
+    pub resolver_offset_rad: Option<f64>,
+    /// Motor board command watchdog, ms. Default 20.
+    pub watchdog_ms: Option<i64>,
+    /// Feedback (resolver/motor status) timeout, ms. Default 10.
+    pub feedback_timeout_ms: Option<f64>,
+    /// Jog deadman / setpoint-stream timeout, ms. Default 100.
+    pub command_timeout_ms: Option<f64>,
+    /// Current saturated continuously for longer than this is a fault, ms. Default 500.
+    pub saturation_timeout_ms: Option<f64>,
+    /// Limits (all required).
+    pub limits: RawLimits,
+    /// Following-error threshold. Default floor 0.05 rad, 0.02 s per rad/s.
+    pub following_error: Option<RawFollowingError>,
+    /// Feedback controller. Default the paper's K_r.
+    pub controller: Option<RawController>,
+    /// Current feedforward from the nominal model. Default on, the paper's nominal values, K_d = 0.
+    pub feedforward: Option<RawFeedforward>,
+    /// Motion profile. Default trapezoid.
+    pub profile: Option<RawProfile>,
+    /// The simulated plant, for joints on a `sim` bus only.
+    pub sim: Option<RawSimJoint>,
+}
+
+/// `[joint.limits]`.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawLimits {
+    /// Soft lower position limit, rad (joint side).
+    pub position_min_rad: f64,
+    /// Soft upper position limit, rad (joint side).
+    pub position_max_rad: f64,
+    /// Velocity bound, rad/s.
+    pub max_velocity_rad_s: f64,
+    /// Acceleration bound, rad/s².
+    pub max_acceleration_rad_s2: f64,
+    /// |i_q| bound, A.
+    pub max_current_a: f64,
+}
+
+/// `[joint.following_error]`.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawFollowingError {
+    /// Threshold at rest, rad.
+    pub floor_rad: f64,
+    /// Extra threshold per rad/s of reference speed, s.
+    pub per_speed_s: f64,
+}
+
+/// `[joint.controller]`: continuous transfer function from position error (rad) to i_q (A).
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawController {
+    /// Numerator coefficients, descending powers of s.
+    pub numerator: Vec<f64>,
+    /// Denominator coefficients, descending powers of s.
+    pub denominator: Vec<f64>,
+}
+
+/// `[joint.feedforward]`.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawFeedforward {
+    /// Add the model's current feedforward. Default true.
+    pub enabled: Option<bool>,
+    /// J, kg·m². Default 9.6e-6.
+    pub inertia_kgm2: Option<f64>,
+    /// k_t, N·m/A. Default 0.132.
+    pub torque_constant_nm_per_a: Option<f64>,
+    /// k_b, N·m·s/rad. Default 2e-5.
+    pub viscous_damping_nms_per_rad: Option<f64>,
+    /// K_d, N·m·s/rad. Default 0.
+    pub oil_damping_nms_per_rad: Option<f64>,
+}
+
+/// `[joint.profile]`.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(tag = "shape", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum RawProfile {
+    /// Trapezoidal velocity profile.
+    Trapezoid,
+    /// Jerk-limited (S-curve) profile.
+    JerkLimited {
+        /// Jerk bound, rad/s³.
+        jerk_rad_s3: f64,
+    },
+}
+
+/// `[joint.sim]`: the simulated joint's plant.
+#[derive(Clone, Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawSimJoint {
+    /// Oil-stirring loss: `none` (K_d = 0) or `rated-depth` (the model's K_d at 1000 m, 2 °C). Default `none`.
+    pub oil_loss: Option<RawOilLoss>,
+    /// Seed for drawing J, k_t, k_b within ±`uncertainty_rel`; absent = the paper's nominal plant.
+    pub uncertainty_seed: Option<u64>,
+    /// Index of the drawn plant for that seed. Default 0.
+    pub uncertainty_index: Option<u32>,
+    /// Relative uncertainty of J, k_t, k_b. Default 0.2 (the paper's ±20 %).
+    pub uncertainty_rel: Option<f64>,
+    /// Joint position at start, rad. Default 0.
+    pub initial_position_rad: Option<f64>,
+}
+
+/// `joint.sim.oil_loss`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum RawOilLoss {
+    /// K_d = 0.
+    None,
+    /// The model's oil-stirring loss at the rated depth.
+    RatedDepth,
+}

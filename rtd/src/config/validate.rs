@@ -1,0 +1,694 @@
+//! `RawConfig` → `Config`, collecting every violation instead of stopping at the first.
+//!
+//! Every default lives here. Ranges are checked by positive containment (`range.contains(&x)`), which
+//! rejects NaN without a separate test. Rules that need another crate's knowledge call it: the CAN bit
+//! budget comes from rtd-can, the controller's discretizability from rtd-control.
+
+use core::ops::RangeInclusive;
+use core::time::Duration;
+use std::collections::HashMap;
+use std::path::PathBuf;
+
+// TEMP until rtd-ipc-types lands: its MAX_JOINTS / MAX_BUSES.
+const MAX_JOINTS: usize = 64;
+const MAX_BUSES: usize = 8;
+
+use super::raw::{
+    RawBus, RawConfig, RawController, RawFeedforward, RawJoint, RawOilLoss, RawProfile, RawSimJoint,
+    RawStrictness, RawTransport,
+};
+use super::{BusConfig, Config, JointConfig, Mode, OilLoss, RtConfig, SimJointConfig, Transport, Violation};
+use crate::engine::{
+    ControllerSettings, FeedforwardSettings, FollowingErrorSettings, JointLimits, JointSettings, ProfileShape,
+};
+use crate::rt::{RtThreadSettings, Strictness};
+
+/// Default control period, µs (1 kHz).
+pub(super) const DEFAULT_PERIOD_US: u64 = 1000;
+/// Allowed control periods, µs (10 kHz .. 10 Hz).
+const PERIOD_US: RangeInclusive<u64> = 100..=100_000;
+/// Default SCHED_FIFO priority: above the kernel's threaded interrupt handlers (50) so the loop preempts
+/// them, below 90+ where setups put the CAN controller's IRQ thread that the loop depends on.
+const DEFAULT_PRIORITY: i64 = 80;
+const PRIORITY: RangeInclusive<i64> = 1..=99;
+const BITRATE: RangeInclusive<u64> = 10_000..=1_000_000;
+const DEFAULT_BITRATE: u64 = 1_000_000;
+const NODE_ID: RangeInclusive<i64> = 1..=127;
+/// Longest joint name: the IPC info message stores names in 32 bytes with a terminating zero.
+const MAX_NAME_BYTES: usize = 31;
+/// Linux `IFNAMSIZ` − 1.
+const MAX_IFNAME_BYTES: usize = 15;
+const GEAR_RATIO: RangeInclusive<f64> = 1e-3..=1e5;
+/// Any position limit must be a finite joint angle of reasonable size, rad (about ±160 turns).
+const POSITION_RAD: RangeInclusive<f64> = -1e3..=1e3;
+const VELOCITY_RAD_S: RangeInclusive<f64> = 1e-6..=1e3;
+const ACCEL_RAD_S2: RangeInclusive<f64> = 1e-6..=1e6;
+const CURRENT_A: RangeInclusive<f64> = 1e-3..=1e3;
+const JERK_RAD_S3: RangeInclusive<f64> = 1e-6..=1e9;
+const OFFSET_RAD: RangeInclusive<f64> = -core::f64::consts::TAU..=core::f64::consts::TAU;
+const FOLLOWING_FLOOR_RAD: RangeInclusive<f64> = 1e-6..=10.0;
+const FOLLOWING_PER_SPEED_S: RangeInclusive<f64> = 0.0..=10.0;
+/// Timeouts, ms: a positive, finite time of at most a minute.
+const TIMEOUT_MS: RangeInclusive<f64> = 1e-3..=60_000.0;
+const WATCHDOG_MS: RangeInclusive<i64> = 1..=60_000;
+const INERTIA_KGM2: RangeInclusive<f64> = 1e-12..=1e3;
+const TORQUE_CONSTANT: RangeInclusive<f64> = 1e-6..=1e3;
+const DAMPING: RangeInclusive<f64> = 0.0..=1e3;
+const UNCERTAINTY_REL: RangeInclusive<f64> = 0.0..=0.9;
+const NOISE_COUNTS: RangeInclusive<f64> = 0.0..=1e4;
+
+struct Checker {
+    violations: Vec<Violation>,
+}
+
+impl Checker {
+    fn report(&mut self, key: impl Into<String>, value: impl ToString, message: impl Into<String>) {
+        self.violations.push(Violation {
+            key: key.into(),
+            value: value.to_string(),
+            message: message.into(),
+        });
+    }
+
+    /// `value` if it lies in `range`, else a violation and `fallback` (validation goes on).
+    fn f64_in(
+        &mut self,
+        key: &str,
+        value: f64,
+        range: &RangeInclusive<f64>,
+        unit: &str,
+        fallback: f64,
+    ) -> f64 {
+        if range.contains(&value) {
+            value
+        } else {
+            self.report(
+                key,
+                value,
+                format!(
+                    "must be a finite number within {}..={} {unit}",
+                    range.start(),
+                    range.end()
+                ),
+            );
+            fallback
+        }
+    }
+
+    fn i64_in(&mut self, key: &str, value: i64, range: &RangeInclusive<i64>, unit: &str) -> Option<i64> {
+        if range.contains(&value) {
+            Some(value)
+        } else {
+            self.report(
+                key,
+                value,
+                format!("must be within {}..={} {unit}", range.start(), range.end()),
+            );
+            None
+        }
+    }
+}
+
+pub(super) fn validate(raw: &RawConfig, mode: Mode) -> Result<Config, Vec<Violation>> {
+    let mut c = Checker {
+        violations: Vec::new(),
+    };
+
+    let period_us = raw.period_us.unwrap_or(DEFAULT_PERIOD_US);
+    let period_us = if PERIOD_US.contains(&period_us) {
+        period_us
+    } else {
+        c.report(
+            "period_us",
+            period_us,
+            format!(
+                "must be within {}..={} us (10 kHz to 10 Hz)",
+                PERIOD_US.start(),
+                PERIOD_US.end()
+            ),
+        );
+        DEFAULT_PERIOD_US
+    };
+    let period = Duration::from_micros(period_us);
+    let rx_window_us = raw.rx_window_us.unwrap_or(period_us / 2);
+    if !(1..period_us).contains(&rx_window_us) {
+        c.report(
+            "rx_window_us",
+            rx_window_us,
+            format!("must be > 0 and < period_us ({period_us}): the frames are awaited inside the cycle"),
+        );
+    }
+    let rx_window = Duration::from_micros(rx_window_us.clamp(1, period_us.saturating_sub(1).max(1)));
+
+    let state_file = match &raw.state_file {
+        Some(p) if p.is_empty() => {
+            c.report(
+                "state_file",
+                "\"\"",
+                "must be a file path (or leave the key out for the default)",
+            );
+            PathBuf::new()
+        }
+        Some(p) => PathBuf::from(p),
+        None => match mode {
+            Mode::Hardware => PathBuf::from("/var/lib/rtd/state.toml"),
+            Mode::Sim => PathBuf::from("rtd-state.toml"),
+        },
+    };
+
+    let rt = rt_config(&mut c, raw, mode);
+    let buses = buses(&mut c, &raw.buses);
+    let joints = joints(&mut c, &raw.joints, &raw.buses, &buses, period);
+    bus_budget(&mut c, &raw.buses, &buses, &joints, period);
+
+    if c.violations.is_empty() {
+        Ok(Config {
+            period,
+            rx_window,
+            state_file,
+            rt,
+            buses,
+            joints,
+        })
+    } else {
+        Err(c.violations)
+    }
+}
+
+fn rt_config(c: &mut Checker, raw: &RawConfig, mode: Mode) -> RtConfig {
+    let priority = raw.rt.priority.unwrap_or(DEFAULT_PRIORITY);
+    let priority = c
+        .i64_in("rt.priority", priority, &PRIORITY, "(SCHED_FIFO priority)")
+        .and_then(|p| u8::try_from(p).ok())
+        .unwrap_or(1);
+    let mut cpus = Vec::new();
+    for (i, &cpu) in raw.rt.cpu_affinity.iter().flatten().enumerate() {
+        let key = format!("rt.cpu_affinity[{i}]");
+        match usize::try_from(cpu) {
+            Ok(cpu) if cpu < nix::sched::CpuSet::count() => {
+                if cpus.contains(&cpu) {
+                    c.report(key, cpu, "is listed twice; list each CPU once");
+                } else {
+                    cpus.push(cpu);
+                }
+            }
+            _ => c.report(key, cpu, "must be a CPU index >= 0 (as in /proc/cpuinfo)"),
+        }
+    }
+    let strictness = match (raw.rt.strictness, mode) {
+        (Some(RawStrictness::Fail), _) | (None, Mode::Hardware) => Strictness::Fail,
+        (Some(RawStrictness::Warn), _) | (None, Mode::Sim) => Strictness::Warn,
+    };
+    RtConfig {
+        thread: RtThreadSettings {
+            priority,
+            cpus,
+            lock_memory: raw.rt.lock_memory.unwrap_or(true),
+        },
+        strictness,
+    }
+}
+
+fn buses(c: &mut Checker, raw: &[RawBus]) -> Vec<BusConfig> {
+    if raw.is_empty() {
+        c.report("bus", "[]", "at least one [[bus]] table is needed");
+    }
+    if raw.len() > MAX_BUSES {
+        c.report(
+            "bus",
+            raw.len(),
+            format!("at most {MAX_BUSES} buses are supported (rtd-ipc-types MAX_BUSES)"),
+        );
+    }
+    let mut out = Vec::with_capacity(raw.len());
+    let mut seen: HashMap<&str, usize> = HashMap::new();
+    for (i, b) in raw.iter().enumerate() {
+        let key = |k: &str| format!("bus[{i}].{k}");
+        if b.name.is_empty() {
+            c.report(key("name"), "\"\"", "must not be empty");
+        } else if let Some(first) = seen.insert(b.name.as_str(), i) {
+            c.report(
+                key("name"),
+                format!("{:?}", b.name),
+                format!("is already used by bus[{first}]; names must be unique"),
+            );
+        }
+        let bitrate = b.bitrate_bit_s.unwrap_or(DEFAULT_BITRATE);
+        if !BITRATE.contains(&bitrate) {
+            c.report(
+                key("bitrate_bit_s"),
+                bitrate,
+                format!(
+                    "must be within {}..={} bit/s (classic CAN)",
+                    BITRATE.start(),
+                    BITRATE.end()
+                ),
+            );
+        }
+        let transport = match &b.transport {
+            RawTransport::Socketcan { interface } => {
+                if interface.is_empty() || interface.len() > MAX_IFNAME_BYTES || interface.contains('/') {
+                    c.report(
+                        key("transport.interface"),
+                        format!("{interface:?}"),
+                        format!(
+                            "must be a network interface name of 1..={MAX_IFNAME_BYTES} bytes, e.g. \"can0\""
+                        ),
+                    );
+                }
+                Transport::SocketCan {
+                    interface: interface.clone(),
+                }
+            }
+            RawTransport::Sim {
+                seed,
+                resolver_noise_counts,
+            } => {
+                let noise = c.f64_in(
+                    &key("transport.resolver_noise_counts"),
+                    resolver_noise_counts.unwrap_or(0.0),
+                    &NOISE_COUNTS,
+                    "counts",
+                    0.0,
+                );
+                Transport::Sim {
+                    seed: seed.unwrap_or(1),
+                    resolver_noise_counts: noise,
+                }
+            }
+        };
+        out.push(BusConfig {
+            name: b.name.clone(),
+            bitrate_bit_s: bitrate,
+            transport,
+        });
+    }
+    out
+}
+
+fn joints(
+    c: &mut Checker,
+    raw: &[RawJoint],
+    raw_buses: &[RawBus],
+    buses: &[BusConfig],
+    period: Duration,
+) -> Vec<JointConfig> {
+    if raw.is_empty() {
+        c.report("joint", "[]", "at least one [[joint]] table is needed");
+    }
+    if raw.len() > MAX_JOINTS {
+        c.report(
+            "joint",
+            raw.len(),
+            format!("at most {MAX_JOINTS} joints are supported (rtd-ipc-types MAX_JOINTS)"),
+        );
+    }
+    let mut names: HashMap<&str, usize> = HashMap::new();
+    // (bus index, node id) -> the key that first used it.
+    let mut nodes: HashMap<(usize, i64), String> = HashMap::new();
+    let mut out = Vec::with_capacity(raw.len());
+    for (i, j) in raw.iter().enumerate() {
+        let key = |k: &str| format!("joint[{i}].{k}");
+        if j.name.is_empty() || j.name.len() > MAX_NAME_BYTES {
+            c.report(
+                key("name"),
+                format!("{:?}", j.name),
+                format!("must be 1..={MAX_NAME_BYTES} bytes"),
+            );
+        } else if let Some(first) = names.insert(j.name.as_str(), i) {
+            c.report(
+                key("name"),
+                format!("{:?}", j.name),
+                format!("is already used by joint[{first}]; names must be unique"),
+            );
+        }
+        let bus = raw_buses.iter().position(|b| b.name == j.bus);
+        if bus.is_none() {
+            let known: Vec<&str> = raw_buses.iter().map(|b| b.name.as_str()).collect();
+            c.report(
+                key("bus"),
+                format!("{:?}", j.bus),
+                format!("names no [[bus]]; known buses: {known:?}"),
+            );
+        }
+        let mut node = |c: &mut Checker, field: &str, id: i64| -> u8 {
+            let k = key(field);
+            let Some(id) = c.i64_in(&k, id, &NODE_ID, "(CAN node id)") else {
+                return 1;
+            };
+            if let Some(b) = bus {
+                if let Some(first) = nodes.get(&(b, id)) {
+                    c.report(
+                        &k,
+                        id,
+                        format!(
+                            "is already used by {first} on bus {:?}; node ids must be unique per bus",
+                            j.bus
+                        ),
+                    );
+                } else {
+                    nodes.insert((b, id), k.clone());
+                }
+            }
+            u8::try_from(id).unwrap_or(1)
+        };
+        let resolver_node = node(c, "resolver_node", j.resolver_node);
+        let motor_node = node(c, "motor_node", j.motor_node);
+
+        let gear_ratio = c.f64_in(
+            &key("gear_ratio"),
+            j.gear_ratio,
+            &GEAR_RATIO,
+            "(motor turns per joint turn)",
+            1.0,
+        );
+        let resolver_offset_rad = c.f64_in(
+            &key("resolver_offset_rad"),
+            j.resolver_offset_rad.unwrap_or(0.0),
+            &OFFSET_RAD,
+            "rad",
+            0.0,
+        );
+        let limits = limits(c, &key("limits"), j);
+        let following_error = match &j.following_error {
+            None => FollowingErrorSettings {
+                floor_rad: 0.05,
+                per_speed_s: 0.02,
+            },
+            Some(f) => FollowingErrorSettings {
+                floor_rad: c.f64_in(
+                    &key("following_error.floor_rad"),
+                    f.floor_rad,
+                    &FOLLOWING_FLOOR_RAD,
+                    "rad",
+                    0.05,
+                ),
+                per_speed_s: c.f64_in(
+                    &key("following_error.per_speed_s"),
+                    f.per_speed_s,
+                    &FOLLOWING_PER_SPEED_S,
+                    "s",
+                    0.0,
+                ),
+            },
+        };
+        let period_ms = period.as_secs_f64() * 1e3;
+        let timeout =
+            |c: &mut Checker, field: &str, v: Option<f64>, default_ms: f64, periods: f64| -> Duration {
+                let k = key(field);
+                let ms = c.f64_in(&k, v.unwrap_or(default_ms), &TIMEOUT_MS, "ms", default_ms);
+                if ms < periods * period_ms {
+                    c.report(
+                        &k,
+                        ms,
+                        format!(
+                            "must be at least {periods} control periods ({} ms) or it fires on every cycle",
+                            periods * period_ms
+                        ),
+                    );
+                }
+                Duration::from_secs_f64(ms / 1e3)
+            };
+        let feedback_timeout = timeout(c, "feedback_timeout_ms", j.feedback_timeout_ms, 10.0, 2.0);
+        let command_timeout = timeout(c, "command_timeout_ms", j.command_timeout_ms, 100.0, 2.0);
+        let saturation_timeout = timeout(c, "saturation_timeout_ms", j.saturation_timeout_ms, 500.0, 1.0);
+        let watchdog_ms = j.watchdog_ms.unwrap_or(20);
+        let watchdog_ms = match c.i64_in(&key("watchdog_ms"), watchdog_ms, &WATCHDOG_MS, "ms") {
+            Some(ms) if (ms as f64) < 2.0 * period_ms => {
+                c.report(
+                    key("watchdog_ms"),
+                    ms,
+                    format!(
+                        "must be at least 2 control periods ({} ms): every cycle refreshes it",
+                        2.0 * period_ms
+                    ),
+                );
+                20
+            }
+            Some(ms) => u16::try_from(ms).unwrap_or(u16::MAX),
+            None => 20,
+        };
+        let controller = controller(c, &key("controller"), j.controller.as_ref(), period);
+        let feedforward = feedforward(c, &key("feedforward"), j.feedforward.as_ref());
+        let profile = match &j.profile {
+            None | Some(RawProfile::Trapezoid) => ProfileShape::Trapezoid,
+            Some(RawProfile::JerkLimited { jerk_rad_s3 }) => ProfileShape::JerkLimited {
+                jerk_rad_s3: c.f64_in(
+                    &key("profile.jerk_rad_s3"),
+                    *jerk_rad_s3,
+                    &JERK_RAD_S3,
+                    "rad/s^3",
+                    1.0,
+                ),
+            },
+        };
+        let on_sim_bus = bus
+            .and_then(|b| buses.get(b))
+            .is_some_and(|b| matches!(b.transport, Transport::Sim { .. }));
+        let sim = match (&j.sim, on_sim_bus) {
+            (Some(_), false) if bus.is_some() => {
+                c.report(
+                    key("sim"),
+                    "{ .. }",
+                    format!("only joints on a sim bus have a simulated plant; bus {:?} is not sim: remove [joint.sim]", j.bus),
+                );
+                None
+            }
+            (s, true) => Some(sim_joint(c, &key("sim"), s.as_ref())),
+            _ => None,
+        };
+        out.push(JointConfig {
+            settings: JointSettings {
+                name: j.name.clone(),
+                bus: bus.unwrap_or(0),
+                resolver_node,
+                motor_node,
+                gear_ratio,
+                resolver_offset_rad,
+                limits,
+                following_error,
+                feedback_timeout,
+                command_timeout,
+                saturation_timeout,
+                controller,
+                feedforward,
+                profile,
+                watchdog_ms,
+            },
+            sim,
+        });
+    }
+    out
+}
+
+fn limits(c: &mut Checker, key: &str, j: &RawJoint) -> JointLimits {
+    let l = &j.limits;
+    let k = |f: &str| format!("{key}.{f}");
+    let min = c.f64_in(
+        &k("position_min_rad"),
+        l.position_min_rad,
+        &POSITION_RAD,
+        "rad",
+        -1.0,
+    );
+    let max = c.f64_in(
+        &k("position_max_rad"),
+        l.position_max_rad,
+        &POSITION_RAD,
+        "rad",
+        1.0,
+    );
+    if POSITION_RAD.contains(&l.position_min_rad) && POSITION_RAD.contains(&l.position_max_rad) && min >= max
+    {
+        c.report(
+            k("position_min_rad"),
+            min,
+            format!("must be < position_max_rad ({max})"),
+        );
+    }
+    JointLimits {
+        position_min_rad: min,
+        position_max_rad: max,
+        velocity_rad_s: c.f64_in(
+            &k("max_velocity_rad_s"),
+            l.max_velocity_rad_s,
+            &VELOCITY_RAD_S,
+            "rad/s",
+            1.0,
+        ),
+        acceleration_rad_s2: c.f64_in(
+            &k("max_acceleration_rad_s2"),
+            l.max_acceleration_rad_s2,
+            &ACCEL_RAD_S2,
+            "rad/s^2",
+            1.0,
+        ),
+        current_a: c.f64_in(&k("max_current_a"), l.max_current_a, &CURRENT_A, "A", 1.0),
+    }
+}
+
+fn controller(
+    c: &mut Checker,
+    key: &str,
+    raw: Option<&RawController>,
+    period: Duration,
+) -> ControllerSettings {
+    let Some(raw) = raw else {
+        return ControllerSettings::paper_kr();
+    };
+    let settings = ControllerSettings {
+        numerator: raw.numerator.clone(),
+        denominator: raw.denominator.clone(),
+    };
+    if let Err(message) = check_controller(&settings, period) {
+        c.report(
+            key,
+            format!("num {:?} / den {:?}", raw.numerator, raw.denominator),
+            format!("{message} (or leave [joint.controller] out for the paper's K_r)"),
+        );
+    }
+    settings
+}
+
+fn feedforward(c: &mut Checker, key: &str, raw: Option<&RawFeedforward>) -> FeedforwardSettings {
+    let d = FeedforwardSettings::paper_nominal();
+    let Some(raw) = raw else { return d };
+    let k = |f: &str| format!("{key}.{f}");
+    FeedforwardSettings {
+        enabled: raw.enabled.unwrap_or(d.enabled),
+        inertia_kgm2: c.f64_in(
+            &k("inertia_kgm2"),
+            raw.inertia_kgm2.unwrap_or(d.inertia_kgm2),
+            &INERTIA_KGM2,
+            "kg m^2",
+            d.inertia_kgm2,
+        ),
+        torque_constant_nm_per_a: c.f64_in(
+            &k("torque_constant_nm_per_a"),
+            raw.torque_constant_nm_per_a.unwrap_or(d.torque_constant_nm_per_a),
+            &TORQUE_CONSTANT,
+            "N m/A",
+            d.torque_constant_nm_per_a,
+        ),
+        viscous_damping_nms_per_rad: c.f64_in(
+            &k("viscous_damping_nms_per_rad"),
+            raw.viscous_damping_nms_per_rad
+                .unwrap_or(d.viscous_damping_nms_per_rad),
+            &DAMPING,
+            "N m s/rad",
+            d.viscous_damping_nms_per_rad,
+        ),
+        oil_damping_nms_per_rad: c.f64_in(
+            &k("oil_damping_nms_per_rad"),
+            raw.oil_damping_nms_per_rad.unwrap_or(d.oil_damping_nms_per_rad),
+            &DAMPING,
+            "N m s/rad",
+            d.oil_damping_nms_per_rad,
+        ),
+    }
+}
+
+fn sim_joint(c: &mut Checker, key: &str, raw: Option<&RawSimJoint>) -> SimJointConfig {
+    let default = RawSimJoint::default();
+    let raw = raw.unwrap_or(&default);
+    let k = |f: &str| format!("{key}.{f}");
+    let rel = c.f64_in(
+        &k("uncertainty_rel"),
+        raw.uncertainty_rel.unwrap_or(0.2),
+        &UNCERTAINTY_REL,
+        "",
+        0.2,
+    );
+    if raw.uncertainty_seed.is_none() && (raw.uncertainty_index.is_some() || raw.uncertainty_rel.is_some()) {
+        c.report(
+            k("uncertainty_seed"),
+            "(missing)",
+            "uncertainty_index/uncertainty_rel need uncertainty_seed; set it to draw a perturbed plant",
+        );
+    }
+    SimJointConfig {
+        oil_loss: match raw.oil_loss {
+            None | Some(RawOilLoss::None) => OilLoss::None,
+            Some(RawOilLoss::RatedDepth) => OilLoss::RatedDepth,
+        },
+        uncertainty: raw
+            .uncertainty_seed
+            .map(|s| (s, raw.uncertainty_index.unwrap_or(0), rel)),
+        initial_position_rad: c.f64_in(
+            &k("initial_position_rad"),
+            raw.initial_position_rad.unwrap_or(0.0),
+            &POSITION_RAD,
+            "rad",
+            0.0,
+        ),
+    }
+}
+
+/// Every bus must carry one cycle of its joints' frames within the period, and the replies within the
+/// receive window.
+fn bus_budget(
+    c: &mut Checker,
+    raw: &[RawBus],
+    buses: &[BusConfig],
+    joints: &[JointConfig],
+    period: Duration,
+) {
+    for (i, (b, rb)) in buses.iter().zip(raw).enumerate() {
+        let n = joints.iter().filter(|j| j.settings.bus == i).count();
+        if n == 0 || !BITRATE.contains(&b.bitrate_bit_s) {
+            continue;
+        }
+        let bits = cycle_bits(n);
+        let needed = Duration::from_secs_f64(bits as f64 / b.bitrate_bit_s as f64);
+        if needed > period {
+            let _ = rb;
+            c.report(
+                format!("bus[{i}]"),
+                format!("{n} joints at {} bit/s", b.bitrate_bit_s),
+                format!(
+                    "one cycle needs {bits} bits worst case = {} us, more than period_us ({}): lengthen period_us to at \
+                     least {}, or move joints to another bus",
+                    needed.as_micros(),
+                    period.as_micros(),
+                    needed.as_micros() + 1
+                ),
+            );
+        }
+    }
+}
+
+// --- Adapters to the other crates' math, kept here until their APIs land (see the report). ---
+
+/// Worst-case bits one control cycle puts on a bus carrying `n` joints.
+/// TEMP until rtd-can's `cycle_bits` lands: SYNC + per joint a command and two replies, classic 8-byte
+/// frames with worst-case stuffing (135 bits) plus 3 bits interframe space.
+fn cycle_bits(n: usize) -> u64 {
+    (1 + 3 * n as u64) * 138
+}
+
+/// Whether the controller is a proper, finite transfer function that discretizes at `period`.
+/// TEMP until rtd-control's `TransferFunction`/`DiscreteController::tustin` land.
+fn check_controller(settings: &ControllerSettings, period: Duration) -> Result<(), String> {
+    let (num, den) = (&settings.numerator, &settings.denominator);
+    if num.is_empty() || den.is_empty() || num.iter().chain(den).any(|x| !x.is_finite()) {
+        return Err("coefficients must be finite and non-empty".into());
+    }
+    if den.first().copied() == Some(0.0) || num.len() > den.len() {
+        return Err(
+            "must be proper (numerator degree <= denominator degree, leading denominator coefficient != 0)"
+                .into(),
+        );
+    }
+    let s = 2.0 / period.as_secs_f64();
+    let d = den.iter().fold(0.0, |acc, c| acc * s + c);
+    if d.abs()
+        <= 1e-12
+            * den
+                .iter()
+                .map(|c| c.abs() * s.powi(den.len() as i32))
+                .sum::<f64>()
+    {
+        return Err("has a pole at s = 2/T, which Tustin maps to z = infinity".into());
+    }
+    Ok(())
+}
