@@ -1,0 +1,678 @@
+//! Commands to one joint: the wire form ([`JointCommand`], [`CommandRequest`]) and the validated form
+//! ([`Command`]).
+//!
+//! The wire form is a `#[repr(C)]` tagged layout: a `kind` byte, a `flags` byte and fixed argument fields
+//! whose meaning depends on the kind (table on [`JointCommand`]). It is what a client writes into shared
+//! memory and what the daemon receives, so it can hold anything; [`JointCommand::validate`] is the only
+//! way to a [`Command`], and it checks everything that does not need the joint's live state (finite
+//! numbers, signs, ranges, unknown kinds and flags). The daemon's engine then checks mode, homing and
+//! limits and answers with [`crate::CommandReply`].
+
+use iceoryx2::prelude::ZeroCopySend;
+
+use crate::{RejectReason, SCHEMA_VERSION, UnknownValue};
+
+/// Longest jog deadman accepted, ms. A deadman is a safety timeout: a longer one is not a deadman.
+pub const MAX_DEADMAN_MS: u32 = 10_000;
+
+/// Longest stream timeout accepted, ms.
+pub const MAX_STREAM_TIMEOUT_MS: u32 = 10_000;
+
+/// The command kinds (the `kind` byte of [`JointCommand`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[repr(u8)]
+pub enum CommandKind {
+    /// Disabled → Enabled, or QuickStop → Enabled (bumpless: the setpoint starts at the measured position).
+    Enable = 1,
+    /// Any non-fault mode → Disabled (zero current, motor board disabled).
+    Disable = 2,
+    /// Enabled → QuickStop: decelerate at the joint's limit to rest and hold.
+    QuickStop = 3,
+    /// Fault → Disabled, if the faults' causes are gone.
+    ClearFaults = 4,
+    /// Profiled move to an absolute or relative position.
+    MoveTo = 5,
+    /// Move at a velocity until the deadman timeout expires unless renewed.
+    Jog = 6,
+    /// Homing: the current position becomes the given value.
+    SetZero = 7,
+    /// One streamed setpoint from a planner.
+    Stream = 8,
+}
+
+impl TryFrom<u8> for CommandKind {
+    type Error = UnknownValue;
+    fn try_from(v: u8) -> Result<Self, UnknownValue> {
+        Ok(match v {
+            1 => Self::Enable,
+            2 => Self::Disable,
+            3 => Self::QuickStop,
+            4 => Self::ClearFaults,
+            5 => Self::MoveTo,
+            6 => Self::Jog,
+            7 => Self::SetZero,
+            8 => Self::Stream,
+            _ => return Err(UnknownValue(v)),
+        })
+    }
+}
+
+impl CommandKind {
+    /// Short lower-case name, as tools print it.
+    pub const fn as_str(self) -> &'static str {
+        match self {
+            Self::Enable => "enable",
+            Self::Disable => "disable",
+            Self::QuickStop => "quick-stop",
+            Self::ClearFaults => "clear-faults",
+            Self::MoveTo => "move-to",
+            Self::Jog => "jog",
+            Self::SetZero => "set-zero",
+            Self::Stream => "stream",
+        }
+    }
+}
+
+impl core::fmt::Display for CommandKind {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+/// Which field of a request an [`RejectReason::InvalidArgument`] is about.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[repr(u8)]
+pub enum CommandField {
+    /// [`JointCommand::flags`].
+    Flags = 1,
+    /// A reserved byte that must be zero.
+    Reserved = 2,
+    /// [`JointCommand::position_rad`].
+    Position = 3,
+    /// [`JointCommand::velocity_rad_s`].
+    Velocity = 4,
+    /// [`JointCommand::acceleration_rad_s2`].
+    Acceleration = 5,
+    /// [`JointCommand::timeout_ms`].
+    Timeout = 6,
+}
+
+impl TryFrom<u8> for CommandField {
+    type Error = UnknownValue;
+    fn try_from(v: u8) -> Result<Self, UnknownValue> {
+        Ok(match v {
+            1 => Self::Flags,
+            2 => Self::Reserved,
+            3 => Self::Position,
+            4 => Self::Velocity,
+            5 => Self::Acceleration,
+            6 => Self::Timeout,
+            _ => return Err(UnknownValue(v)),
+        })
+    }
+}
+
+impl CommandField {
+    /// The field's name in [`JointCommand`].
+    pub const fn as_str(self) -> &'static str {
+        match self {
+            Self::Flags => "flags",
+            Self::Reserved => "reserved",
+            Self::Position => "position_rad",
+            Self::Velocity => "velocity_rad_s",
+            Self::Acceleration => "acceleration_rad_s2",
+            Self::Timeout => "timeout_ms",
+        }
+    }
+}
+
+impl core::fmt::Display for CommandField {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+/// Target of a move.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum MoveTarget {
+    /// Absolute joint position, rad (needs a homed joint).
+    Absolute(f64),
+    /// Offset from the current position setpoint, rad (allowed unhomed).
+    Relative(f64),
+}
+
+/// A validated command. Limits given as `None` mean "the joint's configured limit"; given limits are
+/// finite and positive, and the engine rejects ones above the joint's limit ([`RejectReason::LimitExceeded`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Command {
+    /// See [`CommandKind::Enable`].
+    Enable,
+    /// See [`CommandKind::Disable`].
+    Disable,
+    /// See [`CommandKind::QuickStop`].
+    QuickStop,
+    /// See [`CommandKind::ClearFaults`].
+    ClearFaults,
+    /// See [`CommandKind::MoveTo`].
+    MoveTo {
+        /// Where to go.
+        target: MoveTarget,
+        /// Profile velocity limit, rad/s, `> 0`; `None` = the joint's limit.
+        max_velocity_rad_s: Option<f64>,
+        /// Profile acceleration limit, rad/s², `> 0`; `None` = the joint's limit.
+        max_acceleration_rad_s2: Option<f64>,
+    },
+    /// See [`CommandKind::Jog`]. Renew by sending the same command again before the deadman expires.
+    Jog {
+        /// Commanded joint velocity, rad/s (any sign; 0 stops).
+        velocity_rad_s: f64,
+        /// Acceleration limit to reach the velocity and to stop, rad/s², `> 0`; `None` = the joint's limit.
+        max_acceleration_rad_s2: Option<f64>,
+        /// Deadman timeout, ms, `1..=MAX_DEADMAN_MS`.
+        deadman_ms: u32,
+    },
+    /// See [`CommandKind::SetZero`].
+    SetZero {
+        /// The value, rad, that the current measured position becomes.
+        position_rad: f64,
+    },
+    /// See [`CommandKind::Stream`].
+    Stream {
+        /// Position setpoint, rad.
+        position_rad: f64,
+        /// Velocity setpoint (feedforward), rad/s.
+        velocity_rad_s: f64,
+        /// Acceleration setpoint (feedforward), rad/s²; 0 if the planner gave none.
+        acceleration_rad_s2: f64,
+        /// Stream timeout, ms, `1..=MAX_STREAM_TIMEOUT_MS`; `None` = the joint's configured timeout.
+        timeout_ms: Option<u32>,
+    },
+}
+
+impl Command {
+    /// The kind of this command.
+    pub const fn kind(&self) -> CommandKind {
+        match self {
+            Self::Enable => CommandKind::Enable,
+            Self::Disable => CommandKind::Disable,
+            Self::QuickStop => CommandKind::QuickStop,
+            Self::ClearFaults => CommandKind::ClearFaults,
+            Self::MoveTo { .. } => CommandKind::MoveTo,
+            Self::Jog { .. } => CommandKind::Jog,
+            Self::SetZero { .. } => CommandKind::SetZero,
+            Self::Stream { .. } => CommandKind::Stream,
+        }
+    }
+}
+
+/// One command to one joint, wire form (32 bytes). Build it with the constructors or `From<Command>`;
+/// read it only through [`JointCommand::validate`].
+///
+/// | kind          | `position_rad`        | `velocity_rad_s`          | `acceleration_rad_s2`     | `timeout_ms`            | `flags`      |
+/// |---------------|-----------------------|---------------------------|---------------------------|-------------------------|--------------|
+/// | enable, disable, quick-stop, clear-faults | ignored | ignored          | ignored                   | ignored                 | 0            |
+/// | move-to       | target or offset      | limit; 0 or NaN = joint's | limit; 0 or NaN = joint's | ignored                 | [`JointCommand::FLAG_RELATIVE`] |
+/// | jog           | ignored               | velocity (finite)         | limit; 0 or NaN = joint's | deadman, 1..=10000 ms   | 0            |
+/// | set-zero      | new value of the current position | ignored       | ignored                   | ignored                 | 0            |
+/// | stream        | setpoint              | setpoint (finite)         | setpoint; NaN = none (0)  | 0 = joint's, else 1..=10000 ms | 0     |
+///
+/// "Ignored" fields should be zero; they are not checked so that a client may reuse a buffer.
+#[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
+#[type_name("rtd.JointCommand.v1")]
+#[repr(C)]
+pub struct JointCommand {
+    /// [`CommandKind`] as `u8`.
+    pub kind: u8,
+    /// Kind-specific flags ([`JointCommand::FLAG_RELATIVE`]); unknown bits are rejected.
+    pub flags: u8,
+    /// Must be zero.
+    pub reserved: [u8; 2],
+    /// Jog deadman or stream timeout, ms (see the table).
+    pub timeout_ms: u32,
+    /// Position argument, rad (see the table).
+    pub position_rad: f64,
+    /// Velocity argument, rad/s (see the table).
+    pub velocity_rad_s: f64,
+    /// Acceleration argument, rad/s² (see the table).
+    pub acceleration_rad_s2: f64,
+}
+
+const _: () = assert!(core::mem::size_of::<JointCommand>() == 32);
+const _: () = assert!(core::mem::align_of::<JointCommand>() == 8);
+
+impl JointCommand {
+    /// Move-to flag: `position_rad` is an offset from the current position setpoint.
+    pub const FLAG_RELATIVE: u8 = 1 << 0;
+
+    const fn bare(kind: CommandKind) -> Self {
+        Self {
+            kind: kind as u8,
+            flags: 0,
+            reserved: [0; 2],
+            timeout_ms: 0,
+            position_rad: 0.0,
+            velocity_rad_s: 0.0,
+            acceleration_rad_s2: 0.0,
+        }
+    }
+
+    /// Enable the joint.
+    pub const fn enable() -> Self {
+        Self::bare(CommandKind::Enable)
+    }
+    /// Disable the joint.
+    pub const fn disable() -> Self {
+        Self::bare(CommandKind::Disable)
+    }
+    /// Quick-stop the joint.
+    pub const fn quick_stop() -> Self {
+        Self::bare(CommandKind::QuickStop)
+    }
+    /// Clear latched faults.
+    pub const fn clear_faults() -> Self {
+        Self::bare(CommandKind::ClearFaults)
+    }
+    /// Move to `target`; limits in rad/s and rad/s², 0 or NaN = the joint's limit.
+    pub const fn move_to(target: MoveTarget, max_velocity_rad_s: f64, max_acceleration_rad_s2: f64) -> Self {
+        let (flags, position_rad) = match target {
+            MoveTarget::Absolute(p) => (0, p),
+            MoveTarget::Relative(p) => (Self::FLAG_RELATIVE, p),
+        };
+        Self {
+            flags,
+            position_rad,
+            velocity_rad_s: max_velocity_rad_s,
+            acceleration_rad_s2: max_acceleration_rad_s2,
+            ..Self::bare(CommandKind::MoveTo)
+        }
+    }
+    /// Jog at `velocity_rad_s` for at most `deadman_ms` unless renewed; acceleration 0 or NaN = the joint's limit.
+    pub const fn jog(velocity_rad_s: f64, max_acceleration_rad_s2: f64, deadman_ms: u32) -> Self {
+        Self {
+            timeout_ms: deadman_ms,
+            velocity_rad_s,
+            acceleration_rad_s2: max_acceleration_rad_s2,
+            ..Self::bare(CommandKind::Jog)
+        }
+    }
+    /// Homing: the current position becomes `position_rad`.
+    pub const fn set_zero(position_rad: f64) -> Self {
+        Self {
+            position_rad,
+            ..Self::bare(CommandKind::SetZero)
+        }
+    }
+    /// One streamed setpoint; acceleration NaN = none; `timeout_ms` 0 = the joint's configured timeout.
+    pub const fn stream(
+        position_rad: f64,
+        velocity_rad_s: f64,
+        acceleration_rad_s2: f64,
+        timeout_ms: u32,
+    ) -> Self {
+        Self {
+            timeout_ms,
+            position_rad,
+            velocity_rad_s,
+            acceleration_rad_s2,
+            ..Self::bare(CommandKind::Stream)
+        }
+    }
+
+    /// Check the wire form and turn it into a [`Command`]. Pure: no joint state is consulted.
+    ///
+    /// # Errors
+    /// [`RejectReason::UnknownCommand`] for an unknown kind; [`RejectReason::InvalidArgument`] naming the
+    /// field for unknown flags, non-zero reserved bytes, non-finite or negative values, out-of-range timeouts.
+    pub fn validate(&self) -> Result<Command, RejectReason> {
+        let kind =
+            CommandKind::try_from(self.kind).map_err(|e| RejectReason::UnknownCommand { kind: e.0 })?;
+        if self.reserved != [0; 2] {
+            return Err(invalid(
+                CommandField::Reserved,
+                f64::from(self.reserved[0] | self.reserved[1]),
+            ));
+        }
+        let allowed_flags = if kind == CommandKind::MoveTo {
+            Self::FLAG_RELATIVE
+        } else {
+            0
+        };
+        if self.flags & !allowed_flags != 0 {
+            return Err(invalid(CommandField::Flags, f64::from(self.flags)));
+        }
+        Ok(match kind {
+            CommandKind::Enable => Command::Enable,
+            CommandKind::Disable => Command::Disable,
+            CommandKind::QuickStop => Command::QuickStop,
+            CommandKind::ClearFaults => Command::ClearFaults,
+            CommandKind::MoveTo => {
+                let p = finite(CommandField::Position, self.position_rad)?;
+                Command::MoveTo {
+                    target: if self.flags & Self::FLAG_RELATIVE != 0 {
+                        MoveTarget::Relative(p)
+                    } else {
+                        MoveTarget::Absolute(p)
+                    },
+                    max_velocity_rad_s: optional_limit(CommandField::Velocity, self.velocity_rad_s)?,
+                    max_acceleration_rad_s2: optional_limit(
+                        CommandField::Acceleration,
+                        self.acceleration_rad_s2,
+                    )?,
+                }
+            }
+            CommandKind::Jog => Command::Jog {
+                velocity_rad_s: finite(CommandField::Velocity, self.velocity_rad_s)?,
+                max_acceleration_rad_s2: optional_limit(
+                    CommandField::Acceleration,
+                    self.acceleration_rad_s2,
+                )?,
+                deadman_ms: timeout(self.timeout_ms, MAX_DEADMAN_MS)?,
+            },
+            CommandKind::SetZero => Command::SetZero {
+                position_rad: finite(CommandField::Position, self.position_rad)?,
+            },
+            CommandKind::Stream => Command::Stream {
+                position_rad: finite(CommandField::Position, self.position_rad)?,
+                velocity_rad_s: finite(CommandField::Velocity, self.velocity_rad_s)?,
+                acceleration_rad_s2: if self.acceleration_rad_s2.is_nan() {
+                    0.0
+                } else {
+                    finite(CommandField::Acceleration, self.acceleration_rad_s2)?
+                },
+                timeout_ms: match self.timeout_ms {
+                    0 => None,
+                    t => Some(timeout(t, MAX_STREAM_TIMEOUT_MS)?),
+                },
+            },
+        })
+    }
+}
+
+impl From<Command> for JointCommand {
+    fn from(c: Command) -> Self {
+        match c {
+            Command::Enable => Self::enable(),
+            Command::Disable => Self::disable(),
+            Command::QuickStop => Self::quick_stop(),
+            Command::ClearFaults => Self::clear_faults(),
+            Command::MoveTo {
+                target,
+                max_velocity_rad_s,
+                max_acceleration_rad_s2,
+            } => Self::move_to(
+                target,
+                max_velocity_rad_s.unwrap_or(0.0),
+                max_acceleration_rad_s2.unwrap_or(0.0),
+            ),
+            Command::Jog {
+                velocity_rad_s,
+                max_acceleration_rad_s2,
+                deadman_ms,
+            } => Self::jog(velocity_rad_s, max_acceleration_rad_s2.unwrap_or(0.0), deadman_ms),
+            Command::SetZero { position_rad } => Self::set_zero(position_rad),
+            Command::Stream {
+                position_rad,
+                velocity_rad_s,
+                acceleration_rad_s2,
+                timeout_ms,
+            } => Self::stream(
+                position_rad,
+                velocity_rad_s,
+                acceleration_rad_s2,
+                timeout_ms.unwrap_or(0),
+            ),
+        }
+    }
+}
+
+fn invalid(field: CommandField, value: f64) -> RejectReason {
+    RejectReason::InvalidArgument { field, value }
+}
+
+fn finite(field: CommandField, v: f64) -> Result<f64, RejectReason> {
+    if v.is_finite() {
+        Ok(v)
+    } else {
+        Err(invalid(field, v))
+    }
+}
+
+/// 0 or NaN → `None` (the joint's limit); finite and positive → `Some`; anything else is invalid.
+fn optional_limit(field: CommandField, v: f64) -> Result<Option<f64>, RejectReason> {
+    if v.is_nan() || v == 0.0 {
+        Ok(None)
+    } else if v.is_finite() && v > 0.0 {
+        Ok(Some(v))
+    } else {
+        Err(invalid(field, v))
+    }
+}
+
+fn timeout(ms: u32, max: u32) -> Result<u32, RejectReason> {
+    if (1..=max).contains(&ms) {
+        Ok(ms)
+    } else {
+        Err(invalid(CommandField::Timeout, f64::from(ms)))
+    }
+}
+
+/// Request payload of [`crate::service::COMMAND`]: a command for one joint (40 bytes).
+#[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
+#[type_name("rtd.CommandRequest.v1")]
+#[repr(C)]
+pub struct CommandRequest {
+    /// The client's [`SCHEMA_VERSION`]; the daemon rejects others with [`RejectReason::SchemaMismatch`].
+    pub schema_version: u32,
+    /// Joint index, `0..joint_count` (order of the daemon's configuration and of [`crate::DaemonInfo::joints`]).
+    pub joint: u16,
+    /// Must be zero.
+    pub reserved: [u8; 2],
+    /// The command.
+    pub command: JointCommand,
+}
+
+const _: () = assert!(core::mem::size_of::<CommandRequest>() == 40);
+
+impl CommandRequest {
+    /// A request for joint index `joint` with this crate's schema version.
+    pub const fn new(joint: u16, command: JointCommand) -> Self {
+        Self {
+            schema_version: SCHEMA_VERSION,
+            joint,
+            reserved: [0; 2],
+            command,
+        }
+    }
+
+    /// Everything that can be checked without the joint's live state: schema, joint index against
+    /// `joint_count`, reserved bytes, then [`JointCommand::validate`]. Returns the joint index and the command.
+    ///
+    /// # Errors
+    /// [`RejectReason::SchemaMismatch`], [`RejectReason::UnknownJoint`], or those of [`JointCommand::validate`].
+    pub fn validate(&self, joint_count: u16) -> Result<(u16, Command), RejectReason> {
+        if self.schema_version != SCHEMA_VERSION {
+            return Err(RejectReason::SchemaMismatch {
+                expected: SCHEMA_VERSION,
+                got: self.schema_version,
+            });
+        }
+        if self.joint >= joint_count {
+            return Err(RejectReason::UnknownJoint {
+                joint: self.joint,
+                joint_count,
+            });
+        }
+        if self.reserved != [0; 2] {
+            return Err(invalid(
+                CommandField::Reserved,
+                f64::from(self.reserved[0] | self.reserved[1]),
+            ));
+        }
+        Ok((self.joint, self.command.validate()?))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn all_valid() -> [Command; 10] {
+        [
+            Command::Enable,
+            Command::Disable,
+            Command::QuickStop,
+            Command::ClearFaults,
+            Command::MoveTo {
+                target: MoveTarget::Absolute(4.712),
+                max_velocity_rad_s: Some(2.0),
+                max_acceleration_rad_s2: None,
+            },
+            Command::MoveTo {
+                target: MoveTarget::Relative(-0.5),
+                max_velocity_rad_s: None,
+                max_acceleration_rad_s2: Some(10.0),
+            },
+            Command::Jog {
+                velocity_rad_s: -0.3,
+                max_acceleration_rad_s2: None,
+                deadman_ms: 200,
+            },
+            Command::SetZero { position_rad: 0.25 },
+            Command::Stream {
+                position_rad: 1.0,
+                velocity_rad_s: 0.1,
+                acceleration_rad_s2: 0.0,
+                timeout_ms: None,
+            },
+            Command::Stream {
+                position_rad: 1.0,
+                velocity_rad_s: 0.1,
+                acceleration_rad_s2: -2.0,
+                timeout_ms: Some(50),
+            },
+        ]
+    }
+
+    #[test]
+    fn every_valid_command_round_trips_through_the_wire_form() {
+        for c in all_valid() {
+            assert_eq!(JointCommand::from(c).validate(), Ok(c), "{c:?}");
+        }
+    }
+
+    #[test]
+    fn zero_and_nan_limits_mean_the_joints_limit() {
+        for v in [0.0, f64::NAN, -0.0] {
+            let c = JointCommand::move_to(MoveTarget::Absolute(1.0), v, v).validate();
+            assert_eq!(
+                c,
+                Ok(Command::MoveTo {
+                    target: MoveTarget::Absolute(1.0),
+                    max_velocity_rad_s: None,
+                    max_acceleration_rad_s2: None
+                })
+            );
+        }
+    }
+
+    #[test]
+    fn bad_payloads_are_rejected_with_the_field() {
+        let cases: [(JointCommand, RejectReason); 9] = [
+            (
+                JointCommand {
+                    kind: 0,
+                    ..JointCommand::enable()
+                },
+                RejectReason::UnknownCommand { kind: 0 },
+            ),
+            (
+                JointCommand {
+                    kind: 99,
+                    ..JointCommand::enable()
+                },
+                RejectReason::UnknownCommand { kind: 99 },
+            ),
+            (
+                JointCommand {
+                    flags: JointCommand::FLAG_RELATIVE,
+                    ..JointCommand::enable()
+                },
+                invalid(CommandField::Flags, 1.0),
+            ),
+            (
+                JointCommand {
+                    reserved: [0, 4],
+                    ..JointCommand::enable()
+                },
+                invalid(CommandField::Reserved, 4.0),
+            ),
+            (
+                JointCommand::move_to(MoveTarget::Absolute(f64::INFINITY), 0.0, 0.0),
+                invalid(CommandField::Position, f64::INFINITY),
+            ),
+            (
+                JointCommand::move_to(MoveTarget::Absolute(1.0), -1.0, 0.0),
+                invalid(CommandField::Velocity, -1.0),
+            ),
+            (
+                JointCommand::move_to(MoveTarget::Absolute(1.0), 1.0, f64::INFINITY),
+                invalid(CommandField::Acceleration, f64::INFINITY),
+            ),
+            (
+                JointCommand::jog(1.0, 0.0, 0),
+                invalid(CommandField::Timeout, 0.0),
+            ),
+            (
+                JointCommand::jog(1.0, 0.0, MAX_DEADMAN_MS + 1),
+                invalid(CommandField::Timeout, 10_001.0),
+            ),
+        ];
+        for (cmd, want) in cases {
+            assert_eq!(cmd.validate(), Err(want), "{cmd:?}");
+        }
+        // NaN values compare unequal, so check the variant and field.
+        assert!(matches!(
+            JointCommand::stream(f64::NAN, 0.0, 0.0, 0).validate(),
+            Err(RejectReason::InvalidArgument { field: CommandField::Position, value }) if value.is_nan()
+        ));
+        assert!(matches!(
+            JointCommand::jog(f64::NAN, 0.0, 100).validate(),
+            Err(RejectReason::InvalidArgument {
+                field: CommandField::Velocity,
+                ..
+            })
+        ));
+    }
+
+    #[test]
+    fn request_checks_schema_and_joint_before_the_command() {
+        let ok = CommandRequest::new(2, JointCommand::enable());
+        assert_eq!(ok.validate(3), Ok((2, Command::Enable)));
+        assert_eq!(
+            ok.validate(2),
+            Err(RejectReason::UnknownJoint {
+                joint: 2,
+                joint_count: 2
+            })
+        );
+        let old = CommandRequest {
+            schema_version: 0,
+            ..ok
+        };
+        assert_eq!(
+            old.validate(3),
+            Err(RejectReason::SchemaMismatch {
+                expected: SCHEMA_VERSION,
+                got: 0
+            })
+        );
+        let bad = CommandRequest::new(
+            0,
+            JointCommand {
+                kind: 42,
+                ..JointCommand::enable()
+            },
+        );
+        assert_eq!(bad.validate(1), Err(RejectReason::UnknownCommand { kind: 42 }));
+    }
+}

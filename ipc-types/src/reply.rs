@@ -1,0 +1,409 @@
+//! Replies to commands: the typed [`RejectReason`] and its wire form [`CommandReply`].
+//!
+//! The reason is encoded as a code byte plus fixed detail slots (`u8`, `u32` and `f64` values, never
+//! strings), so the daemon builds a reply without allocating and a tool prints it with `Display`.
+//! Decoding never fails: bytes that do not form a known reason decode to [`RejectReason::Malformed`].
+
+use iceoryx2::prelude::ZeroCopySend;
+
+use crate::{CommandField, FaultBits, JointMode};
+
+/// Why a command was not accepted.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[non_exhaustive]
+pub enum RejectReason {
+    /// The joint index is not configured.
+    UnknownJoint {
+        /// The requested index.
+        joint: u16,
+        /// Joints configured.
+        joint_count: u16,
+    },
+    /// The command needs another mode (e.g. a move while disabled).
+    WrongMode {
+        /// The joint's mode when the command arrived.
+        mode: JointMode,
+    },
+    /// Absolute moves need a homed joint.
+    NotHomed,
+    /// A target outside the joint's soft position limits.
+    OutsideLimits {
+        /// The requested (absolute) target, rad.
+        value: f64,
+        /// Lower soft limit, rad.
+        min: f64,
+        /// Upper soft limit, rad.
+        max: f64,
+    },
+    /// A requested velocity or acceleration limit above the joint's configured one.
+    LimitExceeded {
+        /// Which argument.
+        field: CommandField,
+        /// The requested value.
+        value: f64,
+        /// The joint's limit.
+        limit: f64,
+    },
+    /// A malformed argument (non-finite, negative, out of range, unknown flag, reserved byte set).
+    InvalidArgument {
+        /// Which field.
+        field: CommandField,
+        /// The offending value (flags and bytes as numbers).
+        value: f64,
+    },
+    /// The `kind` byte is not a command.
+    UnknownCommand {
+        /// The received byte.
+        kind: u8,
+    },
+    /// Faults are latched (clear them first), or clear-faults found their causes still present.
+    Faulted {
+        /// The latched faults.
+        faults: FaultBits,
+    },
+    /// The joint cannot take this command now (e.g. set-zero while moving).
+    Busy,
+    /// The client was built against another [`crate::SCHEMA_VERSION`].
+    SchemaMismatch {
+        /// The daemon's schema version.
+        expected: u32,
+        /// The request's schema version.
+        got: u32,
+    },
+    /// The daemon's command queue to the RT thread was full.
+    QueueFull,
+    /// The RT thread did not answer within the daemon's command timeout.
+    Timeout,
+    /// The daemon is shutting down.
+    ShuttingDown,
+    /// The reply's bytes do not form a known reason (a newer daemon, or corruption).
+    Malformed {
+        /// The reply's status byte.
+        status: u8,
+        /// The reply's reason byte.
+        code: u8,
+    },
+}
+
+impl core::fmt::Display for RejectReason {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match *self {
+            Self::UnknownJoint { joint, joint_count } => {
+                write!(
+                    f,
+                    "unknown joint index {joint} (the daemon has {joint_count} joints)"
+                )
+            }
+            Self::WrongMode { mode } => write!(f, "not allowed in mode {mode}"),
+            Self::NotHomed => f.write_str("joint is not homed (absolute moves need set-zero first)"),
+            Self::OutsideLimits { value, min, max } => {
+                write!(
+                    f,
+                    "target {value} rad is outside the soft limits [{min}, {max}] rad"
+                )
+            }
+            Self::LimitExceeded { field, value, limit } => {
+                write!(f, "{field} {value} exceeds the joint's limit {limit}")
+            }
+            Self::InvalidArgument { field, value } => write!(f, "invalid {field}: {value}"),
+            Self::UnknownCommand { kind } => write!(f, "unknown command kind {kind}"),
+            Self::Faulted { faults } => write!(f, "faults latched: {faults}"),
+            Self::Busy => f.write_str("joint busy"),
+            Self::SchemaMismatch { expected, got } => {
+                write!(f, "schema version {got} does not match the daemon's {expected}")
+            }
+            Self::QueueFull => f.write_str("daemon command queue full"),
+            Self::Timeout => f.write_str("the control thread did not answer in time"),
+            Self::ShuttingDown => f.write_str("daemon shutting down"),
+            Self::Malformed { status, code } => write!(f, "malformed reply (status {status}, reason {code})"),
+        }
+    }
+}
+
+impl core::error::Error for RejectReason {}
+
+/// Response payload of [`crate::service::COMMAND`] (40 bytes). Build with [`CommandReply::accepted`]
+/// or [`CommandReply::rejected`]; read with [`CommandReply::outcome`].
+#[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
+#[type_name("rtd.CommandReply.v1")]
+#[repr(C)]
+pub struct CommandReply {
+    status: u8,
+    reason: u8,
+    arg_u8: u8,
+    _reserved: u8,
+    joint: u16,
+    arg_u16: u16,
+    arg_u32: [u32; 2],
+    arg_f64: [f64; 3],
+}
+
+const _: () = assert!(core::mem::size_of::<CommandReply>() == 40);
+const _: () = assert!(core::mem::align_of::<CommandReply>() == 8);
+
+const STATUS_ACCEPTED: u8 = 0;
+const STATUS_REJECTED: u8 = 1;
+
+// Reason codes on the wire. Append only; never reuse a code.
+const R_UNKNOWN_JOINT: u8 = 1;
+const R_WRONG_MODE: u8 = 2;
+const R_NOT_HOMED: u8 = 3;
+const R_OUTSIDE_LIMITS: u8 = 4;
+const R_LIMIT_EXCEEDED: u8 = 5;
+const R_INVALID_ARGUMENT: u8 = 6;
+const R_UNKNOWN_COMMAND: u8 = 7;
+const R_FAULTED: u8 = 8;
+const R_BUSY: u8 = 9;
+const R_SCHEMA_MISMATCH: u8 = 10;
+const R_QUEUE_FULL: u8 = 11;
+const R_TIMEOUT: u8 = 12;
+const R_SHUTTING_DOWN: u8 = 13;
+
+impl CommandReply {
+    const EMPTY: Self = Self {
+        status: 0,
+        reason: 0,
+        arg_u8: 0,
+        _reserved: 0,
+        joint: 0,
+        arg_u16: 0,
+        arg_u32: [0; 2],
+        arg_f64: [0.0; 3],
+    };
+
+    /// The command for joint index `joint` was accepted.
+    pub const fn accepted(joint: u16) -> Self {
+        Self {
+            status: STATUS_ACCEPTED,
+            joint,
+            ..Self::EMPTY
+        }
+    }
+
+    /// The command for joint index `joint` was rejected for `reason`.
+    pub fn rejected(joint: u16, reason: RejectReason) -> Self {
+        let mut r = Self {
+            status: STATUS_REJECTED,
+            joint,
+            ..Self::EMPTY
+        };
+        match reason {
+            RejectReason::UnknownJoint {
+                joint: j,
+                joint_count,
+            } => {
+                r.reason = R_UNKNOWN_JOINT;
+                r.joint = j;
+                r.arg_u16 = joint_count;
+            }
+            RejectReason::WrongMode { mode } => {
+                r.reason = R_WRONG_MODE;
+                r.arg_u8 = mode as u8;
+            }
+            RejectReason::NotHomed => r.reason = R_NOT_HOMED,
+            RejectReason::OutsideLimits { value, min, max } => {
+                r.reason = R_OUTSIDE_LIMITS;
+                r.arg_f64 = [value, min, max];
+            }
+            RejectReason::LimitExceeded { field, value, limit } => {
+                r.reason = R_LIMIT_EXCEEDED;
+                r.arg_u8 = field as u8;
+                r.arg_f64 = [value, limit, 0.0];
+            }
+            RejectReason::InvalidArgument { field, value } => {
+                r.reason = R_INVALID_ARGUMENT;
+                r.arg_u8 = field as u8;
+                r.arg_f64[0] = value;
+            }
+            RejectReason::UnknownCommand { kind } => {
+                r.reason = R_UNKNOWN_COMMAND;
+                r.arg_u8 = kind;
+            }
+            RejectReason::Faulted { faults } => {
+                r.reason = R_FAULTED;
+                r.arg_u32[0] = faults.bits();
+            }
+            RejectReason::Busy => r.reason = R_BUSY,
+            RejectReason::SchemaMismatch { expected, got } => {
+                r.reason = R_SCHEMA_MISMATCH;
+                r.arg_u32 = [expected, got];
+            }
+            RejectReason::QueueFull => r.reason = R_QUEUE_FULL,
+            RejectReason::Timeout => r.reason = R_TIMEOUT,
+            RejectReason::ShuttingDown => r.reason = R_SHUTTING_DOWN,
+            RejectReason::Malformed { status, code } => {
+                // Passing a decoded Malformed on keeps its bytes; it decodes to itself again.
+                r.status = status;
+                r.reason = code;
+            }
+        }
+        r
+    }
+
+    /// The joint index the reply is about.
+    pub const fn joint(&self) -> u16 {
+        self.joint
+    }
+
+    /// True if the command was accepted.
+    pub const fn is_accepted(&self) -> bool {
+        self.status == STATUS_ACCEPTED && self.reason == 0
+    }
+
+    /// `Ok(())` if accepted, else the decoded reason.
+    ///
+    /// # Errors
+    /// The [`RejectReason`]; [`RejectReason::Malformed`] if the bytes form no known reason.
+    pub fn outcome(&self) -> Result<(), RejectReason> {
+        if self.is_accepted() {
+            return Ok(());
+        }
+        let malformed = RejectReason::Malformed {
+            status: self.status,
+            code: self.reason,
+        };
+        if self.status != STATUS_REJECTED {
+            return Err(malformed);
+        }
+        let [f0, f1, f2] = self.arg_f64;
+        let field = CommandField::try_from(self.arg_u8);
+        Err(match self.reason {
+            R_UNKNOWN_JOINT => RejectReason::UnknownJoint {
+                joint: self.joint,
+                joint_count: self.arg_u16,
+            },
+            R_WRONG_MODE => match JointMode::try_from(self.arg_u8) {
+                Ok(mode) => RejectReason::WrongMode { mode },
+                Err(_) => malformed,
+            },
+            R_NOT_HOMED => RejectReason::NotHomed,
+            R_OUTSIDE_LIMITS => RejectReason::OutsideLimits {
+                value: f0,
+                min: f1,
+                max: f2,
+            },
+            R_LIMIT_EXCEEDED => match field {
+                Ok(field) => RejectReason::LimitExceeded {
+                    field,
+                    value: f0,
+                    limit: f1,
+                },
+                Err(_) => malformed,
+            },
+            R_INVALID_ARGUMENT => match field {
+                Ok(field) => RejectReason::InvalidArgument { field, value: f0 },
+                Err(_) => malformed,
+            },
+            R_UNKNOWN_COMMAND => RejectReason::UnknownCommand { kind: self.arg_u8 },
+            R_FAULTED => RejectReason::Faulted {
+                faults: FaultBits::from_bits_retain(self.arg_u32[0]),
+            },
+            R_BUSY => RejectReason::Busy,
+            R_SCHEMA_MISMATCH => RejectReason::SchemaMismatch {
+                expected: self.arg_u32[0],
+                got: self.arg_u32[1],
+            },
+            R_QUEUE_FULL => RejectReason::QueueFull,
+            R_TIMEOUT => RejectReason::Timeout,
+            R_SHUTTING_DOWN => RejectReason::ShuttingDown,
+            _ => malformed,
+        })
+    }
+}
+
+/// `joint N: accepted` or `joint N: rejected: <reason>`.
+impl core::fmt::Display for CommandReply {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self.outcome() {
+            Ok(()) => write!(f, "joint {}: accepted", self.joint),
+            Err(e) => write!(f, "joint {}: rejected: {e}", self.joint),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_reason_round_trips() {
+        let reasons = [
+            RejectReason::UnknownJoint {
+                joint: 9,
+                joint_count: 6,
+            },
+            RejectReason::WrongMode {
+                mode: JointMode::Fault,
+            },
+            RejectReason::NotHomed,
+            RejectReason::OutsideLimits {
+                value: 7.0,
+                min: -3.0,
+                max: 3.0,
+            },
+            RejectReason::LimitExceeded {
+                field: CommandField::Velocity,
+                value: 9.0,
+                limit: 4.0,
+            },
+            RejectReason::InvalidArgument {
+                field: CommandField::Timeout,
+                value: 0.0,
+            },
+            RejectReason::UnknownCommand { kind: 200 },
+            RejectReason::Faulted {
+                faults: FaultBits::BUS_OFF | FaultBits::WATCHDOG,
+            },
+            RejectReason::Busy,
+            RejectReason::SchemaMismatch { expected: 1, got: 7 },
+            RejectReason::QueueFull,
+            RejectReason::Timeout,
+            RejectReason::ShuttingDown,
+            RejectReason::Malformed { status: 1, code: 250 },
+        ];
+        for r in reasons {
+            let reply = CommandReply::rejected(9, r);
+            assert!(!reply.is_accepted());
+            assert_eq!(reply.outcome(), Err(r), "{r:?}");
+        }
+        assert_eq!(CommandReply::accepted(3).outcome(), Ok(()));
+        assert_eq!(CommandReply::accepted(3).joint(), 3);
+    }
+
+    #[test]
+    fn garbage_decodes_to_malformed() {
+        let mut r = CommandReply::rejected(
+            0,
+            RejectReason::WrongMode {
+                mode: JointMode::Enabled,
+            },
+        );
+        r.arg_u8 = 17;
+        assert_eq!(
+            r.outcome(),
+            Err(RejectReason::Malformed {
+                status: 1,
+                code: R_WRONG_MODE
+            })
+        );
+        let mut r = CommandReply::accepted(0);
+        r.status = 5;
+        assert_eq!(r.outcome(), Err(RejectReason::Malformed { status: 5, code: 0 }));
+        let mut r = CommandReply::accepted(0);
+        r.reason = 3; // status accepted but a reason set: not accepted, not decodable
+        assert!(!r.is_accepted());
+        assert_eq!(r.outcome(), Err(RejectReason::Malformed { status: 0, code: 3 }));
+    }
+
+    #[test]
+    fn display_is_readable() {
+        let r = CommandReply::rejected(
+            2,
+            RejectReason::WrongMode {
+                mode: JointMode::Disabled,
+            },
+        );
+        assert_eq!(r.to_string(), "joint 2: rejected: not allowed in mode disabled");
+        assert_eq!(CommandReply::accepted(1).to_string(), "joint 1: accepted");
+    }
+}

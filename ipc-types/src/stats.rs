@@ -1,0 +1,374 @@
+//! Daemon statistics ([`crate::service::STATS`], a few Hz) and the fixed-bucket [`LatencyHistogram`].
+//!
+//! The histogram is written by the RT thread every cycle, so [`LatencyHistogram::record`] is a few
+//! integer operations on a fixed array: no allocation, no floating point, no branches that depend on
+//! history. All counters and histograms in [`DaemonStats`] are cumulative since the daemon started;
+//! tools take differences between snapshots for rates.
+
+use iceoryx2::prelude::ZeroCopySend;
+
+use crate::{MAX_BUSES, MAX_JOINTS};
+
+/// Values below `2^MIN_EXP` ns share bucket 0.
+const MIN_EXP: u32 = 8;
+/// Values at or above `2^MAX_EXP` ns (≈ 4.3 s) share the last bucket.
+const MAX_EXP: u32 = 32;
+/// log2 of the sub-buckets per octave (8 sub-buckets: ≤ 12.5 % relative bucket width).
+const SUB_BITS: u32 = 3;
+const SUBS: usize = 1 << SUB_BITS;
+
+/// Number of buckets of a [`LatencyHistogram`]: one underflow (< 256 ns), 8 per octave from 256 ns to
+/// 2^32 ns, one overflow.
+pub const HISTOGRAM_BUCKETS: usize = 2 + (MAX_EXP - MIN_EXP) as usize * SUBS;
+
+/// Log-spaced histogram of durations in ns, 256 ns .. 4.3 s with ≤ 12.5 % bucket width, plus exact
+/// count, sum, min and max.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ZeroCopySend)]
+#[type_name("rtd.LatencyHistogram.v1")]
+#[repr(C)]
+pub struct LatencyHistogram {
+    /// Samples recorded.
+    pub count: u64,
+    /// Sum of all samples, ns (saturating).
+    pub sum_ns: u64,
+    /// Smallest sample, ns (`u64::MAX` when empty).
+    pub min_ns: u64,
+    /// Largest sample, ns (0 when empty).
+    pub max_ns: u64,
+    /// Sample counts per bucket; bucket `i` covers `bucket_bounds_ns(i)`.
+    pub buckets: [u64; HISTOGRAM_BUCKETS],
+}
+
+const _: () = assert!(HISTOGRAM_BUCKETS == 194);
+const _: () = assert!(core::mem::size_of::<LatencyHistogram>() == 32 + 8 * HISTOGRAM_BUCKETS);
+
+impl LatencyHistogram {
+    /// No samples.
+    pub const EMPTY: Self = Self {
+        count: 0,
+        sum_ns: 0,
+        min_ns: u64::MAX,
+        max_ns: 0,
+        buckets: [0; HISTOGRAM_BUCKETS],
+    };
+
+    /// The bucket a value falls in.
+    pub const fn bucket_index(value_ns: u64) -> usize {
+        if value_ns < (1 << MIN_EXP) {
+            return 0;
+        }
+        let exp = 63 - value_ns.leading_zeros();
+        if exp >= MAX_EXP {
+            return HISTOGRAM_BUCKETS - 1;
+        }
+        let sub = ((value_ns >> (exp - SUB_BITS)) as usize) & (SUBS - 1);
+        1 + (exp - MIN_EXP) as usize * SUBS + sub
+    }
+
+    /// `[lower, upper)` of bucket `index` in ns; the last bucket's upper bound is `u64::MAX`.
+    /// Indices past the last bucket give the last bucket's bounds.
+    pub const fn bucket_bounds_ns(index: usize) -> (u64, u64) {
+        const fn lower(i: usize) -> u64 {
+            if i == 0 {
+                0
+            } else if i >= HISTOGRAM_BUCKETS - 1 {
+                1 << MAX_EXP
+            } else {
+                let octave = ((i - 1) / SUBS) as u32;
+                let sub = ((i - 1) % SUBS) as u64;
+                (SUBS as u64 + sub) << (MIN_EXP + octave - SUB_BITS)
+            }
+        }
+        if index >= HISTOGRAM_BUCKETS - 1 {
+            (1 << MAX_EXP, u64::MAX)
+        } else {
+            (lower(index), lower(index + 1))
+        }
+    }
+
+    /// Add one sample. Constant time, no allocation (safe to call in the RT cycle).
+    pub fn record(&mut self, value_ns: u64) {
+        self.count = self.count.saturating_add(1);
+        self.sum_ns = self.sum_ns.saturating_add(value_ns);
+        self.min_ns = self.min_ns.min(value_ns);
+        self.max_ns = self.max_ns.max(value_ns);
+        if let Some(b) = self.buckets.get_mut(Self::bucket_index(value_ns)) {
+            *b = b.saturating_add(1);
+        }
+    }
+
+    /// Add all of `other`'s samples.
+    pub fn merge(&mut self, other: &Self) {
+        self.count = self.count.saturating_add(other.count);
+        self.sum_ns = self.sum_ns.saturating_add(other.sum_ns);
+        self.min_ns = self.min_ns.min(other.min_ns);
+        self.max_ns = self.max_ns.max(other.max_ns);
+        for (a, b) in self.buckets.iter_mut().zip(other.buckets.iter()) {
+            *a = a.saturating_add(*b);
+        }
+    }
+
+    /// Forget all samples.
+    pub fn reset(&mut self) {
+        *self = Self::EMPTY;
+    }
+
+    /// True if nothing was recorded.
+    pub const fn is_empty(&self) -> bool {
+        self.count == 0
+    }
+
+    /// Mean, ns; `None` when empty.
+    pub fn mean_ns(&self) -> Option<f64> {
+        (self.count > 0).then(|| self.sum_ns as f64 / self.count as f64)
+    }
+
+    /// The `q`-quantile (`q` in `0.0..=1.0`, e.g. 0.99), ns: the upper edge of the bucket holding that
+    /// rank, clamped to the exact `[min, max]`, so it over-estimates by less than one bucket width
+    /// (12.5 %). `q = 0` gives the minimum and `q = 1` the maximum exactly. `None` when empty or `q`
+    /// is outside `0..=1` (NaN included).
+    pub fn percentile(&self, q: f64) -> Option<u64> {
+        if self.count == 0 || !(0.0..=1.0).contains(&q) {
+            return None;
+        }
+        if q == 0.0 {
+            return Some(self.min_ns);
+        }
+        // rank in 1..=count; the float product is exact enough for counts below 2^52.
+        let rank = ((q * self.count as f64).ceil() as u64).clamp(1, self.count);
+        let mut seen = 0u64;
+        for (i, &n) in self.buckets.iter().enumerate() {
+            seen = seen.saturating_add(n);
+            if seen >= rank {
+                let upper_inclusive = Self::bucket_bounds_ns(i).1.saturating_sub(1);
+                return Some(upper_inclusive.clamp(self.min_ns, self.max_ns));
+            }
+        }
+        Some(self.max_ns)
+    }
+}
+
+impl Default for LatencyHistogram {
+    fn default() -> Self {
+        Self::EMPTY
+    }
+}
+
+/// CAN counters of one bus, cumulative since start.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, ZeroCopySend)]
+#[type_name("rtd.BusCounters.v1")]
+#[repr(C)]
+pub struct BusCounters {
+    /// Data frames received.
+    pub rx_frames: u64,
+    /// Frames sent.
+    pub tx_frames: u64,
+    /// Error frames received (any kind).
+    pub error_frames: u64,
+    /// Transitions into bus-off.
+    pub bus_off_events: u64,
+    /// Transitions into error-passive.
+    pub error_passive_events: u64,
+    /// Sends refused because the transmit queue was full.
+    pub tx_full: u64,
+    /// Received frames that no configured joint claims (foreign ids, undecodable).
+    pub rx_unclaimed: u64,
+}
+
+impl BusCounters {
+    /// All zero.
+    pub const ZERO: Self = Self {
+        rx_frames: 0,
+        tx_frames: 0,
+        error_frames: 0,
+        bus_off_events: 0,
+        error_passive_events: 0,
+        tx_full: 0,
+        rx_unclaimed: 0,
+    };
+}
+
+/// CAN counters of one joint's two boards together, cumulative since start.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, ZeroCopySend)]
+#[type_name("rtd.JointCanCounters.v1")]
+#[repr(C)]
+pub struct JointCanCounters {
+    /// Valid frames received from the joint's boards.
+    pub rx_frames: u64,
+    /// Command frames sent to the joint's motor board.
+    pub tx_frames: u64,
+    /// Expected frames that did not arrive in their cycle.
+    pub missed: u64,
+    /// Frames that arrived after their cycle's deadline.
+    pub late: u64,
+    /// Frames with a bad CRC.
+    pub crc_errors: u64,
+    /// Frames whose rolling counter skipped or repeated.
+    pub counter_errors: u64,
+}
+
+impl JointCanCounters {
+    /// All zero.
+    pub const ZERO: Self = Self {
+        rx_frames: 0,
+        tx_frames: 0,
+        missed: 0,
+        late: 0,
+        crc_errors: 0,
+        counter_errors: 0,
+    };
+}
+
+/// Snapshot of the daemon's statistics, published a few times a second.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ZeroCopySend)]
+#[type_name("rtd.DaemonStats.v1")]
+#[repr(C)]
+pub struct DaemonStats {
+    /// Snapshot counter, +1 per snapshot.
+    pub seq: u64,
+    /// Time of the snapshot, ns on CLOCK_MONOTONIC.
+    pub t_ns: u64,
+    /// Control cycles executed.
+    pub cycles: u64,
+    /// Cycles that overran their period.
+    pub overruns: u64,
+    /// Whole periods skipped after overruns.
+    pub skipped_periods: u64,
+    /// State samples dropped because the ring to the publisher thread was full.
+    pub state_drops: u64,
+    /// Commands handled by the RT thread.
+    pub commands: u64,
+    /// Valid entries of `joints`.
+    pub joint_count: u16,
+    /// Valid entries of `buses`.
+    pub bus_count: u16,
+    /// Must be zero.
+    pub reserved: [u8; 4],
+    /// Time between consecutive wake-ups, ns (the realised period).
+    pub period: LatencyHistogram,
+    /// Wake-up lateness after the deadline, ns.
+    pub lateness: LatencyHistogram,
+    /// Busy time from wake-up to the end of the cycle's work, ns.
+    pub busy: LatencyHistogram,
+    /// Per-bus counters; `buses[..bus_count]` are meaningful.
+    pub buses: [BusCounters; MAX_BUSES],
+    /// Per-joint counters; `joints[..joint_count]` are meaningful.
+    pub joints: [JointCanCounters; MAX_JOINTS],
+}
+
+const _: () = assert!(
+    core::mem::size_of::<DaemonStats>()
+        == 64 + 3 * core::mem::size_of::<LatencyHistogram>() + 56 * MAX_BUSES + 48 * MAX_JOINTS
+);
+
+impl DaemonStats {
+    /// Nothing counted yet.
+    pub const ZERO: Self = Self {
+        seq: 0,
+        t_ns: 0,
+        cycles: 0,
+        overruns: 0,
+        skipped_periods: 0,
+        state_drops: 0,
+        commands: 0,
+        joint_count: 0,
+        bus_count: 0,
+        reserved: [0; 4],
+        period: LatencyHistogram::EMPTY,
+        lateness: LatencyHistogram::EMPTY,
+        busy: LatencyHistogram::EMPTY,
+        buses: [BusCounters::ZERO; MAX_BUSES],
+        joints: [JointCanCounters::ZERO; MAX_JOINTS],
+    };
+
+    /// The valid bus counters (count clamped to capacity).
+    pub fn buses(&self) -> &[BusCounters] {
+        let n = usize::from(self.bus_count).min(MAX_BUSES);
+        self.buses.get(..n).unwrap_or(&[])
+    }
+
+    /// The valid joint counters (count clamped to capacity).
+    pub fn joints(&self) -> &[JointCanCounters] {
+        let n = usize::from(self.joint_count).min(MAX_JOINTS);
+        self.joints.get(..n).unwrap_or(&[])
+    }
+}
+
+impl Default for DaemonStats {
+    fn default() -> Self {
+        Self::ZERO
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn buckets_tile_the_range_without_gaps() {
+        assert_eq!(LatencyHistogram::bucket_bounds_ns(0), (0, 256));
+        for i in 0..HISTOGRAM_BUCKETS - 1 {
+            let (lo, hi) = LatencyHistogram::bucket_bounds_ns(i);
+            assert!(lo < hi);
+            assert_eq!(
+                hi,
+                LatencyHistogram::bucket_bounds_ns(i + 1).0,
+                "gap after bucket {i}"
+            );
+            assert_eq!(LatencyHistogram::bucket_index(lo), i);
+            assert_eq!(LatencyHistogram::bucket_index(hi - 1), i);
+            if i > 0 {
+                assert!(
+                    (hi - lo) as f64 / lo as f64 <= 0.125 + 1e-12,
+                    "bucket {i} too wide"
+                );
+            }
+        }
+        assert_eq!(LatencyHistogram::bucket_index(u64::MAX), HISTOGRAM_BUCKETS - 1);
+        assert_eq!(LatencyHistogram::bucket_index(1 << 32), HISTOGRAM_BUCKETS - 1);
+    }
+
+    #[test]
+    fn percentiles_bound_the_exact_value() {
+        let mut h = LatencyHistogram::EMPTY;
+        assert_eq!(h.percentile(0.5), None);
+        // 1..=1000 µs: exact p50 = 500 µs, p99 = 990 µs.
+        for us in 1..=1000u64 {
+            h.record(us * 1000);
+        }
+        for (q, exact) in [(0.5, 500_000u64), (0.99, 990_000), (0.999, 999_000)] {
+            let p = h.percentile(q).unwrap();
+            assert!(
+                p >= exact && (p as f64) <= exact as f64 * 1.125,
+                "q {q}: {p} vs {exact}"
+            );
+        }
+        assert_eq!(h.percentile(0.0), Some(1000));
+        assert_eq!(h.percentile(1.0), Some(1_000_000));
+        assert_eq!(h.percentile(1.5), None);
+        assert_eq!(h.percentile(f64::NAN), None);
+        assert_eq!(h.count, 1000);
+        assert_eq!(h.mean_ns(), Some(500_500.0));
+    }
+
+    #[test]
+    fn merge_equals_recording_everything_once() {
+        let (mut a, mut b, mut all) = (
+            LatencyHistogram::EMPTY,
+            LatencyHistogram::EMPTY,
+            LatencyHistogram::EMPTY,
+        );
+        for v in [10u64, 300, 5_000, 1_000_000, 9_000_000_000] {
+            a.record(v);
+            all.record(v);
+        }
+        for v in [700u64, 70_000, 7_000_000] {
+            b.record(v);
+            all.record(v);
+        }
+        a.merge(&b);
+        assert_eq!(a, all);
+        a.reset();
+        assert!(a.is_empty());
+    }
+}
