@@ -230,6 +230,14 @@ mod tests {
     }
 
     #[test]
+    fn private_field_offsets_are_pinned() {
+        assert_eq!(core::mem::offset_of!(JointState, mode), 80);
+        assert_eq!(core::mem::offset_of!(JointState, motion), 81);
+        assert_eq!(core::mem::offset_of!(JointState, homed), 82);
+        assert_eq!(core::mem::offset_of!(JointState, _reserved), 83);
+    }
+
+    #[test]
     fn accessors_decode_what_setters_store() {
         let mut s = JointState::ZERO;
         assert_eq!(s.mode(), Ok(JointMode::Disabled));

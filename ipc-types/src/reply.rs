@@ -326,6 +326,20 @@ mod tests {
     use super::*;
 
     #[test]
+    fn private_field_offsets_are_pinned() {
+        use core::mem::offset_of;
+        assert_eq!(offset_of!(CommandReply, status), 0);
+        assert_eq!(offset_of!(CommandReply, reason), 1);
+        assert_eq!(offset_of!(CommandReply, arg_u8), 2);
+        assert_eq!(offset_of!(CommandReply, joint), 4);
+        assert_eq!(offset_of!(CommandReply, arg_u16), 6);
+        assert_eq!(offset_of!(CommandReply, arg_u32), 8);
+        assert_eq!(offset_of!(CommandReply, arg_f64), 16);
+        // Reason codes are wire values: append only.
+        assert_eq!([R_UNKNOWN_JOINT, R_WRONG_MODE, R_SHUTTING_DOWN], [1, 2, 13]);
+    }
+
+    #[test]
     fn every_reason_round_trips() {
         let reasons = [
             RejectReason::UnknownJoint {
