@@ -6,6 +6,8 @@
 //! lock, log or format inside a cycle. It does not parse configuration, own threads or talk IPC.
 
 pub mod settings;
+pub mod state_machine;
+pub mod unwrap;
 
 pub use settings::{
     ControllerSettings, EngineSettings, FeedforwardSettings, FollowingErrorSettings, JointLimits,
