@@ -10,6 +10,7 @@
 )]
 #![deny(missing_docs)]
 
+pub mod bus;
 pub mod frame;
 pub mod protocol;
 pub mod time;

@@ -1,0 +1,142 @@
+//! Transports: how frames get on and off a bus, behind one trait.
+//!
+//! [`CanBus`] is deliberately small and transport-agnostic (SocketCAN today, the in-process
+//! [`loopback`] for tests, CAN over UDP later): non-blocking send, non-blocking receive, and a bounded
+//! wait for the next received event so a non-RT caller need not spin. Backends move bytes and report
+//! controller errors; they do **not** time out replies, retry, check counters or CRCs, or decide what a
+//! bus-off means for the joints. That policy belongs to the daemon.
+//!
+//! Every method is callable from the RT thread: no allocation, no locks, no logging. Errors are `Copy`.
+
+pub mod loopback;
+pub mod socketcan;
+
+#[cfg(any(test, feature = "conformance"))]
+pub mod conformance;
+
+use crate::frame::CanFrame;
+use core::time::Duration;
+
+/// Something the bus delivered: a data frame, or a report from the CAN controller.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BusEvent {
+    /// A classic data frame with an 11-bit id (other frame types are not delivered).
+    Frame(CanFrame),
+    /// An error report from the controller or driver (SocketCAN error frame, or injected).
+    Error(BusErrorEvent),
+}
+
+/// A controller or bus condition reported by the transport (Linux `linux/can/error.h` classes, reduced
+/// to what a controller needs to react to). One SocketCAN error frame may carry several classes; it is
+/// reported as the most severe, in the order the variants are listed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[non_exhaustive]
+pub enum BusErrorEvent {
+    /// The controller went bus-off (TEC > 255): it no longer sends or acknowledges until restarted.
+    BusOff,
+    /// The controller was restarted after bus-off (automatically or by `ip link ... restart`).
+    Restarted,
+    /// The controller entered error-passive (TEC or REC > 127).
+    ErrorPassive,
+    /// An error counter crossed the warning level (> 95).
+    ErrorWarning,
+    /// The controller is error-active again.
+    ErrorActive,
+    /// The controller or driver dropped received frames (RX overflow): frames were lost.
+    RxOverflow,
+    /// A transmitted frame got no acknowledgement (no other node on the bus, or all nodes off).
+    NoAck,
+    /// A protocol violation (bit, stuff, form, CRC error) was seen on the bus.
+    Protocol,
+    /// The transceiver reported a wiring fault (CAN_H / CAN_L short or open).
+    Transceiver,
+    /// A transmission timed out in the driver.
+    TxTimeout,
+    /// Arbitration was lost (informational; the controller retries by itself).
+    LostArbitration,
+    /// Any other error report.
+    Other,
+}
+
+impl core::fmt::Display for BusErrorEvent {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str(match self {
+            BusErrorEvent::BusOff => "bus-off",
+            BusErrorEvent::Restarted => "controller restarted",
+            BusErrorEvent::ErrorPassive => "error-passive",
+            BusErrorEvent::ErrorWarning => "error warning level",
+            BusErrorEvent::ErrorActive => "error-active",
+            BusErrorEvent::RxOverflow => "receive overflow (frames lost)",
+            BusErrorEvent::NoAck => "no acknowledgement",
+            BusErrorEvent::Protocol => "protocol violation",
+            BusErrorEvent::Transceiver => "transceiver fault",
+            BusErrorEvent::TxTimeout => "transmit timeout",
+            BusErrorEvent::LostArbitration => "lost arbitration",
+            BusErrorEvent::Other => "other bus error",
+        })
+    }
+}
+
+/// Why a send, receive or wait failed. `Copy`: produced on the RT path.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
+#[non_exhaustive]
+pub enum BusError {
+    /// The transmit queue is full (SocketCAN `ENOBUFS`/`EAGAIN`, loopback ring full). Nothing was sent;
+    /// the caller may drop the frame or try again next cycle.
+    #[error("transmit queue full")]
+    TxFull,
+    /// The controller is bus-off and cannot send.
+    #[error("controller is bus-off")]
+    BusOff,
+    /// The network interface is down (`ENETDOWN`).
+    #[error("CAN interface is down")]
+    InterfaceDown,
+    /// The other end of the transport is gone (loopback peer dropped, socket peer closed).
+    #[error("the other end of the bus is closed")]
+    Closed,
+    /// Any other OS error, by errno.
+    #[error("CAN I/O error: errno {0}")]
+    Os(i32),
+}
+
+/// A CAN transport. Implementations are non-blocking except [`CanBus::wait_rx`].
+pub trait CanBus: Send {
+    /// Queue `frame` for transmission without blocking.
+    ///
+    /// # Errors
+    /// [`BusError::TxFull`] when the queue is full; others as the transport reports them.
+    fn send(&mut self, frame: &CanFrame) -> Result<(), BusError>;
+
+    /// The next received event, or `None` if nothing is pending. Never blocks. A bus does not receive
+    /// its own transmissions.
+    ///
+    /// # Errors
+    /// As the transport reports them; an error does not consume a pending frame.
+    fn try_recv(&mut self) -> Result<Option<BusEvent>, BusError>;
+
+    /// Block until an event is pending or `timeout` passed: `Ok(true)` if [`CanBus::try_recv`] will
+    /// return an event, `Ok(false)` on timeout (which may also be an early return on a signal; callers
+    /// loop on their own deadline). `Duration::ZERO` only checks.
+    ///
+    /// # Errors
+    /// As the transport reports them.
+    fn wait_rx(&mut self, timeout: Duration) -> Result<bool, BusError>;
+
+    /// A human-readable name of the bus (interface name, or a label), for logs and statistics.
+    fn name(&self) -> &str;
+}
+
+impl<B: CanBus + ?Sized> CanBus for Box<B> {
+    fn send(&mut self, frame: &CanFrame) -> Result<(), BusError> {
+        (**self).send(frame)
+    }
+    fn try_recv(&mut self) -> Result<Option<BusEvent>, BusError> {
+        (**self).try_recv()
+    }
+    fn wait_rx(&mut self, timeout: Duration) -> Result<bool, BusError> {
+        (**self).wait_rx(timeout)
+    }
+    fn name(&self) -> &str {
+        (**self).name()
+    }
+}
