@@ -1,0 +1,320 @@
+use super::*;
+
+const PERIODS_S: [f64; 2] = [1e-3, 2e-3];
+
+fn kr() -> TransferFunction {
+    TransferFunction::paper_kr()
+}
+
+fn rel_err(a: Complex64, b: Complex64) -> f64 {
+    (a - b).norm() / b.norm()
+}
+
+/// Log-spaced frequencies from 1e-5 rad/s up to 0.99 of Nyquist.
+fn frequencies(period_s: f64) -> impl Iterator<Item = f64> {
+    let hi = 0.99 * core::f64::consts::PI / period_s;
+    let (lo_l, hi_l) = (1e-5_f64.ln(), hi.ln());
+    (0..=400).map(move |i| (lo_l + (hi_l - lo_l) * f64::from(i) / 400.0).exp())
+}
+
+#[test]
+fn kr_realization_is_two_sections_with_the_slow_pole_last() {
+    let c = DiscreteController::tustin(&kr(), 1e-3).unwrap();
+    let secs: Vec<_> = c.sections().collect();
+    assert_eq!(secs.len(), 2);
+    assert_eq!(c.order(), 3);
+    assert_eq!(secs[0].order, 2);
+    assert_eq!(secs[1].order, 1);
+    // ε of the slow pole = −pT/(1 − pT/2) ≈ 9.93e-7, stored directly.
+    let p = kr()
+        .poles()
+        .unwrap()
+        .into_iter()
+        .find(|p| p.im == 0.0)
+        .unwrap()
+        .re;
+    let eps = -p * 1e-3 / (1.0 - p * 1e-3 / 2.0);
+    assert!(
+        (secs[1].a0 - eps).abs() <= 4.0 * f64::EPSILON * eps,
+        "{} vs {eps}",
+        secs[1].a0
+    );
+    assert!((secs[1].a0 - 9.934e-7).abs() < 1e-9);
+}
+
+#[test]
+fn frequency_response_matches_continuous_at_warped_frequency() {
+    let tf = kr();
+    for period_s in PERIODS_S {
+        let d = DiscreteController::tustin(&tf, period_s).unwrap();
+        let mut worst = 0.0_f64;
+        for w in frequencies(period_s) {
+            let warped = (2.0 / period_s) * (w * period_s / 2.0).tan();
+            let want = tf.freq_response(warped);
+            let got = d.freq_response(w);
+            worst = worst.max(rel_err(got, want));
+            // eval_z at e^{jωT} agrees too (less accurate near z = 1 by construction, still far below 1e-9).
+            let z = Complex64::from_polar(1.0, w * period_s);
+            assert!(rel_err(d.eval_z(z), want) < 1e-8, "eval_z at ω = {w}");
+        }
+        assert!(worst < 1e-9, "T = {period_s}: worst relative error {worst:e}");
+    }
+}
+
+#[test]
+fn prewarped_discretization_is_exact_at_the_prewarp_frequency() {
+    let tf = kr();
+    let w0 = 40.0; // near the controller's complex poles
+    for period_s in PERIODS_S {
+        let d = DiscreteController::tustin_prewarped(&tf, period_s, w0).unwrap();
+        assert!(rel_err(d.freq_response(w0), tf.freq_response(w0)) < 1e-12);
+        // Elsewhere the warp follows s = c tan(ωT/2) with c = ω0 / tan(ω0 T/2).
+        let c = w0 / (w0 * period_s / 2.0).tan();
+        for w in frequencies(period_s) {
+            let want = tf.freq_response(c * (w * period_s / 2.0).tan());
+            assert!(rel_err(d.freq_response(w), want) < 1e-9);
+        }
+    }
+}
+
+#[test]
+fn dc_gain_is_reproduced() {
+    let want = 95.88 / 2.414;
+    for period_s in PERIODS_S {
+        let d = DiscreteController::tustin(&kr(), period_s).unwrap();
+        let got = d.dc_gain().unwrap();
+        assert!(
+            (got / want - 1.0).abs() < 1e-14,
+            "T = {period_s}: {got} vs {want}"
+        );
+        assert!((got / want - 1.0).abs() < 1e-9, "T = {period_s}: {got} vs {want}");
+    }
+}
+
+#[test]
+fn steady_state_for_constant_error_is_the_dc_gain() {
+    // Converging by simulation would take hours of sample time (slow pole, 1007 s): load the analytic fixed point
+    // of each section for unit error and check that stepping leaves the output at the DC gain.
+    let mut d = DiscreteController::tustin(&kr(), 1e-3).unwrap();
+    let g = d.dc_gain().unwrap();
+    // Fixed point: y = (b0/a0) x, w1 = y − x and (second order) w2 = a1 y − b1 x.
+    let mut x = 1.0;
+    let n = d.len;
+    for s in d.active_mut().iter_mut().take(n) {
+        let c = s.c;
+        let y = x * c.b0 / c.a0;
+        s.w1 = y - x;
+        s.w2 = if c.order == 2 { c.a1 * y - c.b1 * x } else { 0.0 };
+        x = y;
+    }
+    for _ in 0..1000 {
+        let u = d.step(1.0);
+        assert!((u / g - 1.0).abs() < 1e-12, "{u} vs {g}");
+    }
+}
+
+#[test]
+fn step_and_step_limited_agree_when_not_saturated() {
+    let mut a = DiscreteController::tustin(&kr(), 1e-3).unwrap();
+    let mut b = a.clone();
+    for k in 0..5000 {
+        let e = (f64::from(k) * 0.01).sin() * 0.05;
+        assert_eq!(a.step(e), b.step_limited(e, 1e9));
+    }
+}
+
+#[test]
+fn saturated_output_is_clamped_and_never_nan() {
+    let mut d = DiscreteController::tustin(&kr(), 1e-3).unwrap();
+    for _ in 0..100 {
+        let u = d.step_limited(10.0, 3.0);
+        assert!((-3.0..=3.0).contains(&u));
+    }
+    assert_eq!(d.step_limited(1.0, f64::NAN), 0.0);
+    assert_eq!(d.step_limited(-1.0, -2.0), 0.0);
+    assert_eq!(d.step_limited(f64::NAN, 3.0), 0.0);
+}
+
+#[test]
+fn reset_gives_zero_output_at_zero_error() {
+    let mut d = DiscreteController::tustin(&kr(), 1e-3).unwrap();
+    for _ in 0..100 {
+        d.step(1.0);
+    }
+    d.reset();
+    for _ in 0..100 {
+        assert_eq!(d.step(0.0), 0.0);
+    }
+}
+
+#[test]
+fn reset_to_output_holds_the_output_at_zero_error() {
+    let mut d = DiscreteController::tustin(&kr(), 1e-3).unwrap();
+    d.reset_to_output(2.5).unwrap();
+    let first = d.step(0.0);
+    assert!((first - 2.5).abs() < 1e-12);
+    // 1 s later the slow pole (1007 s) has relaxed it by ~0.1 %.
+    let mut u = first;
+    for _ in 0..1000 {
+        u = d.step(0.0);
+    }
+    assert!((u / 2.5 - (-1.0 / 1006.6_f64).exp()).abs() < 1e-4, "{u}");
+    assert_eq!(d.reset_to_output(f64::INFINITY), Err(ResetError::NonFinite));
+    let mut p = DiscreteController::tustin(&TransferFunction::gain(2.0).unwrap(), 1e-3).unwrap();
+    assert_eq!(p.reset_to_output(1.0), Err(ResetError::NoState));
+    assert_eq!(p.step(0.5), 1.0);
+}
+
+#[test]
+fn pure_integrator_realizes_trapezoidal_rule_and_has_no_dc_gain() {
+    // 1/s → (T/2)(z+1)/(z−1): the trapezoidal rule.
+    let tf = TransferFunction::new(&[1.0], &[1.0, 0.0]).unwrap();
+    let mut d = DiscreteController::tustin(&tf, 0.1).unwrap();
+    assert_eq!(d.dc_gain(), None);
+    let ys: Vec<f64> = (0..4).map(|_| d.step(1.0)).collect();
+    for (k, y) in ys.iter().enumerate() {
+        let want = 0.05 + 0.1 * k as f64;
+        assert!((y - want).abs() < 1e-15, "{k}: {y} vs {want}");
+    }
+}
+
+#[test]
+fn higher_order_mixed_roots_match_continuous() {
+    // Two complex pole pairs, one real pole, a complex zero pair and a real zero: exercises the grouping rules.
+    // D = (s² + 2s + 101)(s² + 40s + 2500)(s + 0.01), N = (s² + 0.4 s + 4)(s + 3)
+    let d1 = [1.0, 2.0, 101.0];
+    let d2 = [1.0, 40.0, 2500.0];
+    let d3 = [1.0, 0.01];
+    let n1 = [1.0, 0.4, 4.0];
+    let n2 = [1.0, 3.0];
+    let den = polymul(&polymul(&d1, &d2), &d3);
+    let num = polymul(&n1, &n2);
+    let tf = TransferFunction::new(&num, &den).unwrap();
+    for period_s in PERIODS_S {
+        let d = DiscreteController::tustin(&tf, period_s).unwrap();
+        assert_eq!(d.order(), 5);
+        for w in frequencies(period_s) {
+            let want = tf.freq_response((2.0 / period_s) * (w * period_s / 2.0).tan());
+            assert!(rel_err(d.freq_response(w), want) < 1e-9, "ω = {w}");
+        }
+        let want_dc = tf.dc_gain().unwrap();
+        assert!((d.dc_gain().unwrap() / want_dc - 1.0).abs() < 1e-9);
+    }
+}
+
+#[test]
+fn rejects_bad_arguments() {
+    let tf = kr();
+    assert!(matches!(
+        DiscreteController::tustin(&tf, 0.0),
+        Err(DiscretizeError::InvalidPeriod { .. })
+    ));
+    assert!(matches!(
+        DiscreteController::tustin(&tf, f64::NAN),
+        Err(DiscretizeError::InvalidPeriod { .. })
+    ));
+    assert!(matches!(
+        DiscreteController::tustin_prewarped(&tf, 1e-3, 4000.0),
+        Err(DiscretizeError::InvalidPrewarp { .. })
+    ));
+    let big = TransferFunction::new(&[1.0], &[1.0; 10]).unwrap();
+    assert_eq!(
+        DiscreteController::tustin(&big, 1e-3),
+        Err(DiscretizeError::OrderTooHigh { order: 9, max: 8 })
+    );
+    // A pole at s = 2/T maps to z = ∞.
+    let bad = TransferFunction::new(&[1.0], &[1.0, -2000.0]).unwrap();
+    assert!(matches!(
+        DiscreteController::tustin(&bad, 1e-3),
+        Err(DiscretizeError::RootAtBilinearSingularity { .. })
+    ));
+}
+
+/// The reason for the delta form: the same Tustin transfer function in direct form (expanded z-polynomials)
+/// rounded to f32 puts K_r's slow pole on or outside the unit circle, and rounded to 10 digits in f64 loses a
+/// large part of the DC gain.
+#[test]
+fn naive_direct_form_in_f32_puts_a_pole_on_the_unit_circle() {
+    for period_s in PERIODS_S {
+        let (b, a) = direct_form(&kr(), period_s);
+        // In f64 the expanded denominator is still stable: A(1) = Σ a_k > 0 (monic, degree 3).
+        let a1_f64: f64 = a.iter().sum();
+        assert!(a1_f64 > 0.0);
+        // In f32 at 1 kHz, A(1) = 0: for a monic polynomial that means a real root at z = 1 (the slow pole sits on
+        // the unit circle: an integrator, infinite DC gain). At 500 Hz the pole stays inside by a hair, and the DC
+        // gain B(1)/A(1) comes out at ~12 instead of 39.7 A/rad.
+        let a32: Vec<f32> = a.iter().map(|&v| v as f32).collect();
+        let b32: Vec<f32> = b.iter().map(|&v| v as f32).collect();
+        let a1_f32: f32 = a32.iter().sum();
+        let b1_f32: f32 = b32.iter().sum();
+        let exact = 95.88 / 2.414;
+        if period_s == 1e-3 {
+            assert!(a1_f32 <= 0.0, "T = {period_s}: A(1) in f32 = {a1_f32:e}");
+        } else {
+            let dc32 = f64::from(b1_f32 / a1_f32);
+            assert!(
+                (dc32 / exact - 1.0).abs() > 0.5,
+                "T = {period_s}: f32 DC gain {dc32}"
+            );
+        }
+        // Rounding the coefficients to 10 significant digits changes the DC gain a lot.
+        let round10 = |v: f64| format!("{v:.9e}").parse::<f64>().unwrap();
+        let b10: f64 = b.iter().map(|&v| round10(v)).sum();
+        let a10: f64 = a.iter().map(|&v| round10(v)).sum();
+        let dc10 = b10 / a10;
+        assert!(
+            (dc10 / exact - 1.0).abs() > 0.01,
+            "T = {period_s}: 10-digit DC gain {dc10}"
+        );
+        // The delta-form realization, even with its coefficients rounded to f32, keeps the slow pole inside:
+        // ε is stored, not z, and ε ≈ 1e-6 is a normal f32.
+        let d = DiscreteController::tustin(&kr(), period_s).unwrap();
+        for s in d.sections() {
+            assert!((s.a0 as f32) > 0.0);
+        }
+        // And its DC gain in f64 is exact to ~1e-15.
+        assert!((d.dc_gain().unwrap() / exact - 1.0).abs() < 1e-12);
+    }
+}
+
+/// Tustin by polynomial substitution, in f64: returns (b, a) in descending powers of z, a monic.
+fn direct_form(tf: &TransferFunction, period_s: f64) -> (Vec<f64>, Vec<f64>) {
+    let n = tf.order();
+    let c = 2.0 / period_s;
+    // p(s) = Σ p_k s^(n−k) → Σ p_k c^(n−k) (z−1)^(n−k) (z+1)^k (multiplied through by (z+1)^n).
+    let subst = |p: &[f64]| {
+        let mut out = vec![0.0; n + 1];
+        let offset = n + 1 - p.len();
+        for (i, &pk) in p.iter().enumerate() {
+            let power = n - (i + offset); // power of s
+            let mut term = vec![pk * c.powi(power as i32)];
+            for _ in 0..power {
+                term = polymul(&term, &[1.0, -1.0]);
+            }
+            for _ in 0..(n - power) {
+                term = polymul(&term, &[1.0, 1.0]);
+            }
+            for (o, t) in out.iter_mut().zip(&term) {
+                *o += t;
+            }
+        }
+        out
+    };
+    let b = subst(tf.num());
+    let a = subst(tf.den());
+    let a0 = a[0];
+    (
+        b.iter().map(|v| v / a0).collect(),
+        a.iter().map(|v| v / a0).collect(),
+    )
+}
+
+fn polymul(a: &[f64], b: &[f64]) -> Vec<f64> {
+    let mut out = vec![0.0; a.len() + b.len() - 1];
+    for (i, x) in a.iter().enumerate() {
+        for (j, y) in b.iter().enumerate() {
+            out[i + j] += x * y;
+        }
+    }
+    out
+}
