@@ -28,4 +28,5 @@ pub mod engine;
 pub mod ipc;
 pub mod logging;
 pub mod notify;
+pub mod persist;
 pub mod rt;

@@ -217,6 +217,14 @@ fn rule_bus_names_unique() {
 }
 
 #[test]
+fn rule_bus_names_sized() {
+    one_violation("bus[0].name", |t| {
+        bus0(t).insert("name".into(), "".into());
+        joint0(t).insert("bus".into(), "".into());
+    });
+}
+
+#[test]
 fn rule_bitrate_in_range() {
     one_violation("bus[0].bitrate_bit_s", |t| {
         bus0(t).insert("bitrate_bit_s".into(), 2_000_000.into());
@@ -248,7 +256,7 @@ fn rule_joint_names_unique_and_sized() {
         j.insert("name".into(), "wrist".into());
     });
     one_violation("joint[0].name", |t| {
-        joint0(t).insert("name".into(), "x".repeat(32).into());
+        joint0(t).insert("name".into(), "x".repeat(33).into());
     });
 }
 

@@ -9,9 +9,7 @@ use core::time::Duration;
 use std::collections::HashMap;
 use std::path::PathBuf;
 
-// TEMP until rtd-ipc-types lands: its MAX_JOINTS / MAX_BUSES.
-const MAX_JOINTS: usize = 64;
-const MAX_BUSES: usize = 8;
+use rtd_ipc_types::{BUS_NAME_LEN, JOINT_NAME_LEN, MAX_BUSES, MAX_JOINTS};
 
 use super::raw::{
     RawBus, RawConfig, RawController, RawFeedforward, RawJoint, RawOilLoss, RawProfile, RawSimJoint,
@@ -34,8 +32,8 @@ const PRIORITY: RangeInclusive<i64> = 1..=99;
 const BITRATE: RangeInclusive<u64> = 10_000..=1_000_000;
 const DEFAULT_BITRATE: u64 = 1_000_000;
 const NODE_ID: RangeInclusive<i64> = 1..=127;
-/// Longest joint name: the IPC info message stores names in 32 bytes with a terminating zero.
-const MAX_NAME_BYTES: usize = 31;
+/// Longest joint name: the IPC info message stores names in `JOINT_NAME_LEN` bytes.
+const MAX_NAME_BYTES: usize = JOINT_NAME_LEN;
 /// Linux `IFNAMSIZ` − 1.
 const MAX_IFNAME_BYTES: usize = 15;
 const GEAR_RATIO: RangeInclusive<f64> = 1e-3..=1e5;
@@ -224,8 +222,12 @@ fn buses(c: &mut Checker, raw: &[RawBus]) -> Vec<BusConfig> {
     let mut seen: HashMap<&str, usize> = HashMap::new();
     for (i, b) in raw.iter().enumerate() {
         let key = |k: &str| format!("bus[{i}].{k}");
-        if b.name.is_empty() {
-            c.report(key("name"), "\"\"", "must not be empty");
+        if b.name.is_empty() || b.name.len() > BUS_NAME_LEN {
+            c.report(
+                key("name"),
+                format!("{:?}", b.name),
+                format!("must be 1..={BUS_NAME_LEN} bytes"),
+            );
         } else if let Some(first) = seen.insert(b.name.as_str(), i) {
             c.report(
                 key("name"),
