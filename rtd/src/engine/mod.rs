@@ -5,6 +5,7 @@
 //! I/O of its own beyond the buses it is handed, never sleeps past its receive window, and does not allocate,
 //! lock, log or format inside a cycle. It does not parse configuration, own threads or talk IPC.
 
+pub mod safety;
 pub mod settings;
 pub mod state_machine;
 pub mod unwrap;
@@ -13,3 +14,5 @@ pub use settings::{
     ControllerSettings, EngineSettings, FeedforwardSettings, FollowingErrorSettings, JointLimits,
     JointSettings, ProfileShape,
 };
+pub use state_machine::DriveState;
+pub use unwrap::{HomingRecord, PositionTracker, RestoreOutcome};

@@ -1,0 +1,330 @@
+//! Typed faults of one joint, the latch that holds them, and the reaction policy.
+//!
+//! Detection (the engine notices a condition and produces a [`Fault`] with its values) is
+//! separated from policy ([`FaultPolicy::decide`] says what to do about it) and from the latch ([`FaultLatch`]
+//! keeps every fault until an explicit clear). The IPC representation is `rtd_ipc_types::FaultBits`; a
+//! [`Fault`] maps to exactly one bit. Everything here is `Copy` and allocation-free: it runs in the RT cycle.
+
+use rtd_can::time::Nanos;
+use rtd_ipc_types::FaultBits;
+
+/// Which value turned out NaN or infinite.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum NonFiniteSource {
+    /// A decoded resolver velocity or motor-board current.
+    Measurement,
+    /// The position/velocity setpoint (a streamed or commanded value slipped through, or the profile).
+    Setpoint,
+    /// The feedback controller's or the feedforward's output.
+    ControllerOutput,
+}
+
+/// One detected fault, with the values that tripped it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[non_exhaustive]
+pub enum Fault {
+    /// No resolver sample for longer than the feedback timeout.
+    ResolverFeedbackLost {
+        /// Time since the last sample (or since start), ns.
+        silent_ns: u64,
+    },
+    /// No motor-board status for longer than the feedback timeout.
+    MotorStatusLost {
+        /// Time since the last status frame (or since start), ns.
+        silent_ns: u64,
+    },
+    /// The resolver board reported a non-empty AD2S1210 fault register.
+    ResolverBoard {
+        /// The fault register bits as received.
+        register: u8,
+    },
+    /// The motor board reported fault bits or its fault state.
+    MotorBoard {
+        /// The board's fault bits as received (0 if only the state said fault).
+        bits: u8,
+    },
+    /// |setpoint − position| above the speed-scaled threshold.
+    FollowingError {
+        /// Following error, rad.
+        error_rad: f64,
+        /// Threshold at that moment, rad.
+        threshold_rad: f64,
+    },
+    /// The measured position crossed a soft limit by more than the allowed overshoot.
+    PositionLimit {
+        /// Measured position, rad.
+        position_rad: f64,
+        /// The limit that was crossed, rad.
+        limit_rad: f64,
+    },
+    /// The current command sat at the limit for longer than the saturation timeout.
+    CurrentSaturation {
+        /// How long it has been saturated, ns.
+        saturated_ns: u64,
+    },
+    /// NaN or infinity.
+    NonFinite {
+        /// Where it appeared.
+        source: NonFiniteSource,
+    },
+    /// The joint's bus went bus-off.
+    BusOff,
+    /// The joint's bus controller went error-passive.
+    ErrorPassive,
+    /// The joint's command frame could not be queued on its bus.
+    TxFailed,
+}
+
+impl Fault {
+    /// The IPC fault bit this fault sets.
+    #[must_use]
+    pub fn bit(&self) -> FaultBits {
+        match self {
+            Self::ResolverFeedbackLost { .. } => FaultBits::RESOLVER_FEEDBACK_LOST,
+            Self::MotorStatusLost { .. } => FaultBits::MOTOR_STATUS_LOST,
+            Self::ResolverBoard { .. } => FaultBits::RESOLVER_BOARD_FAULT,
+            Self::MotorBoard { .. } => FaultBits::MOTOR_BOARD_FAULT,
+            Self::FollowingError { .. } => FaultBits::FOLLOWING_ERROR,
+            Self::PositionLimit { .. } => FaultBits::POSITION_LIMIT,
+            Self::CurrentSaturation { .. } => FaultBits::CURRENT_SATURATION,
+            Self::NonFinite { .. } => FaultBits::NON_FINITE,
+            Self::BusOff => FaultBits::BUS_OFF,
+            Self::ErrorPassive => FaultBits::ERROR_PASSIVE,
+            Self::TxFailed => FaultBits::TX_FAILED,
+        }
+    }
+}
+
+/// What to do about a fault.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Reaction {
+    /// Latch, command zero current and disable the motor board in the same cycle (→ `Fault` state).
+    Disable,
+}
+
+/// The reaction policy: which [`Reaction`] each [`Fault`] gets.
+///
+/// Today every fault disables the joint (issue 3); the policy is its own type so that a softer reaction for
+/// some faults (e.g. hold position on a single late frame) changes this function and not the detectors.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct FaultPolicy;
+
+impl FaultPolicy {
+    /// The reaction to `fault`.
+    #[must_use]
+    pub fn decide(&self, fault: &Fault) -> Reaction {
+        match fault {
+            Fault::ResolverFeedbackLost { .. }
+            | Fault::MotorStatusLost { .. }
+            | Fault::ResolverBoard { .. }
+            | Fault::MotorBoard { .. }
+            | Fault::FollowingError { .. }
+            | Fault::PositionLimit { .. }
+            | Fault::CurrentSaturation { .. }
+            | Fault::NonFinite { .. }
+            | Fault::BusOff
+            | Fault::ErrorPassive
+            | Fault::TxFailed => Reaction::Disable,
+        }
+    }
+}
+
+/// Latched faults of one joint: every fault stays until [`FaultLatch::clear`].
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct FaultLatch {
+    bits: FaultBits,
+    first: Option<Fault>,
+}
+
+impl FaultLatch {
+    /// Latch `fault`; returns true if its bit was not latched before.
+    pub fn latch(&mut self, fault: Fault) -> bool {
+        let bit = fault.bit();
+        let new = !self.bits.contains(bit);
+        self.bits.insert(bit);
+        if self.first.is_none() {
+            self.first = Some(fault);
+        }
+        new
+    }
+
+    /// The latched bits.
+    #[must_use]
+    pub fn bits(&self) -> FaultBits {
+        self.bits
+    }
+
+    /// The first fault latched since the last clear, with its values (the root cause, usually).
+    #[must_use]
+    pub fn first(&self) -> Option<Fault> {
+        self.first
+    }
+
+    /// True if nothing is latched.
+    #[must_use]
+    pub fn is_empty(&self) -> bool {
+        self.bits.is_empty()
+    }
+
+    /// Forget every latched fault. A condition that still holds latches again on the next detection.
+    pub fn clear(&mut self) {
+        *self = Self::default();
+    }
+}
+
+/// Following-error threshold: `floor + per_speed · |v_ref|`.
+#[must_use]
+pub fn following_error_threshold(floor_rad: f64, per_speed_s: f64, reference_velocity_rad_s: f64) -> f64 {
+    floor_rad + per_speed_s * reference_velocity_rad_s.abs()
+}
+
+/// Times how long a condition has held continuously (for current saturation).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct HoldTimer {
+    since: Option<Nanos>,
+}
+
+impl HoldTimer {
+    /// Record the condition at `now`; returns how long it has held (0 on its first cycle), or `None` if it
+    /// does not hold (the timer restarts).
+    pub fn update(&mut self, now: Nanos, holds: bool) -> Option<u64> {
+        if holds {
+            let since = *self.since.get_or_insert(now);
+            Some(now.saturating_sub(since).as_nanos())
+        } else {
+            self.since = None;
+            None
+        }
+    }
+}
+
+/// Edge detector for soft-limit crossings: a fault is raised when the position goes from within the limits
+/// (plus the overshoot allowance) to beyond them. Starting, or being cleared, outside the limits raises
+/// nothing, so a joint that was cleared out there can be jogged back in.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct LimitCrossing {
+    was_inside: bool,
+}
+
+impl LimitCrossing {
+    /// Check the position; `Some(Fault::PositionLimit)` on a crossing.
+    pub fn update(
+        &mut self,
+        position_rad: f64,
+        min_rad: f64,
+        max_rad: f64,
+        allowance_rad: f64,
+    ) -> Option<Fault> {
+        let lo = min_rad - allowance_rad;
+        let hi = max_rad + allowance_rad;
+        let inside = (lo..=hi).contains(&position_rad);
+        let fault = if self.was_inside && !inside {
+            let limit_rad = if position_rad < lo { min_rad } else { max_rad };
+            Some(Fault::PositionLimit {
+                position_rad,
+                limit_rad,
+            })
+        } else {
+            None
+        };
+        self.was_inside = inside;
+        fault
+    }
+
+    /// Forget history (after a clear or a re-home): the next check only arms the detector.
+    pub fn reset(&mut self) {
+        self.was_inside = false;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn latch_keeps_every_fault_and_the_first_until_clear() {
+        let mut l = FaultLatch::default();
+        assert!(l.is_empty());
+        assert!(l.latch(Fault::BusOff));
+        assert!(!l.latch(Fault::BusOff));
+        assert!(l.latch(Fault::FollowingError {
+            error_rad: 0.2,
+            threshold_rad: 0.1
+        }));
+        assert_eq!(l.bits(), FaultBits::BUS_OFF | FaultBits::FOLLOWING_ERROR);
+        assert_eq!(l.first(), Some(Fault::BusOff));
+        l.clear();
+        assert!(l.is_empty());
+        assert_eq!(l.first(), None);
+    }
+
+    #[test]
+    fn every_fault_has_a_distinct_bit_and_disables() {
+        let all = [
+            Fault::ResolverFeedbackLost { silent_ns: 1 },
+            Fault::MotorStatusLost { silent_ns: 1 },
+            Fault::ResolverBoard { register: 1 },
+            Fault::MotorBoard { bits: 1 },
+            Fault::FollowingError {
+                error_rad: 1.0,
+                threshold_rad: 0.5,
+            },
+            Fault::PositionLimit {
+                position_rad: 2.0,
+                limit_rad: 1.0,
+            },
+            Fault::CurrentSaturation { saturated_ns: 1 },
+            Fault::NonFinite {
+                source: NonFiniteSource::Setpoint,
+            },
+            Fault::BusOff,
+            Fault::ErrorPassive,
+            Fault::TxFailed,
+        ];
+        let mut acc = FaultBits::empty();
+        for f in all {
+            assert!(!acc.intersects(f.bit()), "{f:?} shares a bit");
+            acc.insert(f.bit());
+            assert_eq!(FaultPolicy.decide(&f), Reaction::Disable);
+        }
+    }
+
+    #[test]
+    fn hold_timer_measures_continuous_time() {
+        let mut t = HoldTimer::default();
+        assert_eq!(t.update(Nanos(100), true), Some(0));
+        assert_eq!(t.update(Nanos(350), true), Some(250));
+        assert_eq!(t.update(Nanos(400), false), None);
+        assert_eq!(t.update(Nanos(500), true), Some(0));
+    }
+
+    #[test]
+    fn limit_crossing_is_an_edge_and_spares_a_joint_cleared_outside() {
+        let mut c = LimitCrossing::default();
+        assert_eq!(c.update(0.0, -1.0, 1.0, 0.1), None);
+        assert_eq!(c.update(1.05, -1.0, 1.0, 0.1), None);
+        assert_eq!(
+            c.update(1.2, -1.0, 1.0, 0.1),
+            Some(Fault::PositionLimit {
+                position_rad: 1.2,
+                limit_rad: 1.0
+            })
+        );
+        assert_eq!(c.update(1.3, -1.0, 1.0, 0.1), None);
+        c.reset();
+        assert_eq!(c.update(1.3, -1.0, 1.0, 0.1), None);
+        assert_eq!(
+            c.update(-1.5, -1.0, 1.0, 0.1).map(|f| f.bit()),
+            None,
+            "a jump from outside to outside is not an edge"
+        );
+        assert_eq!(c.update(-0.5, -1.0, 1.0, 0.1), None);
+        assert!(c.update(-1.2, -1.0, 1.0, 0.1).is_some());
+    }
+
+    #[test]
+    fn threshold_scales_with_speed() {
+        assert_eq!(following_error_threshold(0.05, 0.02, 0.0), 0.05);
+        assert!((following_error_threshold(0.05, 0.02, -5.0) - 0.15).abs() < 1e-12);
+    }
+}
