@@ -37,7 +37,10 @@ fn one_violation(key: &str, edit: impl FnOnce(&mut Table)) -> Violation {
     v[0].clone()
 }
 
+/// Adds a second joint on the same bus, at 500 Hz so that two joints fit the bus.
 fn second_joint(t: &mut Table) {
+    t.insert("period_us".into(), 2000.into());
+    t.insert("rx_window_us".into(), 1200.into());
     let mut j = joint0(t).clone();
     j.insert("name".into(), "wrist2".into());
     j.insert("resolver_node".into(), 3.into());
@@ -473,9 +476,42 @@ fn rule_period_fits_the_bus_bit_budget() {
             t["joint"].as_array_mut().unwrap().push(Value::Table(j));
         }
     });
-    assert_eq!(v.len(), 1, "{v:#?}");
-    assert_eq!(v[0].key, "bus[0]");
+    let keys: Vec<&str> = v.iter().map(|v| v.key.as_str()).collect();
+    assert_eq!(keys, ["bus[0]", "rx_window_us"], "{v:#?}");
     assert!(v[0].message.contains("lengthen period_us"), "{}", v[0]);
+}
+
+#[test]
+fn rule_bit_budget_counts_motor_boards_sharing_a_health_slot() {
+    // Two joints need SYNC + 6 frames + 1 health frame = 1020 us when their motor boards' health slots
+    // differ (nodes 2 and 4), but 1155 us when they share one (nodes 2 and 10): 1100 us fits only the first.
+    let two = |motor2: i64| {
+        let mut t = base();
+        second_joint(&mut t);
+        t.insert("period_us".into(), 1100.into());
+        t.insert("rx_window_us".into(), 900.into());
+        let j = t["joint"].as_array_mut().unwrap()[1].as_table_mut().unwrap();
+        j.insert("motor_node".into(), motor2.into());
+        validate_table(&t, Mode::Sim)
+    };
+    two(4).unwrap();
+    match two(10) {
+        Err(ConfigError::Invalid(v)) => {
+            assert_eq!(v.len(), 1, "{v:#?}");
+            assert_eq!(v[0].key, "bus[0]");
+            assert!(v[0].message.contains("1155 us"), "{}", v[0]);
+        }
+        other => panic!("{other:?}"),
+    }
+}
+
+#[test]
+fn rule_rx_window_covers_the_replies() {
+    // One joint: SYNC (75 bits) + status + resolver sample + its health frame (3 x 135) = 480 us.
+    let v = one_violation("rx_window_us", |t| {
+        t.insert("rx_window_us".into(), 400.into());
+    });
+    assert!(v.message.contains("480 us"), "{v}");
 }
 
 #[test]

@@ -9,6 +9,7 @@ use core::time::Duration;
 use std::collections::HashMap;
 use std::path::PathBuf;
 
+use rtd_can::protocol;
 use rtd_ipc_types::{BUS_NAME_LEN, JOINT_NAME_LEN, MAX_BUSES, MAX_JOINTS};
 
 use super::raw::{
@@ -137,6 +138,7 @@ pub(super) fn validate(raw: &RawConfig, mode: Mode) -> Result<Config, Vec<Violat
         );
     }
     let rx_window = Duration::from_micros(rx_window_us.clamp(1, period_us.saturating_sub(1).max(1)));
+    let timing_valid = c.violations.is_empty();
 
     let state_file = match &raw.state_file {
         Some(p) if p.is_empty() => {
@@ -157,7 +159,9 @@ pub(super) fn validate(raw: &RawConfig, mode: Mode) -> Result<Config, Vec<Violat
     let rt = rt_config(&mut c, raw, mode);
     let buses = buses(&mut c, &raw.buses);
     let joints = joints(&mut c, &raw.joints, &raw.buses, &buses, period);
-    bus_budget(&mut c, &raw.buses, &buses, &joints, period);
+    if timing_valid {
+        bus_budget(&mut c, &buses, &joints, period, rx_window);
+    }
 
     if c.violations.is_empty() {
         Ok(Config {
@@ -626,46 +630,84 @@ fn sim_joint(c: &mut Checker, key: &str, raw: Option<&RawSimJoint>) -> SimJointC
     }
 }
 
-/// Every bus must carry one cycle of its joints' frames within the period, and the replies within the
-/// receive window.
+/// Every bus must carry one cycle of its joints' frames within the period (worst case: bit stuffing, and
+/// as many health frames in one cycle as motor boards share a health slot).
+///
+/// The replies (everything but the motor commands) must also arrive within the receive window.
 fn bus_budget(
     c: &mut Checker,
-    raw: &[RawBus],
     buses: &[BusConfig],
     joints: &[JointConfig],
     period: Duration,
+    rx_window: Duration,
 ) {
-    for (i, (b, rb)) in buses.iter().zip(raw).enumerate() {
-        let n = joints.iter().filter(|j| j.settings.bus == i).count();
-        if n == 0 || !BITRATE.contains(&b.bitrate_bit_s) {
+    for (i, b) in buses.iter().enumerate() {
+        let on_bus: Vec<&JointSettings> = joints
+            .iter()
+            .map(|j| &j.settings)
+            .filter(|s| s.bus == i)
+            .collect();
+        if on_bus.is_empty() || !BITRATE.contains(&b.bitrate_bit_s) {
             continue;
         }
-        let bits = cycle_bits(n);
-        let needed = Duration::from_secs_f64(bits as f64 / b.bitrate_bit_s as f64);
-        if needed > period {
-            let _ = rb;
+        let bits = cycle_bits(&on_bus);
+        let needed_ns = protocol::bits_to_ns(bits, u32::try_from(b.bitrate_bit_s).unwrap_or(u32::MAX));
+        let period_ns = u64::try_from(period.as_nanos()).unwrap_or(u64::MAX);
+        if needed_ns > period_ns {
             c.report(
                 format!("bus[{i}]"),
-                format!("{n} joints at {} bit/s", b.bitrate_bit_s),
+                format!("{} joints at {} bit/s", on_bus.len(), b.bitrate_bit_s),
                 format!(
-                    "one cycle needs {bits} bits worst case = {} us, more than period_us ({}): lengthen period_us to at \
-                     least {}, or move joints to another bus",
-                    needed.as_micros(),
+                    "one cycle needs {bits} bits worst case = {} us on this bus, more than period_us ({}): \
+                     lengthen period_us to at least {}, raise bitrate_bit_s, or move joints to another bus",
+                    needed_ns.div_ceil(1000),
                     period.as_micros(),
-                    needed.as_micros() + 1
+                    needed_ns.div_ceil(1000)
+                ),
+            );
+        }
+        let command_bits = u32::try_from(on_bus.len())
+            .unwrap_or(u32::MAX)
+            .saturating_mul(protocol::frame_bits_worst_case(protocol::FRAME_LEN));
+        let reply_ns = protocol::bits_to_ns(
+            bits.saturating_sub(command_bits),
+            u32::try_from(b.bitrate_bit_s).unwrap_or(u32::MAX),
+        );
+        let window_ns = u64::try_from(rx_window.as_nanos()).unwrap_or(u64::MAX);
+        if reply_ns > window_ns {
+            c.report(
+                "rx_window_us",
+                rx_window.as_micros(),
+                format!(
+                    "bus[{i}] needs {} us worst case for SYNC and the replies of its {} joint(s): raise rx_window_us to \
+                     at least that (and period_us with it), or move joints to another bus",
+                    reply_ns.div_ceil(1000),
+                    on_bus.len()
                 ),
             );
         }
     }
 }
 
-// --- Adapters to the other crates' math, kept here until their APIs land (see the report). ---
-
-/// Worst-case bits one control cycle puts on a bus carrying `n` joints.
-/// TEMP until rtd-can's `cycle_bits` lands: SYNC + per joint a command and two replies, classic 8-byte
-/// frames with worst-case stuffing (135 bits) plus 3 bits interframe space.
-fn cycle_bits(n: usize) -> u64 {
-    (1 + 3 * n as u64) * 138
+/// Worst-case bits of one cycle on a bus with these joints: rtd-can's [`protocol::cycle_bits`] assumes
+/// the health frames spread evenly over the health slots; add one frame for every extra motor board that
+/// shares the fullest slot.
+fn cycle_bits(joints: &[&JointSettings]) -> u32 {
+    let mut per_slot = [0u32; protocol::HEALTH_EVERY_SYNCS as usize];
+    for s in joints {
+        if let Some(node) = protocol::NodeId::new(s.motor_node)
+            && let Some(n) = per_slot.get_mut(usize::from(protocol::health_slot(node)))
+        {
+            *n += 1;
+        }
+    }
+    let fullest = per_slot.iter().copied().max().unwrap_or(0);
+    let spread =
+        u32::try_from(joints.len().div_ceil(usize::from(protocol::HEALTH_EVERY_SYNCS))).unwrap_or(u32::MAX);
+    let extra = fullest
+        .saturating_sub(spread)
+        .saturating_mul(protocol::frame_bits_worst_case(protocol::FRAME_LEN));
+    protocol::cycle_bits(joints.len()).saturating_add(extra)
 }
 
 /// Whether the controller is a proper, finite transfer function that discretizes at `period`.
