@@ -23,6 +23,7 @@
 
 pub mod discrete;
 mod poly;
+pub mod ss;
 pub mod tf;
 
 pub use discrete::{DiscreteController, DiscretizeError, MAX_ORDER, ResetError, SectionCoefficients};

@@ -33,8 +33,13 @@
 //! output is saturated, that section's state is not advanced when advancing it would push the output further into
 //! the limit. The faster sections keep running on the true error (they are stable and forget quickly), so the
 //! controller state stays what the linear controller would hold, minus the integrated excess. The slow pole is
-//! nearly an integrator (time constant 1007 s), so without this the state winds up: see the closed-loop test
-//! `anti_windup_limits_overshoot_after_long_saturation`.
+//! nearly an integrator (time constant 1007 s), so without this the state winds up. Measured on the nominal plant
+//! (tests in `discrete::tests::windup`), a 3π/2 step: unsaturated loop 1.8 % overshoot; limit 1 A (saturated
+//! ~70 ms) or 0.3 A (~150 ms): 0.0 % / 0.3 % with anti-windup, 9.3 % / 11 % with a bare clamp. A joint blocked
+//! for 3 s and then released: with a limit below the non-integrating part of the output (0.3 A) the recovery
+//! stays clean (< 1 %, bare clamp 72 %); with 1 A the slow section is allowed to supply the missing 0.4 A while
+//! blocked and must unwind it after release (41 %, bare clamp 70 %), so a blocked joint is a case for the
+//! caller's saturation-time fault, not something the controller can undo.
 //!
 //! # Bumpless start
 //! [`DiscreteController::reset`] zeroes the state: with the setpoint taken from the measured position the error is

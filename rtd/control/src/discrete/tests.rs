@@ -1,4 +1,5 @@
 use super::*;
+use crate::ss::StateSpace;
 
 const PERIODS_S: [f64; 2] = [1e-3, 2e-3];
 
@@ -317,4 +318,133 @@ fn polymul(a: &[f64], b: &[f64]) -> Vec<f64> {
         }
     }
     out
+}
+
+/// Exact continuous step response of K_r at time `t_s`: from zero state, x(t) = Bd(t) of the ZOH model.
+fn continuous_step(t_s: f64) -> f64 {
+    let sys = StateSpace::controllable(&kr());
+    let held = sys.zoh(t_s).unwrap();
+    (held.c() * held.b())[(0, 0)] + sys.d()[(0, 0)]
+}
+
+#[test]
+fn step_response_matches_matrix_exponential_solution() {
+    // Tustin integrates trapezoidally, so the sampled step looks like a step at −T/2: compare with the continuous
+    // response at (k + ½)T. The remaining error is the O(T²) discretization error (ratio ≈ 4 between 2 ms and 1 ms).
+    let mut worst = [0.0_f64; 2];
+    for (period_s, worst) in PERIODS_S.into_iter().zip(worst.iter_mut()) {
+        let n = (10.0 / period_s) as usize;
+        let exact = StateSpace::controllable(&kr())
+            .zoh(period_s / 2.0)
+            .unwrap()
+            .step_response(0, 2 * n)
+            .unwrap();
+        let mut d = DiscreteController::tustin(&kr(), period_s).unwrap();
+        let mut ymax = 0.0_f64;
+        for k in 0..n {
+            let yd = d.step(1.0);
+            let yc = exact[2 * k + 1][0];
+            *worst = worst.max((yd - yc).abs());
+            ymax = ymax.max(yc.abs());
+        }
+        assert!(
+            *worst < 1.5e-3 * ymax * (period_s / 1e-3).powi(2),
+            "T = {period_s}: {worst}"
+        );
+    }
+    let ratio = worst[1] / worst[0];
+    assert!((3.0..5.0).contains(&ratio), "error ratio 2 ms / 1 ms = {ratio}");
+
+    // Over the slow pole's time scale (1007 s) the realization follows the continuous solution: an ε off by
+    // 1e-3 relative would move y(3000 s) by ~0.3 %.
+    let period_s = 1e-3;
+    let mut d = DiscreteController::tustin(&kr(), period_s).unwrap();
+    let mut k = 0_u64;
+    for t_s in [100.0, 1000.0, 3000.0] {
+        let mut yd = 0.0;
+        while (k as f64) < t_s / period_s {
+            yd = d.step(1.0);
+            k += 1;
+        }
+        let yc = continuous_step((k as f64 - 0.5) * period_s);
+        assert!((yd / yc - 1.0).abs() < 1e-6, "t = {t_s}: {yd} vs {yc}");
+    }
+}
+
+/// Closed-loop windup tests: controller at 1 kHz on the exact nominal plant (no current-loop lag).
+mod windup {
+    use super::*;
+    use rtd_model::{JointParams, JointPlant, PlantState};
+
+    #[derive(Clone, Copy, PartialEq)]
+    enum Limit {
+        None,
+        AntiWindup(f64),
+        ClampOnly(f64),
+    }
+
+    /// Overshoot (fraction of `r`) of a step to `r`, the plant held at 0 for the first `blocked_s` seconds;
+    /// also returns the number of saturated cycles.
+    fn overshoot(r: f64, limit: Limit, blocked_s: f64) -> (f64, usize) {
+        let period_s = 1e-3;
+        let mut ctrl = DiscreteController::tustin(&kr(), period_s).unwrap();
+        let mut plant = JointPlant::new(&JointParams::paper_nominal(), PlantState::default());
+        let (mut max, mut saturated) = (f64::MIN, 0);
+        for k in 0..20_000 {
+            if f64::from(k) * period_s < blocked_s {
+                plant.set_state(PlantState::default());
+            }
+            let y = plant.state().position_rad;
+            max = max.max(y);
+            let e = r - y;
+            let u = match limit {
+                Limit::None => ctrl.step(e),
+                Limit::AntiWindup(l) => ctrl.step_limited(e, l),
+                Limit::ClampOnly(l) => ctrl.step(e).clamp(-l, l),
+            };
+            if let Limit::AntiWindup(l) | Limit::ClampOnly(l) = limit {
+                saturated += usize::from(u.abs() >= l);
+            }
+            plant.step(period_s, u, 0.0);
+        }
+        (max / r - 1.0, saturated)
+    }
+
+    const R: f64 = 3.0 * core::f64::consts::FRAC_PI_2;
+
+    #[test]
+    fn anti_windup_limits_overshoot_after_long_saturation() {
+        // Linear reference: the unsaturated loop overshoots by ~1.8 % (peak |i_q| 8.3 A for this step).
+        let (linear, _) = overshoot(R, Limit::None, 0.0);
+        assert!((0.01..0.03).contains(&linear), "linear overshoot {linear}");
+        for limit_a in [1.0, 0.3] {
+            let (aw, sat_aw) = overshoot(R, Limit::AntiWindup(limit_a), 0.0);
+            let (naive, sat_naive) = overshoot(R, Limit::ClampOnly(limit_a), 0.0);
+            assert!(
+                sat_aw > 50 && sat_naive > 50,
+                "saturated for {sat_aw} / {sat_naive} ms"
+            );
+            // With anti-windup: no worse than the linear loop; with a bare clamp: 9–11 %.
+            assert!(aw <= linear + 0.002, "{limit_a} A: anti-windup overshoot {aw}");
+            assert!(naive > 4.0 * linear, "{limit_a} A: clamp-only overshoot {naive}");
+        }
+    }
+
+    #[test]
+    fn anti_windup_after_a_blocked_joint() {
+        // Joint blocked for 3 s, then released. With the limit below the controller's non-integrating output
+        // (0.3 A < ~0.6 A for this error) the slow state stays put and the recovery is clean; with 1 A the slow
+        // state is allowed to supply the missing 0.4 A, which it must unwind after release (41 % overshoot, vs
+        // 70 % with a bare clamp). The daemon's saturation-time fault is the answer to a blocked joint.
+        let (aw_low, _) = overshoot(R, Limit::AntiWindup(0.3), 3.0);
+        let (naive_low, _) = overshoot(R, Limit::ClampOnly(0.3), 3.0);
+        assert!(aw_low < 0.01, "{aw_low}");
+        assert!(naive_low > 0.5, "{naive_low}");
+        let (aw_high, _) = overshoot(R, Limit::AntiWindup(1.0), 3.0);
+        let (naive_high, _) = overshoot(R, Limit::ClampOnly(1.0), 3.0);
+        assert!(
+            aw_high < 0.5 && aw_high < naive_high - 0.2,
+            "{aw_high} vs {naive_high}"
+        );
+    }
 }
