@@ -1,0 +1,141 @@
+//! `joint-sim`: serve simulated joints (resolver + motor board each) on a SocketCAN interface, so that
+//! the simulator can stand in for the hardware on a real or virtual bus.
+//!
+//! ```text
+//! joint-sim --iface vcan0 [--config sim.toml] [--joints N] [--seed S]
+//! ```
+//! The TOML file holds a `[joint]` table ([`SimJointConfig`] fields) used as the template for every
+//! joint; joint `k` (0-based) gets resolver node `2k+1`, motor node `2k+2` and seed `seed + k`.
+//! Exit codes: 0 never (runs until killed), 1 runtime or bus error, 2 usage or configuration error.
+
+use anyhow::{Context, bail};
+use clap::Parser;
+use rtd_can::bus::socketcan::SocketCanBus;
+use rtd_can::bus::{BusEvent, CanBus};
+use rtd_can::time::{Clock, MonotonicClock};
+use rtd_joint_sim::{SimJoint, SimJointConfig};
+use serde::Deserialize;
+use std::process::ExitCode;
+use std::time::Duration;
+
+/// Longest wait for a frame before the joints' timers are serviced.
+const IDLE_POLL: Duration = Duration::from_millis(1);
+
+#[derive(Debug, Parser)]
+#[command(
+    name = "joint-sim",
+    version,
+    about = "Simulated oil-filled joints on a SocketCAN interface"
+)]
+struct Args {
+    /// SocketCAN interface to serve (e.g. vcan0, can0).
+    #[arg(long)]
+    iface: String,
+    /// TOML file with a [joint] template table (SimJointConfig fields).
+    #[arg(long)]
+    config: Option<std::path::PathBuf>,
+    /// Number of joints to simulate (1..=63), overrides the file.
+    #[arg(long)]
+    joints: Option<u8>,
+    /// Base seed of every random draw, overrides the file.
+    #[arg(long)]
+    seed: Option<u64>,
+}
+
+/// The configuration file.
+#[derive(Debug, Default, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+struct SimFile {
+    /// Number of joints (default 1).
+    joints: Option<u8>,
+    /// Template for every joint.
+    joint: SimJointConfig,
+}
+
+fn build_joints(args: &Args) -> anyhow::Result<Vec<SimJoint>> {
+    let file = match &args.config {
+        Some(path) => {
+            let text = std::fs::read_to_string(path).with_context(|| format!("read {}", path.display()))?;
+            toml::from_str::<SimFile>(&text).with_context(|| format!("parse {}", path.display()))?
+        }
+        None => SimFile::default(),
+    };
+    let n = args.joints.or(file.joints).unwrap_or(1);
+    if !(1..=63).contains(&n) {
+        bail!("--joints must be within 1..=63 (two node ids per joint), got {n}");
+    }
+    let mut template = file.joint;
+    if let Some(seed) = args.seed {
+        template.seed = seed;
+    }
+    (0..n)
+        .map(|k| {
+            let cfg = template
+                .for_index(k)
+                .with_context(|| format!("joint {k}: node ids beyond 127"))?;
+            SimJoint::new(cfg).with_context(|| format!("joint {k}"))
+        })
+        .collect()
+}
+
+fn serve(bus: &mut SocketCanBus, joints: &mut [SimJoint]) -> anyhow::Result<()> {
+    let clock = MonotonicClock;
+    loop {
+        bus.wait_rx(IDLE_POLL).context("wait for frames")?;
+        while let Some(event) = bus.try_recv().context("receive")? {
+            let now = clock.now();
+            match event {
+                BusEvent::Frame(frame) => joints.iter_mut().for_each(|j| j.handle_frame(now, &frame)),
+                BusEvent::Error(e) => eprintln!("joint-sim: bus reports {e}"),
+            }
+            flush(bus, joints)?;
+        }
+        let now = clock.now();
+        for j in joints.iter_mut() {
+            if j.poll_deadline().is_some_and(|d| d <= now) {
+                j.advance_to(now);
+            }
+        }
+        flush(bus, joints)?;
+    }
+}
+
+fn flush(bus: &mut SocketCanBus, joints: &mut [SimJoint]) -> anyhow::Result<()> {
+    for j in joints.iter_mut() {
+        while let Some(frame) = j.poll_transmit() {
+            match bus.send(&frame) {
+                Ok(()) => {}
+                // A full queue loses the frame, as a real board's would; the daemon sees the gap.
+                Err(rtd_can::bus::BusError::TxFull) => {}
+                Err(e) => return Err(e).context("send"),
+            }
+        }
+    }
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    let args = Args::parse();
+    let mut joints = match build_joints(&args) {
+        Ok(j) => j,
+        Err(e) => {
+            eprintln!("joint-sim: {e:#}");
+            return ExitCode::from(2);
+        }
+    };
+    let mut bus = match SocketCanBus::open(&args.iface) {
+        Ok(b) => b,
+        Err(e) => {
+            eprintln!("joint-sim: {e}");
+            return ExitCode::from(1);
+        }
+    };
+    eprintln!("joint-sim: serving {} joint(s) on {}", joints.len(), bus.name());
+    match serve(&mut bus, &mut joints) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("joint-sim: {e:#}");
+            ExitCode::from(1)
+        }
+    }
+}

@@ -1,0 +1,209 @@
+//! Configuration of one simulated joint: physics, node ids, noise, seed, and the fault knobs.
+//!
+//! [`SimJointConfig`] is plain data (serde, so `joint-sim` reads it from TOML); [`crate::SimJoint::new`]
+//! validates it once. [`FaultKnobs`] are the test levers: they can also be changed at run time through
+//! [`crate::SimJoint::faults_mut`]. Bus-wide faults (bus-off) are [`crate::SimBus`]'s.
+
+use rtd_can::protocol::{MotorFaults, NodeId, ResolverFaults};
+use rtd_model::JointParams;
+use rtd_model::current_loop::{CurrentLoopConfig, CurrentLoopError};
+use rtd_model::params::ParamsError;
+use rtd_model::resolver::ResolverConfig;
+use serde::{Deserialize, Serialize};
+
+/// Capacity of a joint's transmit queue (frames waiting for their release time).
+pub const OUTBOX_CAPACITY: usize = 32;
+
+/// Everything that defines one simulated joint.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SimJointConfig {
+    /// Physical parameters (default: the paper's nominal joint, K_d = 0).
+    pub params: JointParams,
+    /// Node id of the resolver board, 1..=127 (default 1).
+    pub resolver_node: u8,
+    /// Node id of the motor board, 1..=127, different from the resolver's (default 2).
+    pub motor_node: u8,
+    /// The motor board's current loop (default: 5 ms-settling lag, 10 A limit).
+    pub current_loop: CurrentLoopConfig,
+    /// Resolver resolution and noise (default: 16 bit, no noise).
+    pub resolver: ResolverConfig,
+    /// Seed of every random draw of this joint (noise, random drops). Same seed, same frames.
+    pub seed: u64,
+    /// Joint position at start, rad (default 0).
+    pub initial_position_rad: f64,
+    /// Constant disturbance torques of Eq. 39, N·m (default none).
+    pub disturbance: DisturbanceConfig,
+    /// Delay from the SYNC to the boards' replies, ns (default 0: replies are ready at the SYNC time).
+    /// Real boards answer within ~100 µs.
+    pub reply_latency_ns: u64,
+    /// DC bus voltage the motor board reports, V (default 48).
+    pub vbus_v: f32,
+    /// Temperature the motor board reports, °C (default 25).
+    pub temperature_c: f32,
+    /// Fault knobs (default: all off).
+    pub faults: FaultKnobs,
+}
+
+impl Default for SimJointConfig {
+    fn default() -> Self {
+        Self {
+            params: JointParams::paper_nominal(),
+            resolver_node: 1,
+            motor_node: 2,
+            current_loop: CurrentLoopConfig::default(),
+            resolver: ResolverConfig::default(),
+            seed: 0,
+            initial_position_rad: 0.0,
+            disturbance: DisturbanceConfig::default(),
+            reply_latency_ns: 0,
+            vbus_v: 48.0,
+            temperature_c: 25.0,
+            faults: FaultKnobs::default(),
+        }
+    }
+}
+
+impl SimJointConfig {
+    /// Joint number `index` (0-based) of a multi-joint rig: resolver node `2·index + 1`, motor node
+    /// `2·index + 2`, seed `seed + index`, otherwise `self`. `None` past node 127 (index ≥ 63).
+    #[must_use]
+    pub fn for_index(&self, index: u8) -> Option<Self> {
+        let resolver = index.checked_mul(2)?.checked_add(1)?;
+        let motor = resolver.checked_add(1)?;
+        NodeId::new(motor)?;
+        Some(Self {
+            resolver_node: resolver,
+            motor_node: motor,
+            seed: self.seed.wrapping_add(u64::from(index)),
+            ..self.clone()
+        })
+    }
+}
+
+/// The torques of the paper's disturbance `d` (Eq. 39), held constant.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct DisturbanceConfig {
+    /// `T_l`: load torque on the motor shaft, N·m.
+    pub load_nm: f64,
+    /// `T_s`: seal loss torque, output side, N·m.
+    pub seal_nm: f64,
+    /// `T_d`: external torque, output side, N·m.
+    pub external_nm: f64,
+}
+
+/// Test levers. Each is off by default; all act on what the joint's boards send unless noted.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct FaultKnobs {
+    /// Drop every n-th frame the joint would send (counted over both boards; 0 = off).
+    pub drop_every_nth: u32,
+    /// Drop each frame with this probability, 0..=1 (seeded; 0 = off).
+    pub drop_probability: f64,
+    /// Extra delay of every reply, ns (added to `reply_latency_ns`).
+    pub reply_delay_ns: u64,
+    /// Corrupt the CRC byte of every n-th frame the joint sends (counted over both boards; 0 = off).
+    pub corrupt_every_nth: u32,
+    /// The resolver board stops answering SYNCs.
+    pub resolver_silent: bool,
+    /// The motor board stops sending (status and health). It still obeys commands.
+    pub motor_silent: bool,
+    /// Fault bits the motor board raises (latched as long as set; the board then cuts current and
+    /// reports [`rtd_can::protocol::MotorState::Fault`]). Raw [`MotorFaults`] bits.
+    pub motor_fault_bits: u8,
+    /// Bits the resolver board reports in its AD2S1210 fault register. Raw [`ResolverFaults`] bits.
+    pub resolver_fault_bits: u8,
+}
+
+impl FaultKnobs {
+    /// The forced motor faults as a bit set.
+    #[must_use]
+    pub const fn motor_faults(&self) -> MotorFaults {
+        MotorFaults::from_bits(self.motor_fault_bits)
+    }
+
+    /// The forced resolver faults as a bit set.
+    #[must_use]
+    pub const fn resolver_faults(&self) -> ResolverFaults {
+        ResolverFaults::from_bits(self.resolver_fault_bits)
+    }
+}
+
+/// Why a [`SimJointConfig`] was rejected.
+#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum SimConfigError {
+    /// A node id outside 1..=127.
+    #[error("node id {0} is outside 1..=127")]
+    NodeId(u8),
+    /// Resolver and motor board share a node id.
+    #[error("resolver and motor board both use node id {0}")]
+    SameNode(u8),
+    /// Unphysical joint parameters.
+    #[error("joint parameters: {0}")]
+    Params(#[from] ParamsError),
+    /// Bad current-loop configuration.
+    #[error("current loop: {0}")]
+    CurrentLoop(#[from] CurrentLoopError),
+    /// The drop probability is not in 0..=1.
+    #[error("drop probability must be within 0..=1, got {0}")]
+    DropProbability(f64),
+    /// A resolver noise level or the start position is not finite, or noise is negative.
+    #[error("{name} must be finite (and >= 0 for noise), got {value}")]
+    NotFinite {
+        /// Field name.
+        name: &'static str,
+        /// The offending value.
+        value: f64,
+    },
+}
+
+impl SimJointConfig {
+    /// Checks every field; returns the two node ids.
+    ///
+    /// # Errors
+    /// The first violation found.
+    pub fn validate(&self) -> Result<(NodeId, NodeId), SimConfigError> {
+        let resolver = NodeId::new(self.resolver_node).ok_or(SimConfigError::NodeId(self.resolver_node))?;
+        let motor = NodeId::new(self.motor_node).ok_or(SimConfigError::NodeId(self.motor_node))?;
+        if resolver == motor {
+            return Err(SimConfigError::SameNode(self.motor_node));
+        }
+        self.params.validate()?;
+        rtd_model::current_loop::CurrentLoop::new(self.current_loop)?;
+        self.faults.validate()?;
+        let finite = [
+            ("initial_position_rad", self.initial_position_rad, false),
+            ("resolver.angle_noise_rad", self.resolver.angle_noise_rad, true),
+            (
+                "resolver.velocity_noise_rad_s",
+                self.resolver.velocity_noise_rad_s,
+                true,
+            ),
+            ("disturbance.load_nm", self.disturbance.load_nm, false),
+            ("disturbance.seal_nm", self.disturbance.seal_nm, false),
+            ("disturbance.external_nm", self.disturbance.external_nm, false),
+        ];
+        for (name, value, non_negative) in finite {
+            if !value.is_finite() || (non_negative && value < 0.0) {
+                return Err(SimConfigError::NotFinite { name, value });
+            }
+        }
+        Ok((resolver, motor))
+    }
+}
+
+impl FaultKnobs {
+    /// Checks the probability range.
+    ///
+    /// # Errors
+    /// [`SimConfigError::DropProbability`] outside 0..=1 (NaN included).
+    pub fn validate(&self) -> Result<(), SimConfigError> {
+        if (0.0..=1.0).contains(&self.drop_probability) {
+            Ok(())
+        } else {
+            Err(SimConfigError::DropProbability(self.drop_probability))
+        }
+    }
+}
