@@ -1,0 +1,131 @@
+//! Encode, decode and loopback send/receive allocate nothing: a counting global allocator observes
+//! every allocation of this test binary. One test function only, so no other test thread allocates
+//! while it measures.
+use rtd_can::CanFrame;
+use rtd_can::bus::{BusEvent, CanBus, loopback};
+use rtd_can::protocol::{
+    self, Message, MotorCommand, MotorFaults, MotorHealth, MotorState, MotorStatus, NodeId, ResolverFaults,
+    ResolverSample, Sync,
+};
+use rtd_can::time::{Clock, ManualClock, MonotonicClock};
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicU64, Ordering};
+
+struct Counting;
+
+static ALLOCATIONS: AtomicU64 = AtomicU64::new(0);
+
+// A test-only allocator: it counts and forwards every call to the system allocator unchanged.
+#[allow(unsafe_code)]
+// SAFETY: every method forwards to `System` with the caller's arguments, so `System`'s guarantees hold.
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        // SAFETY: same contract as the caller's.
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        // SAFETY: `ptr` came from `System.alloc` with this layout.
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        // SAFETY: same contract as the caller's.
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn one_cycle(i: u32, node: NodeId, a: &mut loopback::LoopbackBus, b: &mut loopback::LoopbackBus) -> usize {
+    let c = i as u8;
+    // Values on the wire grid (raw * LSB, as the codec decodes them), so round trips are exact.
+    let raw = (i % 20_000) as i16 - 10_000;
+    let x = (f64::from(raw) * protocol::scaling::CURRENT_A_PER_LSB) as f32;
+    let t = (f64::from(raw / 10) * protocol::scaling::TEMPERATURE_C_PER_LSB) as f32;
+    let msgs = [
+        Message::Sync(Sync { counter: c }),
+        Message::MotorCommand(
+            node,
+            MotorCommand {
+                iq_a: x,
+                enable: true,
+                clear_faults: false,
+                watchdog_ms: 20,
+                counter: c,
+            },
+        ),
+        Message::MotorStatus(
+            node,
+            MotorStatus {
+                iq_a: x,
+                id_a: -x,
+                state: MotorState::Enabled,
+                faults: MotorFaults::empty(),
+                counter: c,
+            },
+        ),
+        Message::MotorHealth(
+            node,
+            MotorHealth {
+                vbus_v: 48.0,
+                temperature_c: t,
+                counter: c,
+            },
+        ),
+        Message::ResolverSample(
+            node,
+            ResolverSample {
+                angle_raw: i as u16,
+                velocity_raw: -(i as i16),
+                faults: ResolverFaults::LOT,
+                counter: c,
+            },
+        ),
+    ];
+    let mut ok = 0;
+    for m in msgs {
+        let f = m.encode().unwrap();
+        a.send(&f).unwrap();
+        let Some(BusEvent::Frame(got)) = b.try_recv().unwrap() else {
+            panic!("frame lost")
+        };
+        if protocol::decode(&got) == Ok(m) {
+            ok += 1;
+        }
+    }
+    // Error paths allocate nothing either.
+    let bad = CanFrame::new(0x181, &[0; 8]).unwrap();
+    assert!(protocol::decode(&bad).is_err());
+    assert!(b.try_recv().unwrap().is_none());
+    ok
+}
+
+#[test]
+fn codec_and_loopback_do_not_allocate() {
+    let node = NodeId::new(7).unwrap();
+    let (mut a, mut b) = loopback::pair(16);
+    let clock = ManualClock::default();
+    // Warm-up (lazy statics, first-use paths) outside the measurement.
+    one_cycle(0, node, &mut a, &mut b);
+    let before = ALLOCATIONS.load(Ordering::Relaxed);
+    let mut ok = 0;
+    for i in 0..10_000 {
+        ok += one_cycle(i, node, &mut a, &mut b);
+        clock.advance(1_000_000);
+        let _ = MonotonicClock.now();
+    }
+    let after = ALLOCATIONS.load(Ordering::Relaxed);
+    assert_eq!(ok, 50_000, "every message must round-trip");
+    assert_eq!(
+        after - before,
+        0,
+        "{} allocations in 10 000 cycles",
+        after - before
+    );
+    // The counter works (guards against a vacuous pass).
+    let v: Vec<u8> = Vec::with_capacity(4);
+    assert!(ALLOCATIONS.load(Ordering::Relaxed) > after);
+    drop(v);
+}
