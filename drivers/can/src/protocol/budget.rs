@@ -92,6 +92,9 @@ mod tests {
         assert_eq!(bits_to_ns(cycle_bits(1), BITRATE_BPS), 615_000);
         assert_eq!(bits_to_ns(cycle_bits(2), BITRATE_BPS), 1_020_000);
         assert_eq!(bits_to_ns(peak_cycle_bits(2), BITRATE_BPS), 1_155_000);
+        // At 500 Hz (2 ms) four staggered joints fit (1830 us), five do not (2235 us).
+        assert_eq!(bits_to_ns(cycle_bits(4), BITRATE_BPS), 1_830_000);
+        assert_eq!(bits_to_ns(cycle_bits(5), BITRATE_BPS), 2_235_000);
     }
 
     #[test]
