@@ -19,8 +19,23 @@ use core::time::Duration;
 /// Generous upper bound for a frame to cross a bus that is idle otherwise.
 const ARRIVAL_TIMEOUT: Duration = Duration::from_secs(2);
 
+/// How a backend behaves when the receiver does not keep up.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Backpressure {
+    /// The sender sees [`BusError::TxFull`] before anything is lost (loopback rings, a socket pair).
+    Lossless,
+    /// Frames may be dropped at the receiver without the sender noticing (vcan, a real bus: a CAN
+    /// controller does not know whether a socket on another node reads). Only bursts that fit any
+    /// receive queue are checked.
+    ReceiverMayDrop,
+}
+
+/// Frames in the burst checked for [`Backpressure::ReceiverMayDrop`] backends (fits the default
+/// socket receive buffer with room to spare).
+const BURST: u32 = 32;
+
 /// Run every check, each on a fresh pair from `make_pair`.
-pub fn run_all<A: CanBus, B: CanBus>(mut make_pair: impl FnMut() -> (A, B)) {
+pub fn run_all<A: CanBus, B: CanBus>(backpressure: Backpressure, mut make_pair: impl FnMut() -> (A, B)) {
     let (mut a, mut b) = make_pair();
     idle_bus_has_nothing_to_receive(&mut a, &mut b);
     let (mut a, mut b) = make_pair();
@@ -32,7 +47,10 @@ pub fn run_all<A: CanBus, B: CanBus>(mut make_pair: impl FnMut() -> (A, B)) {
     let (mut a, mut b) = make_pair();
     wait_rx_reports_a_pending_frame(&mut a, &mut b);
     let (mut a, mut b) = make_pair();
-    tx_full_loses_nothing_that_was_accepted(&mut a, &mut b);
+    match backpressure {
+        Backpressure::Lossless => tx_full_loses_nothing_that_was_accepted(&mut a, &mut b),
+        Backpressure::ReceiverMayDrop => a_burst_arrives_complete_and_in_order(&mut a, &mut b),
+    }
     let (a, b) = make_pair();
     names_are_not_empty(&a, &b);
 }
@@ -131,6 +149,28 @@ pub fn tx_full_loses_nothing_that_was_accepted<A: CanBus, B: CanBus>(tx: &mut A,
     let f = CanFrame::new(0x55, &[]).unwrap();
     tx.send(&f).unwrap();
     assert_eq!(recv_frame(rx), f);
+}
+
+/// A burst of [`BURST`] frames sent back to back arrives complete and in order.
+pub fn a_burst_arrives_complete_and_in_order<A: CanBus, B: CanBus>(tx: &mut A, rx: &mut B) {
+    for i in 0..BURST {
+        let f = CanFrame::new(0x200 + i as u16, &i.to_le_bytes()).unwrap();
+        loop {
+            match tx.send(&f) {
+                Ok(()) => break,
+                Err(BusError::TxFull) => std::thread::sleep(Duration::from_micros(100)),
+                Err(e) => panic!("{}: send failed with {e}", tx.name()),
+            }
+        }
+    }
+    for i in 0..BURST {
+        assert_eq!(
+            recv_frame(rx).data(),
+            &i.to_le_bytes(),
+            "{}: frame {i} of the burst",
+            rx.name()
+        );
+    }
 }
 
 /// Both ends have a non-empty name.

@@ -239,7 +239,10 @@ mod tests {
 
     #[test]
     fn conformance_suite_passes() {
-        super::super::conformance::run_all(|| pair(64));
+        use super::super::conformance::{Backpressure, a_burst_arrives_complete_and_in_order, run_all};
+        run_all(Backpressure::Lossless, || pair(64));
+        let (mut a, mut b) = pair(64);
+        a_burst_arrives_complete_and_in_order(&mut a, &mut b);
     }
 
     #[test]

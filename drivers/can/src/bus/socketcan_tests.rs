@@ -49,7 +49,9 @@ fn the_crate_writes_16_byte_can_frame_records() {
 
 #[test]
 fn conformance_suite_passes_on_a_socketpair() {
-    conformance::run_all(bus_pair);
+    conformance::run_all(conformance::Backpressure::Lossless, bus_pair);
+    let (mut a, mut b) = bus_pair();
+    conformance::a_burst_arrives_complete_and_in_order(&mut a, &mut b);
 }
 
 #[test]
