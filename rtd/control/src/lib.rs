@@ -23,6 +23,7 @@
 
 pub mod discrete;
 mod poly;
+pub mod profile;
 pub mod ss;
 pub mod tf;
 
