@@ -1,0 +1,99 @@
+//! The four rtd services with their QoS from `rtd_ipc_types::service::qos`, built the same way by the
+//! daemon (`open_or_create`) and by clients (`open`, whose QoS are minimum requirements).
+
+use core::fmt::Debug;
+
+use iceoryx2::node::Node;
+use iceoryx2::prelude::{ServiceName, ZeroCopySend, ipc};
+use iceoryx2::service::builder::publish_subscribe::Builder as PubSubBuilder;
+use iceoryx2::service::builder::request_response::Builder as ReqRespBuilder;
+use iceoryx2::service::service_name::ServiceNameError;
+use rtd_ipc_types::service::{self, qos};
+use rtd_ipc_types::{CommandReply, CommandRequest, DaemonInfo, DaemonStats, StateSample};
+
+/// iceoryx2 service type used everywhere: inter-process, ports are `!Send` (created in the thread that
+/// uses them).
+pub(crate) type Svc = ipc::Service;
+
+/// The constant service names are valid iceoryx2 names (checked by a unit test); this never fails in
+/// practice, but stays a `Result` so no `unwrap` is needed.
+pub(crate) fn name(s: &'static str) -> Result<ServiceName, ServiceNameError> {
+    ServiceName::new(s)
+}
+
+/// A payload of one rtd pub/sub topic: the service name and QoS travel with the type, so a topic and
+/// its payload cannot be mixed up. Sealed: implemented for [`StateSample`], [`DaemonStats`] and
+/// [`DaemonInfo`] only.
+pub trait TopicPayload: Debug + ZeroCopySend + Copy + 'static + sealed::Sealed {
+    /// Service name, from `rtd_ipc_types::service`.
+    const SERVICE: &'static str;
+    /// History size of the service (samples a late joiner gets).
+    const HISTORY: usize;
+    /// Subscriber buffer size of the service.
+    const BUFFER: usize;
+}
+
+mod sealed {
+    pub trait Sealed {}
+    impl Sealed for rtd_ipc_types::StateSample {}
+    impl Sealed for rtd_ipc_types::DaemonStats {}
+    impl Sealed for rtd_ipc_types::DaemonInfo {}
+}
+
+impl TopicPayload for StateSample {
+    const SERVICE: &'static str = service::STATE;
+    const HISTORY: usize = qos::STATE_HISTORY_SIZE;
+    const BUFFER: usize = qos::STATE_SUBSCRIBER_MAX_BUFFER_SIZE;
+}
+impl TopicPayload for DaemonStats {
+    const SERVICE: &'static str = service::STATS;
+    const HISTORY: usize = qos::STATS_HISTORY_SIZE;
+    const BUFFER: usize = qos::STATS_SUBSCRIBER_MAX_BUFFER_SIZE;
+}
+impl TopicPayload for DaemonInfo {
+    const SERVICE: &'static str = service::INFO;
+    const HISTORY: usize = qos::INFO_HISTORY_SIZE;
+    const BUFFER: usize = qos::INFO_SUBSCRIBER_MAX_BUFFER_SIZE;
+}
+
+/// The builder of topic `T` with the rtd QoS applied (safe overflow: publishers never wait).
+pub(crate) fn topic_builder<T: TopicPayload>(
+    node: &Node<Svc>,
+    name: &ServiceName,
+) -> PubSubBuilder<T, (), Svc> {
+    node.service_builder(name)
+        .publish_subscribe::<T>()
+        .max_publishers(qos::MAX_PUBLISHERS)
+        .max_subscribers(qos::MAX_SUBSCRIBERS)
+        .max_nodes(qos::MAX_NODES)
+        .history_size(T::HISTORY)
+        .subscriber_max_buffer_size(T::BUFFER)
+        .subscriber_max_borrowed_samples(qos::SUBSCRIBER_MAX_BORROWED_SAMPLES)
+        .enable_safe_overflow(true)
+}
+
+/// The builder of the command service with the rtd QoS applied.
+pub(crate) fn command_builder(
+    node: &Node<Svc>,
+    name: &ServiceName,
+) -> ReqRespBuilder<CommandRequest, (), CommandReply, (), Svc> {
+    node.service_builder(name)
+        .request_response::<CommandRequest, CommandReply>()
+        .max_servers(qos::COMMAND_MAX_SERVERS)
+        .max_clients(qos::COMMAND_MAX_CLIENTS)
+        .max_nodes(qos::MAX_NODES)
+        .max_active_requests_per_client(qos::COMMAND_MAX_ACTIVE_REQUESTS_PER_CLIENT)
+        .max_response_buffer_size(qos::COMMAND_MAX_RESPONSE_BUFFER_SIZE)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn service_names_are_valid_iceoryx2_names() {
+        for s in [service::STATE, service::STATS, service::INFO, service::COMMAND] {
+            assert!(name(s).is_ok(), "{s}");
+        }
+    }
+}
