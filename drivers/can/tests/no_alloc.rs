@@ -1,7 +1,9 @@
-//! Encode, decode and loopback send/receive allocate nothing: a counting global allocator observes
+//! Encode, decode, loopback send/receive and the SocketCAN backend's send/receive/wait (on a Unix
+//! datagram pair, which keeps record boundaries like a CAN socket) allocate nothing: a counting global allocator observes
 //! every allocation of this test binary. One test function only, so no other test thread allocates
 //! while it measures.
 use rtd_can::CanFrame;
+use rtd_can::bus::socketcan::{IfaceName, SocketCanBus};
 use rtd_can::bus::{BusEvent, CanBus, loopback};
 use rtd_can::protocol::{
     self, Message, MotorCommand, MotorFaults, MotorHealth, MotorState, MotorStatus, NodeId, ResolverFaults,
@@ -9,7 +11,10 @@ use rtd_can::protocol::{
 };
 use rtd_can::time::{Clock, ManualClock, MonotonicClock};
 use std::alloc::{GlobalAlloc, Layout, System};
+use std::os::fd::OwnedFd;
+use std::os::unix::net::UnixDatagram;
 use std::sync::atomic::{AtomicU64, Ordering};
+use std::time::Duration;
 
 struct Counting;
 
@@ -38,7 +43,7 @@ unsafe impl GlobalAlloc for Counting {
 #[global_allocator]
 static GLOBAL: Counting = Counting;
 
-fn one_cycle(i: u32, node: NodeId, a: &mut loopback::LoopbackBus, b: &mut loopback::LoopbackBus) -> usize {
+fn one_cycle<A: CanBus, B: CanBus>(i: u32, node: NodeId, a: &mut A, b: &mut B) -> usize {
     let c = i as u8;
     // Values on the wire grid (raw * LSB, as the codec decodes them), so round trips are exact.
     let raw = (i % 20_000) as i16 - 10_000;
@@ -88,6 +93,7 @@ fn one_cycle(i: u32, node: NodeId, a: &mut loopback::LoopbackBus, b: &mut loopba
     for m in msgs {
         let f = m.encode().unwrap();
         a.send(&f).unwrap();
+        assert!(b.wait_rx(Duration::from_secs(1)).unwrap());
         let Some(BusEvent::Frame(got)) = b.try_recv().unwrap() else {
             panic!("frame lost")
         };
@@ -106,22 +112,33 @@ fn one_cycle(i: u32, node: NodeId, a: &mut loopback::LoopbackBus, b: &mut loopba
 fn codec_and_loopback_do_not_allocate() {
     let node = NodeId::new(7).unwrap();
     let (mut a, mut b) = loopback::pair(16);
+    let (x, y) = UnixDatagram::pair().unwrap();
+    let wrap = |s: UnixDatagram, n: &str| {
+        SocketCanBus::from_socket(
+            socketcan::CanSocket::from(OwnedFd::from(s)),
+            IfaceName::new(n).unwrap(),
+        )
+        .unwrap()
+    };
+    let (mut sa, mut sb) = (wrap(x, "dgram-a"), wrap(y, "dgram-b"));
     let clock = ManualClock::default();
     // Warm-up (lazy statics, first-use paths) outside the measurement.
     one_cycle(0, node, &mut a, &mut b);
+    one_cycle(0, node, &mut sa, &mut sb);
     let before = ALLOCATIONS.load(Ordering::Relaxed);
     let mut ok = 0;
     for i in 0..10_000 {
         ok += one_cycle(i, node, &mut a, &mut b);
+        ok += one_cycle(i, node, &mut sb, &mut sa);
         clock.advance(1_000_000);
         let _ = MonotonicClock.now();
     }
     let after = ALLOCATIONS.load(Ordering::Relaxed);
-    assert_eq!(ok, 50_000, "every message must round-trip");
+    assert_eq!(ok, 100_000, "every message must round-trip");
     assert_eq!(
         after - before,
         0,
-        "{} allocations in 10 000 cycles",
+        "{} allocations in 10 000 cycles (loopback + socket)",
         after - before
     );
     // The counter works (guards against a vacuous pass).
