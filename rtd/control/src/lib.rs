@@ -22,6 +22,7 @@
 #![warn(missing_docs)]
 
 pub mod discrete;
+pub mod feedforward;
 mod poly;
 pub mod profile;
 pub mod ss;
