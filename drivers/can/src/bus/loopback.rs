@@ -41,12 +41,26 @@ const EVENT_ORDER: [BusErrorEvent; 12] = [
     BusErrorEvent::Other,
 ];
 
+/// The event's position in [`EVENT_ORDER`]; an exhaustive match, so a new variant cannot be forgotten.
+const fn event_index(ev: BusErrorEvent) -> u32 {
+    match ev {
+        BusErrorEvent::BusOff => 0,
+        BusErrorEvent::Restarted => 1,
+        BusErrorEvent::ErrorPassive => 2,
+        BusErrorEvent::ErrorWarning => 3,
+        BusErrorEvent::ErrorActive => 4,
+        BusErrorEvent::RxOverflow => 5,
+        BusErrorEvent::NoAck => 6,
+        BusErrorEvent::Protocol => 7,
+        BusErrorEvent::Transceiver => 8,
+        BusErrorEvent::TxTimeout => 9,
+        BusErrorEvent::LostArbitration => 10,
+        BusErrorEvent::Other => 11,
+    }
+}
+
 fn event_bit(ev: BusErrorEvent) -> u32 {
-    let idx = EVENT_ORDER
-        .iter()
-        .position(|e| *e == ev)
-        .unwrap_or(EVENT_ORDER.len() - 1);
-    1 << idx
+    1 << event_index(ev)
 }
 
 /// State of one end shared with its injector and its peer.
@@ -235,6 +249,13 @@ mod tests {
 
     fn f(id: u16) -> CanFrame {
         CanFrame::new(id, &[id as u8]).unwrap()
+    }
+
+    #[test]
+    fn event_order_and_index_agree() {
+        for (i, ev) in EVENT_ORDER.iter().enumerate() {
+            assert_eq!(event_index(*ev) as usize, i, "{ev:?}");
+        }
     }
 
     #[test]

@@ -88,7 +88,8 @@ pub enum OpenBusError {
     /// The name cannot be a network interface (empty, longer than 15 bytes, or with NUL, `/` or
     /// whitespace). Carries the name's length in bytes.
     #[error(
-        "`{len}`-byte CAN interface name is not a valid network interface name (1 to 15 bytes, no '/', NUL or spaces)"
+        "a CAN interface name of {len} bytes is not a valid network interface name \
+         (1 to 15 bytes, no '/', NUL or whitespace)"
     )]
     InvalidName {
         /// Length of the rejected name, bytes.

@@ -222,6 +222,7 @@ fn open_on_this_kernel_explains_missing_socketcan() {
         }
     );
     let msg = err.to_string();
+    println!("{msg}");
     assert_names_ways_out(&msg);
     assert!(msg.contains("\"vcan0\"") && msg.contains("ENODEV"), "{msg}");
     // ... and an existing non-CAN interface in socket(AF_CAN) with EAFNOSUPPORT.
