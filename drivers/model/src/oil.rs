@@ -39,7 +39,7 @@ pub fn barus_viscosity(mu0_pa_s: f64, a_pa: f64, b: f64, pressure_pa: f64) -> f6
 
 /// One grade of silicone oil at one temperature: rated viscosity and its Barus coefficients.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(default, deny_unknown_fields)]
 pub struct SiliconeOil {
     /// Rated kinematic viscosity (grade), cSt (mm²/s), for reference only.
     pub kinematic_viscosity_cst: f64,
@@ -99,7 +99,7 @@ impl Default for SiliconeOil {
 /// stator OD; the 2 mm axial gaps are typical shims/spacers. With the paper's oil at 1000 m these give
 /// K_d ≈ 0.011 N·m·s/rad, about 7× the motor's own `k_b I`.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(default, deny_unknown_fields)]
 pub struct OilLossGeometry {
     /// `l_r1`: motor rotor axial length, m.
     pub motor_rotor_length_m: f64,
@@ -264,12 +264,50 @@ impl OilLossGeometry {
     }
 }
 
+/// The operating point of an oil-filled joint: oil, depth and clearances, from which `K_d` follows.
+///
+/// Temperature enters through the oil's coefficients (`μ₀`, `A(T)`, `B(T)` hold at
+/// [`SiliconeOil::temperature_c`]); the paper tabulates them only at 2 °C.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct OilCondition {
+    /// Depth of sea water, m (≥ 0; default [`RATED_DEPTH_M`]).
+    pub depth_m: f64,
+    /// The oil (default [`SiliconeOil::paper_50cst_2c`]).
+    pub oil: SiliconeOil,
+    /// The clearances (default [`OilLossGeometry::default`]).
+    pub geometry: OilLossGeometry,
+}
+
+impl Default for OilCondition {
+    fn default() -> Self {
+        Self {
+            depth_m: RATED_DEPTH_M,
+            oil: SiliconeOil::paper_50cst_2c(),
+            geometry: OilLossGeometry::default(),
+        }
+    }
+}
+
+impl OilCondition {
+    /// Dynamic viscosity at this depth, Pa·s.
+    #[must_use]
+    pub fn viscosity_pa_s(&self) -> f64 {
+        self.oil.viscosity_at_depth_pa_s(self.depth_m)
+    }
+
+    /// `K_d` (Eq. 39) at this condition for reduction `gear_ratio`, N·m·s/rad.
+    #[must_use]
+    pub fn damping(&self, gear_ratio: f64) -> f64 {
+        self.geometry.damping(self.viscosity_pa_s(), gear_ratio)
+    }
+}
+
 /// `K_d` for the paper's "oil-loss" case: default geometry, the paper's oil ([`SiliconeOil::paper_50cst_2c`])
 /// at the rated 1000 m / 2 °C, and the given gear ratio. N·m·s/rad.
 #[must_use]
 pub fn rated_depth_oil_damping(gear_ratio: f64) -> f64 {
-    let mu = SiliconeOil::paper_50cst_2c().viscosity_at_depth_pa_s(RATED_DEPTH_M);
-    OilLossGeometry::default().damping(mu, gear_ratio)
+    OilCondition::default().damping(gear_ratio)
 }
 
 #[cfg(test)]
@@ -315,6 +353,19 @@ mod tests {
         assert!((g.damping(0.079, 40.0) / k - 0.5).abs() < 1e-12);
         let rated = rated_depth_oil_damping(80.0);
         assert!((0.010..0.012).contains(&rated), "rated K_d = {rated}");
+    }
+
+    #[test]
+    fn shallower_water_means_less_damping() {
+        let rated = OilCondition::default();
+        let surface = OilCondition {
+            depth_m: 0.0,
+            ..rated
+        };
+        assert!(surface.damping(80.0) < rated.damping(80.0));
+        assert_eq!(surface.viscosity_pa_s(), 71.3e-3);
+        // Barus: 1000 m raises the viscosity by e^{1e7/(9.43e7 + 0.28e7)} ≈ 10.8 %.
+        assert!((rated.damping(80.0) / surface.damping(80.0) - 1.1085).abs() < 1e-3);
     }
 
     #[test]

@@ -7,6 +7,8 @@
 use rtd_can::protocol::{MotorFaults, NodeId, ResolverFaults};
 use rtd_model::JointParams;
 use rtd_model::current_loop::{CurrentLoopConfig, CurrentLoopError};
+use rtd_model::joint::ModelError;
+use rtd_model::oil::{GeometryError, OilCondition};
 use rtd_model::params::ParamsError;
 use rtd_model::resolver::ResolverConfig;
 use serde::{Deserialize, Serialize};
@@ -18,8 +20,15 @@ pub const OUTBOX_CAPACITY: usize = 32;
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct SimJointConfig {
-    /// Physical parameters (default: the paper's nominal joint, K_d = 0).
+    /// Physical parameters (default: the paper's nominal joint, K_d = 0). See also `oil` and
+    /// `uncertainty_rel`, which derive the effective parameters from these.
     pub params: JointParams,
+    /// If set, `K_d` is computed from this oil condition (depth, oil, clearances; Eq. 39) and replaces
+    /// `params.oil_damping_nms_per_rad` (default unset).
+    pub oil: Option<OilCondition>,
+    /// If > 0, J, k_t and k_b are drawn uniformly within ±this fraction of `params` from `seed`
+    /// (the paper's uncertainty is 0.2; default 0 = `params` as given).
+    pub uncertainty_rel: f64,
     /// Node id of the resolver board, 1..=127 (default 1).
     pub resolver_node: u8,
     /// Node id of the motor board, 1..=127, different from the resolver's (default 2).
@@ -49,6 +58,8 @@ impl Default for SimJointConfig {
     fn default() -> Self {
         Self {
             params: JointParams::paper_nominal(),
+            oil: None,
+            uncertainty_rel: 0.0,
             resolver_node: 1,
             motor_node: 2,
             current_loop: CurrentLoopConfig::default(),
@@ -65,6 +76,21 @@ impl Default for SimJointConfig {
 }
 
 impl SimJointConfig {
+    /// The parameters the simulation runs with: `params`, with `K_d` from `oil` if set, then J, k_t,
+    /// k_b drawn within `±uncertainty_rel` (PCG-64 from `seed`, stream 0) if that is > 0.
+    #[must_use]
+    pub fn effective_params(&self) -> JointParams {
+        let base = match &self.oil {
+            Some(oil) => self.params.with_oil_damping(oil.damping(self.params.gear_ratio)),
+            None => self.params,
+        };
+        if self.uncertainty_rel > 0.0 {
+            base.sample_around(self.seed, 0, self.uncertainty_rel)
+        } else {
+            base
+        }
+    }
+
     /// Joint number `index` (0-based) of a multi-joint rig: resolver node `2·index + 1`, motor node
     /// `2·index + 2`, seed `seed + index`, otherwise `self`. `None` past node 127 (index ≥ 63).
     #[must_use]
@@ -146,6 +172,18 @@ pub enum SimConfigError {
     /// Bad current-loop configuration.
     #[error("current loop: {0}")]
     CurrentLoop(#[from] CurrentLoopError),
+    /// The physics model refused the configuration.
+    #[error("model: {0}")]
+    Model(#[from] ModelError),
+    /// The uncertainty is not within 0..=0.95.
+    #[error("uncertainty_rel must be within 0..=0.95, got {0}")]
+    Uncertainty(f64),
+    /// The oil-loss geometry is out of range.
+    #[error("oil geometry: {0}")]
+    Geometry(#[from] GeometryError),
+    /// The oil depth is not a finite number >= 0.
+    #[error("oil depth must be finite and >= 0 m, got {0}")]
+    OilDepth(f64),
     /// The drop probability is not in 0..=1.
     #[error("drop probability must be within 0..=1, got {0}")]
     DropProbability(f64),
@@ -170,7 +208,16 @@ impl SimJointConfig {
         if resolver == motor {
             return Err(SimConfigError::SameNode(self.motor_node));
         }
-        self.params.validate()?;
+        if !(0.0..=rtd_model::params::MAX_SAMPLE_REL).contains(&self.uncertainty_rel) {
+            return Err(SimConfigError::Uncertainty(self.uncertainty_rel));
+        }
+        if let Some(oil) = &self.oil {
+            if !(oil.depth_m.is_finite() && oil.depth_m >= 0.0) {
+                return Err(SimConfigError::OilDepth(oil.depth_m));
+            }
+            oil.geometry.validate()?;
+        }
+        self.effective_params().validate()?;
         rtd_model::current_loop::CurrentLoop::new(self.current_loop)?;
         self.faults.validate()?;
         let finite = [

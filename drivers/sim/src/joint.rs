@@ -103,15 +103,8 @@ impl SimJoint {
             position_rad: config.initial_position_rad,
             velocity_rad_s: 0.0,
         };
-        let model = JointModel::new(config.params, config.current_loop, initial).map_err(|e| match e {
-            rtd_model::joint::ModelError::Params(p) => SimConfigError::Params(p),
-            rtd_model::joint::ModelError::CurrentLoop(c) => SimConfigError::CurrentLoop(c),
-            // ModelError is non-exhaustive; every variant today is mapped above.
-            _ => SimConfigError::NotFinite {
-                name: "model",
-                value: f64::NAN,
-            },
-        })?;
+        let params = config.effective_params();
+        let model = JointModel::new(params, config.current_loop, initial)?;
         let d = &config.disturbance;
         let disturbance_rad_s2 = DisturbanceTorques {
             load_nm: d.load_nm,

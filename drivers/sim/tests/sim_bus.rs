@@ -273,3 +273,47 @@ fn bus_off_is_reported_and_refuses_sends_until_restart() {
     );
     assert_eq!(rig.sync().len(), 2);
 }
+
+#[test]
+fn oil_condition_and_uncertainty_shape_the_effective_parameters() {
+    use rtd_model::JointParams;
+    use rtd_model::oil::OilCondition;
+    let oil = SimJointConfig {
+        oil: Some(OilCondition::default()),
+        ..SimJointConfig::default()
+    };
+    let p = oil.effective_params();
+    assert_eq!(
+        p.oil_damping_nms_per_rad,
+        rtd_model::oil::rated_depth_oil_damping(80.0)
+    );
+    let sampled = SimJointConfig {
+        uncertainty_rel: 0.2,
+        seed: 4,
+        ..SimJointConfig::default()
+    };
+    assert_eq!(sampled.effective_params(), JointParams::sample(4, 0, 0.2));
+    // The simulated joint runs with them: with oil the same current gives a lower top speed.
+    let run = |cfg: SimJointConfig| {
+        let mut rig = Rig::one(SimJointConfig {
+            current_loop: ideal_loop(),
+            ..cfg
+        });
+        rig.command(2, 0.2, true, 1000);
+        for _ in 0..500 {
+            rig.tick();
+            rig.sync();
+            rig.command(2, 0.2, true, 1000);
+        }
+        rig.bus.joints()[0].state().velocity_rad_s
+    };
+    assert!(run(oil) < 0.5 * run(SimJointConfig::default()));
+    let bad = SimJointConfig {
+        uncertainty_rel: 2.0,
+        ..SimJointConfig::default()
+    };
+    assert!(matches!(
+        rtd_joint_sim::SimJoint::new(bad),
+        Err(rtd_joint_sim::SimConfigError::Uncertainty(_))
+    ));
+}
