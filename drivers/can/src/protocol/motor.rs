@@ -2,7 +2,7 @@
 //!
 //! The board runs FOC with PI(D) current loops (i_d held at 0) and takes an i_q set-point. It is the
 //! last line of defence when the daemon dies: every command carries a watchdog timeout, and a board
-//! whose watchdog expires (no valid command for `watchdog_ms`) ramps i_q to zero, disables the bridge,
+//! whose watchdog expires (no valid command for `watchdog_ms`) sets i_q to zero, disables the bridge,
 //! latches [`MotorFaults::WATCHDOG_EXPIRED`] and reports [`MotorState::Fault`].
 
 use super::bits::bit_set;

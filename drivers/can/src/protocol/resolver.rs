@@ -11,7 +11,8 @@ use crate::frame::CanFrame;
 
 bit_set! {
     /// The AD2S1210 fault register (address 0xFF), bit for bit as the datasheet defines it
-    /// (AD2S1210 data sheet, "Fault Register" table, D7..D0). The bits latch in the converter until
+    /// (AD2S1210 data sheet, "Fault Register" table, D7..D0; the Linux IIO `ad2s1210` driver uses the
+    /// same assignment). The bits latch in the converter until
     /// the board clears them (it reads and clears once per sample, so a set bit means "seen since the
     /// last sample").
     pub struct ResolverFaults;

@@ -22,7 +22,9 @@ pub const ANGLE_RAD_PER_LSB: f64 = core::f64::consts::TAU / 65_536.0;
 
 /// AD2S1210 maximum tracking rate in 16-bit mode with the nominal 8.192 MHz CLKIN, rev/s
 /// (datasheet, "Resolution" / maximum tracking rate table). The 16-bit velocity word is a signed
-/// fraction of this full scale.
+/// fraction of this full scale. Cross-checked against the Linux IIO `ad2s1210` driver: its 16-bit
+/// scales are 2π · 125 / 2^15 rad/s per LSB at 8.192 MHz (velocity) and 95 874 nrad per LSB (angle).
+/// The rate scales with CLKIN; a board with another crystal must rescale before sending.
 pub const VELOCITY_FULL_SCALE_REV_S: f64 = 125.0;
 /// Motor-shaft velocity LSB, rad/s: 2π · 125 rev/s / 32768 ≈ 0.023968 rad/s.
 pub const VELOCITY_RAD_S_PER_LSB: f64 = core::f64::consts::TAU * VELOCITY_FULL_SCALE_REV_S / 32_768.0;
