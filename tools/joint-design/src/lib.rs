@@ -21,8 +21,11 @@
 pub mod cli;
 pub mod cmd;
 pub mod compensator;
+pub mod nsga2;
 pub mod ode;
 pub mod plot;
+pub mod seal;
+pub mod selection;
 pub mod table;
 
 use std::process::ExitCode;
@@ -31,7 +34,7 @@ use anyhow::Context as _;
 use serde::Serialize;
 use serde::de::DeserializeOwned;
 
-use crate::cli::{Cli, Command};
+use crate::cli::{Cli, Command, SelectionRuleArg};
 use crate::cmd::Report;
 
 /// Runs the parsed command line; the exit code is 0 on success.
@@ -40,7 +43,6 @@ use crate::cmd::Report;
 /// Parameter files that do not parse or validate, failed computations, or a plot that cannot be
 /// written (the binary maps these to exit code 2).
 pub fn run(cli: &Cli) -> anyhow::Result<ExitCode> {
-    let common = cli.command.common();
     match &cli.command {
         Command::Compensator { .. } => {
             let Some(params) = params::<compensator::CompensatorParams>(cli)? else {
@@ -48,10 +50,45 @@ pub fn run(cli: &Cli) -> anyhow::Result<ExitCode> {
             };
             emit(cli, &cmd::compensator::run(params)?)?;
         }
+        Command::Seal {
+            rule, weights, seed, ..
+        } => {
+            let Some(mut params) = params::<cmd::seal::SealCommandParams>(cli)? else {
+                return Ok(ExitCode::SUCCESS);
+            };
+            if let Some(r) = rule {
+                params.selection.rule = match r {
+                    SelectionRuleArg::Weights => cmd::seal::RuleName::Weights,
+                    SelectionRuleArg::Knee => cmd::seal::RuleName::Knee,
+                    SelectionRuleArg::Ideal => cmd::seal::RuleName::Ideal,
+                };
+            }
+            if let Some(w) = weights {
+                params.selection.weights =
+                    <[f64; 3]>::try_from(w.as_slice()).context("--weights needs three values")?;
+            }
+            if let Some(s) = seed {
+                params.nsga2.seed = *s;
+            }
+            let dp = model_overpressure(params.seal.overpressure_pa)?;
+            emit(cli, &cmd::seal::run(params, dp)?)?;
+        }
         other => anyhow::bail!("subcommand {other:?} is not available in this build yet"),
     }
-    let _ = common;
     Ok(ExitCode::SUCCESS)
+}
+
+/// Δp at the target depth from the compensator model with its default parameters, unless the
+/// seal's parameters give one (then the compensator is not run).
+fn model_overpressure(given: Option<f64>) -> anyhow::Result<f64> {
+    if let Some(v) = given {
+        return Ok(v);
+    }
+    let p = compensator::CompensatorParams::default();
+    let dive = compensator::simulate(&p, p.rtol)?;
+    dive.end()
+        .map(|e| e.delta_p_pa)
+        .ok_or_else(|| anyhow::anyhow!("empty compensator trajectory"))
 }
 
 /// Loads the parameters, or prints them and returns `None` for `--print-params`.

@@ -4,6 +4,7 @@
 //! the algorithms live in the library modules it calls.
 
 pub mod compensator;
+pub mod seal;
 
 use std::path::Path;
 
