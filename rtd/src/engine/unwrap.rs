@@ -14,13 +14,10 @@
 //!
 //! Pure arithmetic on integers and f64: no time, no I/O, no allocation.
 
-use core::f64::consts::TAU;
+use rtd_can::protocol::scaling::{ANGLE_COUNTS_PER_TURN, ANGLE_RAD_PER_LSB as RAD_PER_COUNT};
 
-/// Resolver counts per motor turn: the range of the board's 16-bit angle.
-pub const COUNTS_PER_TURN: i64 = 1 << 16;
-
-/// Motor-shaft radians per resolver count.
-const RAD_PER_COUNT: f64 = TAU / COUNTS_PER_TURN as f64;
+/// Resolver counts per motor turn (rtd-can's scaling), as the turn counter's integer type.
+pub const COUNTS_PER_TURN: i64 = ANGLE_COUNTS_PER_TURN as i64;
 
 /// Default agreement required between a stored and a live motor angle to restore homing: 0.5° of motor shaft
 /// (91 counts; 0.006° at the joint through I = 80).
@@ -180,12 +177,13 @@ impl PositionTracker {
         matches!(self.homing, Homing::Homed { .. })
     }
 
-    /// Make the current position the joint's zero and return the record to persist.
+    /// Homing: make the current position read `position_rad` (0 for "here is zero") and return the record to
+    /// persist.
     ///
     /// # Errors
     /// [`NoPositionYet`] before the first sample.
-    pub fn set_zero(&mut self) -> Result<HomingRecord, NoPositionYet> {
-        let offset_rad = self.unhomed_rad().ok_or(NoPositionYet)?;
+    pub fn set_zero(&mut self, position_rad: f64) -> Result<HomingRecord, NoPositionYet> {
+        let offset_rad = self.unhomed_rad().ok_or(NoPositionYet)? - position_rad;
         self.homing = Homing::Homed { offset_rad };
         self.record().ok_or(NoPositionYet)
     }
@@ -208,6 +206,7 @@ impl PositionTracker {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use core::f64::consts::TAU;
 
     fn raw_of(motor_rad: f64) -> u16 {
         (motor_rad.rem_euclid(TAU) / RAD_PER_COUNT).round() as i64 as u16
@@ -245,9 +244,11 @@ mod tests {
         t.update(raw_of(3.0));
         assert!((t.position_rad().unwrap() - 0.2).abs() < 1e-3);
         assert!(!t.is_homed());
-        let rec = t.set_zero().unwrap();
+        let rec = t.set_zero(0.0).unwrap();
         assert!(t.is_homed());
         assert!(t.position_rad().unwrap().abs() < 1e-12);
+        t.set_zero(1.5).unwrap();
+        assert!((t.position_rad().unwrap() - 1.5).abs() < 1e-12);
         assert_eq!(rec.turns, 0);
         assert_eq!(rec.motor_angle_raw, raw_of(3.0));
     }
@@ -255,7 +256,7 @@ mod tests {
     #[test]
     fn set_zero_needs_a_sample() {
         let mut t = PositionTracker::new(80.0, 0.0);
-        assert_eq!(t.set_zero(), Err(NoPositionYet));
+        assert_eq!(t.set_zero(0.0), Err(NoPositionYet));
         assert_eq!(t.record(), None);
     }
 
@@ -308,7 +309,7 @@ mod tests {
         for k in 1..=400u32 {
             a.update((k * 3000 % 65536) as u16);
         }
-        a.set_zero().unwrap();
+        a.set_zero(0.3).unwrap();
         for k in 401..=900u32 {
             a.update((k * 3000 % 65536) as u16);
         }

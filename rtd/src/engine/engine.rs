@@ -1,0 +1,529 @@
+//! [`Engine`]: N joints on M buses, one control cycle at a time.
+//!
+//! # The cycle ([`Engine::cycle`])
+//! 1. Drain what is pending on every bus: frames that missed the previous cycle's window count as *late* (and are
+//!    used if nothing newer arrives), error reports update the bus state.
+//! 2. Send SYNC on every bus.
+//! 3. Receive the boards' answers until every expected frame (one resolver sample and one motor status per joint)
+//!    arrived or the receive window (`EngineSettings::rx_window` after `now`) is over, using
+//!    [`CanBus::wait_rx`] with the time left; never waiting past the window.
+//! 4. Per joint: count missed frames, detect faults (timeouts, board faults, bus state), run the loop (reference,
+//!    feedback, feedforward, saturation), detect loop faults (following error, limits, saturation time,
+//!    non-finite values), and react in the same cycle: zero current and a disable command.
+//! 5. Send one command frame per motor board (each re-arms the board's watchdog) and fill the `JointState`s.
+//!
+//! No allocation, lock, log, format or blocking beyond the bounded wait happens in a cycle: all state is
+//! allocated in [`Engine::new`].
+
+use core::time::Duration;
+use std::sync::Arc;
+
+use rtd_can::CanFrame;
+use rtd_can::bus::{BusEvent, CanBus};
+use rtd_can::protocol::{self, DecodeError, Message, MessageKind, NodeId};
+use rtd_can::time::{Clock, Nanos};
+use rtd_ipc_types::{
+    BusCounters, Command, CommandReply, CommandRequest, JointCanCounters, JointState, MAX_BUSES, MAX_JOINTS,
+    RejectReason,
+};
+
+use super::bus::BusSlot;
+use super::joint::{JointLoop, LoopBuildError};
+use super::safety::{Fault, FaultPolicy};
+use super::settings::EngineSettings;
+use super::slot::JointSlot;
+use super::unwrap::{self, HomingRecord, RestoreOutcome};
+
+/// Why an [`Engine`] cannot be built from its settings.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum EngineError {
+    /// No joints, or more than `MAX_JOINTS`.
+    #[error("joint count {0} is outside 1..={MAX_JOINTS}")]
+    JointCount(usize),
+    /// The period is zero, or the receive window is zero or not shorter than the period.
+    #[error("period {period:?} and receive window {rx_window:?}: need 0 < window < period")]
+    Timing {
+        /// The period.
+        period: Duration,
+        /// The receive window.
+        rx_window: Duration,
+    },
+    /// A joint's bus index is `MAX_BUSES` or more.
+    #[error("joint {joint}: bus index {bus} is not below {MAX_BUSES}")]
+    BusIndex {
+        /// Joint index.
+        joint: usize,
+        /// The bus index.
+        bus: usize,
+    },
+    /// A node id is not 1..=127, or two boards on one bus share one.
+    #[error("joint {joint}: node id {node} is invalid or already used on its bus")]
+    NodeId {
+        /// Joint index.
+        joint: usize,
+        /// The node id.
+        node: u8,
+    },
+    /// A limit, ratio or timeout is not finite/positive, or min ≥ max.
+    #[error("joint {joint}: {what} is invalid")]
+    Setting {
+        /// Joint index.
+        joint: usize,
+        /// Which setting.
+        what: &'static str,
+    },
+    /// The velocity limit is faster than the turn counting can follow at this period.
+    #[error(
+        "joint {joint}: velocity limit {limit_rad_s} rad/s needs a motor speed the unwrapping cannot follow"
+    )]
+    TooFast {
+        /// Joint index.
+        joint: usize,
+        /// The joint's velocity limit, rad/s.
+        limit_rad_s: f64,
+    },
+    /// The joint's loop (controller, feedforward) cannot be built.
+    #[error("joint {joint}: {source}")]
+    Loop {
+        /// Joint index.
+        joint: usize,
+        /// What is wrong.
+        source: LoopBuildError,
+    },
+}
+
+/// What one cycle did, for the shell's statistics and persistence.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct CycleReport {
+    /// The cycle's sequence number (the one written into the states).
+    pub seq: u64,
+    /// Faults newly latched this cycle (count over all joints).
+    pub new_faults: u32,
+    /// Expected frames that did not arrive in this cycle's window (over all joints).
+    pub missed_frames: u32,
+    /// Bit `j` set: joint `j`'s homing changed (set-zero, restore decided); persist `homing_record(j)`.
+    pub homing_changed: u64,
+    /// Time spent waiting for frames, ns (by the engine's clock).
+    pub rx_wait_ns: u64,
+}
+
+/// Cap on `wait_rx` calls per cycle (beyond the expected frames) so a babbling bus cannot keep the cycle busy.
+const EXTRA_WAITS: usize = 8;
+
+/// The control engine. Built at startup; every method but [`Engine::new`] is allocation-free.
+pub struct Engine {
+    clock: Arc<dyn Clock>,
+    period: Duration,
+    rx_window: Duration,
+    joints: Vec<JointSlot>,
+    buses: Vec<BusSlot>,
+    policy: FaultPolicy,
+    seq: u64,
+    started: Option<Nanos>,
+}
+
+impl core::fmt::Debug for Engine {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.debug_struct("Engine")
+            .field("period", &self.period)
+            .field("joints", &self.joints.len())
+            .field("buses", &self.buses.len())
+            .field("seq", &self.seq)
+            .finish_non_exhaustive()
+    }
+}
+
+impl Engine {
+    /// Build the engine (startup: allocates every buffer). `clock` bounds the receive wait inside a cycle; it
+    /// must be the clock the caller reads `now` from.
+    ///
+    /// # Errors
+    /// [`EngineError`] for the first setting the engine cannot work with.
+    pub fn new(settings: &EngineSettings, clock: Arc<dyn Clock>) -> Result<Self, EngineError> {
+        let n = settings.joints.len();
+        if n == 0 || n > MAX_JOINTS {
+            return Err(EngineError::JointCount(n));
+        }
+        if settings.period.is_zero() || settings.rx_window.is_zero() || settings.rx_window >= settings.period
+        {
+            return Err(EngineError::Timing {
+                period: settings.period,
+                rx_window: settings.rx_window,
+            });
+        }
+        let period_s = settings.period.as_secs_f64();
+        let mut buses: Vec<BusSlot> = Vec::new();
+        let mut joints = Vec::with_capacity(n);
+        for (j, js) in settings.joints.iter().enumerate() {
+            if js.bus >= MAX_BUSES {
+                return Err(EngineError::BusIndex {
+                    joint: j,
+                    bus: js.bus,
+                });
+            }
+            while buses.len() <= js.bus {
+                buses.push(BusSlot::new());
+            }
+            let bad = |what| EngineError::Setting { joint: j, what };
+            let pos = |x: f64| x.is_finite() && x > 0.0;
+            let l = &js.limits;
+            if !pos(js.gear_ratio) {
+                return Err(bad("gear_ratio"));
+            }
+            if !js.resolver_offset_rad.is_finite() {
+                return Err(bad("resolver_offset_rad"));
+            }
+            if !(l.position_min_rad.is_finite() && l.position_max_rad.is_finite())
+                || l.position_min_rad >= l.position_max_rad
+            {
+                return Err(bad("position limits"));
+            }
+            if !pos(l.velocity_rad_s) {
+                return Err(bad("velocity limit"));
+            }
+            if !pos(l.acceleration_rad_s2) {
+                return Err(bad("acceleration limit"));
+            }
+            let fe = &js.following_error;
+            if !(pos(fe.floor_rad) && fe.per_speed_s.is_finite() && fe.per_speed_s >= 0.0) {
+                return Err(bad("following error"));
+            }
+            if js.feedback_timeout.is_zero()
+                || js.command_timeout.is_zero()
+                || js.saturation_timeout.is_zero()
+            {
+                return Err(bad("timeouts"));
+            }
+            if js.watchdog_ms == 0 {
+                return Err(bad("watchdog_ms"));
+            }
+            // Keep a factor 2 of margin below the half-turn-per-sample bound.
+            if l.velocity_rad_s * js.gear_ratio > 0.5 * unwrap::max_motor_speed_rad_s(period_s) {
+                return Err(EngineError::TooFast {
+                    joint: j,
+                    limit_rad_s: l.velocity_rad_s,
+                });
+            }
+            let resolver = NodeId::new(js.resolver_node).ok_or(EngineError::NodeId {
+                joint: j,
+                node: js.resolver_node,
+            })?;
+            let motor = NodeId::new(js.motor_node).ok_or(EngineError::NodeId {
+                joint: j,
+                node: js.motor_node,
+            })?;
+            let bus = buses.get_mut(js.bus).ok_or(EngineError::BusIndex {
+                joint: j,
+                bus: js.bus,
+            })?;
+            let index = u8::try_from(j).map_err(|_| EngineError::JointCount(n))?;
+            if !bus.claim(MessageKind::ResolverSample, resolver, index) {
+                return Err(EngineError::NodeId {
+                    joint: j,
+                    node: js.resolver_node,
+                });
+            }
+            if !bus.claim(MessageKind::MotorStatus, motor, index) {
+                return Err(EngineError::NodeId {
+                    joint: j,
+                    node: js.motor_node,
+                });
+            }
+            let control =
+                JointLoop::new(js, period_s).map_err(|source| EngineError::Loop { joint: j, source })?;
+            joints.push(JointSlot::new(js.clone(), motor, control));
+        }
+        for (b, bus) in buses.iter_mut().enumerate() {
+            bus.expected = joints.iter().filter(|j| j.settings.bus == b).count() * 2;
+        }
+        Ok(Self {
+            clock,
+            period: settings.period,
+            rx_window: settings.rx_window,
+            joints,
+            buses,
+            policy: FaultPolicy,
+            seq: 0,
+            started: None,
+        })
+    }
+
+    /// Number of joints.
+    #[must_use]
+    pub fn joint_count(&self) -> usize {
+        self.joints.len()
+    }
+
+    /// Number of buses the joints use (the `buses` slice given to [`Self::cycle`] must be at least this long).
+    #[must_use]
+    pub fn bus_count(&self) -> usize {
+        self.buses.len()
+    }
+
+    /// Offer joint `joint` a persisted homing record before the first cycle; it is checked against the first
+    /// live resolver reading (see [`unwrap::PositionTracker::restore`]). Returns false for an unknown joint
+    /// or if the joint already has a position.
+    pub fn restore_homing(&mut self, joint: usize, record: HomingRecord, tolerance_counts: u16) -> bool {
+        self.joints
+            .get_mut(joint)
+            .is_some_and(|j| j.tracker.restore(record, tolerance_counts))
+    }
+
+    /// The record to persist for joint `joint` (offset, current turn count and motor angle), if it is homed.
+    #[must_use]
+    pub fn homing_record(&self, joint: usize) -> Option<HomingRecord> {
+        self.joints.get(joint).and_then(|j| j.tracker.record())
+    }
+
+    /// The outcome of the stored-record check for joint `joint`, once decided.
+    #[must_use]
+    pub fn restore_outcome(&self, joint: usize) -> Option<RestoreOutcome> {
+        self.joints.get(joint).and_then(|j| j.restore_outcome)
+    }
+
+    /// The first fault latched on joint `joint` since its last clear, with its values.
+    #[must_use]
+    pub fn first_fault(&self, joint: usize) -> Option<Fault> {
+        self.joints.get(joint).and_then(|j| j.latch.first())
+    }
+
+    /// Cumulative CAN counters of joint `joint`.
+    #[must_use]
+    pub fn joint_counters(&self, joint: usize) -> Option<JointCanCounters> {
+        self.joints.get(joint).map(|j| j.counters)
+    }
+
+    /// Cumulative counters of bus `bus`.
+    #[must_use]
+    pub fn bus_counters(&self, bus: usize) -> Option<BusCounters> {
+        self.buses.get(bus).map(|b| b.counters)
+    }
+
+    /// Validate a request from IPC and apply it; the reply says accepted or why not.
+    pub fn handle_request(&mut self, now: Nanos, request: &CommandRequest) -> CommandReply {
+        let count = u16::try_from(self.joints.len()).unwrap_or(u16::MAX);
+        match request.validate(count) {
+            Ok((joint, command)) => match self.handle_command(now, usize::from(joint), &command) {
+                Ok(()) => CommandReply::accepted(joint),
+                Err(reason) => CommandReply::rejected(joint, reason),
+            },
+            Err(reason) => CommandReply::rejected(request.joint, reason),
+        }
+    }
+
+    /// Apply a validated command to joint `joint` (see [`super::command`] for the rules).
+    ///
+    /// # Errors
+    /// The [`RejectReason`] why the joint cannot take it now.
+    pub fn handle_command(
+        &mut self,
+        now: Nanos,
+        joint: usize,
+        command: &Command,
+    ) -> Result<(), RejectReason> {
+        let count = u16::try_from(self.joints.len()).unwrap_or(u16::MAX);
+        let slot = self.joints.get_mut(joint).ok_or(RejectReason::UnknownJoint {
+            joint: u16::try_from(joint).unwrap_or(u16::MAX),
+            joint_count: count,
+        })?;
+        let bus_state = self
+            .buses
+            .get(slot.settings.bus)
+            .map(BusSlot::condition)
+            .unwrap_or_default();
+        slot.apply(now, self.started.unwrap_or(now), command, bus_state)
+    }
+
+    /// Run one control cycle at `now` (the cycle's start, read once by the caller) on `buses` (indexed as in
+    /// the joints' settings), writing one state per joint into `states` (extra entries are left alone).
+    pub fn cycle<B: CanBus>(
+        &mut self,
+        now: Nanos,
+        buses: &mut [B],
+        states: &mut [JointState],
+    ) -> CycleReport {
+        self.seq = self.seq.wrapping_add(1);
+        let started = *self.started.get_or_insert(now);
+        let mut report = CycleReport {
+            seq: self.seq,
+            ..CycleReport::default()
+        };
+
+        // 1. Whatever is pending now arrived after the previous window: late.
+        for (b, bus) in buses.iter_mut().enumerate().take(self.buses.len()) {
+            self.drain(b, bus, now, true);
+        }
+        for j in &mut self.joints {
+            j.begin_cycle();
+        }
+        // 2. SYNC.
+        for (b, bus) in buses.iter_mut().enumerate() {
+            let Some(slot) = self.buses.get_mut(b) else { break };
+            if slot.expected == 0 {
+                continue;
+            }
+            let frame = protocol::Sync {
+                counter: slot.sync_counter,
+            }
+            .encode();
+            slot.sync_counter = slot.sync_counter.wrapping_add(1);
+            slot.send(bus, &frame);
+        }
+        // 3. Receive within the window.
+        let wait_start = self.clock.now();
+        self.receive(now, buses);
+        report.rx_wait_ns = self.clock.now().saturating_sub(wait_start).as_nanos();
+
+        // 4.-5. Per joint: faults, control, command, state.
+        for (j, slot) in self.joints.iter_mut().enumerate() {
+            let bus_index = slot.settings.bus;
+            let condition = self
+                .buses
+                .get(bus_index)
+                .map(BusSlot::condition)
+                .unwrap_or_default();
+            let outcome = slot.control(now, started, condition, &self.policy);
+            report.new_faults = report.new_faults.saturating_add(outcome.new_faults);
+            report.missed_frames = report.missed_frames.saturating_add(outcome.missed);
+            if outcome.homing_changed {
+                report.homing_changed |= 1u64
+                    .checked_shl(u32::try_from(j).unwrap_or(u32::MAX))
+                    .unwrap_or(0);
+            }
+            let cmd = slot.command_frame();
+            if let (Some(bus), Some(bslot)) = (buses.get_mut(bus_index), self.buses.get_mut(bus_index)) {
+                let sent = cmd.is_some_and(|frame| bslot.send(bus, &frame));
+                slot.after_send(now, sent, &self.policy, &mut report.new_faults);
+            }
+            if let Some(state) = states.get_mut(j) {
+                slot.fill_state(self.seq, now, state);
+            }
+        }
+        report
+    }
+
+    /// Command zero current and disable on every motor board (shutdown, or SIGTERM). Latches nothing.
+    pub fn shutdown<B: CanBus>(&mut self, now: Nanos, buses: &mut [B]) {
+        let _ = now;
+        for slot in &mut self.joints {
+            slot.force_disable();
+            let bus_index = slot.settings.bus;
+            if let (Some(frame), Some(bus), Some(bslot)) = (
+                slot.command_frame(),
+                buses.get_mut(bus_index),
+                self.buses.get_mut(bus_index),
+            ) {
+                bslot.send(bus, &frame);
+            }
+        }
+    }
+
+    /// Drain every pending event of bus `b`.
+    fn drain<B: CanBus>(&mut self, b: usize, bus: &mut B, now: Nanos, late: bool) {
+        // Bounded: a bus delivering without end cannot hold the cycle (4 × the expected frames + slack).
+        let bound = self.buses.get(b).map_or(0, |s| 4 * s.expected + 16);
+        for _ in 0..bound {
+            match bus.try_recv() {
+                Ok(Some(BusEvent::Frame(frame))) => self.on_frame(b, &frame, now, late),
+                Ok(Some(BusEvent::Error(e))) => {
+                    if let Some(slot) = self.buses.get_mut(b) {
+                        slot.on_error(e);
+                    }
+                }
+                Ok(None) | Err(_) => break,
+            }
+        }
+    }
+
+    fn on_frame(&mut self, b: usize, frame: &CanFrame, now: Nanos, late: bool) {
+        let Some(bus) = self.buses.get_mut(b) else { return };
+        bus.counters.rx_frames = bus.counters.rx_frames.wrapping_add(1);
+        match protocol::decode(frame) {
+            Ok(Message::ResolverSample(node, sample)) => {
+                match bus
+                    .owner(MessageKind::ResolverSample, node)
+                    .and_then(|j| self.joints.get_mut(j))
+                {
+                    Some(joint) => joint.on_resolver(now, sample, late),
+                    None => bus.counters.rx_unclaimed = bus.counters.rx_unclaimed.wrapping_add(1),
+                }
+            }
+            Ok(Message::MotorStatus(node, status)) => {
+                match bus
+                    .owner(MessageKind::MotorStatus, node)
+                    .and_then(|j| self.joints.get_mut(j))
+                {
+                    Some(joint) => joint.on_motor_status(now, status, late),
+                    None => bus.counters.rx_unclaimed = bus.counters.rx_unclaimed.wrapping_add(1),
+                }
+            }
+            Ok(Message::MotorHealth(node, health)) => {
+                match bus
+                    .owner(MessageKind::MotorStatus, node)
+                    .and_then(|j| self.joints.get_mut(j))
+                {
+                    Some(joint) => joint.on_motor_health(health),
+                    None => bus.counters.rx_unclaimed = bus.counters.rx_unclaimed.wrapping_add(1),
+                }
+            }
+            Err(DecodeError::BadCrc { id, .. }) => {
+                let owner = MessageKind::from_id(id).and_then(|(kind, node)| {
+                    let kind = if kind == MessageKind::MotorHealth {
+                        MessageKind::MotorStatus
+                    } else {
+                        kind
+                    };
+                    node.and_then(|n| bus.owner(kind, n))
+                });
+                match owner.and_then(|j| self.joints.get_mut(j)) {
+                    Some(joint) => joint.counters.crc_errors = joint.counters.crc_errors.wrapping_add(1),
+                    None => bus.counters.rx_unclaimed = bus.counters.rx_unclaimed.wrapping_add(1),
+                }
+            }
+            // Our own kinds from another master, SYNCs, foreign ids, bad lengths or states.
+            Ok(Message::Sync(_) | Message::MotorCommand(..)) | Err(_) => {
+                bus.counters.rx_unclaimed = bus.counters.rx_unclaimed.wrapping_add(1);
+            }
+        }
+    }
+
+    /// Step 3: wait for the expected frames, bounded by the receive window.
+    fn receive<B: CanBus>(&mut self, now: Nanos, buses: &mut [B]) {
+        let deadline = now.saturating_add_duration(self.rx_window);
+        let n = self.buses.len().min(buses.len());
+        let mut gave_up = [false; MAX_BUSES];
+        let max_waits = self.buses.iter().map(|b| b.expected).sum::<usize>() + EXTRA_WAITS;
+        for _ in 0..max_waits {
+            for (b, bus) in buses.iter_mut().enumerate().take(n) {
+                self.drain(b, bus, now, false);
+            }
+            // The first bus still missing frames that has not timed out yet.
+            let waiting =
+                (0..n).find(|&b| !gave_up.get(b).copied().unwrap_or(true) && self.missing_on(b) > 0);
+            let Some(b) = waiting else { return };
+            let left = deadline.saturating_sub(self.clock.now());
+            if left == Nanos::ZERO {
+                return;
+            }
+            let ready = buses.get_mut(b).map(|bus| bus.wait_rx(left.as_duration()));
+            if !matches!(ready, Some(Ok(true))) {
+                // Timed out (or failed): this bus had its chance for the rest of the window.
+                if let Some(g) = gave_up.get_mut(b) {
+                    *g = true;
+                }
+            }
+        }
+        for (b, bus) in buses.iter_mut().enumerate().take(n) {
+            self.drain(b, bus, now, false);
+        }
+    }
+
+    fn missing_on(&self, b: usize) -> usize {
+        self.joints
+            .iter()
+            .filter(|j| j.settings.bus == b)
+            .map(JointSlot::missing)
+            .sum()
+    }
+}
