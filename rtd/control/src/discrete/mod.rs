@@ -353,6 +353,16 @@ impl DiscreteController {
     #[inline]
     pub fn step_limited(&mut self, error: f64, limit: f64) -> f64 {
         let limit = if limit >= 0.0 { limit } else { 0.0 };
+        self.step_clamped(error, -limit, limit)
+    }
+
+    /// As [`DiscreteController::step_limited`] with an asymmetric range `[min, max]`: with a feedforward
+    /// `i_ff` added after the controller, pass `[−limit − i_ff, limit − i_ff]` so that the sum stays within
+    /// `±limit` and the anti-windup acts exactly when the sum saturates. If `min > max` (or either is NaN) the
+    /// range is taken as `[0, 0]`: output 0, slow section held against further integration. No allocation.
+    #[inline]
+    pub fn step_clamped(&mut self, error: f64, min: f64, max: f64) -> f64 {
+        let (min, max) = if min <= max { (min, max) } else { (0.0, 0.0) };
         let mut io = [(0.0_f64, 0.0_f64); MAX_ORDER];
         let mut x = error;
         for (s, slot) in self.active().iter().zip(io.iter_mut()) {
@@ -361,13 +371,20 @@ impl DiscreteController {
             x = y;
         }
         let raw = self.gain * x;
-        let clamped = raw.clamp(-limit, limit);
-        let saturated = raw != clamped;
+        let clamped = raw.clamp(min, max);
+        // Direction in which the output is held (+1 above max, −1 below min, 0 inside).
+        let excess = if raw > max {
+            1.0
+        } else if raw < min {
+            -1.0
+        } else {
+            0.0
+        };
         let gain = self.gain;
         let last = self.len.saturating_sub(1);
         for (i, (s, &(x, y))) in self.active_mut().iter_mut().zip(io.iter()).enumerate() {
             // Hold the slowest section if its update would drive the output further past the limit.
-            if saturated && i == last && gain * s.w1_increment(x, y) * raw > 0.0 {
+            if excess != 0.0 && i == last && gain * s.w1_increment(x, y) * excess > 0.0 {
                 continue;
             }
             s.advance(x, y);

@@ -137,6 +137,37 @@ fn saturated_output_is_clamped_and_never_nan() {
 }
 
 #[test]
+fn asymmetric_range_clamps_and_holds_against_the_violated_side() {
+    let mut a = DiscreteController::tustin(&kr(), 1e-3).unwrap();
+    let mut b = a.clone();
+    // Inside the range: identical to the unclamped controller.
+    for _ in 0..50 {
+        assert_eq!(a.step(0.001), b.step_clamped(0.001, -1.0, 2.0));
+    }
+    // Pushed above max: clamped at max; pushed below min: clamped at min.
+    // (Between clamped cycles the raw output may dip below the bound: then the slow section integrates again.)
+    let at_max = (0..2000)
+        .map(|_| b.step_clamped(10.0, -1.0, 0.5))
+        .inspect(|u| assert!(*u <= 0.5))
+        .filter(|&u| u == 0.5);
+    assert!(at_max.count() > 1000);
+    let at_min = (0..4000)
+        .map(|_| b.step_clamped(-10.0, -0.2, 0.5))
+        .inspect(|u| assert!(*u >= -0.2))
+        .filter(|&u| u == -0.2);
+    assert!(at_min.count() > 1000);
+    // With the symmetric call it is the same as step_limited.
+    let (mut c, mut d) = (a.clone(), a.clone());
+    for k in 0..2000 {
+        let e = (f64::from(k) * 0.003).sin();
+        assert_eq!(c.step_limited(e, 0.7), d.step_clamped(e, -0.7, 0.7));
+    }
+    // An empty range gives 0.
+    assert_eq!(a.step_clamped(1.0, 1.0, -1.0), 0.0);
+    assert_eq!(a.step_clamped(1.0, f64::NAN, 1.0), 0.0);
+}
+
+#[test]
 fn reset_gives_zero_output_at_zero_error() {
     let mut d = DiscreteController::tustin(&kr(), 1e-3).unwrap();
     for _ in 0..100 {
