@@ -32,6 +32,12 @@ pub struct Notifier {
 }
 
 impl Notifier {
+    /// A notifier that sends nothing (not started by systemd).
+    #[must_use]
+    pub fn disabled() -> Self {
+        Self { target: None }
+    }
+
     /// From `$NOTIFY_SOCKET`; a no-op notifier when it is unset or empty.
     ///
     /// # Errors
@@ -46,7 +52,7 @@ impl Notifier {
     /// As [`Notifier::from_env`].
     pub fn from_socket_var(var: Option<OsString>) -> Result<Self, NotifyError> {
         let Some(var) = var.filter(|v| !v.is_empty()) else {
-            return Ok(Self { target: None });
+            return Ok(Self::disabled());
         };
         let addr = socket_addr(&var).ok_or_else(|| NotifyError::BadAddress(var.clone()))?;
         Ok(Self {

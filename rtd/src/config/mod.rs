@@ -80,8 +80,8 @@ pub enum Transport {
     Sim {
         /// Seed of the simulated boards' noise.
         seed: u64,
-        /// Resolver angle noise, standard deviation in counts (≥ 0).
-        resolver_noise_counts: f64,
+        /// Resolver motor-angle noise, standard deviation in rad (0..=1).
+        resolver_noise_rad: f64,
     },
 }
 

@@ -78,8 +78,8 @@ pub enum RawTransport {
     Sim {
         /// Seed of the simulated boards' noise. Default 1.
         seed: Option<u64>,
-        /// Resolver angle noise, standard deviation in resolver counts. Default 0.
-        resolver_noise_counts: Option<f64>,
+        /// Resolver motor-angle noise, standard deviation in rad (rtd-model's resolver noise). Default 0.
+        resolver_noise_rad: Option<f64>,
     },
 }
 

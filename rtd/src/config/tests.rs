@@ -261,6 +261,9 @@ fn rule_joint_names_unique_and_sized() {
     one_violation("joint[0].name", |t| {
         joint0(t).insert("name".into(), "x".repeat(33).into());
     });
+    one_violation("joint[0].name", |t| {
+        joint0(t).insert("name".into(), "wr\u{0}ist".into());
+    });
 }
 
 #[test]

@@ -54,7 +54,7 @@ const INERTIA_KGM2: RangeInclusive<f64> = 1e-12..=1e3;
 const TORQUE_CONSTANT: RangeInclusive<f64> = 1e-6..=1e3;
 const DAMPING: RangeInclusive<f64> = 0.0..=1e3;
 const UNCERTAINTY_REL: RangeInclusive<f64> = 0.0..=0.9;
-const NOISE_COUNTS: RangeInclusive<f64> = 0.0..=1e4;
+const NOISE_RAD: RangeInclusive<f64> = 0.0..=1.0;
 
 struct Checker {
     violations: Vec<Violation>,
@@ -226,11 +226,11 @@ fn buses(c: &mut Checker, raw: &[RawBus]) -> Vec<BusConfig> {
     let mut seen: HashMap<&str, usize> = HashMap::new();
     for (i, b) in raw.iter().enumerate() {
         let key = |k: &str| format!("bus[{i}].{k}");
-        if b.name.is_empty() || b.name.len() > BUS_NAME_LEN {
+        if b.name.is_empty() || b.name.len() > BUS_NAME_LEN || b.name.chars().any(char::is_control) {
             c.report(
                 key("name"),
                 format!("{:?}", b.name),
-                format!("must be 1..={BUS_NAME_LEN} bytes"),
+                format!("must be 1..={BUS_NAME_LEN} bytes without control characters"),
             );
         } else if let Some(first) = seen.insert(b.name.as_str(), i) {
             c.report(
@@ -268,18 +268,18 @@ fn buses(c: &mut Checker, raw: &[RawBus]) -> Vec<BusConfig> {
             }
             RawTransport::Sim {
                 seed,
-                resolver_noise_counts,
+                resolver_noise_rad,
             } => {
                 let noise = c.f64_in(
-                    &key("transport.resolver_noise_counts"),
-                    resolver_noise_counts.unwrap_or(0.0),
-                    &NOISE_COUNTS,
-                    "counts",
+                    &key("transport.resolver_noise_rad"),
+                    resolver_noise_rad.unwrap_or(0.0),
+                    &NOISE_RAD,
+                    "rad",
                     0.0,
                 );
                 Transport::Sim {
                     seed: seed.unwrap_or(1),
-                    resolver_noise_counts: noise,
+                    resolver_noise_rad: noise,
                 }
             }
         };
@@ -315,11 +315,11 @@ fn joints(
     let mut out = Vec::with_capacity(raw.len());
     for (i, j) in raw.iter().enumerate() {
         let key = |k: &str| format!("joint[{i}].{k}");
-        if j.name.is_empty() || j.name.len() > MAX_NAME_BYTES {
+        if j.name.is_empty() || j.name.len() > MAX_NAME_BYTES || j.name.chars().any(char::is_control) {
             c.report(
                 key("name"),
                 format!("{:?}", j.name),
-                format!("must be 1..={MAX_NAME_BYTES} bytes"),
+                format!("must be 1..={MAX_NAME_BYTES} bytes without control characters"),
             );
         } else if let Some(first) = names.insert(j.name.as_str(), i) {
             c.report(
@@ -710,29 +710,12 @@ fn cycle_bits(joints: &[&JointSettings]) -> u32 {
     protocol::cycle_bits(joints.len()).saturating_add(extra)
 }
 
-/// Whether the controller is a proper, finite transfer function that discretizes at `period`.
-/// TEMP until rtd-control's `TransferFunction`/`DiscreteController::tustin` land.
+/// Whether the controller is a proper, finite transfer function that discretizes (Tustin, rtd-control)
+/// at `period`.
 fn check_controller(settings: &ControllerSettings, period: Duration) -> Result<(), String> {
-    let (num, den) = (&settings.numerator, &settings.denominator);
-    if num.is_empty() || den.is_empty() || num.iter().chain(den).any(|x| !x.is_finite()) {
-        return Err("coefficients must be finite and non-empty".into());
-    }
-    if den.first().copied() == Some(0.0) || num.len() > den.len() {
-        return Err(
-            "must be proper (numerator degree <= denominator degree, leading denominator coefficient != 0)"
-                .into(),
-        );
-    }
-    let s = 2.0 / period.as_secs_f64();
-    let d = den.iter().fold(0.0, |acc, c| acc * s + c);
-    if d.abs()
-        <= 1e-12
-            * den
-                .iter()
-                .map(|c| c.abs() * s.powi(den.len() as i32))
-                .sum::<f64>()
-    {
-        return Err("has a pole at s = 2/T, which Tustin maps to z = infinity".into());
-    }
-    Ok(())
+    let tf = rtd_control::TransferFunction::new(&settings.numerator, &settings.denominator)
+        .map_err(|e| format!("is not a valid transfer function: {e}"))?;
+    rtd_control::DiscreteController::tustin(&tf, period.as_secs_f64())
+        .map(drop)
+        .map_err(|e| format!("does not discretize at the period: {e}"))
 }

@@ -13,6 +13,7 @@
 use nix::errno::Errno;
 use nix::sched::{CpuSet, sched_getaffinity, sched_setaffinity};
 use nix::sys::mman::{MlockAllFlags, mlockall};
+use nix::sys::resource::{RLIM_INFINITY, Resource, getrlimit};
 use nix::unistd::Pid;
 use thread_priority::{
     RealtimeThreadSchedulePolicy, ThreadPriority, ThreadPriorityValue, ThreadSchedulePolicy,
@@ -73,6 +74,17 @@ pub enum RtSetupError {
         /// The errno returned (`EPERM` without the right).
         errno: Errno,
     },
+    /// `RLIMIT_MEMLOCK` is finite and `CAP_IPC_LOCK` is missing. `mlockall(MCL_FUTURE)` might still succeed,
+    /// but then every later mapping (heap growth, thread stacks, iceoryx2 segments) counts against the
+    /// limit and fails once it is reached (api-notes: the mlockall trap), so it is not attempted.
+    #[error(
+        "memory locking needs RLIMIT_MEMLOCK unlimited or CAP_IPC_LOCK (the limit is {limit_kib} KiB): set \
+         systemd LimitMEMLOCK=infinity (shell: ulimit -l unlimited) or grant CAP_IPC_LOCK"
+    )]
+    MemoryLockLimit {
+        /// The soft limit, KiB.
+        limit_kib: u64,
+    },
     /// The priority is outside what `SCHED_FIFO` accepts on this kernel.
     #[error("SCHED_FIFO priority {priority} is outside 1..=99; set rt.priority in the config within 1..=99")]
     PriorityOutOfRange {
@@ -120,7 +132,7 @@ impl RtSetupError {
     /// Whether the failure concerns memory locking (as opposed to scheduling or affinity).
     #[must_use]
     pub fn is_memory(&self) -> bool {
-        matches!(self, Self::MemoryLock { .. })
+        matches!(self, Self::MemoryLock { .. } | Self::MemoryLockLimit { .. })
     }
 }
 
@@ -145,13 +157,38 @@ impl RtStatus {
     }
 }
 
-/// `mlockall(MCL_CURRENT | MCL_FUTURE)`.
+/// `mlockall(MCL_CURRENT | MCL_FUTURE)`, only when nothing can run into the lock limit later: the
+/// `RLIMIT_MEMLOCK` soft limit is unlimited or the process has `CAP_IPC_LOCK`.
 ///
 /// # Errors
-/// [`RtSetupError::MemoryLock`] with the errno.
+/// [`RtSetupError::MemoryLockLimit`] when the limit would apply; [`RtSetupError::MemoryLock`] with the
+/// errno of `mlockall`.
 pub fn lock_memory() -> Result<(), RtSetupError> {
+    let (soft, _) =
+        getrlimit(Resource::RLIMIT_MEMLOCK).map_err(|errno| RtSetupError::MemoryLock { errno })?;
+    if soft != RLIM_INFINITY && !has_effective_capability(CAP_IPC_LOCK) {
+        return Err(RtSetupError::MemoryLockLimit {
+            limit_kib: soft / 1024,
+        });
+    }
     mlockall(MlockAllFlags::MCL_CURRENT | MlockAllFlags::MCL_FUTURE)
         .map_err(|errno| RtSetupError::MemoryLock { errno })
+}
+
+/// `CAP_IPC_LOCK`'s bit number (linux/capability.h).
+const CAP_IPC_LOCK: u32 = 14;
+
+/// Whether the calling thread's effective capability set has `cap`, from `/proc/thread-self/status`
+/// (`CapEff`, hex). Unreadable means no.
+fn has_effective_capability(cap: u32) -> bool {
+    let Ok(status) = std::fs::read_to_string("/proc/thread-self/status") else {
+        return false;
+    };
+    status
+        .lines()
+        .find_map(|l| l.strip_prefix("CapEff:"))
+        .and_then(|hex| u64::from_str_radix(hex.trim(), 16).ok())
+        .is_some_and(|bits| bits & (1u64 << cap) != 0)
 }
 
 /// Touches [`PREFAULT_STACK_BYTES`] of the calling thread's stack so that, after [`lock_memory`], the
@@ -301,6 +338,25 @@ mod tests {
         assert!(s.contains("LimitRTPRIO=80") && s.contains("CAP_SYS_NICE"), "{s}");
         let s = RtSetupError::MemoryLock { errno: Errno::ENOMEM }.to_string();
         assert!(s.contains("LimitMEMLOCK") && s.contains("CAP_IPC_LOCK"), "{s}");
+    }
+
+    #[test]
+    fn the_memory_lock_limit_error_names_the_fix() {
+        let s = RtSetupError::MemoryLockLimit { limit_kib: 8192 }.to_string();
+        assert!(
+            s.contains("8192 KiB") && s.contains("LimitMEMLOCK=infinity") && s.contains("CAP_IPC_LOCK"),
+            "{s}"
+        );
+    }
+
+    #[test]
+    fn capabilities_are_read_from_proc() {
+        // Root in CI has CAP_IPC_LOCK; an unprivileged user does not. Either way the answer must agree
+        // with the CapEff line.
+        let status = std::fs::read_to_string("/proc/thread-self/status").unwrap();
+        let line = status.lines().find(|l| l.starts_with("CapEff:")).unwrap();
+        let bits = u64::from_str_radix(line["CapEff:".len()..].trim(), 16).unwrap();
+        assert_eq!(has_effective_capability(CAP_IPC_LOCK), bits & (1 << 14) != 0);
     }
 
     #[test]
