@@ -1,7 +1,8 @@
 //! Encode, decode, loopback send/receive and the SocketCAN backend's send/receive/wait (on a Unix
-//! datagram pair, which keeps record boundaries like a CAN socket) allocate nothing: a counting global allocator observes
-//! every allocation of this test binary. One test function only, so no other test thread allocates
-//! while it measures.
+//! datagram pair, which keeps record boundaries like a CAN socket) allocate nothing. A counting
+//! global allocator counts the allocations of the measuring thread only: the test harness' own
+//! thread allocates at unpredictable moments (it did, 4 allocations in some runs, before counting
+//! was made per-thread).
 use rtd_can::CanFrame;
 use rtd_can::bus::socketcan::{IfaceName, SocketCanBus};
 use rtd_can::bus::{BusEvent, CanBus, loopback};
@@ -11,6 +12,7 @@ use rtd_can::protocol::{
 };
 use rtd_can::time::{Clock, ManualClock, MonotonicClock};
 use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
 use std::os::fd::OwnedFd;
 use std::os::unix::net::UnixDatagram;
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -20,12 +22,24 @@ struct Counting;
 
 static ALLOCATIONS: AtomicU64 = AtomicU64::new(0);
 
+thread_local! {
+    /// Whether allocations of this thread are counted (const-initialised, no destructor: reading it
+    /// never allocates).
+    static COUNTING: Cell<bool> = const { Cell::new(false) };
+}
+
+fn count() {
+    if COUNTING.try_with(Cell::get).unwrap_or(false) {
+        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+    }
+}
+
 // A test-only allocator: it counts and forwards every call to the system allocator unchanged.
 #[allow(unsafe_code)]
 // SAFETY: every method forwards to `System` with the caller's arguments, so `System`'s guarantees hold.
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        count();
         // SAFETY: same contract as the caller's.
         unsafe { System.alloc(layout) }
     }
@@ -34,7 +48,7 @@ unsafe impl GlobalAlloc for Counting {
         unsafe { System.dealloc(ptr, layout) }
     }
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        count();
         // SAFETY: same contract as the caller's.
         unsafe { System.realloc(ptr, layout, new_size) }
     }
@@ -125,6 +139,7 @@ fn codec_and_loopback_do_not_allocate() {
     // Warm-up (lazy statics, first-use paths) outside the measurement.
     one_cycle(0, node, &mut a, &mut b);
     one_cycle(0, node, &mut sa, &mut sb);
+    COUNTING.set(true);
     let before = ALLOCATIONS.load(Ordering::Relaxed);
     let mut ok = 0;
     for i in 0..10_000 {
@@ -134,6 +149,7 @@ fn codec_and_loopback_do_not_allocate() {
         let _ = MonotonicClock.now();
     }
     let after = ALLOCATIONS.load(Ordering::Relaxed);
+    COUNTING.set(false);
     assert_eq!(ok, 100_000, "every message must round-trip");
     assert_eq!(
         after - before,
@@ -142,7 +158,9 @@ fn codec_and_loopback_do_not_allocate() {
         after - before
     );
     // The counter works (guards against a vacuous pass).
+    COUNTING.set(true);
     let v: Vec<u8> = Vec::with_capacity(4);
+    COUNTING.set(false);
     assert!(ALLOCATIONS.load(Ordering::Relaxed) > after);
     drop(v);
 }
