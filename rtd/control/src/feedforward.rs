@@ -1,14 +1,15 @@
 //! Model-based current feedforward from the reference motion, on the paper's nominal joint model (Eq. 38):
 //!
 //! ```text
-//! θ̈ = −a θ̇ + b i_q,   a = (k_b I + K_d)/(J I),  b = k_t/(J I)   ⇒   i_ff = (θ̈_ref + a θ̇_ref)/b
-//!                                                                   = (J I θ̈_ref + (k_b I + K_d) θ̇_ref)/k_t
+//! θ̈ = −a θ̇ + b i_q,   a = (k_b I + K_d)/(J I),   b = k_t/(J I)
+//! ⇒  i_ff = (θ̈_ref + a θ̇_ref)/b = (J I θ̈_ref + (k_b I + K_d) θ̇_ref)/k_t
 //! ```
 //!
-//! (joint-side rad/s and rad/s², i_q in A). The coefficients come from `rtd_model` ([`JointParams::coefficients`]),
-//! the one place the physics lives. The caller switches it: hold an `Option<Feedforward>` and add
-//! [`Feedforward::current`] to the feedback output (before the current limit) only when it is `Some`.
-//! Not here: disturbance compensation (loads, seal friction are unknown inputs), limits.
+//! (joint-side rad/s and rad/s², i_q in A). The coefficients come from `rtd_model`
+//! ([`JointParams::coefficients`]), the one place the physics lives. The caller switches it: hold an
+//! `Option<Feedforward>` and add [`Feedforward::current`] to the feedback output (before the current limit)
+//! only when it is `Some`. Not here: disturbance compensation (loads, seal friction are unknown inputs),
+//! limits.
 
 use rtd_model::{JointParams, LinearCoefficients, params::ParamsError};
 

@@ -1,10 +1,10 @@
 //! Real polynomials in descending powers: evaluation and roots.
 //!
-//! Roots come from the eigenvalues of the balanced companion matrix (nalgebra's real Schur form), each polished by
-//! Newton's method on the original coefficients, then made exactly real or exactly conjugate-paired. Polishing
-//! matters for K_r: the slow pole −9.93e-4 rad/s is 6 orders of magnitude smaller than the companion matrix's norm,
-//! so the raw eigenvalue carries an absolute error of ~1e-13 (relative ~1e-10); Newton brings it to full precision.
-//! Startup-time code: allocates.
+//! Roots come from the eigenvalues of the balanced companion matrix (nalgebra's real Schur form), each
+//! polished by Newton's method on the original coefficients, then made exactly real or exactly
+//! conjugate-paired. Polishing matters for K_r: the slow pole −9.93e-4 rad/s is 6 orders of magnitude smaller
+//! than the companion matrix's norm, so the raw eigenvalue carries an absolute error of ~1e-13 (relative
+//! ~1e-10); Newton brings it to full precision. Startup-time code: allocates.
 
 use nalgebra::{DMatrix, Schur};
 use num_complex::Complex64;
@@ -39,8 +39,8 @@ fn eval_with_derivative(coeffs: &[f64], x: Complex64) -> (Complex64, Complex64) 
 /// Relative tolerance below which a root's imaginary part is treated as rounding noise.
 const REAL_ROOT_REL_TOL: f64 = 1e-9;
 
-/// All roots of `coeffs` (descending powers, `coeffs[0] != 0`), real ones with an exactly zero imaginary part and
-/// complex ones as exact conjugate pairs (positive imaginary part first).
+/// All roots of `coeffs` (descending powers, `coeffs[0] != 0`), real ones with an exactly zero imaginary part
+/// and complex ones as exact conjugate pairs (positive imaginary part first).
 ///
 /// # Errors
 /// [`RootsError`] if the eigenvalue iteration fails.

@@ -1,12 +1,14 @@
 //! Small state-space toolkit on nalgebra, for analysis and tests (startup/offline code: allocates).
 //!
 //! Closed loops of K_r with the joint plant are built here by interconnecting state-space models, never by
-//! multiplying polynomials: the products put clusters of poles next to `s = 0` / `z = 1` whose coefficients no
-//! longer determine them (`paper-notes.md`). What it offers:
+//! multiplying polynomials: the products put clusters of poles next to `s = 0` / `z = 1` whose coefficients
+//! no longer determine them (`paper-notes.md`). What it offers:
 //! - realizations of a [`TransferFunction`] (controllable and observable canonical forms) and of a
 //!   [`DiscreteController`] (exactly the realization that runs, as `z`-domain matrices),
-//! - zero-order-hold discretization through the matrix exponential of the augmented matrix `[[A, B], [0, 0]]·T`,
-//! - series and negative-feedback interconnection, and the unity-feedback loop with the loop signals as outputs,
+//! - zero-order-hold discretization through the matrix exponential of the augmented matrix
+//!   `[[A, B], [0, 0]]·T`,
+//! - series and negative-feedback interconnection, and the unity-feedback loop with the loop signals as
+//!   outputs,
 //! - poles, frequency response `C (sI − A)⁻¹ B + D`, and simulation (step responses).
 //!
 //! It deliberately does not do design (no synthesis, no margins: the design tool computes those from these
@@ -230,8 +232,8 @@ impl StateSpace {
         self.c.nrows()
     }
 
-    /// Zero-order-hold discretization at `period_s`: `[[Ad, Bd], [0, I]] = exp([[A, B], [0, 0]]·T)`, exact for
-    /// inputs held constant over each sample.
+    /// Zero-order-hold discretization at `period_s`: `[[Ad, Bd], [0, I]] = exp([[A, B], [0, 0]]·T)`, exact
+    /// for inputs held constant over each sample.
     ///
     /// # Errors
     /// [`SsError::WrongDomain`] for a discrete model, [`SsError::InvalidPeriod`].
@@ -342,8 +344,8 @@ impl StateSpace {
         })
     }
 
-    /// The unity-feedback loop `e = r − y`, `u = K e`, `y = G (u + d)` of a SISO `plant` G and `controller` K.
-    /// Inputs `[r, d]` (reference; disturbance added at the plant input, in plant-input units), outputs
+    /// The unity-feedback loop `e = r − y`, `u = K e`, `y = G (u + d)` of a SISO `plant` G and `controller`
+    /// K. Inputs `[r, d]` (reference; disturbance added at the plant input, in plant-input units), outputs
     /// `[y, u, e]`. So `T_yr` is (0, 0), `T_ur` (1, 0), `T_ed` (2, 1) (= −G/(1 + KG)).
     ///
     /// # Errors
@@ -366,7 +368,8 @@ impl StateSpace {
         let (ng, nk) = (plant.states(), controller.states());
         let dg = plant.d.get((0, 0)).copied().unwrap_or(0.0);
         let dk = controller.d.get((0, 0)).copied().unwrap_or(0.0);
-        // y = Cg xg + Dg (u + d), u = Ck xk + Dk (r − y)  ⇒  y (1 + Dg Dk) = Cg xg + Dg Ck xk + Dg Dk r + Dg d.
+        // y = Cg xg + Dg (u + d), u = Ck xk + Dk (r − y)  ⇒  y (1 + Dg Dk) = Cg xg + Dg Ck xk + Dg Dk r + Dg
+        // d.
         let den = 1.0 + dg * dk;
         if den == 0.0 {
             return Err(SsError::IllPosed);
@@ -389,7 +392,8 @@ impl StateSpace {
         );
         let e_row = row(&DMatrix::zeros(1, ng), &DMatrix::zeros(1, nk), 1.0, 0.0) - &y_row;
         let u_row = &e_row * dk + row(&DMatrix::zeros(1, ng), &controller.c, 0.0, 0.0);
-        let up_row = &u_row + row(&DMatrix::zeros(1, ng), &DMatrix::zeros(1, nk), 0.0, 1.0); // plant input u + d
+        // The plant's input is u + d.
+        let up_row = &u_row + row(&DMatrix::zeros(1, ng), &DMatrix::zeros(1, nk), 0.0, 1.0);
         let mut full = DMatrix::zeros(n, n + 2);
         full.view_mut((0, 0), (ng, ng)).copy_from(&plant.a);
         full.view_mut((ng, ng), (nk, nk)).copy_from(&controller.a);

@@ -1,9 +1,10 @@
 //! Continuous-time transfer functions `N(s)/D(s)`, coefficients in descending powers of `s`.
 //!
-//! A [`TransferFunction`] is validated once ([`TransferFunction::new`]): finite coefficients, a non-zero leading
-//! denominator coefficient, and proper (numerator degree ≤ denominator degree). It is the controller description the
-//! config, the daemon and the design tool exchange; [`crate::discrete::DiscreteController::tustin`] turns it into the
-//! realization that runs per cycle. This module allocates and is meant for startup and analysis, never per cycle.
+//! A [`TransferFunction`] is validated once ([`TransferFunction::new`]): finite coefficients, a non-zero
+//! leading denominator coefficient, and proper (numerator degree ≤ denominator degree). It is the controller
+//! description the config, the daemon and the design tool exchange;
+//! [`crate::discrete::DiscreteController::tustin`] turns it into the realization that runs per cycle. This
+//! module allocates and is meant for startup and analysis, never per cycle.
 
 use num_complex::Complex64;
 
@@ -62,8 +63,8 @@ impl core::fmt::Display for Part {
 
 /// A proper continuous-time transfer function `H(s) = N(s)/D(s)`.
 ///
-/// Units are the caller's: for the position controller the input is the position error in rad (joint side) and
-/// the output the q-axis current in A, so `H` is in A/rad.
+/// Units are the caller's: for the position controller the input is the position error in rad (joint side)
+/// and the output the q-axis current in A, so `H` is in A/rad.
 #[derive(Clone, Debug, PartialEq)]
 pub struct TransferFunction {
     /// Numerator, descending powers, leading zeros removed (a zero numerator is `[0.0]`).
@@ -73,11 +74,12 @@ pub struct TransferFunction {
 }
 
 impl TransferFunction {
-    /// Validates and builds `num(s)/den(s)` (descending powers of `s`). Leading zeros of the numerator are dropped.
+    /// Validates and builds `num(s)/den(s)` (descending powers of `s`). Leading zeros of the numerator are
+    /// dropped.
     ///
     /// # Errors
-    /// [`TfError`] for empty or non-finite coefficients, a zero leading denominator coefficient, or an improper
-    /// transfer function.
+    /// [`TfError`] for empty or non-finite coefficients, a zero leading denominator coefficient, or an
+    /// improper transfer function.
     pub fn new(num: &[f64], den: &[f64]) -> Result<Self, TfError> {
         if den.is_empty() {
             return Err(TfError::EmptyDenominator);
@@ -112,7 +114,8 @@ impl TransferFunction {
     ///
     /// `K_r(s) = (173.7 s² + 362.6 s + 95.88) / (s³ + 61.22 s² + 2430 s + 2.414)`.
     ///
-    /// Poles: −9.934e-4 and −30.61 ± 38.64j rad/s; zeros: −1.776 and −0.3107 rad/s; DC gain 95.88/2.414 ≈ 39.72 A/rad.
+    /// Poles: −9.934e-4 and −30.61 ± 38.64j rad/s; zeros: −1.776 and −0.3107 rad/s; DC gain 95.88/2.414 ≈
+    /// 39.72 A/rad.
     #[must_use]
     pub fn paper_kr() -> Self {
         Self {
@@ -129,7 +132,8 @@ impl TransferFunction {
         Self::new(&[k], &[1.0])
     }
 
-    /// Numerator coefficients, descending powers of `s`, no leading zeros (except the zero numerator `[0.0]`).
+    /// Numerator coefficients, descending powers of `s`, no leading zeros (except the zero numerator
+    /// `[0.0]`).
     #[must_use]
     pub fn num(&self) -> &[f64] {
         &self.num
@@ -285,7 +289,8 @@ mod tests {
 
     #[test]
     fn eval_matches_hand_computation() {
-        let tf = TransferFunction::new(&[1.0, 2.0], &[1.0, 3.0, 2.0]).unwrap(); // (s+2)/((s+1)(s+2)) = 1/(s+1)
+        // (s+2)/((s+1)(s+2)) = 1/(s+1)
+        let tf = TransferFunction::new(&[1.0, 2.0], &[1.0, 3.0, 2.0]).unwrap();
         let s = Complex64::new(0.0, 1.0);
         let want = Complex64::new(1.0, 0.0) / (s + 1.0);
         assert!((tf.eval(s) - want).norm() < 1e-15);

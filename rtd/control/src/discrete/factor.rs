@@ -1,8 +1,9 @@
 //! Tustin mapping of poles and zeros and their grouping into first/second-order sections (startup only).
 //!
-//! Each continuous root `r` maps to `z_r = (c + r)/(c − r)` with `c = 2/T` (or `ω₀/tan(ω₀T/2)` when pre-warped); a
-//! zero at infinity maps to `z = −1`. What the sections store is not `z_r` but `ε_r = 1 − z_r = −2r/(c − r)`,
-//! computed directly: for K_r's slow pole at 1 kHz `ε ≈ 9.93e-7`, which `1 − z_r` would only give to ~8 digits.
+//! Each continuous root `r` maps to `z_r = (c + r)/(c − r)` with `c = 2/T` (or `ω₀/tan(ω₀T/2)` when
+//! pre-warped); a zero at infinity maps to `z = −1`. What the sections store is not `z_r` but
+//! `ε_r = 1 − z_r = −2r/(c − r)`, computed directly: for K_r's slow pole at 1 kHz `ε ≈ 9.93e-7`, which
+//! `1 − z_r` would only give to ~8 digits.
 
 use num_complex::Complex64;
 
@@ -81,7 +82,8 @@ pub(super) struct SectionSpec {
     pub num: Factor,
 }
 
-/// Splits roots into conjugate pairs (one representative with `im > 0` each) and reals sorted nearest-to-1 first.
+/// Splits roots into conjugate pairs (one representative with `im > 0` each) and reals sorted nearest-to-1
+/// first.
 fn split(roots: &[Root]) -> (Vec<Root>, Vec<Root>) {
     let mut reals: Vec<Root> = roots.iter().copied().filter(|r| r.is_real()).collect();
     reals.sort_by(|a, b| a.eps.re.abs().total_cmp(&b.eps.re.abs()));
@@ -93,11 +95,13 @@ fn conj(r: Root) -> Root {
     Root { eps: r.eps.conj() }
 }
 
-/// Groups `poles` and `zeros` (same count; complex ones as conjugate pairs) into sections, ordered so that the
-/// section with the pole nearest to `z = 1` comes **last** (the anti-windup and `reset_to_output` act on it).
+/// Groups `poles` and `zeros` (same count; complex ones as conjugate pairs) into sections, ordered so that
+/// the section with the pole nearest to `z = 1` comes **last** (the anti-windup and `reset_to_output` act on
+/// it).
 ///
-/// Real poles get first-order sections with the nearest real zero where real zeros are available; the remaining
-/// real roots are paired; every second-order pole group then takes the nearest remaining second-order zero group.
+/// Real poles get first-order sections with the nearest real zero where real zeros are available; the
+/// remaining real roots are paired; every second-order pole group then takes the nearest remaining
+/// second-order zero group.
 ///
 /// Returns `None` if the counts do not match (the caller pads zeros at infinity, so they always do).
 pub(super) fn sections(poles: &[Root], zeros: &[Root]) -> Option<Vec<SectionSpec>> {

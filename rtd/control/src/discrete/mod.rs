@@ -1,24 +1,26 @@
-//! The controller that runs every cycle: a Tustin discretization of a [`TransferFunction`], realized as a cascade
-//! of first/second-order **delta-operator** sections in f64.
+//! The controller that runs every cycle: a Tustin discretization of a [`TransferFunction`], realized as a
+//! cascade of first/second-order **delta-operator** sections in f64.
 //!
 //! # Why this realization
-//! K_r's slow pole (−9.93e-4 rad/s) maps to `z = 1 − ε` with `ε ≈ 9.93e-7` at 1 kHz (1.99e-6 at 500 Hz). A direct
-//! form stores `z`-polynomial coefficients whose sum (the DC behaviour) is a difference of numbers of order 1 that
-//! is ~1e-9 of them: 10 significant digits lose 17 % of the DC gain, and f32 rounds the pole onto `z = 1`
-//! (`paper-notes.md`; see the test `naive_direct_form_in_f32_puts_a_pole_on_the_unit_circle`). Here each root is
-//! kept as `ε = 1 − z`, computed in closed form from the continuous root (`ε = −2r/(c − r)`, `c = 2/T`), and every
-//! section is written in `δ = z − 1`:
+//! K_r's slow pole (−9.93e-4 rad/s) maps to `z = 1 − ε` with `ε ≈ 9.93e-7` at 1 kHz (1.99e-6 at 500 Hz). A
+//! direct form stores `z`-polynomial coefficients whose sum (the DC behaviour) is a difference of numbers of
+//! order 1 that is ~1e-9 of them: 10 significant digits lose 17 % of the DC gain, and f32 rounds the pole
+//! onto `z = 1` (`paper-notes.md`; see the test `naive_direct_form_in_f32_puts_a_pole_on_the_unit_circle`).
+//! Here each root is kept as `ε = 1 − z`, computed in closed form from the continuous root
+//! (`ε = −2r/(c − r)`, `c = 2/T`), and every section is written in `δ = z − 1`:
 //!
 //! ```text
 //! H(δ) = g · Π_k N_k(δ)/D_k(δ),  D_k = δ² + a1 δ + a0  (or δ + a0),  N_k = δ² + b1 δ + b0  (or δ + b0)
 //! ```
 //!
-//! so the coefficients are sums and products of the ε's, each accurate to a few ulps *relative*, and the DC gain
-//! `g · Π b0/a0` is a ratio of accurately known small numbers (reproduced to ~1e-15 here). Each section runs as a
-//! transposed direct form II in which the delay `z⁻¹` is replaced by the accumulator `δ⁻¹` (`w ← w + input`):
+//! so the coefficients are sums and products of the ε's, each accurate to a few ulps *relative*, and the DC
+//! gain `g · Π b0/a0` is a ratio of accurately known small numbers (reproduced to ~1e-15 here). Each section
+//! runs as a transposed direct form II in which the delay `z⁻¹` is replaced by the accumulator `δ⁻¹`
+//! (`w ← w + input`):
 //!
 //! ```text
-//! y = x + w1;   w1 ← w1 + b1·x − a1·y + w2;   w2 ← w2 + b0·x − a0·y      (first order: w1 ← w1 + b0·x − a0·y)
+//! second order:  y = x + w1;   w1 ← w1 + b1·x − a1·y + w2;   w2 ← w2 + b0·x − a0·y
+//! first order:   y = x + w1;   w1 ← w1 + b0·x − a0·y
 //! ```
 //!
 //! The state therefore holds integrated quantities of normal size instead of near-cancelling differences.
@@ -28,28 +30,29 @@
 //! [`DiscreteController::reset_to_output`] act on it.
 //!
 //! # Saturation and anti-windup
-//! The current limit is the caller's (it belongs to the joint's config); [`DiscreteController::step_limited`] takes
-//! it, returns the clamped output and applies **conditional integration** to the last (slowest) section: while the
-//! output is saturated, that section's state is not advanced when advancing it would push the output further into
-//! the limit. The faster sections keep running on the true error (they are stable and forget quickly), so the
-//! controller state stays what the linear controller would hold, minus the integrated excess. The slow pole is
-//! nearly an integrator (time constant 1007 s), so without this the state winds up. Measured on the nominal plant
-//! (tests in `discrete::tests::windup`), a 3π/2 step: unsaturated loop 1.8 % overshoot; limit 1 A (saturated
-//! ~70 ms) or 0.3 A (~150 ms): 0.0 % / 0.3 % with anti-windup, 9.3 % / 11 % with a bare clamp. A joint blocked
-//! for 3 s and then released: with a limit below the non-integrating part of the output (0.3 A) the recovery
-//! stays clean (< 1 %, bare clamp 72 %); with 1 A the slow section is allowed to supply the missing 0.4 A while
-//! blocked and must unwind it after release (41 %, bare clamp 70 %), so a blocked joint is a case for the
-//! caller's saturation-time fault, not something the controller can undo.
+//! The current limit is the caller's (it belongs to the joint's config); [`DiscreteController::step_limited`]
+//! takes it, returns the clamped output and applies **conditional integration** to the last (slowest)
+//! section: while the output is saturated, that section's state is not advanced when advancing it would push
+//! the output further into the limit. The faster sections keep running on the true error (they are stable and
+//! forget quickly), so the controller state stays what the linear controller would hold, minus the integrated
+//! excess. The slow pole is nearly an integrator (time constant 1007 s), so without this the state winds up.
+//! Measured on the nominal plant (tests in `discrete::tests::windup`), a 3π/2 step: unsaturated loop 1.8 %
+//! overshoot; limit 1 A (saturated ~70 ms) or 0.3 A (~150 ms): 0.0 % / 0.3 % with anti-windup, 9.3 % / 11 %
+//! with a bare clamp. A joint blocked for 3 s and then released: with a limit below the non-integrating part
+//! of the output (0.3 A) the recovery stays clean (< 1 %, bare clamp 72 %); with 1 A the slow section is
+//! allowed to supply the missing 0.4 A while blocked and must unwind it after release (41 %, bare clamp
+//! 70 %), so a blocked joint is a case for the caller's saturation-time fault, not something the controller
+//! can undo.
 //!
 //! # Bumpless start
-//! [`DiscreteController::reset`] zeroes the state: with the setpoint taken from the measured position the error is
-//! zero and so is the output. [`DiscreteController::reset_to_output`] instead loads the state that outputs `u0` at
-//! zero error (e.g. to hand over from a holding current without a step); it is an exact equilibrium only if the
-//! last section has a pole at `z = 1`, otherwise the output relaxes with that section's slowest pole
-//! (time constant `T/a0`, 1007 s for K_r).
+//! [`DiscreteController::reset`] zeroes the state: with the setpoint taken from the measured position the
+//! error is zero and so is the output. [`DiscreteController::reset_to_output`] instead loads the state that
+//! outputs `u0` at zero error (e.g. to hand over from a holding current without a step); it is an exact
+//! equilibrium only if the last section has a pole at `z = 1`, otherwise the output relaxes with that
+//! section's slowest pole (time constant `T/a0`, 1007 s for K_r).
 //!
-//! Per-cycle methods ([`DiscreteController::step`], [`DiscreteController::step_limited`]) use fixed arrays: no
-//! allocation, no branches on data other than the saturation test.
+//! Per-cycle methods ([`DiscreteController::step`], [`DiscreteController::step_limited`]) use fixed arrays:
+//! no allocation, no branches on data other than the saturation test.
 
 mod factor;
 #[cfg(test)]
@@ -191,8 +194,9 @@ impl Section {
     }
 }
 
-/// A discrete-time controller `e (rad) → i_q (A)` at a fixed period: cascade of delta-operator sections (see the
-/// module docs for the realization and its numbers). `Copy`-free but `Clone`; fixed-size, no heap.
+/// A discrete-time controller `e (rad) → i_q (A)` at a fixed period: cascade of delta-operator sections (see
+/// the module docs for the realization and its numbers). `Clone` (not `Copy`, so state is not duplicated by
+/// accident); fixed-size, no heap.
 #[derive(Clone, Debug, PartialEq)]
 pub struct DiscreteController {
     period_s: f64,
@@ -206,7 +210,8 @@ impl DiscreteController {
     /// pre-warping. Startup-time: allocates while factoring, the result does not.
     ///
     /// # Errors
-    /// [`DiscretizeError`] for an invalid period, too high an order, root-finding failure or a root at `s = 2/T`.
+    /// [`DiscretizeError`] for an invalid period, too high an order, root-finding failure or a root at
+    /// `s = 2/T`.
     pub fn tustin(tf: &TransferFunction, period_s: f64) -> Result<Self, DiscretizeError> {
         if !(period_s.is_finite() && period_s > 0.0) {
             return Err(DiscretizeError::InvalidPeriod { period_s });
@@ -214,8 +219,8 @@ impl DiscreteController {
         Self::bilinear(tf, period_s, 2.0 / period_s)
     }
 
-    /// Tustin with pre-warping: `s = (ω₀/tan(ω₀T/2))(z − 1)/(z + 1)`, so that the discrete response matches the
-    /// continuous one exactly at `prewarp_rad_s` (0 < ω₀ < π/T).
+    /// Tustin with pre-warping: `s = (ω₀/tan(ω₀T/2))(z − 1)/(z + 1)`, so that the discrete response matches
+    /// the continuous one exactly at `prewarp_rad_s` (0 < ω₀ < π/T).
     ///
     /// # Errors
     /// As [`DiscreteController::tustin`], plus [`DiscretizeError::InvalidPrewarp`].
@@ -317,8 +322,8 @@ impl DiscreteController {
         self.period_s
     }
 
-    /// Overall gain `g` applied at the output (output unit per input unit, A/rad for K_r). It is also the direct
-    /// feedthrough: the change of output per unit step of the input within one sample.
+    /// Overall gain `g` applied at the output (output unit per input unit, A/rad for K_r). It is also the
+    /// direct feedthrough: the change of output per unit step of the input within one sample.
     #[must_use]
     pub fn gain(&self) -> f64 {
         self.gain
@@ -347,9 +352,9 @@ impl DiscreteController {
         self.gain * x
     }
 
-    /// One controller cycle with the output clamped to `±limit` (A) and conditional integration of the slowest
-    /// (last) section while clamped (module docs). Returns the clamped output. A `limit` that is negative or NaN
-    /// is treated as 0. No allocation.
+    /// One controller cycle with the output clamped to `±limit` (A) and conditional integration of the
+    /// slowest (last) section while clamped (module docs). Returns the clamped output. A `limit` that is
+    /// negative or NaN is treated as 0. No allocation.
     #[inline]
     pub fn step_limited(&mut self, error: f64, limit: f64) -> f64 {
         let limit = if limit >= 0.0 { limit } else { 0.0 };
@@ -358,8 +363,9 @@ impl DiscreteController {
 
     /// As [`DiscreteController::step_limited`] with an asymmetric range `[min, max]`: with a feedforward
     /// `i_ff` added after the controller, pass `[−limit − i_ff, limit − i_ff]` so that the sum stays within
-    /// `±limit` and the anti-windup acts exactly when the sum saturates. If `min > max` (or either is NaN) the
-    /// range is taken as `[0, 0]`: output 0, slow section held against further integration. No allocation.
+    /// `±limit` and the anti-windup acts exactly when the sum saturates. If `min > max` (or either is NaN)
+    /// the range is taken as `[0, 0]`: output 0, slow section held against further integration. No
+    /// allocation.
     #[inline]
     pub fn step_clamped(&mut self, error: f64, min: f64, max: f64) -> f64 {
         let (min, max) = if min <= max { (min, max) } else { (0.0, 0.0) };
@@ -404,7 +410,8 @@ impl DiscreteController {
     /// otherwise it relaxes with the last section's slowest pole).
     ///
     /// # Errors
-    /// [`ResetError`] for a stateless controller, a zero gain or a non-finite `u0`; the state is then unchanged.
+    /// [`ResetError`] for a stateless controller, a zero gain or a non-finite `u0`; the state is then
+    /// unchanged.
     pub fn reset_to_output(&mut self, u0: f64) -> Result<(), ResetError> {
         if !u0.is_finite() {
             return Err(ResetError::NonFinite);

@@ -94,8 +94,8 @@ fn dc_gain_is_reproduced() {
 
 #[test]
 fn steady_state_for_constant_error_is_the_dc_gain() {
-    // Converging by simulation would take hours of sample time (slow pole, 1007 s): load the analytic fixed point
-    // of each section for unit error and check that stepping leaves the output at the DC gain.
+    // Converging by simulation would take hours of sample time (slow pole, 1007 s): load the analytic fixed
+    // point of each section for unit error and check that stepping leaves the output at the DC gain.
     let mut d = DiscreteController::tustin(&kr(), 1e-3).unwrap();
     let g = d.dc_gain().unwrap();
     // Fixed point: y = (b0/a0) x, w1 = y − x and (second order) w2 = a1 y − b1 x.
@@ -145,7 +145,8 @@ fn asymmetric_range_clamps_and_holds_against_the_violated_side() {
         assert_eq!(a.step(0.001), b.step_clamped(0.001, -1.0, 2.0));
     }
     // Pushed above max: clamped at max; pushed below min: clamped at min.
-    // (Between clamped cycles the raw output may dip below the bound: then the slow section integrates again.)
+    // (Between clamped cycles the raw output may dip below the bound: then the slow section integrates
+    // again.)
     let at_max = (0..2000)
         .map(|_| b.step_clamped(10.0, -1.0, 0.5))
         .inspect(|u| assert!(*u <= 0.5))
@@ -212,8 +213,8 @@ fn pure_integrator_realizes_trapezoidal_rule_and_has_no_dc_gain() {
 
 #[test]
 fn higher_order_mixed_roots_match_continuous() {
-    // Two complex pole pairs, one real pole, a complex zero pair and a real zero: exercises the grouping rules.
-    // D = (s² + 2s + 101)(s² + 40s + 2500)(s + 0.01), N = (s² + 0.4 s + 4)(s + 3)
+    // Two complex pole pairs, one real pole, a complex zero pair and a real zero: exercises the grouping
+    // rules. D = (s² + 2s + 101)(s² + 40s + 2500)(s + 0.01), N = (s² + 0.4 s + 4)(s + 3)
     let d1 = [1.0, 2.0, 101.0];
     let d2 = [1.0, 40.0, 2500.0];
     let d3 = [1.0, 0.01];
@@ -272,9 +273,9 @@ fn naive_direct_form_in_f32_puts_a_pole_on_the_unit_circle() {
         // In f64 the expanded denominator is still stable: A(1) = Σ a_k > 0 (monic, degree 3).
         let a1_f64: f64 = a.iter().sum();
         assert!(a1_f64 > 0.0);
-        // In f32 at 1 kHz, A(1) = 0: for a monic polynomial that means a real root at z = 1 (the slow pole sits on
-        // the unit circle: an integrator, infinite DC gain). At 500 Hz the pole stays inside by a hair, and the DC
-        // gain B(1)/A(1) comes out at ~12 instead of 39.7 A/rad.
+        // In f32 at 1 kHz, A(1) = 0: for a monic polynomial that means a real root at z = 1 (the slow pole
+        // sits on the unit circle: an integrator, infinite DC gain). At 500 Hz the pole stays inside by a
+        // hair, and the DC gain B(1)/A(1) comes out at ~12 instead of 39.7 A/rad.
         let a32: Vec<f32> = a.iter().map(|&v| v as f32).collect();
         let b32: Vec<f32> = b.iter().map(|&v| v as f32).collect();
         let a1_f32: f32 = a32.iter().sum();
@@ -360,8 +361,9 @@ fn continuous_step(t_s: f64) -> f64 {
 
 #[test]
 fn step_response_matches_matrix_exponential_solution() {
-    // Tustin integrates trapezoidally, so the sampled step looks like a step at −T/2: compare with the continuous
-    // response at (k + ½)T. The remaining error is the O(T²) discretization error (ratio ≈ 4 between 2 ms and 1 ms).
+    // Tustin integrates trapezoidally, so the sampled step looks like a step at −T/2: compare with the
+    // continuous response at (k + ½)T. The remaining error is the O(T²) discretization error (ratio ≈ 4
+    // between 2 ms and 1 ms).
     let mut worst = [0.0_f64; 2];
     for (period_s, worst) in PERIODS_S.into_iter().zip(worst.iter_mut()) {
         let n = (10.0 / period_s) as usize;
@@ -464,9 +466,10 @@ mod windup {
     #[test]
     fn anti_windup_after_a_blocked_joint() {
         // Joint blocked for 3 s, then released. With the limit below the controller's non-integrating output
-        // (0.3 A < ~0.6 A for this error) the slow state stays put and the recovery is clean; with 1 A the slow
-        // state is allowed to supply the missing 0.4 A, which it must unwind after release (41 % overshoot, vs
-        // 70 % with a bare clamp). The daemon's saturation-time fault is the answer to a blocked joint.
+        // (0.3 A < ~0.6 A for this error) the slow state stays put and the recovery is clean; with 1 A the
+        // slow state is allowed to supply the missing 0.4 A, which it must unwind after release (41 %
+        // overshoot, vs 70 % with a bare clamp). The daemon's saturation-time fault is the answer to a
+        // blocked joint.
         let (aw_low, _) = overshoot(R, Limit::AntiWindup(0.3), 3.0);
         let (naive_low, _) = overshoot(R, Limit::ClampOnly(0.3), 3.0);
         assert!(aw_low < 0.01, "{aw_low}");

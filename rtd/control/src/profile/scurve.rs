@@ -11,10 +11,10 @@ const MAX_BISECTIONS: u32 = 200;
 /// module docs for the invariants). `Copy`, fixed size, no allocation.
 ///
 /// Shape, in the direction of travel: a jerk-limited velocity change from `v0` to the peak velocity `vp`
-/// (jerk up, optional constant acceleration, jerk down), a cruise at `vp`, and a jerk-limited braking to rest.
-/// `vp = v_max` when the distance allows it; otherwise the largest `vp` that still arrives, found by bisection
-/// on the closed-form travelled distance. Time-optimal among profiles of this shape (the classic 7-phase
-/// S-curve); not time-optimal when starting with a non-zero acceleration, which it does not model.
+/// (jerk up, optional constant acceleration, jerk down), a cruise at `vp`, and a jerk-limited braking to
+/// rest. `vp = v_max` when the distance allows it; otherwise the largest `vp` that still arrives, found by
+/// bisection on the closed-form travelled distance. Time-optimal among profiles of this shape (the classic
+/// 7-phase S-curve); not time-optimal when starting with a non-zero acceleration, which it does not model.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct JerkLimitedProfile {
     segs: Segments,
@@ -108,7 +108,8 @@ impl JerkLimitedProfile {
         Ok(Self { segs })
     }
 
-    /// Brakes from `(p0, v0)` (zero acceleration) to rest within `a_max` and `j_max`; the target is where it stops.
+    /// Brakes from `(p0, v0)` (zero acceleration) to rest within `a_max` and `j_max`; the target is where it
+    /// stops.
     ///
     /// # Errors
     /// [`ProfileError`] for non-finite inputs or invalid limits.
@@ -116,8 +117,8 @@ impl JerkLimitedProfile {
         Self::velocity_ramp(p0, v0, 0.0, a_max, j_max)
     }
 
-    /// Changes velocity from `v0` to `v_target` within `a_max` and `j_max` and holds it (jog). `duration()` is
-    /// the end of the change; the profile continues at `v_target` after it.
+    /// Changes velocity from `v0` to `v_target` within `a_max` and `j_max` and holds it (jog). `duration()`
+    /// is the end of the change; the profile continues at `v_target` after it.
     ///
     /// # Errors
     /// [`ProfileError`] for non-finite inputs or invalid limits.

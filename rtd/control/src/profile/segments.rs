@@ -66,9 +66,9 @@ impl Segments {
         }
     }
 
-    /// Appends a segment of `dt` seconds at jerk `j`, starting from the current end state. Zero-length segments
-    /// are dropped; more than [`MAX_SEGMENTS`] is a planner bug and is ignored (the end state is fixed by
-    /// [`Segments::finish`] anyway).
+    /// Appends a segment of `dt` seconds at jerk `j`, starting from the current end state. Zero-length
+    /// segments are dropped; more than [`MAX_SEGMENTS`] is a planner bug and is ignored (the end state is
+    /// fixed by [`Segments::finish`] anyway).
     pub fn push(&mut self, dt: f64, j: f64) {
         if dt.is_nan() || dt <= 0.0 {
             return;

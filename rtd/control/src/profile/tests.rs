@@ -30,8 +30,8 @@ struct Limits {
     j: Option<f64>,
 }
 
-/// Checks the invariants of the module docs on a dense grid; `v_start` is the start velocity, `end` the expected
-/// end state (position, velocity).
+/// Checks the invariants of the module docs on a dense grid; `v_start` is the start velocity, `end` the
+/// expected end state (position, velocity).
 fn check(p: Any, lim: Limits, p0: f64, v0: f64, end: (f64, f64)) -> Result<(), TestCaseError> {
     let dur = p.duration();
     prop_assert!(dur.is_finite() && dur >= 0.0);
@@ -94,7 +94,10 @@ proptest! {
 
     #[test]
     fn trapezoid_plan_respects_limits_and_ends_at_target(
-        p0 in -10.0..10.0_f64, target in -10.0..10.0_f64, v0_rel in -2.0..2.0_f64, (v, a, _) in limits_strategy()
+        p0 in -10.0..10.0_f64,
+        target in -10.0..10.0_f64,
+        v0_rel in -2.0..2.0_f64,
+        (v, a, _) in limits_strategy(),
     ) {
         let v0 = v0_rel * v;
         let p = TrapezoidProfile::plan(p0, v0, target, v, a).unwrap();
@@ -103,7 +106,10 @@ proptest! {
 
     #[test]
     fn jerk_limited_plan_respects_limits_and_ends_at_target(
-        p0 in -10.0..10.0_f64, target in -10.0..10.0_f64, v0_rel in -2.0..2.0_f64, (v, a, j) in limits_strategy()
+        p0 in -10.0..10.0_f64,
+        target in -10.0..10.0_f64,
+        v0_rel in -2.0..2.0_f64,
+        (v, a, j) in limits_strategy(),
     ) {
         let v0 = v0_rel * v;
         let p = JerkLimitedProfile::plan(p0, v0, target, v, a, j).unwrap();
@@ -131,8 +137,8 @@ proptest! {
         prop_assert!((later.pos - (r.target() + 2.0 * vt)).abs() < 1e-12 * (1.0 + later.pos.abs()));
     }
 
-    /// The S-curve never takes less time than the trapezoid with the same v and a limits, and approaches it as
-    /// the jerk limit grows.
+    /// The S-curve never takes less time than the trapezoid with the same v and a limits, and approaches it
+    /// as the jerk limit grows.
     #[test]
     fn jerk_limited_is_no_faster_than_trapezoid(
         p0 in -10.0..10.0_f64, target in -10.0..10.0_f64, (v, a, j) in limits_strategy()

@@ -27,7 +27,8 @@ impl TrapezoidProfile {
         );
         let (vm, am) = (check_limit("v_max", v_max)?, check_limit("a_max", a_max)?);
         let d = target - p0;
-        // Signed braking distance from v0; the target on its far side (or exactly at it) means "move forward".
+        // Signed braking distance from v0; the target on its far side (or exactly at it) means "move
+        // forward".
         let s_stop = v0 * v0.abs() / (2.0 * am);
         let dir = if d >= s_stop { 1.0 } else { -1.0 };
         let (d, v) = (dir * d, dir * v0);
@@ -67,8 +68,8 @@ impl TrapezoidProfile {
         Ok(Self { segs })
     }
 
-    /// Ramps from `(p0, v0)` to `v_target` at `a_max` and holds it (jog). `duration()` is the end of the ramp;
-    /// the profile continues at `v_target` after it.
+    /// Ramps from `(p0, v0)` to `v_target` at `a_max` and holds it (jog). `duration()` is the end of the
+    /// ramp; the profile continues at `v_target` after it.
     ///
     /// # Errors
     /// [`ProfileError`] for non-finite inputs or an invalid `a_max`.
