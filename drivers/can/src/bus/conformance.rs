@@ -17,7 +17,7 @@ use crate::frame::CanFrame;
 use core::time::Duration;
 
 /// Generous upper bound for a frame to cross a bus that is idle otherwise.
-const ARRIVAL_TIMEOUT: Duration = Duration::from_secs(2);
+pub const ARRIVAL_TIMEOUT: Duration = Duration::from_secs(2);
 
 /// How a backend behaves when the receiver does not keep up.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -32,7 +32,7 @@ pub enum Backpressure {
 
 /// Frames in the burst checked for [`Backpressure::ReceiverMayDrop`] backends (fits the default
 /// socket receive buffer with room to spare).
-const BURST: u32 = 32;
+pub const BURST: u32 = 32;
 
 /// Run every check, each on a fresh pair from `make_pair`.
 pub fn run_all<A: CanBus, B: CanBus>(backpressure: Backpressure, mut make_pair: impl FnMut() -> (A, B)) {
