@@ -73,6 +73,31 @@ pub fn run(cli: &Cli) -> anyhow::Result<ExitCode> {
             let dp = model_overpressure(params.seal.overpressure_pa)?;
             emit(cli, &cmd::seal::run(params, dp)?)?;
         }
+        Command::Viscosity {
+            depth_m,
+            temperature_c,
+            ..
+        } => {
+            let Some(mut params) = params::<cmd::viscosity::ViscosityParams>(cli)? else {
+                return Ok(ExitCode::SUCCESS);
+            };
+            if let Some(d) = depth_m {
+                params.depth_m = *d;
+            }
+            if let Some(t) = temperature_c {
+                params.temperature_c = *t;
+            }
+            emit(cli, &cmd::viscosity::run(&params)?)?;
+        }
+        Command::OilLoss { depth_m, .. } => {
+            let Some(mut params) = params::<cmd::oil_loss::OilLossParams>(cli)? else {
+                return Ok(ExitCode::SUCCESS);
+            };
+            if let Some(d) = depth_m {
+                params.depth_m = *d;
+            }
+            emit(cli, &cmd::oil_loss::run(params)?)?;
+        }
         other => anyhow::bail!("subcommand {other:?} is not available in this build yet"),
     }
     Ok(ExitCode::SUCCESS)

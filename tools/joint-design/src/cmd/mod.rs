@@ -4,7 +4,9 @@
 //! the algorithms live in the library modules it calls.
 
 pub mod compensator;
+pub mod oil_loss;
 pub mod seal;
+pub mod viscosity;
 
 use std::path::Path;
 
