@@ -8,6 +8,7 @@
 //! - [`profile`]: trapezoidal and jerk-limited moves from the current position and velocity, braking to rest,
 //!   velocity ramps.
 //! - [`feedforward::Feedforward`]: the nominal model's current for a reference velocity and acceleration.
+//! - [`observer::DisturbanceObserver`]: extended-state observer of the lumped disturbance (issue 8).
 //! - [`ss`]: state-space realizations, ZOH, interconnections: closed loops for analysis and tests.
 //!
 //! # The realization, and why
@@ -59,6 +60,7 @@
 
 pub mod discrete;
 pub mod feedforward;
+pub mod observer;
 mod poly;
 pub mod profile;
 pub mod ss;
