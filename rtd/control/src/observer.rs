@@ -301,8 +301,8 @@ mod tests {
     }
 
     /// Measured: K_r alone sags 0.64 rad under a 20 rad/s² load (≈ 0.12 A; |K_r(jω)| is 0.15 A/rad at
-    /// 1 rad/s and reaches its DC gain 39.7 A/rad only below ~1e-3 rad/s) and is still 0.63 rad off after 1 s;
-    /// with the observer at 300 rad/s cancelling it: 0.013 rad peak, 0.0013 rad after 1 s.
+    /// 1 rad/s and reaches its DC gain 39.7 A/rad only below ~1e-3 rad/s) and is still 0.63 rad off after 1
+    /// s; with the observer at 300 rad/s cancelling it: 0.013 rad peak, 0.0013 rad after 1 s.
     #[test]
     fn cancelling_the_estimate_stiffens_the_hold() {
         let (peak_kr, late_kr) = hold_against_load(false);

@@ -482,3 +482,89 @@ mod windup {
         );
     }
 }
+
+#[test]
+fn pi_controller_has_an_exact_integrator_and_holds_a_loaded_output() {
+    // K(s) = (2s + 1)/s: the pole at s = 0 maps to ε = 0 exactly, so the loaded output is held forever.
+    let tf = TransferFunction::new(&[2.0, 1.0], &[1.0, 0.0]).unwrap();
+    let mut d = DiscreteController::tustin(&tf, 1e-3).unwrap();
+    assert_eq!(d.dc_gain(), None);
+    assert_eq!(d.sections().last().map(|s| s.a0), Some(0.0));
+    d.reset_to_output(3.0).unwrap();
+    for _ in 0..100_000 {
+        assert!((d.step(0.0) - 3.0).abs() < 1e-12);
+    }
+    // Conditional integration: saturated against +1 with a positive error, the integrator does not grow, so
+    // the output leaves the limit as soon as the error changes sign.
+    d.reset();
+    for _ in 0..5000 {
+        assert_eq!(d.step_limited(1.0, 1.0), 1.0);
+    }
+    assert!(d.step_limited(-0.01, 1.0) < 0.0);
+}
+
+mod random_systems {
+    use super::*;
+    use proptest::prelude::*;
+
+    /// A stable real root or a complex pair, magnitude 1e-3..1e3 rad/s, damping 0.05..1.
+    fn roots() -> impl Strategy<Value = Vec<(f64, f64)>> {
+        prop::collection::vec((-3.0..3.0_f64, 0.05..1.0_f64, any::<bool>()), 1..=4).prop_map(|v| {
+            v.into_iter()
+                .map(|(lg, zeta, complex)| {
+                    let w = 10f64.powf(lg);
+                    if complex {
+                        (-zeta * w, w * (1.0 - zeta * zeta).sqrt())
+                    } else {
+                        (-w, 0.0)
+                    }
+                })
+                .collect()
+        })
+    }
+
+    fn poly_from(roots: &[(f64, f64)]) -> Vec<f64> {
+        roots.iter().fold(vec![1.0], |p, &(re, im)| {
+            if im == 0.0 {
+                polymul(&p, &[1.0, -re])
+            } else {
+                polymul(&p, &[1.0, -2.0 * re, re * re + im * im])
+            }
+        })
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(200))]
+
+        /// Any stable proper transfer function up to order 8: the realization's frequency response is the
+        /// continuous one at the warped frequency, and the DC gains agree.
+        #[test]
+        fn tustin_realization_matches_continuous(
+            poles in roots(), zeros in roots(), gain in 0.1..100.0_f64, drop in 0usize..3
+        ) {
+            let den = poly_from(&poles);
+            // Proper, and biproper or strictly proper by `drop` degrees: drop zero groups until it fits.
+            let max_num_degree = (den.len() - 1).saturating_sub(drop);
+            let mut zeros = zeros;
+            while poly_from(&zeros).len() - 1 > max_num_degree {
+                zeros.pop();
+            }
+            let num = poly_from(&zeros);
+            let num: Vec<f64> = num.iter().map(|c| c * gain).collect();
+            let tf = TransferFunction::new(&num, &den).unwrap();
+            for period_s in PERIODS_S {
+                // Roots beyond Nyquist are legal; a root exactly at 2/T is not, and is not generated
+                // (negative).
+                let d = DiscreteController::tustin(&tf, period_s).unwrap();
+                prop_assert_eq!(d.order(), tf.order());
+                for w in frequencies(period_s).step_by(10) {
+                    let want = tf.freq_response((2.0 / period_s) * (w * period_s / 2.0).tan());
+                    let got = d.freq_response(w);
+                    prop_assert!(rel_err(got, want) < 1e-9, "T = {}, ω = {}: {} vs {}", period_s, w, got, want);
+                }
+                let (dc_d, dc_c) = (d.dc_gain().unwrap(), tf.dc_gain().unwrap());
+                prop_assert!((dc_d / dc_c - 1.0).abs() < 1e-9, "DC {} vs {}", dc_d, dc_c);
+            }
+        }
+    }
+}
