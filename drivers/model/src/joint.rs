@@ -4,16 +4,20 @@
 //! the command and the disturbance held constant (zero-order hold), without integration error:
 //! - ideal loop: the plant's closed-form step;
 //! - delay: closed-form plant steps split at the instants the delayed command changes;
-//! - first-order lag: the 3-state linear system [θ, ω, i] plus the held inputs [c, d] is discretized
-//!   by the matrix exponential of its 5×5 augmented matrix (cached for the last interval length, so a
-//!   periodic caller computes it once).
+//! - first-order lag: the 3-state linear system [θ, ω, i] with the held inputs [c, d] in closed form
+//!   (a handful of `exp`s per step); only when the lag's rate is within 1 % of the plant's own decay
+//!   rate, where that form cancels, the 5×5 augmented matrix exponential (cached per interval length).
 //!
 //! This is the physics the simulator steps each SYNC; it does no I/O and draws no random numbers.
 
 use crate::current_loop::{CurrentLoop, CurrentLoopConfig, CurrentLoopError, CurrentLoopModel};
 use crate::linalg::{Mat, expm, mul_vec};
 use crate::params::{JointParams, ParamsError};
-use crate::plant::{JointPlant, LinearCoefficients, PlantState};
+use crate::plant::{JointPlant, LinearCoefficients, Phi, PlantState};
+
+/// Below this `|a − λ|·h` the closed-form lag step would lose digits to cancellation (relative error
+/// ≈ 1e-16 / threshold), so the matrix exponential is used.
+const DIVIDED_DIFFERENCE_MIN: f64 = 1e-2;
 
 /// Why a [`JointModel`] could not be built.
 #[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
@@ -138,16 +142,13 @@ impl JointModel {
                 }
             }
             CurrentLoopModel::FirstOrderLag { time_constant_s } => {
-                let phi = self.lag_transition(dt_s, time_constant_s);
                 let s = self.plant.state();
-                let z = [
-                    s.position_rad,
-                    s.velocity_rad_s,
-                    self.current.output_a(),
-                    self.current.command_a(),
+                let [p, v, i] = self.lag_step(
+                    dt_s,
+                    time_constant_s,
+                    [s.position_rad, s.velocity_rad_s, self.current.output_a()],
                     disturbance_rad_s2,
-                ];
-                let [p, v, i, _, _] = mul_vec(&phi, &z);
+                );
                 self.plant.set_state(PlantState {
                     position_rad: p,
                     velocity_rad_s: v,
@@ -156,6 +157,36 @@ impl JointModel {
                 self.current.advance_clock(dt_s);
             }
         }
+    }
+
+    /// One exact step of the lag + plant system from `[θ, ω, i]`.
+    ///
+    /// Closed form (`δ = i − c`, `g = ∫₀ʰ e^{−a(h−s)} e^{−λs} ds`, `G = ∫₀ʰ g`):
+    /// `i' = c + δ e^{−λh}`, `ω' = e^{−ah} ω + φ₁ (b c − d) + b δ g`,
+    /// `θ' = θ + φ₁ ω + φ₂ (b c − d) + b δ G`, with `g = (e^{−λh} − e^{−ah})/(a − λ)` and
+    /// `G = (φ₁(λ) − φ₁(a))/(a − λ)`. Those divided differences cancel when `a ≈ λ`; then (and only
+    /// then) the step uses the matrix exponential of the augmented system instead.
+    fn lag_step(&mut self, dt_s: f64, tau_s: f64, [p, v, i]: [f64; 3], d: f64) -> [f64; 3] {
+        let c = self.current.command_a();
+        let k = self.plant.coefficients();
+        let (a, b) = (k.a_per_s, k.b_rad_s2_per_a);
+        let lambda = 1.0 / tau_s;
+        if ((a - lambda) * dt_s).abs() < DIVIDED_DIFFERENCE_MIN {
+            let phi = self.lag_transition(dt_s, tau_s);
+            let [p, v, i, _, _] = mul_vec(&phi, &[p, v, i, c, d]);
+            return [p, v, i];
+        }
+        let pa = Phi::new(a, dt_s);
+        let pl = Phi::new(lambda, dt_s);
+        let delta = i - c;
+        let g = (pl.decay - pa.decay) / (a - lambda);
+        let big_g = (pl.phi1 - pa.phi1) / (a - lambda);
+        let forcing = b * c - d;
+        [
+            p + pa.phi1 * v + pa.phi2 * forcing + b * delta * big_g,
+            pa.decay * v + pa.phi1 * forcing + b * delta * g,
+            c + delta * pl.decay,
+        ]
     }
 
     fn lag_transition(&mut self, dt_s: f64, tau_s: f64) -> Mat<5> {
@@ -255,6 +286,61 @@ mod tests {
         }
         let i_expected = 1.5 * (1.0 - (-2.0f64 / tau).exp());
         assert!((m.current_loop().output_a() - i_expected).abs() < 1e-12);
+    }
+
+    #[test]
+    fn closed_form_lag_step_agrees_with_the_matrix_exponential() {
+        for (k_d, tau, dt) in [
+            (0.0, 1.25e-3, 1e-3),
+            (0.011, 1e-4, 3.3e-3),
+            (0.0, 0.5, 0.2),
+            (0.05, 2e-3, 1e-6),
+        ] {
+            let params = JointParams::paper_nominal().with_oil_damping(k_d);
+            let cfg = CurrentLoopConfig {
+                model: CurrentLoopModel::FirstOrderLag { time_constant_s: tau },
+                limit_a: 10.0,
+            };
+            let mut m = JointModel::new(params, cfg, PlantState::default()).unwrap();
+            m.set_current_command(0.7);
+            let start = [0.3, -2.0, -0.4];
+            let closed = m.lag_step(dt, tau, start, 5.0);
+            let [p, v, i, _, _] = mul_vec(
+                &m.lag_transition(dt, tau),
+                &[start[0], start[1], start[2], 0.7, 5.0],
+            );
+            for (x, y) in closed.iter().zip([p, v, i]) {
+                assert!(
+                    (x - y).abs() <= 1e-12 * y.abs().max(1e-3),
+                    "K_d {k_d} tau {tau} dt {dt}: {x} vs {y}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn a_lag_as_fast_as_the_plant_decay_uses_the_exponential_and_stays_exact() {
+        // τ = 1/a: the closed form's divided differences would be 0/0.
+        let params = JointParams::paper_nominal();
+        let a = params.coefficients().a_per_s;
+        let cfg = CurrentLoopConfig {
+            model: CurrentLoopModel::FirstOrderLag {
+                time_constant_s: 1.0 / a,
+            },
+            limit_a: 10.0,
+        };
+        let mut m = JointModel::new(params, cfg, PlantState::default()).unwrap();
+        m.set_current_command(1.0);
+        m.advance(1e-3, 0.0);
+        // ω(t) = b (1/a)·(1 − e^{−at}) − b t e^{−at} for i0 = 0, c = 1, λ = a.
+        let b = params.coefficients().b_rad_s2_per_a;
+        let t = 1e-3;
+        let w = b * ((1.0 - (-a * t).exp()) / a - t * (-a * t).exp());
+        assert!(
+            rel_err(m.state().velocity_rad_s, w) < 1e-9,
+            "{} vs {w}",
+            m.state().velocity_rad_s
+        );
     }
 
     #[test]

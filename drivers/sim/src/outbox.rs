@@ -18,6 +18,8 @@ struct Slot {
 #[derive(Clone, Debug)]
 pub(crate) struct Outbox {
     slots: [Option<Slot>; OUTBOX_CAPACITY],
+    /// Occupied slots (lets the common empty case skip the scan).
+    len: usize,
     next_seq: u64,
     overflows: u64,
 }
@@ -26,6 +28,7 @@ impl Outbox {
     pub(crate) fn new() -> Self {
         Self {
             slots: [None; OUTBOX_CAPACITY],
+            len: 0,
             next_seq: 0,
             overflows: 0,
         }
@@ -37,6 +40,7 @@ impl Outbox {
         self.next_seq += 1;
         if let Some(free) = self.slots.iter_mut().find(|s| s.is_none()) {
             *free = Some(Slot { release, seq, frame });
+            self.len += 1;
             true
         } else {
             self.overflows += 1;
@@ -45,6 +49,9 @@ impl Outbox {
     }
 
     fn earliest(&self) -> Option<(usize, Slot)> {
+        if self.len == 0 {
+            return None;
+        }
         self.slots
             .iter()
             .enumerate()
@@ -60,6 +67,7 @@ impl Outbox {
         }
         if let Some(s) = self.slots.get_mut(i) {
             *s = None;
+            self.len -= 1;
         }
         Some(slot.frame)
     }
@@ -76,6 +84,7 @@ impl Outbox {
 
     pub(crate) fn clear(&mut self) {
         self.slots = [None; OUTBOX_CAPACITY];
+        self.len = 0;
     }
 }
 
