@@ -91,13 +91,16 @@ impl SimJointConfig {
         }
     }
 
-    /// Joint number `index` (0-based) of a multi-joint rig: resolver node `2·index + 1`, motor node
-    /// `2·index + 2`, seed `seed + index`, otherwise `self`. `None` past node 127 (index ≥ 63).
+    /// Joint number `index` (0-based) of a multi-joint rig built from this template: node ids shifted
+    /// by `2·index` (so the defaults give resolver `2·index + 1`, motor `2·index + 2`), seed
+    /// `seed + index`, otherwise `self`. `None` if a node id would pass 127.
     #[must_use]
     pub fn for_index(&self, index: u8) -> Option<Self> {
-        let resolver = index.checked_mul(2)?.checked_add(1)?;
-        let motor = resolver.checked_add(1)?;
+        let shift = index.checked_mul(2)?;
+        let resolver = self.resolver_node.checked_add(shift)?;
+        let motor = self.motor_node.checked_add(shift)?;
         NodeId::new(motor)?;
+        NodeId::new(resolver)?;
         Some(Self {
             resolver_node: resolver,
             motor_node: motor,
@@ -252,5 +255,114 @@ impl FaultKnobs {
         } else {
             Err(SimConfigError::DropProbability(self.drop_probability))
         }
+    }
+}
+
+/// The `joint-sim` configuration file: a `[joint]` template and the number of joints.
+///
+/// Joint `k` (0-based) is `joint.for_index(k)`: the template's node ids plus `2k` (default resolver
+/// `2k+1`, motor `2k+2`), seed `seed + k`. See `drivers/sim/joint-sim.example.toml`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SimFileConfig {
+    /// Number of joints, 1..=63 (default 1).
+    pub joints: Option<u8>,
+    /// Template for every joint.
+    pub joint: SimJointConfig,
+}
+
+/// Why a `joint-sim` configuration file was rejected.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum SimFileError {
+    /// Not valid TOML for [`SimFileConfig`] (unknown keys included).
+    #[error("{0}")]
+    Parse(#[from] toml::de::Error),
+    /// The joint count is outside 1..=63.
+    #[error("joints must be within 1..=63 (two node ids per joint), got {0}")]
+    JointCount(u8),
+    /// Joint `index` is invalid.
+    #[error("joint {index}: {source}")]
+    Joint {
+        /// 0-based joint index.
+        index: u8,
+        /// What is wrong with it.
+        source: SimConfigError,
+    },
+}
+
+impl SimFileConfig {
+    /// Parses a file's text.
+    ///
+    /// # Errors
+    /// [`SimFileError::Parse`] for bad TOML or unknown keys.
+    pub fn from_toml(text: &str) -> Result<Self, SimFileError> {
+        Ok(toml::from_str(text)?)
+    }
+
+    /// The configuration of every joint, validated; `joints` overrides the file's count.
+    ///
+    /// # Errors
+    /// [`SimFileError::JointCount`] or the first invalid joint.
+    pub fn joint_configs(&self, joints: Option<u8>) -> Result<Vec<SimJointConfig>, SimFileError> {
+        let n = joints.or(self.joints).unwrap_or(1);
+        if !(1..=63).contains(&n) {
+            return Err(SimFileError::JointCount(n));
+        }
+        (0..n)
+            .map(|index| {
+                let cfg = self.joint.for_index(index).ok_or(SimFileError::JointCount(n))?;
+                cfg.validate()
+                    .map_err(|source| SimFileError::Joint { index, source })?;
+                Ok(cfg)
+            })
+            .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_example_file_parses_and_validates() {
+        let text = include_str!("../joint-sim.example.toml");
+        let file = SimFileConfig::from_toml(text).unwrap();
+        let joints = file.joint_configs(None).unwrap();
+        assert_eq!(joints.len(), 2);
+        assert_eq!((joints[1].resolver_node, joints[1].motor_node), (3, 4));
+        assert_eq!(joints[1].seed, joints[0].seed + 1);
+        assert!(joints[0].effective_params().oil_damping_nms_per_rad > 0.0);
+        assert_eq!(file.joint_configs(Some(5)).unwrap().len(), 5);
+    }
+
+    #[test]
+    fn defaults_round_trip_through_toml_and_unknown_keys_are_rejected() {
+        let text = toml::to_string(&SimFileConfig::default()).unwrap();
+        assert_eq!(SimFileConfig::from_toml(&text).unwrap(), SimFileConfig::default());
+        assert!(matches!(
+            SimFileConfig::from_toml("[joint]\nbogus = 1\n"),
+            Err(SimFileError::Parse(_))
+        ));
+        assert!(matches!(
+            SimFileConfig::default().joint_configs(Some(64)),
+            Err(SimFileError::JointCount(64))
+        ));
+        let bad = SimFileConfig::from_toml("[joint]\nmotor_node = 1\n").unwrap();
+        assert!(matches!(
+            bad.joint_configs(None),
+            Err(SimFileError::Joint { index: 0, .. })
+        ));
+    }
+
+    #[test]
+    fn for_index_spreads_node_ids_and_seeds() {
+        let base = SimJointConfig {
+            seed: 10,
+            ..SimJointConfig::default()
+        };
+        let c = base.for_index(62).unwrap();
+        assert_eq!((c.resolver_node, c.motor_node, c.seed), (125, 126, 72));
+        assert!(base.for_index(63).is_none());
     }
 }

@@ -48,5 +48,7 @@ pub mod joint;
 mod outbox;
 
 pub use bus::{SimBus, SimBusStats};
-pub use config::{DisturbanceConfig, FaultKnobs, SimConfigError, SimJointConfig};
+pub use config::{
+    DisturbanceConfig, FaultKnobs, SimConfigError, SimFileConfig, SimFileError, SimJointConfig,
+};
 pub use joint::{SimJoint, SimJointStats};

@@ -4,17 +4,17 @@
 //! ```text
 //! joint-sim --iface vcan0 [--config sim.toml] [--joints N] [--seed S]
 //! ```
-//! The TOML file holds a `[joint]` table ([`SimJointConfig`] fields) used as the template for every
-//! joint; joint `k` (0-based) gets resolver node `2k+1`, motor node `2k+2` and seed `seed + k`.
+//! The TOML file ([`SimFileConfig`], annotated in `drivers/sim/joint-sim.example.toml`) holds a
+//! `[joint]` template; joint `k` (0-based) gets the template's node ids plus `2k` (by default
+//! resolver `2k+1`, motor `2k+2`) and seed `seed + k`.
 //! Exit codes: 0 never (runs until killed), 1 runtime or bus error, 2 usage or configuration error.
 
-use anyhow::{Context, bail};
+use anyhow::Context;
 use clap::Parser;
 use rtd_can::bus::socketcan::SocketCanBus;
 use rtd_can::bus::{BusEvent, CanBus};
 use rtd_can::time::{Clock, MonotonicClock};
-use rtd_joint_sim::{SimJoint, SimJointConfig};
-use serde::Deserialize;
+use rtd_joint_sim::{SimFileConfig, SimJoint};
 use std::process::ExitCode;
 use std::time::Duration;
 
@@ -42,40 +42,20 @@ struct Args {
     seed: Option<u64>,
 }
 
-/// The configuration file.
-#[derive(Debug, Default, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-struct SimFile {
-    /// Number of joints (default 1).
-    joints: Option<u8>,
-    /// Template for every joint.
-    joint: SimJointConfig,
-}
-
 fn build_joints(args: &Args) -> anyhow::Result<Vec<SimJoint>> {
     let file = match &args.config {
         Some(path) => {
             let text = std::fs::read_to_string(path).with_context(|| format!("read {}", path.display()))?;
-            toml::from_str::<SimFile>(&text).with_context(|| format!("parse {}", path.display()))?
+            SimFileConfig::from_toml(&text).with_context(|| format!("parse {}", path.display()))?
         }
-        None => SimFile::default(),
+        None => SimFileConfig::default(),
     };
-    let n = args.joints.or(file.joints).unwrap_or(1);
-    if !(1..=63).contains(&n) {
-        bail!("--joints must be within 1..=63 (two node ids per joint), got {n}");
-    }
-    let mut template = file.joint;
+    let mut file = file;
     if let Some(seed) = args.seed {
-        template.seed = seed;
+        file.joint.seed = seed;
     }
-    (0..n)
-        .map(|k| {
-            let cfg = template
-                .for_index(k)
-                .with_context(|| format!("joint {k}: node ids beyond 127"))?;
-            SimJoint::new(cfg).with_context(|| format!("joint {k}"))
-        })
-        .collect()
+    let configs = file.joint_configs(args.joints)?;
+    Ok(configs.into_iter().map(SimJoint::new).collect::<Result<_, _>>()?)
 }
 
 fn serve(bus: &mut SocketCanBus, joints: &mut [SimJoint]) -> anyhow::Result<()> {
