@@ -111,7 +111,7 @@ impl SimJoint {
             seal_nm: d.seal_nm,
             external_nm: d.external_nm,
         }
-        .acceleration(&config.params);
+        .acceleration(&params);
         Ok(Self {
             resolver_node,
             motor_node,
@@ -136,7 +136,7 @@ impl SimJoint {
         })
     }
 
-    /// The configuration it was built from (fault knobs as at construction).
+    /// The configuration it was built from, with the fault knobs as they are now.
     #[must_use]
     pub const fn config(&self) -> &SimJointConfig {
         &self.config

@@ -317,3 +317,30 @@ fn oil_condition_and_uncertainty_shape_the_effective_parameters() {
         Err(rtd_joint_sim::SimConfigError::Uncertainty(_))
     ));
 }
+
+#[test]
+fn a_load_torque_that_balances_the_drive_holds_the_joint_still() {
+    // With sampled parameters: the disturbance must be scaled with the parameters the joint runs with.
+    let mut cfg = SimJointConfig {
+        current_loop: ideal_loop(),
+        uncertainty_rel: 0.2,
+        seed: 3,
+        ..SimJointConfig::default()
+    };
+    let p = cfg.effective_params();
+    let iq = 0.5;
+    cfg.disturbance.load_nm = p.torque_constant_nm_per_a * iq;
+    let mut rig = Rig::one(cfg.clone());
+    rig.command(2, iq as f32, true, 1000);
+    for _ in 0..200 {
+        rig.tick();
+        rig.sync();
+    }
+    assert!(rig.bus.joints()[0].state().velocity_rad_s.abs() < 1e-9);
+    // The same load without current drives the joint backwards.
+    let mut idle = Rig::one(cfg);
+    idle.sync();
+    idle.tick();
+    idle.sync();
+    assert!(idle.bus.joints()[0].state().velocity_rad_s < 0.0);
+}
