@@ -232,7 +232,7 @@ impl Engine {
             }
             let control =
                 JointLoop::new(js, period_s).map_err(|source| EngineError::Loop { joint: j, source })?;
-            joints.push(JointSlot::new(js.clone(), motor, control));
+            joints.push(JointSlot::new(js.clone(), motor, control, period_s));
         }
         for (b, bus) in buses.iter_mut().enumerate() {
             bus.expected = joints.iter().filter(|j| j.settings.bus == b).count() * 2;

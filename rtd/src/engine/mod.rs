@@ -9,6 +9,7 @@ mod bus;
 mod command;
 #[allow(clippy::module_inception)]
 mod engine;
+pub mod experiment;
 pub mod joint;
 pub mod motion;
 pub mod profile;

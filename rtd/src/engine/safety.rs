@@ -33,7 +33,8 @@ pub enum Fault {
         /// Time since the last status frame (or since start), ns.
         silent_ns: u64,
     },
-    /// The resolver board reported a non-empty AD2S1210 fault register.
+    /// The resolver board reported an AD2S1210 fault-register bit that invalidates the angle (or a
+    /// configuration parity error).
     ResolverBoard {
         /// The fault register bits as received.
         register: u8,
@@ -172,10 +173,47 @@ impl FaultLatch {
     }
 }
 
-/// Following-error threshold: `floor + per_speed · |v_ref|`.
+/// Following-error threshold: `floor + per_speed · speed`, where `speed` is [`SpeedEnvelope`]'s value.
 #[must_use]
-pub fn following_error_threshold(floor_rad: f64, per_speed_s: f64, reference_velocity_rad_s: f64) -> f64 {
-    floor_rad + per_speed_s * reference_velocity_rad_s.abs()
+pub fn following_error_threshold(floor_rad: f64, per_speed_s: f64, speed_rad_s: f64) -> f64 {
+    floor_rad + per_speed_s * speed_rad_s.abs()
+}
+
+/// Time constant with which the following-error threshold relaxes from a move's speed back to its floor, s.
+///
+/// After a move the error of a mismatched plant does not vanish with the reference velocity: K_r's zeros near
+/// two closed-loop poles leave a tail that decays with a time constant of about 3 s on the ±20 % ensemble
+/// (`docs/robustness.md`). A threshold that dropped to its floor at the end of the profile would fault those
+/// healthy joints, so the speed term is a peak that decays with this time constant instead.
+pub const SPEED_ENVELOPE_DECAY_S: f64 = 3.0;
+
+/// Peak-hold of |reference velocity| that decays exponentially (time constant [`SPEED_ENVELOPE_DECAY_S`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SpeedEnvelope {
+    value: f64,
+    decay_per_cycle: f64,
+}
+
+impl SpeedEnvelope {
+    /// An envelope updated once per `period_s`.
+    #[must_use]
+    pub fn new(period_s: f64) -> Self {
+        Self {
+            value: 0.0,
+            decay_per_cycle: (-period_s / SPEED_ENVELOPE_DECAY_S).exp(),
+        }
+    }
+
+    /// Feed this cycle's reference velocity; returns the envelope, rad/s (NaN is ignored).
+    pub fn update(&mut self, velocity_rad_s: f64) -> f64 {
+        self.value = (self.value * self.decay_per_cycle).max(velocity_rad_s.abs());
+        self.value
+    }
+
+    /// Back to zero (disabled, cleared).
+    pub fn reset(&mut self) {
+        self.value = 0.0;
+    }
 }
 
 /// Times how long a condition has held continuously (for current saturation).
@@ -320,6 +358,24 @@ mod tests {
         );
         assert_eq!(c.update(-0.5, -1.0, 1.0, 0.1), None);
         assert!(c.update(-1.2, -1.0, 1.0, 0.1).is_some());
+    }
+
+    #[test]
+    fn envelope_holds_the_peak_and_decays_with_its_time_constant() {
+        let mut e = SpeedEnvelope::new(1e-3);
+        assert_eq!(e.update(-8.0), 8.0);
+        assert_eq!(e.update(2.0), 8.0 * (-1e-3 / SPEED_ENVELOPE_DECAY_S).exp());
+        let mut v = 0.0;
+        for _ in 0..3000 {
+            v = e.update(0.0);
+        }
+        assert!(
+            (v - 8.0 * (-1.0_f64 - 1e-3 / SPEED_ENVELOPE_DECAY_S).exp()).abs() < 1e-2,
+            "{v}"
+        );
+        assert_eq!(e.update(f64::NAN), v * (-1e-3 / SPEED_ENVELOPE_DECAY_S).exp());
+        e.reset();
+        assert_eq!(e.update(0.0), 0.0);
     }
 
     #[test]

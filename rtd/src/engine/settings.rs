@@ -91,7 +91,9 @@ pub struct JointLimits {
     pub current_a: f64,
 }
 
-/// Following-error fault threshold: `floor_rad + per_speed_s · |reference velocity|`.
+/// Following-error fault threshold: `floor_rad + per_speed_s · speed`, where `speed` is the peak |reference
+/// velocity| decaying with `engine::safety::SPEED_ENVELOPE_DECAY_S` (so the threshold relaxes to the floor
+/// over a few seconds after a move instead of at its end).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct FollowingErrorSettings {
     /// Threshold at rest in rad (> 0).
@@ -152,13 +154,13 @@ impl JointSettings {
             limits: JointLimits {
                 position_min_rad: -10.0,
                 position_max_rad: 10.0,
-                velocity_rad_s: 12.0,
-                acceleration_rad_s2: 60.0,
+                velocity_rad_s: 8.0,
+                acceleration_rad_s2: 200.0,
                 current_a: 10.0,
             },
             following_error: FollowingErrorSettings {
                 floor_rad: 0.05,
-                per_speed_s: 0.02,
+                per_speed_s: 0.1,
             },
             feedback_timeout: Duration::from_millis(10),
             command_timeout: Duration::from_millis(100),

@@ -15,7 +15,7 @@ use super::bus::BusCondition;
 use super::joint::JointLoop;
 use super::motion::{Motion, MotionLimits, Reference};
 use super::safety::{
-    self, Fault, FaultLatch, FaultPolicy, HoldTimer, LimitCrossing, NonFiniteSource, Reaction,
+    self, Fault, FaultLatch, FaultPolicy, HoldTimer, LimitCrossing, NonFiniteSource, Reaction, SpeedEnvelope,
 };
 use super::settings::JointSettings;
 use super::state_machine::DriveState;
@@ -24,6 +24,14 @@ use super::unwrap::{PositionTracker, RestoreOutcome};
 /// Command frames that carry `clear_faults` after a clear, during which the board's (not yet cleared) fault
 /// bits are not re-latched: the command of the next cycle asks, the status of the one after shows the result.
 pub(super) const BOARD_CLEAR_CYCLES: u8 = 3;
+
+/// AD2S1210 fault-register bits that latch a resolver-board fault: every bit after which the angle cannot be
+/// trusted (rtd-can's `ResolverFaults::ANGLE_INVALID`) and a configuration parity error. A velocity over-range
+/// alone does not: it invalidates only the velocity word, which the position loop does not use (the joint may
+/// briefly pass the 16-bit mode's 125 rev/s tracking rate on a plant that accelerates faster than the nominal
+/// one; if tracking is really lost, the converter raises LOT, which does latch).
+const RESOLVER_FAULTS: ResolverFaults =
+    ResolverFaults::from_bits(ResolverFaults::ANGLE_INVALID.bits() | ResolverFaults::PARITY.bits());
 
 /// Motor-board temperature above which the state carries a warning, °C.
 const TEMPERATURE_WARNING_C: f32 = 80.0;
@@ -75,10 +83,16 @@ pub(super) struct JointSlot {
     warnings: WarningBits,
     saturation: HoldTimer,
     limit_crossing: LimitCrossing,
+    speed: SpeedEnvelope,
 }
 
 impl JointSlot {
-    pub(super) fn new(settings: JointSettings, motor_node: NodeId, control: JointLoop) -> Self {
+    pub(super) fn new(
+        settings: JointSettings,
+        motor_node: NodeId,
+        control: JointLoop,
+        period_s: f64,
+    ) -> Self {
         let l = &settings.limits;
         let limits = MotionLimits {
             position_min_rad: l.position_min_rad,
@@ -118,6 +132,7 @@ impl JointSlot {
             warnings: WarningBits::empty(),
             saturation: HoldTimer::default(),
             limit_crossing: LimitCrossing::default(),
+            speed: SpeedEnvelope::new(period_s),
         }
     }
 
@@ -203,7 +218,7 @@ impl JointSlot {
         if self.silent_ns(now, self.last_motor_at, started).is_some() {
             bits.insert(rtd_ipc_types::FaultBits::MOTOR_STATUS_LOST);
         }
-        if !self.resolver_faults.is_empty() {
+        if self.resolver_faults.intersects(RESOLVER_FAULTS) {
             bits.insert(rtd_ipc_types::FaultBits::RESOLVER_BOARD_FAULT);
         }
         if bus.bus_off {
@@ -250,7 +265,7 @@ impl JointSlot {
         if let Some(silent_ns) = self.silent_ns(now, self.last_motor_at, started) {
             out.new_faults += self.raise(Fault::MotorStatusLost { silent_ns }, policy);
         }
-        if self.resolver_fresh && !self.resolver_faults.is_empty() {
+        if self.resolver_fresh && self.resolver_faults.intersects(RESOLVER_FAULTS) {
             out.new_faults += self.raise(
                 Fault::ResolverBoard {
                     register: self.resolver_faults.bits(),
@@ -302,8 +317,11 @@ impl JointSlot {
                 }
                 let error = reference.position_rad - position;
                 let fe = self.settings.following_error;
-                let threshold =
-                    safety::following_error_threshold(fe.floor_rad, fe.per_speed_s, reference.velocity_rad_s);
+                let threshold = safety::following_error_threshold(
+                    fe.floor_rad,
+                    fe.per_speed_s,
+                    self.speed.update(reference.velocity_rad_s),
+                );
                 if error.abs() > threshold {
                     out.new_faults += self.raise(
                         Fault::FollowingError {
@@ -349,6 +367,7 @@ impl JointSlot {
             self.motion.reset_to(position.unwrap_or(0.0));
             self.saturation.update(now, false);
             self.limit_crossing.reset();
+            self.speed.reset();
         }
         if !homed {
             warnings.insert(WarningBits::NOT_HOMED);

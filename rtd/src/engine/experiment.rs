@@ -1,0 +1,275 @@
+//! A deterministic closed-loop rig: the engine driving simulated joints over [`SimBus`] on a [`ManualClock`],
+//! and the paper's experiment (a 3π/2 rad move) measured on it.
+//!
+//! This is not part of the daemon's cycle: it exists so the engine tests, the `plant_sweep` example and the
+//! figures in `docs/robustness.md` all run the very same experiment. Building a rig allocates; stepping it
+//! runs exactly what the daemon runs per cycle ([`Engine::cycle`]) plus a clock advance.
+
+use core::time::Duration;
+use std::sync::Arc;
+
+use rtd_can::time::{Clock, ManualClock, Nanos};
+use rtd_ipc_types::{Command, FaultBits, JointState, MoveTarget, RejectReason};
+use rtd_joint_sim::{SimBus, SimConfigError, SimJoint, SimJointConfig};
+use rtd_model::JointParams;
+
+use super::engine::{CycleReport, Engine, EngineError};
+use super::settings::{EngineSettings, JointSettings};
+
+/// The paper's experiment: a reference of 3π/2 rad.
+pub const PAPER_MOVE_RAD: f64 = 3.0 * core::f64::consts::FRAC_PI_2;
+
+/// The settling band of the experiment: ±0.5 % of the move.
+pub const SETTLING_BAND: f64 = 0.005;
+
+/// Why a rig cannot be built or driven.
+#[derive(Debug, thiserror::Error)]
+pub enum RigError {
+    /// The engine refused its settings.
+    #[error("engine: {0}")]
+    Engine(#[from] EngineError),
+    /// The simulator refused a joint.
+    #[error("simulated joint: {0}")]
+    Sim(#[from] SimConfigError),
+    /// A command of the experiment's script was rejected.
+    #[error("command rejected: {0}")]
+    Rejected(RejectReason),
+}
+
+/// Engine + simulated buses + manual clock.
+#[derive(Debug)]
+pub struct Rig {
+    /// The engine under test.
+    pub engine: Engine,
+    /// One simulated bus per engine bus.
+    pub buses: Vec<SimBus>,
+    /// The clock both read.
+    pub clock: Arc<ManualClock>,
+    /// The states of the last cycle.
+    pub states: Vec<JointState>,
+    period: Duration,
+}
+
+impl Rig {
+    /// A rig for `settings`; `sims[b]` are the simulated joints on bus `b` (their node ids must match the
+    /// settings). The clock starts at 1 s.
+    ///
+    /// # Errors
+    /// [`RigError`] if the engine or a simulated joint refuses its configuration.
+    pub fn new(settings: &EngineSettings, sims: Vec<Vec<SimJointConfig>>) -> Result<Self, RigError> {
+        let clock = Arc::new(ManualClock::new(Nanos::from_secs(1)));
+        let dyn_clock: Arc<dyn Clock> = clock.clone();
+        let engine = Engine::new(settings, dyn_clock.clone())?;
+        let mut buses = Vec::with_capacity(sims.len());
+        for (b, joints) in sims.into_iter().enumerate() {
+            let joints = joints
+                .into_iter()
+                .map(SimJoint::new)
+                .collect::<Result<Vec<_>, _>>()?;
+            buses.push(SimBus::with_name(&format!("sim{b}"), dyn_clock.clone(), joints));
+        }
+        let states = vec![JointState::ZERO; settings.joints.len()];
+        Ok(Self {
+            engine,
+            buses,
+            clock,
+            states,
+            period: settings.period,
+        })
+    }
+
+    /// One joint on one bus.
+    ///
+    /// # Errors
+    /// As [`Rig::new`].
+    pub fn single(joint: JointSettings, sim: SimJointConfig, period: Duration) -> Result<Self, RigError> {
+        let rx_window = period / 2;
+        let settings = EngineSettings {
+            period,
+            rx_window,
+            joints: vec![joint],
+        };
+        Self::new(&settings, vec![vec![sim]])
+    }
+
+    /// The time of the next cycle.
+    #[must_use]
+    pub fn now(&self) -> Nanos {
+        self.clock.now()
+    }
+
+    /// Run one cycle at the current time, then advance the clock by one period.
+    pub fn step(&mut self) -> CycleReport {
+        let now = self.clock.now();
+        let report = self.engine.cycle(now, &mut self.buses, &mut self.states);
+        self.clock.advance_by(self.period);
+        report
+    }
+
+    /// Run `n` cycles.
+    pub fn run(&mut self, n: usize) {
+        for _ in 0..n {
+            self.step();
+        }
+    }
+
+    /// Apply `command` to joint `joint` now (between cycles, as the daemon's command ring does).
+    ///
+    /// # Errors
+    /// The engine's rejection.
+    pub fn command(&mut self, joint: usize, command: Command) -> Result<(), RejectReason> {
+        let now = self.clock.now();
+        self.engine.handle_command(now, joint, &command)
+    }
+
+    /// The last state of joint `joint`.
+    #[must_use]
+    pub fn state(&self, joint: usize) -> JointState {
+        self.states.get(joint).copied().unwrap_or(JointState::ZERO)
+    }
+
+    /// Cycles per second.
+    #[must_use]
+    pub fn rate_hz(&self) -> f64 {
+        1.0 / self.period.as_secs_f64()
+    }
+}
+
+/// What one move did.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MoveMetrics {
+    /// Largest excursion past the target, % of the move (0 if none).
+    pub overshoot_pct: f64,
+    /// Time from the move command until the position stays within ±[`SETTLING_BAND`] of the move around the
+    /// target, s; `None` if it had not settled by the end of the run.
+    pub settling_time_s: Option<f64>,
+    /// Largest |i_q| commanded, A.
+    pub max_abs_iq_a: f64,
+    /// Largest |following error| (setpoint − position), rad.
+    pub max_following_error_rad: f64,
+    /// Position error (target − position) half-way through the run, rad.
+    pub mid_error_rad: f64,
+    /// Position error at the end of the run, rad.
+    pub final_error_rad: f64,
+    /// Faults latched at any time during the run.
+    pub faults: FaultBits,
+}
+
+/// Overshoot and settling of a recorded move (`t` in s since the command, positions in rad) from `start` to
+/// `target`.
+#[must_use]
+pub fn analyse(samples: &[(f64, f64)], start: f64, target: f64) -> (f64, Option<f64>) {
+    let span = target - start;
+    let dir = span.signum();
+    let band = SETTLING_BAND * span.abs();
+    let overshoot = samples
+        .iter()
+        .map(|&(_, p)| dir * (p - target))
+        .fold(0.0_f64, f64::max);
+    let last_out = samples.iter().rposition(|&(_, p)| (p - target).abs() > band);
+    let settling = match last_out {
+        None => samples.first().map(|&(t, _)| t),
+        Some(i) if i + 1 < samples.len() => samples.get(i + 1).map(|&(t, _)| t),
+        Some(_) => None,
+    };
+    (100.0 * overshoot / span.abs(), settling)
+}
+
+/// The paper's experiment on one joint: enable, home at 0, move to 3π/2 rad, record `run` of motion.
+///
+/// # Errors
+/// [`RigError`] if the rig cannot be built or the script is rejected.
+pub fn paper_move(
+    joint: JointSettings,
+    sim: SimJointConfig,
+    period: Duration,
+    run: Duration,
+) -> Result<MoveMetrics, RigError> {
+    let mut rig = Rig::single(joint, sim, period)?;
+    rig.run(5);
+    rig.command(0, Command::Enable).map_err(RigError::Rejected)?;
+    rig.command(0, Command::SetZero { position_rad: 0.0 })
+        .map_err(RigError::Rejected)?;
+    rig.run(5);
+    let start = rig.state(0).position_rad;
+    rig.command(
+        0,
+        Command::MoveTo {
+            target: MoveTarget::Absolute(PAPER_MOVE_RAD),
+            max_velocity_rad_s: None,
+            max_acceleration_rad_s2: None,
+        },
+    )
+    .map_err(RigError::Rejected)?;
+    let t0 = rig.now();
+    let cycles = (run.as_secs_f64() * rig.rate_hz()).round() as usize;
+    let mut samples = Vec::with_capacity(cycles);
+    let mut max_iq = 0.0_f64;
+    let mut max_fe = 0.0_f64;
+    let mut faults = FaultBits::empty();
+    for _ in 0..cycles {
+        let t = rig.now().saturating_sub(t0).as_secs_f64();
+        rig.step();
+        let s = rig.state(0);
+        samples.push((t, s.position_rad));
+        max_iq = max_iq.max(s.iq_command_a.abs());
+        max_fe = max_fe.max(s.following_error_rad.abs());
+        faults.insert(s.faults);
+    }
+    let (overshoot_pct, settling_time_s) = analyse(&samples, start, PAPER_MOVE_RAD);
+    let final_error_rad = samples.last().map_or(f64::NAN, |&(_, p)| PAPER_MOVE_RAD - p);
+    let mid_error_rad = samples
+        .get(samples.len() / 2)
+        .map_or(f64::NAN, |&(_, p)| PAPER_MOVE_RAD - p);
+    Ok(MoveMetrics {
+        overshoot_pct,
+        settling_time_s,
+        max_abs_iq_a: max_iq,
+        max_following_error_rad: max_fe,
+        mid_error_rad,
+        final_error_rad,
+        faults,
+    })
+}
+
+/// The two oil cases of the experiment.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum OilCase {
+    /// K_d = 0 (the paper's nominal model).
+    Dry,
+    /// K_d from `rtd-model`'s rated-depth default (50 cSt silicone oil at 1000 m, 2 °C).
+    RatedDepth,
+}
+
+impl OilCase {
+    /// K_d of this case for gear ratio `gear_ratio`, N·m·s/rad.
+    #[must_use]
+    pub fn oil_damping(self, gear_ratio: f64) -> f64 {
+        match self {
+            Self::Dry => 0.0,
+            Self::RatedDepth => rtd_model::oil::rated_depth_oil_damping(gear_ratio),
+        }
+    }
+}
+
+/// The `--sim` wrist joint with the nominal feedforward for `oil` (K_d known to the feedforward).
+#[must_use]
+pub fn wrist_settings(oil: OilCase) -> JointSettings {
+    let mut s = JointSettings::paper_wrist("wrist");
+    s.feedforward.oil_damping_nms_per_rad = oil.oil_damping(s.gear_ratio);
+    s
+}
+
+/// The simulated joint for `oil`: nominal if `plant` is `None`, else plant number `plant` of the seeded
+/// ±20 % ensemble (J, k_t, k_b drawn with seed `plant`, as `JointParams::sample`).
+#[must_use]
+pub fn wrist_sim(oil: OilCase, plant: Option<u64>) -> SimJointConfig {
+    let base = JointParams::paper_nominal();
+    let base = base.with_oil_damping(oil.oil_damping(base.gear_ratio));
+    SimJointConfig {
+        params: base,
+        uncertainty_rel: if plant.is_some() { 0.2 } else { 0.0 },
+        seed: plant.unwrap_or(0),
+        ..SimJointConfig::default()
+    }
+}
