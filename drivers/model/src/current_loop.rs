@@ -252,11 +252,13 @@ impl CurrentLoop {
     }
 
     fn apply_due(&mut self) {
+        // Relative tolerance too: after hours of loop time one f64 ulp of `time_s` exceeds 1e-12 s.
+        let eps = TIME_EPS_S.max(self.time_s.abs() * 4.0 * f64::EPSILON);
         while self.len > 0 {
             let Some(p) = self.ring.get(self.head).copied() else {
                 break;
             };
-            if p.at_s > self.time_s + TIME_EPS_S {
+            if p.at_s > self.time_s + eps {
                 break;
             }
             self.output_a = p.value_a;
@@ -324,6 +326,17 @@ mod tests {
         l.advance(1e-3);
         assert_eq!(l.output_a(), 2.0);
         assert_eq!(l.time_to_next_change_s(), None);
+    }
+
+    #[test]
+    fn delay_fires_on_time_after_a_long_run() {
+        let mut l = lp(CurrentLoopModel::PAPER_DELAY);
+        l.advance(36_000.0); // ten hours of loop time
+        l.set_command(1.0);
+        let t = l.time_to_next_change_s().unwrap();
+        assert!((t - 5e-3).abs() < 1e-9);
+        l.advance(t);
+        assert_eq!(l.output_a(), 1.0);
     }
 
     #[test]

@@ -140,6 +140,12 @@ impl JointModel {
                         break;
                     }
                 }
+                // Unreachable with a bounded delay line, but never lose time.
+                if remaining > 0.0 {
+                    self.plant
+                        .step(remaining, self.current.output_a(), disturbance_rad_s2);
+                    self.current.advance(remaining);
+                }
             }
             CurrentLoopModel::FirstOrderLag { time_constant_s } => {
                 let s = self.plant.state();
