@@ -31,7 +31,7 @@ struct Args {
     /// SocketCAN interface to serve (e.g. vcan0, can0).
     #[arg(long)]
     iface: String,
-    /// TOML file with a [joint] template table (SimJointConfig fields).
+    /// TOML configuration file (format: drivers/sim/joint-sim.example.toml).
     #[arg(long)]
     config: Option<std::path::PathBuf>,
     /// Number of joints to simulate (1..=63), overrides the file.
