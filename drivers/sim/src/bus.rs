@@ -188,27 +188,34 @@ impl CanBus for SimBus {
     }
 
     /// Returns at once if an event is pending or none can arrive (no frame in flight: only a send can
-    /// produce one). While a delayed frame is in flight it sleeps in real time, in steps of at most
-    /// 100 µs, until the frame is due by the bus clock or `timeout` passed (with a
-    /// [`rtd_can::time::ManualClock`] that does not move, that is the timeout).
+    /// produce one). While a delayed frame is in flight it sleeps in real time until the frame is due
+    /// by the bus clock or `timeout` is used up, in steps of at most 100 µs (the sleeps are counted
+    /// against `timeout`, so with a [`rtd_can::time::ManualClock`] that does not move it returns
+    /// `false` after about `timeout`).
     fn wait_rx(&mut self, timeout: Duration) -> Result<bool, BusError> {
-        // Count sleep steps rather than reading a second clock: the bus clock may be a ManualClock.
-        let steps = timeout.as_nanos().div_ceil(WAIT_STEP.as_nanos().max(1));
-        let mut slept = 0u128;
+        let mut remaining = timeout;
         loop {
             if !self.errors.is_empty() {
                 return Ok(true);
             }
-            self.catch_up(self.clock.now());
+            let now = self.clock.now();
+            self.catch_up(now);
             if !self.rx.is_empty() {
                 return Ok(true);
             }
-            let in_flight = self.joints.iter().any(SimJoint::has_queued_frames);
-            if !in_flight || slept >= steps {
+            let Some(next) = self.joints.iter().filter_map(SimJoint::next_release).min() else {
+                return Ok(false);
+            };
+            if remaining.is_zero() {
                 return Ok(false);
             }
-            std::thread::sleep(WAIT_STEP.min(timeout));
-            slept += 1;
+            let until_due = next
+                .saturating_sub(now)
+                .as_duration()
+                .max(Duration::from_micros(1));
+            let step = WAIT_STEP.min(remaining).min(until_due);
+            std::thread::sleep(step);
+            remaining = remaining.saturating_sub(step);
         }
     }
 

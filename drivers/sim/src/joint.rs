@@ -262,6 +262,12 @@ impl SimJoint {
         self.outbox.next_release().is_some()
     }
 
+    /// Release time of the earliest frame waiting in the transmit queue.
+    #[must_use]
+    pub fn next_release(&self) -> Option<Nanos> {
+        self.outbox.next_release()
+    }
+
     fn integrate_to(&mut self, t: Nanos) {
         let Some(t0) = self.physics_time else { return };
         if t > t0 {

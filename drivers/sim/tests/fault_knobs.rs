@@ -177,3 +177,19 @@ fn forced_resolver_fault_bits_are_reported() {
     let s = samples(&rig.sync())[0];
     assert_eq!(s.faults.bits(), bits);
 }
+
+#[test]
+fn wait_rx_returns_at_once_when_nothing_can_arrive_and_waits_out_a_delay_otherwise() {
+    use rtd_can::bus::CanBus;
+    use std::time::Duration;
+    let mut rig = Rig::one(SimJointConfig::default());
+    // Nothing in flight: no wait even with a long timeout.
+    assert!(!rig.bus.wait_rx(Duration::from_secs(10)).unwrap());
+    rig.bus.joints_mut()[0].faults_mut().reply_delay_ns = 300_000;
+    assert!(rig.sync_raw().is_empty());
+    // The ManualClock does not move: the wait uses up its timeout and reports nothing.
+    assert!(!rig.bus.wait_rx(Duration::from_micros(300)).unwrap());
+    rig.clock.advance(300_000);
+    assert!(rig.bus.wait_rx(Duration::ZERO).unwrap());
+    assert_eq!(rig.drain().len(), 2);
+}
