@@ -85,8 +85,9 @@ fn flush(bus: &mut SocketCanBus, joints: &mut [SimJoint]) -> anyhow::Result<()> 
         while let Some(frame) = j.poll_transmit() {
             match bus.send(&frame) {
                 Ok(()) => {}
-                // A full queue loses the frame, as a real board's would; the daemon sees the gap.
-                Err(rtd_can::bus::BusError::TxFull) => {}
+                // A full queue or a bus-off controller loses the frame, as a real board's would; the
+                // daemon sees the gap. The controller recovers by itself (or by `ip link ... restart`).
+                Err(rtd_can::bus::BusError::TxFull | rtd_can::bus::BusError::BusOff) => {}
                 Err(e) => return Err(e).context("send"),
             }
         }
