@@ -17,7 +17,8 @@ pub const PAPER_SETTLING_TIME_S: f64 = 5e-3;
 ///
 /// The paper states no limit for the FMC05707 or its board. Its simulated unit-step response peaks at
 /// i_q ≈ 1.75 A per rad of step (Section 4.3); the 3π/2 rad experiment, which the paper says stayed
-/// "within the acceptable range", would peak near 8.3 A on the linear model (4.71 rad × 1.76 A/rad), so the default is 10 A.
+/// "within the acceptable range", would peak near 8.3 A on the linear model (4.71 rad × 1.76 A/rad),
+/// so the default is 10 A.
 pub const DEFAULT_CURRENT_LIMIT_A: f64 = 10.0;
 
 /// Capacity of the delay line: pending command changes within one delay.
