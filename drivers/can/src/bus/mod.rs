@@ -1,8 +1,9 @@
 //! Transports: how frames get on and off a bus, behind one trait.
 //!
-//! [`CanBus`] is deliberately small and transport-agnostic (SocketCAN today, the in-process
-//! [`loopback`] for tests, CAN over UDP later): non-blocking send, non-blocking receive, and a bounded
-//! wait for the next received event so a non-RT caller need not spin. Backends move bytes and report
+//! [`CanBus`] is deliberately small and transport-agnostic (SocketCAN, the in-process [`loopback`] for
+//! tests, CAN over [`udp`] in cannelloni's format): non-blocking send, an explicit flush for transports
+//! that batch frames, non-blocking receive, and a bounded wait for the next received event so a non-RT
+//! caller need not spin. Backends move bytes and report
 //! controller errors; they do **not** time out replies, retry, check counters or CRCs, or decide what a
 //! bus-off means for the joints. That policy belongs to the daemon.
 //!
@@ -10,6 +11,7 @@
 
 pub mod loopback;
 pub mod socketcan;
+pub mod udp;
 
 #[cfg(any(test, feature = "conformance"))]
 pub mod conformance;
@@ -107,6 +109,19 @@ pub trait CanBus: Send {
     /// [`BusError::TxFull`] when the queue is full; others as the transport reports them.
     fn send(&mut self, frame: &CanFrame) -> Result<(), BusError>;
 
+    /// Transmit what [`CanBus::send`] queued, without blocking. Transports that put each frame on the
+    /// wire in `send` (SocketCAN, loopback) do nothing: the default. A batching transport
+    /// ([`udp::UdpBus`] with [`udp::Batching::UntilFlush`]) sends its datagram. A caller that sends a
+    /// burst per cycle calls it once after the burst; the daemon after each cycle's sends. Wrappers
+    /// that forward `CanBus` must forward this too, or batched frames wait for the next receive.
+    ///
+    /// # Errors
+    /// [`BusError::TxFull`] when the transport cannot take the batch now (it stays queued); others as
+    /// the transport reports them.
+    fn flush(&mut self) -> Result<(), BusError> {
+        Ok(())
+    }
+
     /// The next received event, or `None` if nothing is pending. Never blocks. A bus does not receive
     /// its own transmissions.
     ///
@@ -129,6 +144,9 @@ pub trait CanBus: Send {
 impl<B: CanBus + ?Sized> CanBus for Box<B> {
     fn send(&mut self, frame: &CanFrame) -> Result<(), BusError> {
         (**self).send(frame)
+    }
+    fn flush(&mut self) -> Result<(), BusError> {
+        (**self).flush()
     }
     fn try_recv(&mut self) -> Result<Option<BusEvent>, BusError> {
         (**self).try_recv()
