@@ -1,0 +1,2 @@
+//! jog: the operator CLI (being written).
+fn main() {}
