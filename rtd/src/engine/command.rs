@@ -70,6 +70,15 @@ impl JointSlot {
         }
     }
 
+    /// NaN or infinity in an argument (the wire form's validation rejects them; a direct caller might not).
+    fn finite(field: CommandField, value: f64) -> Result<f64, RejectReason> {
+        if value.is_finite() {
+            Ok(value)
+        } else {
+            Err(RejectReason::InvalidArgument { field, value })
+        }
+    }
+
     /// Apply `command` at `now`. `started` is the engine's first cycle time (for the feedback-age checks).
     pub(super) fn apply(
         &mut self,
@@ -124,6 +133,8 @@ impl JointSlot {
                 max_acceleration_rad_s2,
             } => {
                 self.require_enabled()?;
+                let (MoveTarget::Absolute(p) | MoveTarget::Relative(p)) = target;
+                Self::finite(CommandField::Position, p)?;
                 let v = Self::bound(
                     max_velocity_rad_s,
                     self.limits.velocity_rad_s,
@@ -165,6 +176,7 @@ impl JointSlot {
                 deadman_ms,
             } => {
                 self.require_enabled()?;
+                Self::finite(CommandField::Velocity, velocity_rad_s)?;
                 let vmax = self.limits.velocity_rad_s;
                 if velocity_rad_s.abs() > vmax {
                     return Err(RejectReason::LimitExceeded {
@@ -195,6 +207,7 @@ impl JointSlot {
                 Ok(())
             }
             Command::SetZero { position_rad } => {
+                Self::finite(CommandField::Position, position_rad)?;
                 if self.drive == DriveState::Fault {
                     return Err(RejectReason::Faulted {
                         faults: self.latch.bits(),
@@ -219,6 +232,9 @@ impl JointSlot {
                 timeout_ms,
             } => {
                 self.require_enabled()?;
+                Self::finite(CommandField::Position, position_rad)?;
+                Self::finite(CommandField::Velocity, velocity_rad_s)?;
+                Self::finite(CommandField::Acceleration, acceleration_rad_s2)?;
                 if !self.tracker.is_homed() {
                     return Err(RejectReason::NotHomed);
                 }

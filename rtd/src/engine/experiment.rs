@@ -8,6 +8,9 @@
 use core::time::Duration;
 use std::sync::Arc;
 
+use rtd_can::CanFrame;
+use rtd_can::bus::{BusError, BusEvent, CanBus};
+use rtd_can::protocol::{self, Message, MotorCommand};
 use rtd_can::time::{Clock, ManualClock, Nanos};
 use rtd_ipc_types::{Command, FaultBits, JointState, MoveTarget, RejectReason};
 use rtd_joint_sim::{SimBus, SimConfigError, SimJoint, SimJointConfig};
@@ -36,13 +39,69 @@ pub enum RigError {
     Rejected(RejectReason),
 }
 
+/// A [`SimBus`] with a tap: it remembers the last motor command sent to each node, and can refuse sends
+/// (transmit queue full) on demand. No allocation per frame.
+#[derive(Debug)]
+pub struct TapBus {
+    /// The simulated bus.
+    pub sim: SimBus,
+    /// While true, every send fails with [`BusError::TxFull`].
+    pub refuse_tx: bool,
+    last_command: [Option<MotorCommand>; 128],
+}
+
+impl TapBus {
+    /// Tap `sim`.
+    #[must_use]
+    pub fn new(sim: SimBus) -> Self {
+        Self {
+            sim,
+            refuse_tx: false,
+            last_command: [None; 128],
+        }
+    }
+
+    /// The last motor command sent to motor board `node` (1..=127).
+    #[must_use]
+    pub fn last_command(&self, node: u8) -> Option<MotorCommand> {
+        self.last_command.get(usize::from(node)).copied().flatten()
+    }
+}
+
+impl CanBus for TapBus {
+    fn send(&mut self, frame: &CanFrame) -> Result<(), BusError> {
+        if self.refuse_tx {
+            return Err(BusError::TxFull);
+        }
+        self.sim.send(frame)?;
+        if let Ok(Message::MotorCommand(node, cmd)) = protocol::decode(frame)
+            && let Some(slot) = self.last_command.get_mut(usize::from(node.get()))
+        {
+            *slot = Some(cmd);
+        }
+        Ok(())
+    }
+
+    fn try_recv(&mut self) -> Result<Option<BusEvent>, BusError> {
+        self.sim.try_recv()
+    }
+
+    fn wait_rx(&mut self, timeout: Duration) -> Result<bool, BusError> {
+        self.sim.wait_rx(timeout)
+    }
+
+    fn name(&self) -> &str {
+        self.sim.name()
+    }
+}
+
 /// Engine + simulated buses + manual clock.
 #[derive(Debug)]
 pub struct Rig {
     /// The engine under test.
     pub engine: Engine,
     /// One simulated bus per engine bus.
-    pub buses: Vec<SimBus>,
+    pub buses: Vec<TapBus>,
     /// The clock both read.
     pub clock: Arc<ManualClock>,
     /// The states of the last cycle.
@@ -66,7 +125,11 @@ impl Rig {
                 .into_iter()
                 .map(SimJoint::new)
                 .collect::<Result<Vec<_>, _>>()?;
-            buses.push(SimBus::with_name(&format!("sim{b}"), dyn_clock.clone(), joints));
+            buses.push(TapBus::new(SimBus::with_name(
+                &format!("sim{b}"),
+                dyn_clock.clone(),
+                joints,
+            )));
         }
         let states = vec![JointState::ZERO; settings.joints.len()];
         Ok(Self {
@@ -126,6 +189,11 @@ impl Rig {
     #[must_use]
     pub fn state(&self, joint: usize) -> JointState {
         self.states.get(joint).copied().unwrap_or(JointState::ZERO)
+    }
+
+    /// The simulated bus `b`.
+    pub fn sim(&mut self, b: usize) -> Option<&mut SimBus> {
+        self.buses.get_mut(b).map(|t| &mut t.sim)
     }
 
     /// Cycles per second.

@@ -236,6 +236,15 @@ impl HoldTimer {
     }
 }
 
+/// How far the measured position may pass a soft limit before [`Fault::PositionLimit`] latches: half the
+/// following-error floor. The reference itself stops at the limit, so passing it means the joint did not
+/// follow; half the floor keeps the limit fault distinct from (and earlier than) a following-error fault for a
+/// joint dragged out while holding near its limit.
+#[must_use]
+pub fn limit_allowance(following_error_floor_rad: f64) -> f64 {
+    0.5 * following_error_floor_rad
+}
+
 /// Edge detector for soft-limit crossings: a fault is raised when the position goes from within the limits
 /// (plus the overshoot allowance) to beyond them. Starting, or being cleared, outside the limits raises
 /// nothing, so a joint that was cleared out there can be jogged back in.

@@ -347,7 +347,7 @@ impl JointSlot {
                         position,
                         l.position_min_rad,
                         l.position_max_rad,
-                        fe.floor_rad,
+                        safety::limit_allowance(fe.floor_rad),
                     ) {
                         out.new_faults += self.raise(f, policy);
                     }
