@@ -23,6 +23,7 @@
     )
 )]
 
+pub mod cli;
 pub mod config;
 pub mod engine;
 pub mod ipc;
@@ -30,3 +31,4 @@ pub mod logging;
 pub mod notify;
 pub mod persist;
 pub mod rt;
+pub mod run;

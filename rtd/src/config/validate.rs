@@ -309,6 +309,8 @@ fn joints(
             format!("at most {MAX_JOINTS} joints are supported (rtd-ipc-types MAX_JOINTS)"),
         );
     }
+    // Defaults of the optional per-joint keys: the engine's paper wrist joint (one source of truth).
+    let defaults = JointSettings::paper_wrist("");
     let mut names: HashMap<&str, usize> = HashMap::new();
     // (bus index, node id) -> the key that first used it.
     let mut nodes: HashMap<(usize, i64), String> = HashMap::new();
@@ -377,17 +379,14 @@ fn joints(
         );
         let limits = limits(c, &key("limits"), j);
         let following_error = match &j.following_error {
-            None => FollowingErrorSettings {
-                floor_rad: 0.05,
-                per_speed_s: 0.02,
-            },
+            None => defaults.following_error,
             Some(f) => FollowingErrorSettings {
                 floor_rad: c.f64_in(
                     &key("following_error.floor_rad"),
                     f.floor_rad,
                     &FOLLOWING_FLOOR_RAD,
                     "rad",
-                    0.05,
+                    defaults.following_error.floor_rad,
                 ),
                 per_speed_s: c.f64_in(
                     &key("following_error.per_speed_s"),
@@ -415,10 +414,29 @@ fn joints(
                 }
                 Duration::from_secs_f64(ms / 1e3)
             };
-        let feedback_timeout = timeout(c, "feedback_timeout_ms", j.feedback_timeout_ms, 10.0, 2.0);
-        let command_timeout = timeout(c, "command_timeout_ms", j.command_timeout_ms, 100.0, 2.0);
-        let saturation_timeout = timeout(c, "saturation_timeout_ms", j.saturation_timeout_ms, 500.0, 1.0);
-        let watchdog_ms = j.watchdog_ms.unwrap_or(20);
+        let ms = |d: Duration| d.as_secs_f64() * 1e3;
+        let feedback_timeout = timeout(
+            c,
+            "feedback_timeout_ms",
+            j.feedback_timeout_ms,
+            ms(defaults.feedback_timeout),
+            2.0,
+        );
+        let command_timeout = timeout(
+            c,
+            "command_timeout_ms",
+            j.command_timeout_ms,
+            ms(defaults.command_timeout),
+            2.0,
+        );
+        let saturation_timeout = timeout(
+            c,
+            "saturation_timeout_ms",
+            j.saturation_timeout_ms,
+            ms(defaults.saturation_timeout),
+            1.0,
+        );
+        let watchdog_ms = j.watchdog_ms.unwrap_or(i64::from(defaults.watchdog_ms));
         let watchdog_ms = match c.i64_in(&key("watchdog_ms"), watchdog_ms, &WATCHDOG_MS, "ms") {
             Some(ms) if (ms as f64) < 2.0 * period_ms => {
                 c.report(
@@ -429,10 +447,10 @@ fn joints(
                         2.0 * period_ms
                     ),
                 );
-                20
+                defaults.watchdog_ms
             }
             Some(ms) => u16::try_from(ms).unwrap_or(u16::MAX),
-            None => 20,
+            None => defaults.watchdog_ms,
         };
         let controller = controller(c, &key("controller"), j.controller.as_ref(), period);
         let feedforward = feedforward(c, &key("feedforward"), j.feedforward.as_ref());

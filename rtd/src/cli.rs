@@ -1,0 +1,177 @@
+//! The command line: what `rtd` was asked to do, and the exit code it ends with.
+//!
+//! Parsing (clap derive) only validates; side effects start in [`Cli::execute`]. Exit codes follow the
+//! usual daemon convention: 0 clean stop, 1 runtime fault, 2 configuration or usage error (clap's own
+//! usage errors exit 2 as well). An RT setting refused under `strictness = "fail"` is reported with
+//! exit 2 too: it is a deployment setting (the unit's `LimitRTPRIO`/`LimitMEMLOCK`) that a restart
+//! will not fix, so `RestartPreventExitStatus=2` can keep systemd from looping.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Duration;
+
+use clap::{ArgGroup, Parser};
+use rtd_ipc_types::service::{DEFAULT_INSTANCE, INSTANCE_ENV, MAX_INSTANCE_LEN, is_valid_instance};
+
+use crate::config::{Config, ConfigError, Mode, SIM_DEFAULT_TOML};
+use crate::rt::Strictness;
+use crate::run::{RunError, RunOptions};
+
+/// Clean stop.
+pub const EXIT_OK: u8 = 0;
+/// The daemon could not go on (bus lost, RT thread died, ...).
+pub const EXIT_FAULT: u8 = 1;
+/// Bad configuration, bad command line, or an RT right refused under `strictness = "fail"`.
+pub const EXIT_CONFIG: u8 = 2;
+
+/// rtd: real-time position control of oil-filled underwater manipulator joints over CAN.
+#[derive(Debug, Parser)]
+#[command(name = "rtd", version, about, long_about = None)]
+#[command(group(ArgGroup::new("action").required(true).args(["config", "sim", "check_config", "print_default_config"])))]
+pub struct Cli {
+    /// Run with the configuration in FILE (real buses, or sim buses if the file says so).
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
+    /// Run the embedded default: the paper's wrist joint simulated in-process (no root, no file).
+    #[arg(long)]
+    pub sim: bool,
+    /// Validate FILE: print a summary and exit 0, or every violation and exit 2.
+    #[arg(long, value_name = "FILE")]
+    pub check_config: Option<PathBuf>,
+    /// Print the embedded default configuration (annotated TOML) and exit.
+    #[arg(long)]
+    pub print_default_config: bool,
+    /// iceoryx2 instance name: daemons and clients of different instances do not see each other.
+    #[arg(long, env = INSTANCE_ENV, default_value = DEFAULT_INSTANCE, value_parser = parse_instance)]
+    pub instance: String,
+    /// Stop cleanly after this many seconds (tests, benchmarks).
+    #[arg(long, value_name = "S", value_parser = parse_duration)]
+    pub duration: Option<Duration>,
+    /// Override the config's homing state file.
+    #[arg(long, value_name = "FILE")]
+    pub state_file: Option<PathBuf>,
+    /// Override the config's RT strictness when SCHED_FIFO or mlockall is refused.
+    #[arg(long, value_name = "POLICY", value_parser = parse_strictness)]
+    pub rt_strictness: Option<Strictness>,
+}
+
+fn parse_instance(s: &str) -> Result<String, String> {
+    if is_valid_instance(s) {
+        Ok(s.to_owned())
+    } else {
+        Err(format!(
+            "must be 1..={MAX_INSTANCE_LEN} characters of [A-Za-z0-9_-]"
+        ))
+    }
+}
+
+fn parse_duration(s: &str) -> Result<Duration, String> {
+    let secs: f64 = s.parse().map_err(|e| format!("{e}"))?;
+    if (0.0..=1e9).contains(&secs) {
+        Ok(Duration::from_secs_f64(secs))
+    } else {
+        Err("must be a number of seconds >= 0".into())
+    }
+}
+
+fn parse_strictness(s: &str) -> Result<Strictness, String> {
+    match s {
+        "fail" => Ok(Strictness::Fail),
+        "warn" => Ok(Strictness::Warn),
+        _ => Err("must be fail or warn".into()),
+    }
+}
+
+impl Cli {
+    /// Does what the command line asks and returns the process exit code.
+    #[must_use]
+    pub fn execute(self) -> ExitCode {
+        if self.print_default_config {
+            print!("{SIM_DEFAULT_TOML}");
+            return ExitCode::from(EXIT_OK);
+        }
+        if let Some(path) = &self.check_config {
+            return match Config::from_file(path, Mode::Hardware) {
+                Ok(cfg) => {
+                    println!("{}: OK\n{cfg}", path.display());
+                    ExitCode::from(EXIT_OK)
+                }
+                Err(e) => {
+                    eprintln!("{}: {e}", path.display());
+                    ExitCode::from(EXIT_CONFIG)
+                }
+            };
+        }
+        let loaded = match &self.config {
+            Some(path) => Config::from_file(path, Mode::Hardware),
+            None => Config::sim_default(),
+        };
+        let mut cfg = match loaded {
+            Ok(cfg) => cfg,
+            Err(e) => return config_error(&e),
+        };
+        if let Some(s) = self.rt_strictness {
+            cfg.set_strictness(s);
+        }
+        if let Some(p) = self.state_file {
+            cfg.set_state_file(p);
+        }
+        let opts = RunOptions {
+            instance: self.instance,
+            duration: self.duration,
+        };
+        match crate::run::run(&cfg, &opts) {
+            Ok(()) => ExitCode::from(EXIT_OK),
+            Err(e) => {
+                tracing::error!("{e}");
+                eprintln!("rtd: {e}");
+                ExitCode::from(exit_code(&e))
+            }
+        }
+    }
+}
+
+fn config_error(e: &ConfigError) -> ExitCode {
+    eprintln!("rtd: {e}");
+    ExitCode::from(EXIT_CONFIG)
+}
+
+/// The exit code of a failed run.
+#[must_use]
+pub fn exit_code(e: &RunError) -> u8 {
+    if e.is_config() { EXIT_CONFIG } else { EXIT_FAULT }
+}
+
+/// Installs the `tracing` subscriber: human-readable lines on stderr, level from `RUST_LOG` (default
+/// `info`; iceoryx2's own log level follows `IOX2_LOG_LEVEL`).
+pub fn init_tracing() {
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"));
+    let _ = tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        .try_init();
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn exactly_one_action_is_required() {
+        assert!(Cli::try_parse_from(["rtd"]).is_err());
+        assert!(Cli::try_parse_from(["rtd", "--sim", "--config", "x.toml"]).is_err());
+        let c = Cli::try_parse_from(["rtd", "--sim", "--instance", "t1", "--duration", "1.5"]).unwrap();
+        assert!(c.sim);
+        assert_eq!(c.instance, "t1");
+        assert_eq!(c.duration, Some(Duration::from_millis(1500)));
+    }
+
+    #[test]
+    fn bad_instance_names_and_durations_are_usage_errors() {
+        let e = Cli::try_parse_from(["rtd", "--sim", "--instance", "a/b"]).unwrap_err();
+        assert_eq!(e.exit_code(), i32::from(EXIT_CONFIG));
+        assert!(Cli::try_parse_from(["rtd", "--sim", "--duration", "-1"]).is_err());
+        assert!(Cli::try_parse_from(["rtd", "--sim", "--rt-strictness", "maybe"]).is_err());
+    }
+}

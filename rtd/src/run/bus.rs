@@ -1,0 +1,160 @@
+//! Opening the configured buses: SocketCAN through rtd-can, or simulated joints through rtd-joint-sim.
+//!
+//! The engine takes one homogeneous `&mut [B: CanBus]`, so the transports are wrapped in [`AnyBus`], an
+//! enum that forwards every call (a `match`, no allocation, no dynamic dispatch in the cycle).
+
+use core::time::Duration;
+use std::sync::Arc;
+
+use rtd_can::bus::socketcan::{OpenBusError, SocketCanBus};
+use rtd_can::bus::{BusError, BusEvent, CanBus};
+use rtd_can::frame::CanFrame;
+use rtd_can::time::Clock;
+use rtd_joint_sim::{SimBus, SimConfigError, SimJoint, SimJointConfig};
+use rtd_model::JointParams;
+use rtd_model::resolver::ResolverConfig;
+
+use crate::config::{Config, JointConfig, OilLoss, SimJointConfig as SimPlant, Transport};
+
+/// One bus of the daemon, whatever its transport.
+#[derive(Debug)]
+pub enum AnyBus {
+    /// A SocketCAN interface.
+    SocketCan(SocketCanBus),
+    /// Simulated joints in-process (boxed: the simulator state is large and the variant sizes differ).
+    Sim(Box<SimBus>),
+}
+
+impl CanBus for AnyBus {
+    fn send(&mut self, frame: &CanFrame) -> Result<(), BusError> {
+        match self {
+            Self::SocketCan(b) => b.send(frame),
+            Self::Sim(b) => b.send(frame),
+        }
+    }
+
+    fn try_recv(&mut self) -> Result<Option<BusEvent>, BusError> {
+        match self {
+            Self::SocketCan(b) => b.try_recv(),
+            Self::Sim(b) => b.try_recv(),
+        }
+    }
+
+    fn wait_rx(&mut self, timeout: Duration) -> Result<bool, BusError> {
+        match self {
+            Self::SocketCan(b) => b.wait_rx(timeout),
+            Self::Sim(b) => b.wait_rx(timeout),
+        }
+    }
+
+    fn name(&self) -> &str {
+        match self {
+            Self::SocketCan(b) => b.name(),
+            Self::Sim(b) => b.name(),
+        }
+    }
+}
+
+/// Why a bus could not be opened.
+#[derive(Debug, thiserror::Error)]
+pub enum OpenError {
+    /// The SocketCAN interface could not be opened (rtd-can's message names the way out).
+    #[error("bus {bus}: {source}")]
+    SocketCan {
+        /// The bus name from the config.
+        bus: String,
+        /// rtd-can's error.
+        source: OpenBusError,
+    },
+    /// A simulated joint's configuration was refused by the simulator.
+    #[error("bus {bus}, joint {joint}: simulated joint refused: {source}")]
+    Sim {
+        /// The bus name.
+        bus: String,
+        /// The joint name.
+        joint: String,
+        /// rtd-joint-sim's error.
+        source: SimConfigError,
+    },
+}
+
+/// Opens every bus of `cfg` in order; simulated buses step their physics on `clock`.
+///
+/// # Errors
+/// The first bus that fails to open.
+pub fn open_buses(cfg: &Config, clock: &Arc<dyn Clock>) -> Result<Vec<AnyBus>, OpenError> {
+    let mut out = Vec::with_capacity(cfg.buses().len());
+    for (index, bus) in cfg.buses().iter().enumerate() {
+        match &bus.transport {
+            Transport::SocketCan { interface } => {
+                let b = SocketCanBus::open(interface).map_err(|source| OpenError::SocketCan {
+                    bus: bus.name.clone(),
+                    source,
+                })?;
+                out.push(AnyBus::SocketCan(b));
+            }
+            Transport::Sim {
+                seed,
+                resolver_noise_rad,
+            } => {
+                let mut joints = Vec::new();
+                for (i, j) in cfg
+                    .joints()
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, j)| j.settings.bus == index)
+                {
+                    let sim_cfg = sim_joint_config(j, seed.wrapping_add(i as u64), *resolver_noise_rad);
+                    let joint = SimJoint::new(sim_cfg).map_err(|source| OpenError::Sim {
+                        bus: bus.name.clone(),
+                        joint: j.settings.name.clone(),
+                        source,
+                    })?;
+                    joints.push(joint);
+                }
+                out.push(AnyBus::Sim(Box::new(SimBus::with_name(
+                    &bus.name,
+                    Arc::clone(clock),
+                    joints,
+                ))));
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// The physical parameters of a simulated joint: the paper's nominal plant or a seeded draw within
+/// ±rel, plus the oil-stirring loss of the chosen case (both from rtd-model).
+#[must_use]
+pub fn sim_params(plant: &SimPlant, gear_ratio: f64) -> JointParams {
+    let base = match plant.uncertainty {
+        None => JointParams::paper_nominal(),
+        Some((seed, index, rel)) => JointParams::sample(seed, index, rel),
+    };
+    let base = JointParams { gear_ratio, ..base };
+    match plant.oil_loss {
+        OilLoss::None => base.with_oil_damping(0.0),
+        OilLoss::RatedDepth => base.with_oil_damping(rtd_model::oil::rated_depth_oil_damping(gear_ratio)),
+    }
+}
+
+fn sim_joint_config(j: &JointConfig, seed: u64, resolver_noise_rad: f64) -> SimJointConfig {
+    let s = &j.settings;
+    let plant = j.sim.unwrap_or(SimPlant {
+        oil_loss: OilLoss::None,
+        uncertainty: None,
+        initial_position_rad: 0.0,
+    });
+    SimJointConfig {
+        params: sim_params(&plant, s.gear_ratio),
+        resolver_node: s.resolver_node,
+        motor_node: s.motor_node,
+        resolver: ResolverConfig {
+            angle_noise_rad: resolver_noise_rad,
+            ..ResolverConfig::default()
+        },
+        seed,
+        initial_position_rad: plant.initial_position_rad,
+        ..SimJointConfig::default()
+    }
+}

@@ -1,0 +1,297 @@
+//! The daemon's life: startup → RT loop → shutdown.
+//!
+//! **Startup** (may allocate, parse, open, spawn; runs on the main thread): block SIGTERM/SIGINT for
+//! every thread to come ([`signal`]), open the buses ([`bus`]), build the engine and hand it the stored
+//! homing records, create the RT↔IPC rings and start the IPC threads, the RT log drain, the state-file
+//! writer and the signal waiter; then spawn the RT thread with a small stack.
+//!
+//! **RT** ([`rt_loop`], on the RT thread): lock memory, prefault the stack, SCHED_FIFO + affinity,
+//! verified; report the result to the main thread (which sends `READY=1` and starts the watchdog feeder);
+//! then one cycle per period until the stop flag, the `--duration` or a fatal condition.
+//!
+//! **Shutdown**: the RT thread commands zero current and disables every joint, publishes a last state
+//! sample showing it, and returns; the main thread sends `STOPPING=1`, stops the helper threads (each
+//! drains its ring first) and returns the outcome, which `cli` maps to the exit code.
+
+pub mod bus;
+pub mod info;
+pub mod rt_loop;
+pub mod signal;
+pub mod stats;
+
+use core::time::Duration;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, AtomicI32, AtomicU64, Ordering};
+use std::sync::mpsc;
+
+use rtd_can::time::{Clock, MonotonicClock};
+
+use crate::config::Config;
+use crate::engine::{Engine, EngineError};
+use crate::ipc::{self, IpcConfig};
+use crate::logging;
+use crate::notify::{self, Notifier};
+use crate::persist;
+use crate::rt::setup::RT_STACK_BYTES;
+use crate::rt::{self, RtSetupError, RtStatus};
+
+pub use rt_loop::{RtCycle, RtOutcome};
+
+/// How far (resolver counts, of 65 536 per motor turn) the live motor angle may differ from the stored one
+/// for the stored homing to be restored: about 0.35° of motor shaft, 0.004° of joint at I = 80. A joint
+/// that moved more while the daemon was down starts unhomed.
+pub const HOMING_TOLERANCE_COUNTS: u16 = 64;
+
+/// What the command line adds to the configuration.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct RunOptions {
+    /// iceoryx2 instance name.
+    pub instance: String,
+    /// Stop cleanly after this long (tests); `None` = until SIGTERM/SIGINT.
+    pub duration: Option<Duration>,
+}
+
+/// Why the daemon stopped other than cleanly.
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    /// A bus could not be opened.
+    #[error(transparent)]
+    Bus(#[from] bus::OpenError),
+    /// The engine refused the settings (the config validation should have caught it).
+    #[error("engine: {0}")]
+    Engine(#[from] EngineError),
+    /// The instance name is not usable for iceoryx2 (the command line checks it too).
+    #[error("ipc: {0}")]
+    Instance(#[from] ipc::InstanceNameError),
+    /// The RT↔IPC rings could not be allocated.
+    #[error("ipc: {0}")]
+    Rings(#[from] ipc::RingError),
+    /// The IPC thread could not start (another daemon owns the instance, shared memory, ...).
+    #[error("ipc: {0}")]
+    Ipc(#[from] ipc::IpcError),
+    /// An RT setting was refused under `strictness = "fail"`.
+    #[error("real-time setup refused: {0} (or run with --rt-strictness warn to continue degraded)")]
+    RtSetup(#[from] RtSetupError),
+    /// A thread could not be spawned, or signals could not be blocked.
+    #[error("startup: {what}: {detail}")]
+    Startup {
+        /// What was being started.
+        what: &'static str,
+        /// The OS error.
+        detail: String,
+    },
+    /// The RT thread panicked (a bug: release builds abort instead).
+    #[error("the RT thread panicked")]
+    RtPanic,
+    /// The RT loop stopped on a fault it cannot recover from.
+    #[error("the control loop stopped: {0}")]
+    Fault(RtOutcome),
+}
+
+impl RunError {
+    /// Whether this is a configuration/deployment problem a restart will not fix (exit code 2).
+    #[must_use]
+    pub fn is_config(&self) -> bool {
+        matches!(self, Self::Engine(_) | Self::RtSetup(_) | Self::Instance(_))
+    }
+}
+
+fn startup(what: &'static str) -> impl FnOnce(std::io::Error) -> RunError {
+    move |e| RunError::Startup {
+        what,
+        detail: e.to_string(),
+    }
+}
+
+/// The threads that serve the RT thread, stopped together at shutdown.
+struct Helpers {
+    stop: Arc<AtomicBool>,
+    ipc: ipc::IpcHandle,
+    log: std::thread::JoinHandle<()>,
+    persist: std::thread::JoinHandle<persist::WriterStats>,
+    watchdog: Option<std::thread::JoinHandle<u64>>,
+}
+
+impl Helpers {
+    fn stop(self) {
+        match self.ipc.shutdown() {
+            Ok(report) => tracing::debug!(?report, "IPC stopped"),
+            Err(e) => tracing::warn!("IPC shutdown: {e}"),
+        }
+        self.stop.store(true, Ordering::Release);
+        let _ = self.log.join();
+        if let Ok(stats) = self.persist.join() {
+            tracing::debug!(
+                writes = stats.writes,
+                failures = stats.failures,
+                "state-file writer stopped"
+            );
+        }
+        if let Some(w) = self.watchdog {
+            let _ = w.join();
+        }
+    }
+}
+
+/// Runs the daemon until SIGTERM/SIGINT, `opts.duration`, or a fatal fault.
+///
+/// # Errors
+/// See [`RunError`]; each variant's message says what to do.
+pub fn run(cfg: &Config, opts: &RunOptions) -> Result<(), RunError> {
+    // Before any thread exists, so that every thread inherits the mask.
+    signal::block_termination_signals().map_err(|e| RunError::Startup {
+        what: "blocking SIGTERM/SIGINT",
+        detail: e.to_string(),
+    })?;
+    let stop = Arc::new(AtomicBool::new(false));
+    let last_signal = Arc::new(AtomicI32::new(0));
+    signal::spawn_waiter(Arc::clone(&stop), Arc::clone(&last_signal)).map_err(startup("signal thread"))?;
+
+    let clock: Arc<dyn Clock> = Arc::new(MonotonicClock);
+    let buses = bus::open_buses(cfg, &clock)?;
+    let settings = cfg.engine_settings();
+    let mut engine = Engine::new(&settings, Arc::clone(&clock))?;
+    let stored = load_homing(cfg, &settings, &mut engine);
+
+    let start_ns = rt::monotonic_now();
+    let ipc_config = IpcConfig::new(&opts.instance)?;
+    let ring_capacities = ipc::RingCapacities::default();
+    let (rt_ipc, ipc_rings) = ipc::rings(&ring_capacities)?;
+    let ipc_handle = ipc::start(&ipc_config, &info::daemon_info(cfg, start_ns), ipc_rings)?;
+
+    let helpers_stop = Arc::new(AtomicBool::new(false));
+    let (rt_log, drain) = logging::ring(1024);
+    let log_thread = drain
+        .spawn(Duration::from_millis(20), Arc::clone(&helpers_stop))
+        .map_err(startup("log thread"))?;
+    let names = settings.joints.iter().map(|j| j.name.clone()).collect();
+    let (homing_sink, persist_thread) = persist::spawn_writer(
+        cfg.state_file().to_owned(),
+        names,
+        stored,
+        Arc::clone(&helpers_stop),
+    )
+    .map_err(startup("state-file thread"))?;
+
+    let heartbeat = Arc::new(AtomicU64::new(0));
+    let cycle = rt_loop::RtCycle::new(
+        engine,
+        buses,
+        rt_ipc,
+        rt_log,
+        homing_sink,
+        Arc::clone(&heartbeat),
+        start_ns,
+    );
+    let parts = rt_loop::RtParts {
+        cycle,
+        stop: Arc::clone(&stop),
+        period_ns: u64::try_from(cfg.period().as_nanos()).unwrap_or(1_000_000),
+        deadline_ns: opts
+            .duration
+            .map(|d| start_ns.saturating_add(u64::try_from(d.as_nanos()).unwrap_or(u64::MAX))),
+    };
+    let (setup_tx, setup_rx) = mpsc::sync_channel(1);
+    let rt_settings = cfg.rt().thread.clone();
+    let strictness = cfg.rt().strictness;
+    let rt_thread = std::thread::Builder::new()
+        .name("rtd-rt".into())
+        .stack_size(RT_STACK_BYTES)
+        .spawn(move || rt_loop::run(parts, &rt_settings, strictness, setup_tx))
+        .map_err(startup("RT thread"))?;
+
+    let notifier = Arc::new(Notifier::from_env().unwrap_or_else(|e| {
+        tracing::warn!("{e}; systemd notifications disabled");
+        Notifier::disabled()
+    }));
+    let setup = setup_rx.recv();
+    let mut watchdog = None;
+    if let Ok(Ok(status)) = &setup {
+        announce(cfg, status, &notifier);
+        if let Some(interval) = notify::watchdog_interval(
+            std::env::var_os("WATCHDOG_USEC"),
+            std::env::var_os("WATCHDOG_PID"),
+        ) {
+            watchdog = notify::spawn_watchdog(
+                Arc::clone(&notifier),
+                heartbeat,
+                interval,
+                Arc::clone(&helpers_stop),
+            )
+            .map_err(|e| tracing::warn!("watchdog thread: {e}"))
+            .ok();
+        }
+    }
+
+    let outcome = rt_thread.join().map(|(outcome, rt_ipc)| {
+        // Let the publisher thread send what is still queued (the final, disabled state) before IPC stops.
+        let deadline = std::time::Instant::now() + Duration::from_millis(200);
+        while rt_ipc.state_vacant() < ring_capacities.state && std::time::Instant::now() < deadline {
+            std::thread::sleep(Duration::from_millis(2));
+        }
+        outcome
+    });
+    if let Err(e) = notifier.stopping() {
+        tracing::warn!("{e}");
+    }
+    Helpers {
+        stop: helpers_stop,
+        ipc: ipc_handle,
+        log: log_thread,
+        persist: persist_thread,
+        watchdog,
+    }
+    .stop();
+
+    match (setup, outcome) {
+        (Ok(Err(e)), _) => Err(RunError::RtSetup(e)),
+        (_, Err(_)) => Err(RunError::RtPanic),
+        (_, Ok(RtOutcome::Stopped)) => {
+            match last_signal.load(Ordering::Acquire) {
+                0 => tracing::info!("stopped: joints disabled, current zeroed"),
+                sig => tracing::info!("stopped by signal {sig}: joints disabled, current zeroed"),
+            }
+            Ok(())
+        }
+        (_, Ok(outcome)) => Err(RunError::Fault(outcome)),
+    }
+}
+
+/// Loads the state file and offers each joint its stored homing (the engine checks it against the first
+/// live reading). A missing file is a first start; an unreadable one is logged and ignored.
+fn load_homing(
+    cfg: &Config,
+    settings: &crate::engine::EngineSettings,
+    engine: &mut Engine,
+) -> std::collections::BTreeMap<String, crate::engine::HomingRecord> {
+    let stored = persist::load(cfg.state_file()).unwrap_or_else(|e| {
+        tracing::warn!("{e}; all joints start unhomed");
+        Default::default()
+    });
+    for (index, j) in settings.joints.iter().enumerate() {
+        if let Some(record) = stored.get(&j.name) {
+            engine.restore_homing(index, *record, HOMING_TOLERANCE_COUNTS);
+        }
+    }
+    stored
+}
+
+/// Logs what the RT setup achieved and tells systemd the daemon is ready.
+fn announce(cfg: &Config, status: &RtStatus, notifier: &Notifier) {
+    let label = if status.degraded(&cfg.rt().thread) {
+        "DEGRADED (RT settings missing, see warnings)"
+    } else {
+        "real-time"
+    };
+    tracing::info!(
+        fifo = status.fifo,
+        priority = status.priority,
+        memory_locked = status.memory_locked,
+        affinity = status.affinity,
+        "control loop running at {} Hz, {label}",
+        1e9 / cfg.period().as_nanos() as f64
+    );
+    if let Err(e) = notifier.ready(&format!("controlling {} joint(s), {label}", cfg.joints().len())) {
+        tracing::warn!("{e}");
+    }
+}

@@ -1,0 +1,124 @@
+//! The paper's experiment over iceoryx2: `rtd --sim`, home, enable, a 3π/2 rad move, observed on the
+//! state stream. On the nominal plant, with K_d = 0 and with the oil-loss default, the joint must reach
+//! the target with ≤ 0.5 % overshoot, settle within ±0.5 % in ≤ 0.76 s (the paper's experimental figure),
+//! keep |i_q| within the limit, and the stream must have no sequence gaps.
+
+mod daemon_support;
+
+use std::f64::consts::PI;
+use std::time::Duration;
+
+use daemon_support::{Daemon, collect, command_ok, temp_dir, write_config};
+use nix::sys::signal::Signal;
+use rtd_ipc_types::{FaultBits, JointCommand, MoveTarget, StateSample};
+
+const TARGET: f64 = 1.5 * PI;
+const LIMIT_A: f64 = 10.0;
+
+struct MoveResult {
+    overshoot: f64,
+    settling_s: f64,
+    max_abs_iq: f64,
+    faults: FaultBits,
+}
+
+fn analyse(samples: &[StateSample]) -> MoveResult {
+    // The move starts in the first cycle whose setpoint left zero.
+    let start = samples
+        .iter()
+        .position(|s| s.joints()[0].setpoint_position_rad.abs() > 1e-9)
+        .expect("the move started");
+    let t0 = samples[start].t_ns.saturating_sub(1_000_000);
+    let run = &samples[start..];
+    let peak = run
+        .iter()
+        .map(|s| s.joints()[0].position_rad)
+        .fold(f64::NEG_INFINITY, f64::max);
+    let band = 0.005 * TARGET;
+    let last_out = run
+        .iter()
+        .rposition(|s| (s.joints()[0].position_rad - TARGET).abs() > band)
+        .expect("it moved");
+    assert!(
+        last_out + 1 < run.len(),
+        "never settled within ±0.5 %: {} samples, first {:?}, last {:?}",
+        run.len(),
+        run.first().map(|s| s.joints()[0]),
+        run.last().map(|s| s.joints()[0])
+    );
+    let settled_at = run[last_out + 1].t_ns;
+    let mut faults = FaultBits::empty();
+    for s in run {
+        faults.insert(s.joints()[0].faults);
+    }
+    MoveResult {
+        overshoot: ((peak - TARGET) / TARGET).max(0.0),
+        settling_s: (settled_at - t0) as f64 * 1e-9,
+        max_abs_iq: run
+            .iter()
+            .map(|s| s.joints()[0].iq_command_a.abs())
+            .fold(0.0, f64::max),
+        faults,
+    }
+}
+
+fn paper_move(tag: &str, args: &[&str]) -> MoveResult {
+    let mut d = Daemon::spawn(tag, args, &[]);
+    let client = d.client(Duration::from_secs(20));
+    let sub = client.subscribe_state().unwrap();
+    command_ok(&client, JointCommand::set_zero(0.0));
+    command_ok(&client, JointCommand::enable());
+    collect(&sub, Duration::from_millis(100));
+    command_ok(
+        &client,
+        JointCommand::move_to(MoveTarget::Absolute(TARGET), 0.0, 0.0),
+    );
+    let samples = collect(&sub, Duration::from_millis(1500));
+    // The daemon's own count: no sample was dropped between the RT thread and the publisher either.
+    let stats = client
+        .subscribe_stats()
+        .unwrap()
+        .recv_timeout(Duration::from_secs(2))
+        .unwrap();
+    assert_eq!(stats.state_drops, 0, "state samples dropped inside the daemon");
+    assert!(stats.cycles > 1000);
+    d.signal(Signal::SIGTERM);
+    assert_eq!(d.wait(Duration::from_secs(5)).code(), Some(0), "{}", d.stderr());
+    let r = analyse(&samples);
+    eprintln!(
+        "{tag}: overshoot {:.4} %, settling {:.3} s, max |i_q| {:.3} A, faults {}",
+        100.0 * r.overshoot,
+        r.settling_s,
+        r.max_abs_iq,
+        r.faults
+    );
+    r
+}
+
+fn check(r: &MoveResult) {
+    assert!(r.faults.is_empty(), "faults latched: {}", r.faults);
+    assert!(r.overshoot <= 0.005, "overshoot {:.3} %", 100.0 * r.overshoot);
+    assert!(r.settling_s <= 0.76, "settling {:.3} s", r.settling_s);
+    assert!(r.max_abs_iq <= LIMIT_A, "|i_q| {:.3} A", r.max_abs_iq);
+}
+
+#[test]
+fn paper_move_nominal_plant_without_oil_loss() {
+    check(&paper_move("move-kd0", &["--sim"]));
+}
+
+#[test]
+fn paper_move_nominal_plant_with_the_oil_loss_default() {
+    // The plant gets rtd-model's oil-stirring loss at the rated depth, and the nominal model used for the
+    // feedforward knows it too (it is the nominal model of an oil-filled joint).
+    let kd = rtd_model::oil::rated_depth_oil_damping(80.0);
+    let text = include_str!("../../config/sim.toml")
+        .replace(r#"oil_loss = "none""#, r#"oil_loss = "rated-depth""#)
+        .replace(
+            "oil_damping_nms_per_rad = 0.0",
+            &format!("oil_damping_nms_per_rad = {kd:e}"),
+        );
+    let dir = temp_dir("move-oil-config");
+    let path = write_config(&dir, &text);
+    check(&paper_move("move-oil", &["--config", path.to_str().unwrap()]));
+}
