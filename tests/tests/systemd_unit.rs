@@ -42,16 +42,29 @@ fn the_unit_is_a_notify_service_with_a_watchdog() {
 
 #[test]
 fn configuration_errors_are_not_restarted() {
-    let codes: Vec<u8> = value("RestartPreventExitStatus").split_whitespace().map(|c| c.parse().unwrap()).collect();
-    assert!(codes.contains(&EXIT_CONFIG), "RestartPreventExitStatus must include rtd's config exit code {EXIT_CONFIG}");
+    let codes: Vec<u8> = value("RestartPreventExitStatus")
+        .split_whitespace()
+        .map(|c| c.parse().unwrap())
+        .collect();
+    assert!(
+        codes.contains(&EXIT_CONFIG),
+        "RestartPreventExitStatus must include rtd's config exit code {EXIT_CONFIG}"
+    );
 }
 
 #[test]
 fn the_unit_grants_the_rt_rights_the_shipped_configs_ask_for() {
     let rtprio: u8 = value("LimitRTPRIO").parse().unwrap();
     assert_eq!(value("LimitMEMLOCK"), "infinity");
-    for text in [include_str!("../../config/arm-6dof.toml"), include_str!("../../config/sim.toml")] {
+    for text in [
+        include_str!("../../config/arm-6dof.toml"),
+        include_str!("../../config/sim.toml"),
+    ] {
         let cfg = Config::from_toml_str(text, Mode::Hardware).unwrap();
-        assert!(cfg.rt().thread.priority <= rtprio, "priority {} > LimitRTPRIO={rtprio}", cfg.rt().thread.priority);
+        assert!(
+            cfg.rt().thread.priority <= rtprio,
+            "priority {} > LimitRTPRIO={rtprio}",
+            cfg.rt().thread.priority
+        );
     }
 }
