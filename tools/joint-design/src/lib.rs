@@ -18,6 +18,7 @@
 //! tool analyses a given K), or tune any parameter to make a sentence of the paper true. Where
 //! the model and the paper's prose disagree, both are printed side by side.
 
+pub mod analysis;
 pub mod cli;
 pub mod cmd;
 pub mod compensator;
@@ -97,6 +98,18 @@ pub fn run(cli: &Cli) -> anyhow::Result<ExitCode> {
                 params.depth_m = *d;
             }
             emit(cli, &cmd::oil_loss::run(params)?)?;
+        }
+        Command::Analyze { random, seed, .. } => {
+            let Some(mut params) = params::<cmd::analyze::AnalyzeParams>(cli)? else {
+                return Ok(ExitCode::SUCCESS);
+            };
+            if let Some(n) = random {
+                params.random_plants = *n;
+            }
+            if let Some(s) = seed {
+                params.seed = *s;
+            }
+            emit(cli, &cmd::analyze::run(params)?)?;
         }
         other => anyhow::bail!("subcommand {other:?} is not available in this build yet"),
     }

@@ -3,6 +3,7 @@
 //! This layer owns the I/O conventions only (TOML in; text, JSON or PNG out). The physics and
 //! the algorithms live in the library modules it calls.
 
+pub mod analyze;
 pub mod compensator;
 pub mod oil_loss;
 pub mod seal;
