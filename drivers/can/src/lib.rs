@@ -11,7 +11,8 @@
 //! | [`time`]      | [`time::Nanos`], [`time::Clock`], `CLOCK_MONOTONIC` and a hand-moved test clock |
 //! | [`frame`]     | [`CanFrame`]: 11-bit id, 0..=8 bytes, `Copy`                                    |
 //! | [`protocol`]  | sans-I/O codecs of the five messages, scaling, CRC-8, the bus bit budget         |
-//! | [`bus`]       | [`bus::CanBus`] and its backends: SocketCAN, in-process loopback                 |
+//! | [`bus`]       | [`bus::CanBus`] and its backends: SocketCAN, in-process loopback, CAN over UDP   |
+//! | [`bus::udp`]  | cannelloni's UDP format: several frames per datagram, sequence checks, `flush`   |
 //!
 //! # The protocol at a glance
 //! `COB-ID = function base + node id`; little-endian signals; in every frame the second-to-last byte
@@ -40,8 +41,8 @@
 //!   its timeout, and is meant for non-RT callers.
 //! - No physics: board behaviour is simulated in `rtd-joint-sim`, the plant in `rtd-model`.
 //!
-//! Everything on the per-cycle path (encode, decode, `send`, `try_recv`) is allocation- and lock-free;
-//! `tests/no_alloc.rs` proves it with a counting allocator. Errors are typed and `Copy`.
+//! Everything on the per-cycle path (encode, decode, `send`, `flush`, `try_recv`) is allocation- and
+//! lock-free; `tests/no_alloc.rs` and `tests/udp_no_alloc.rs` prove it with a counting allocator. Errors are typed and `Copy`.
 //!
 //! # Example
 //! ```

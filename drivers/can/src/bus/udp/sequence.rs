@@ -9,7 +9,9 @@
 //! - up to 64 behind: *late* (reordered) if not seen yet — it fills a gap, so lost = gaps − late — or a
 //!   *duplicate* if seen;
 //! - further behind: the sender most likely restarted (its counter began again at 0), so the tracker
-//!   *resynchronises* on it.
+//!   *resynchronises* on it. A sender that restarts after fewer than 64 datagrams looks like duplicates
+//!   at first; two duplicates in a row with consecutive numbers (which a network does not make, a
+//!   restarted sender does) are taken as the restart, so at most one datagram is dropped for it.
 //!
 //! With 8-bit numbers a gap of 128 or more is indistinguishable from reordering; at one datagram per
 //! frame and a 1 kHz cycle, 64 datagrams are about 20 ms, far beyond any reordering on a LAN. The tracker
@@ -65,6 +67,8 @@ pub struct SequenceTracker {
     expected: Option<u8>,
     /// Bit k set: number `expected - 1 - k` was seen.
     seen: u64,
+    /// The number of the previous datagram if it was a duplicate.
+    last_duplicate: Option<u8>,
     counters: SequenceCounters,
 }
 
@@ -75,6 +79,7 @@ impl SequenceTracker {
         SequenceTracker {
             expected: None,
             seen: 0,
+            last_duplicate: None,
             counters: SequenceCounters {
                 gaps: 0,
                 late: 0,
@@ -86,6 +91,7 @@ impl SequenceTracker {
 
     /// Classify a datagram numbered `seq` and count it.
     pub fn observe(&mut self, seq: u8) -> Arrival {
+        let previous_duplicate = self.last_duplicate.take();
         let Some(expected) = self.expected else {
             self.restart_at(seq);
             return Arrival::InOrder;
@@ -110,6 +116,12 @@ impl SequenceTracker {
         }
         let bit = 1u64 << behind;
         if self.seen & bit != 0 {
+            if previous_duplicate == Some(seq.wrapping_sub(1)) {
+                self.counters.resyncs += 1;
+                self.restart_at(seq);
+                return Arrival::Resync;
+            }
+            self.last_duplicate = Some(seq);
             self.counters.duplicates += 1;
             Arrival::Duplicate
         } else {
@@ -182,8 +194,9 @@ mod tests {
 
     #[test]
     fn duplicates_are_recognised_in_the_window() {
-        let (a, c) = run(&[1, 2, 3, 2, 3, 3]);
-        assert_eq!(&a[3..], &[Arrival::Duplicate; 3]);
+        let (a, c) = run(&[1, 2, 3, 2, 5, 3, 3, 4]);
+        assert_eq!(a[3], Arrival::Duplicate);
+        assert_eq!(&a[5..], &[Arrival::Duplicate, Arrival::Duplicate, Arrival::Late]);
         assert_eq!((c.duplicates, c.lost()), (3, 0));
         // The window edge: 64 behind is a duplicate, 65 behind a restart.
         let mut t = SequenceTracker::new();
@@ -201,6 +214,14 @@ mod tests {
         assert_eq!(a[3], Arrival::Resync);
         assert!(a[4..].iter().all(|&x| x == Arrival::InOrder));
         assert_eq!((c.resyncs, c.lost()), (1, 0));
+    }
+
+    #[test]
+    fn an_early_restart_is_recognised_by_a_run_of_duplicates() {
+        let (a, c) = run(&[0, 1, 2, 3, 4, 0, 1, 2, 3, 4, 5]);
+        assert_eq!(&a[5..8], &[Arrival::Duplicate, Arrival::Resync, Arrival::InOrder]);
+        assert!(a[8..].iter().all(|&x| x == Arrival::InOrder));
+        assert_eq!((c.duplicates, c.resyncs, c.lost()), (1, 1, 0));
     }
 
     #[test]

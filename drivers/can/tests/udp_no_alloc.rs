@@ -1,0 +1,153 @@
+//! [`UdpBus`] send, flush, try_recv and wait_rx allocate nothing, in both batching modes and on the
+//! malformed-datagram, foreign-frame and sequence-gap paths. The same per-thread counting allocator as
+//! `tests/no_alloc.rs` (which covers the codecs, loopback and SocketCAN): only the measuring thread's
+//! allocations count, as libtest's main thread allocates at unpredictable moments.
+
+use rtd_can::CanFrame;
+use rtd_can::bus::udp::{Batching, UdpBus, UdpOptions};
+use rtd_can::bus::{BusEvent, CanBus};
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+use std::net::UdpSocket;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::time::Duration;
+
+struct Counting;
+
+static ALLOCATIONS: AtomicU64 = AtomicU64::new(0);
+
+thread_local! {
+    /// Whether allocations of this thread are counted (const-initialised, no destructor).
+    static COUNTING: Cell<bool> = const { Cell::new(false) };
+}
+
+fn count() {
+    if COUNTING.try_with(Cell::get).unwrap_or(false) {
+        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+    }
+}
+
+// A test-only allocator: it counts and forwards every call to the system allocator unchanged.
+#[allow(unsafe_code)]
+// SAFETY: every method forwards to `System` with the caller's arguments, so `System`'s guarantees hold.
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        count();
+        // SAFETY: same contract as the caller's.
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        // SAFETY: `ptr` came from `System.alloc` with this layout.
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        count();
+        // SAFETY: same contract as the caller's.
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn pair(batching: Batching) -> (UdpBus, UdpBus) {
+    let a = UdpSocket::bind("127.0.0.1:0").unwrap();
+    let b = UdpSocket::bind("127.0.0.1:0").unwrap();
+    let (aa, ba) = (a.local_addr().unwrap(), b.local_addr().unwrap());
+    let opts = UdpOptions {
+        batching,
+        ..UdpOptions::default()
+    };
+    (
+        UdpBus::from_socket(a, ba, opts).unwrap(),
+        UdpBus::from_socket(b, aa, opts).unwrap(),
+    )
+}
+
+/// One daemon-like cycle: SYNC out, three replies back, a command out; returns the frames that arrived.
+fn one_cycle(i: u32, daemon: &mut UdpBus, boards: &mut UdpBus) -> usize {
+    let c = i as u8;
+    let mut arrived = 0;
+    daemon.send(&CanFrame::new(0x080, &[c, 0]).unwrap()).unwrap();
+    daemon.flush().unwrap();
+    assert!(boards.wait_rx(Duration::from_secs(1)).unwrap());
+    if let Some(BusEvent::Frame(_)) = boards.try_recv().unwrap() {
+        arrived += 1;
+    }
+    for id in [0x101u16, 0x181, 0x281] {
+        boards
+            .send(&CanFrame::new(id, &i.to_le_bytes()).unwrap())
+            .unwrap();
+    }
+    boards.flush().unwrap();
+    for _ in 0..3 {
+        assert!(daemon.wait_rx(Duration::from_secs(1)).unwrap());
+        if let Some(BusEvent::Frame(_)) = daemon.try_recv().unwrap() {
+            arrived += 1;
+        }
+    }
+    daemon.send(&CanFrame::new(0x201, &[c; 8]).unwrap()).unwrap();
+    daemon.flush().unwrap();
+    assert!(boards.wait_rx(Duration::from_secs(1)).unwrap());
+    if let Some(BusEvent::Frame(_)) = boards.try_recv().unwrap() {
+        arrived += 1;
+    }
+    assert_eq!(daemon.try_recv().unwrap(), None);
+    arrived
+}
+
+/// Malformed, foreign-only and out-of-sequence datagrams from a raw peer.
+fn hostile_traffic(i: u32, peer: &UdpSocket, bus: &mut UdpBus) {
+    let s = (i.wrapping_mul(3)) as u8;
+    peer.send(&[2, 0, 0, 0, 2, 0, 0, 0, 1, 0]).unwrap(); // truncated
+    peer.send(&[2, 0, s, 0, 1, 0x80, 0, 0, 1, 0]).unwrap(); // extended only
+    peer.send(&[2, 0, s.wrapping_add(2), 0, 1, 0, 0, 0, 0x55, 0])
+        .unwrap(); // gap, one frame
+    assert!(bus.wait_rx(Duration::from_secs(1)).unwrap());
+    assert!(matches!(bus.try_recv().unwrap(), Some(BusEvent::Frame(f)) if f.id() == 0x55));
+    assert!(!bus.wait_rx(Duration::ZERO).unwrap());
+}
+
+#[test]
+fn udp_bus_does_not_allocate_per_frame_or_datagram() {
+    let (mut a, mut b) = pair(Batching::UntilFlush);
+    let (mut pa, mut pb) = pair(Batching::PerFrame);
+    // A bus whose peer is a raw socket sending hand-made datagrams.
+    let peer = UdpSocket::bind("127.0.0.1:0").unwrap();
+    let sock = UdpSocket::bind("127.0.0.1:0").unwrap();
+    peer.connect(sock.local_addr().unwrap()).unwrap();
+    let mut victim = UdpBus::from_socket(sock, peer.local_addr().unwrap(), UdpOptions::default()).unwrap();
+    let victim = &mut victim;
+    // Warm-up outside the measurement.
+    assert_eq!(one_cycle(0, &mut a, &mut b), 5);
+    assert_eq!(one_cycle(0, &mut pa, &mut pb), 5);
+    hostile_traffic(0, &peer, victim);
+    COUNTING.set(true);
+    let before = ALLOCATIONS.load(Ordering::Relaxed);
+    let mut arrived = 0;
+    for i in 1..=2_000 {
+        arrived += one_cycle(i, &mut a, &mut b);
+        arrived += one_cycle(i, &mut pa, &mut pb);
+        hostile_traffic(i, &peer, victim);
+    }
+    let after = ALLOCATIONS.load(Ordering::Relaxed);
+    COUNTING.set(false);
+    assert_eq!(arrived, 20_000, "every frame must arrive");
+    assert_eq!(
+        after - before,
+        0,
+        "{} allocations in 2 000 cycles",
+        after - before
+    );
+    let s = victim.stats();
+    assert!(
+        s.malformed >= 2_000 && s.foreign_frames >= 2_000 && s.sequence.gaps > 0,
+        "{s:?}"
+    );
+    // The counter works (guards against a vacuous pass).
+    COUNTING.set(true);
+    let v: Vec<u8> = Vec::with_capacity(4);
+    COUNTING.set(false);
+    assert!(ALLOCATIONS.load(Ordering::Relaxed) > after);
+    drop(v);
+}
