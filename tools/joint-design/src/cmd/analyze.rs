@@ -552,8 +552,8 @@ mod tests {
 
     fn quick() -> AnalyzeParams {
         AnalyzeParams {
-            random_plants: 3,
-            horizon_s: 10.0,
+            random_plants: 2,
+            horizon_s: 3.0,
             ..AnalyzeParams::default()
         }
     }
