@@ -1,0 +1,2 @@
+//! rtd-bench: the latency benchmark harness (being written).
+fn main() {}
