@@ -111,7 +111,15 @@ pub fn run(cli: &Cli) -> anyhow::Result<ExitCode> {
             }
             emit(cli, &cmd::analyze::run(params)?)?;
         }
-        other => anyhow::bail!("subcommand {other:?} is not available in this build yet"),
+        Command::Discretize { period_us, .. } => {
+            let Some(mut params) = params::<cmd::discretize::DiscretizeParams>(cli)? else {
+                return Ok(ExitCode::SUCCESS);
+            };
+            if let Some(p) = period_us {
+                params.period_us = *p;
+            }
+            emit(cli, &cmd::discretize::run(params)?)?;
+        }
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -14,22 +14,23 @@ use crate::cmd::Report;
 use crate::plot::{Panel, Series};
 use crate::table::{num, render};
 
-/// A controller as transfer-function coefficients (descending powers of s; input e in rad, output i_q in A).
+/// A controller as transfer-function coefficients (descending powers of s; input e in rad, output
+/// i_q in A). The key names are those of rtd's `[joint.controller]`, so the table can be copied.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ControllerTf {
     /// Numerator coefficients.
-    pub num: Vec<f64>,
+    pub numerator: Vec<f64>,
     /// Denominator coefficients.
-    pub den: Vec<f64>,
+    pub denominator: Vec<f64>,
 }
 
 impl Default for ControllerTf {
     fn default() -> Self {
         let k = TransferFunction::paper_kr();
         Self {
-            num: k.num().to_vec(),
-            den: k.den().to_vec(),
+            numerator: k.num().to_vec(),
+            denominator: k.den().to_vec(),
         }
     }
 }
@@ -40,7 +41,7 @@ impl ControllerTf {
     /// # Errors
     /// rtd-control's `TfError` for invalid coefficients.
     pub fn transfer_function(&self) -> Result<TransferFunction, rtd_control::TfError> {
-        TransferFunction::new(&self.num, &self.den)
+        TransferFunction::new(&self.numerator, &self.denominator)
     }
 }
 
@@ -435,8 +436,8 @@ impl Report for AnalyzeReport {
         let mut s = format!(
             "Closed loop: K(s) = ({:?}) / ({:?}); current loop {:?}; discrete at {} µs (rtd-control Tustin realization, ZOH plant)\n\
              Nominal plant + {} random plants (±{} % on J, k_t, k_b, seed {}), horizon {} s\n\n",
-            p.controller.num,
-            p.controller.den,
+            p.controller.numerator,
+            p.controller.denominator,
             p.current_loop,
             p.period_us,
             p.random_plants,

@@ -5,6 +5,7 @@
 
 pub mod analyze;
 pub mod compensator;
+pub mod discretize;
 pub mod oil_loss;
 pub mod seal;
 pub mod viscosity;
