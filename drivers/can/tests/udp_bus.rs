@@ -247,3 +247,45 @@ proptest! {
         prop_assert_eq!(sb.malformed, 0);
     }
 }
+
+/// Not a check: prints the round-trip time of one frame out and one back between two `UdpBus`es on
+/// loopback (the other end echoes in its own thread). Run with
+/// `cargo test -p rtd-can --release --test udp_bus -- --ignored --nocapture round_trip`.
+#[test]
+#[ignore = "measurement, prints figures"]
+fn round_trip_time_on_loopback() {
+    let a_sock = UdpSocket::bind("127.0.0.1:0").unwrap();
+    let b_sock = UdpSocket::bind("127.0.0.1:0").unwrap();
+    let (a_addr, b_addr) = (a_sock.local_addr().unwrap(), b_sock.local_addr().unwrap());
+    let mut a = UdpBus::from_socket(a_sock, b_addr, UdpOptions::default()).unwrap();
+    let mut b = UdpBus::from_socket(b_sock, a_addr, UdpOptions::default()).unwrap();
+    const N: usize = 20_000;
+    let echo = std::thread::spawn(move || {
+        for _ in 0..N {
+            assert!(b.wait_rx(WAIT).unwrap());
+            let Some(BusEvent::Frame(fr)) = b.try_recv().unwrap() else {
+                panic!("no frame")
+            };
+            b.send(&fr).unwrap();
+        }
+    });
+    let mut rtt_ns: Vec<u64> = Vec::with_capacity(N);
+    for i in 0..N {
+        let fr = f(0x080, &(i as u32).to_le_bytes());
+        let t0 = std::time::Instant::now();
+        a.send(&fr).unwrap();
+        assert!(a.wait_rx(WAIT).unwrap());
+        assert_eq!(a.try_recv().unwrap(), Some(BusEvent::Frame(fr)));
+        rtt_ns.push(t0.elapsed().as_nanos() as u64);
+    }
+    echo.join().unwrap();
+    rtt_ns.sort_unstable();
+    let q = |p: f64| rtt_ns[((N as f64 - 1.0) * p) as usize] as f64 / 1000.0;
+    println!(
+        "UDP loopback round trip over {N} frames: p50 {:.1} µs, p99 {:.1} µs, p99.9 {:.1} µs, max {:.1} µs",
+        q(0.5),
+        q(0.99),
+        q(0.999),
+        q(1.0)
+    );
+}

@@ -76,6 +76,25 @@ pub enum Batching {
     UntilFlush,
 }
 
+impl Batching {
+    /// The mode's name in configuration files: `"per-frame"` or `"until-flush"`.
+    #[must_use]
+    pub const fn name(self) -> &'static str {
+        match self {
+            Batching::PerFrame => "per-frame",
+            Batching::UntilFlush => "until-flush",
+        }
+    }
+
+    /// The mode named `name` (as [`Batching::name`] spells it).
+    #[must_use]
+    pub fn from_name(name: &str) -> Option<Batching> {
+        [Batching::PerFrame, Batching::UntilFlush]
+            .into_iter()
+            .find(|b| b.name() == name)
+    }
+}
+
 /// Tunables of a [`UdpBus`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub struct UdpOptions {

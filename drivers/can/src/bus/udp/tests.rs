@@ -34,6 +34,15 @@ fn options_are_checked() {
 }
 
 #[test]
+fn batching_names_round_trip() {
+    for b in [Batching::PerFrame, Batching::UntilFlush] {
+        assert_eq!(Batching::from_name(b.name()), Some(b));
+    }
+    assert_eq!(Batching::from_name("PerFrame"), None);
+    assert_eq!(Batching::default(), Batching::PerFrame);
+}
+
+#[test]
 fn a_port_in_use_is_a_bind_error() {
     let taken = UdpSocket::bind("127.0.0.1:0").unwrap();
     let addr = taken.local_addr().unwrap();
