@@ -16,6 +16,9 @@ const TARGET: f64 = 1.5 * PI;
 const LIMIT_A: f64 = 10.0;
 
 struct MoveResult {
+    /// Cycles the daemon overran (and skipped) during the move: on a loaded machine the simulated plant
+    /// keeps moving in real time while skipped cycles apply no new control.
+    overruns: u64,
     overshoot: f64,
     settling_s: f64,
     max_abs_iq: f64,
@@ -52,6 +55,7 @@ fn analyse(samples: &[StateSample]) -> MoveResult {
         faults.insert(s.joints()[0].faults);
     }
     MoveResult {
+        overruns: run.last().map_or(0, |s| s.overruns) - run[0].overruns,
         overshoot: ((peak - TARGET) / TARGET).max(0.0),
         settling_s: (settled_at - t0) as f64 * 1e-9,
         max_abs_iq: run
@@ -62,7 +66,14 @@ fn analyse(samples: &[StateSample]) -> MoveResult {
     }
 }
 
+/// The two cases run one after the other: two SCHED_FIFO daemons plus their pollers on a 2-CPU machine
+/// would compete for the CPUs and skip cycles.
+static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
 fn paper_move(tag: &str, args: &[&str]) -> MoveResult {
+    let _serial = ONE_AT_A_TIME
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
     let mut d = Daemon::spawn(tag, args, &[]);
     let client = d.client(Duration::from_secs(20));
     let sub = client.subscribe_state().unwrap();
@@ -86,19 +97,30 @@ fn paper_move(tag: &str, args: &[&str]) -> MoveResult {
     assert_eq!(d.wait(Duration::from_secs(5)).code(), Some(0), "{}", d.stderr());
     let r = analyse(&samples);
     eprintln!(
-        "{tag}: overshoot {:.4} %, settling {:.3} s, max |i_q| {:.3} A, faults {}",
+        "{tag}: overshoot {:.4} %, settling {:.3} s, max |i_q| {:.3} A, faults {}, overruns {}",
         100.0 * r.overshoot,
         r.settling_s,
         r.max_abs_iq,
-        r.faults
+        r.faults,
+        r.overruns
     );
     r
 }
 
 fn check(r: &MoveResult) {
     assert!(r.faults.is_empty(), "faults latched: {}", r.faults);
-    assert!(r.overshoot <= 0.005, "overshoot {:.3} %", 100.0 * r.overshoot);
-    assert!(r.settling_s <= 0.76, "settling {:.3} s", r.settling_s);
+    assert!(
+        r.overshoot <= 0.005,
+        "overshoot {:.3} % ({} overruns)",
+        100.0 * r.overshoot,
+        r.overruns
+    );
+    assert!(
+        r.settling_s <= 0.76,
+        "settling {:.3} s ({} overruns)",
+        r.settling_s,
+        r.overruns
+    );
     assert!(r.max_abs_iq <= LIMIT_A, "|i_q| {:.3} A", r.max_abs_iq);
 }
 
