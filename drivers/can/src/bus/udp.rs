@@ -8,8 +8,8 @@
 //! # Sending and flushing
 //! A datagram holds several frames. With [`Batching::UntilFlush`], [`CanBus::send`] appends the frame to
 //! the datagram being built and the datagram goes out when
-//! - the caller calls [`CanBus::flush`] — the daemon does so once per cycle after its sends (after the
-//!   commands; in the shell's loop: `engine.cycle(..)` then `bus.flush()`),
+//! - the caller calls [`CanBus::flush`] — meant once per cycle after the cycle's sends (for the daemon:
+//!   `engine.cycle(..)`, then `flush()` on every bus, so the commands leave in this cycle),
 //! - the next frame would not fit [`UdpOptions::max_datagram`] (default 1472 bytes, cannelloni's
 //!   `UDP_PAYLOAD_SIZE`), or
 //! - [`CanBus::wait_rx`] is about to wait: waiting for an answer to a request that is still queued is
@@ -37,8 +37,9 @@
 //! event is pending (a readable socket holding a malformed datagram is not one).
 //!
 //! # What this does not do
-//! No ACK/NACK (cannelloni's SCTP/TCP modes), no timer-driven flushing (cannelloni's `-t` timeout: the
-//! caller's cycle is the timer), no sorting by id, no CAN FD delivery, no retransmission. No allocation
+//! No ACK/NACK op codes (cannelloni defines them; its UDP data path neither sends nor accepts them), no
+//! timer-driven flushing (cannelloni flushes its buffer on a timer: here the caller's cycle is the timer),
+//! no sorting by id, no CAN FD delivery, no retransmission. No allocation
 //! after [`UdpBus::open`]: both datagram buffers are allocated there, the socket is non-blocking, and
 //! `wait_rx` uses `ppoll(2)`.
 

@@ -40,7 +40,7 @@ use crate::frame::{CanFrame, MAX_DATA_LEN, MAX_STANDARD_ID};
 pub const VERSION: u8 = 2;
 /// Op code of a data datagram (`DATA` in cannelloni's `enum op_codes`).
 pub const OP_DATA: u8 = 0;
-/// Op code `ACK` (used by cannelloni's SCTP/TCP modes; never valid in a UDP data datagram here).
+/// Op code `ACK` (defined by cannelloni's `enum op_codes`; its UDP path rejects it, and so does this).
 pub const OP_ACK: u8 = 1;
 /// Op code `NACK` (as [`OP_ACK`]).
 pub const OP_NACK: u8 = 2;
