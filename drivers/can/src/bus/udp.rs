@@ -154,6 +154,9 @@ pub enum OpenUdpError {
         /// The remote address.
         remote: SocketAddr,
     },
+    /// The remote address is the socket's own: the bus would receive its own frames.
+    #[error("the UDP remote address {0} is the bus's own address")]
+    RemoteIsLocal(SocketAddr),
     /// Binding the local address failed (`EADDRINUSE`: another process has the port).
     #[error("cannot bind UDP {addr}: errno {errno}")]
     Bind {
@@ -278,6 +281,9 @@ impl UdpBus {
             .map_err(|e| OpenUdpError::Configure(errno_of(&e)))?;
         if local.is_ipv4() != remote.is_ipv4() {
             return Err(OpenUdpError::MixedFamilies { bind: local, remote });
+        }
+        if local == remote {
+            return Err(OpenUdpError::RemoteIsLocal(remote));
         }
         sock.connect(remote).map_err(|e| OpenUdpError::Connect {
             remote,

@@ -43,6 +43,16 @@ fn batching_names_round_trip() {
 }
 
 #[test]
+fn the_remote_cannot_be_the_bus_itself() {
+    let sock = UdpSocket::bind("127.0.0.1:0").unwrap();
+    let own = sock.local_addr().unwrap();
+    assert_eq!(
+        UdpBus::from_socket(sock, own, UdpOptions::default()).unwrap_err(),
+        OpenUdpError::RemoteIsLocal(own)
+    );
+}
+
+#[test]
 fn a_port_in_use_is_a_bind_error() {
     let taken = UdpSocket::bind("127.0.0.1:0").unwrap();
     let addr = taken.local_addr().unwrap();
