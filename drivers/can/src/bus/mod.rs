@@ -3,9 +3,9 @@
 //! [`CanBus`] is deliberately small and transport-agnostic (SocketCAN, the in-process [`loopback`] for
 //! tests, CAN over [`udp`] in cannelloni's format): non-blocking send, an explicit flush for transports
 //! that batch frames, non-blocking receive, and a bounded wait for the next received event so a non-RT
-//! caller need not spin. Backends move bytes and report
-//! controller errors; they do **not** time out replies, retry, check counters or CRCs, or decide what a
-//! bus-off means for the joints. That policy belongs to the daemon.
+//! caller need not spin. Backends move bytes and report controller errors; they do **not** time out
+//! replies, retry, check counters or CRCs, or decide what a bus-off means for the joints. That policy
+//! belongs to the daemon.
 //!
 //! Every method is callable from the RT thread: no allocation, no locks, no logging. Errors are `Copy`.
 
@@ -113,7 +113,8 @@ pub trait CanBus: Send {
     /// wire in `send` (SocketCAN, loopback) do nothing: the default. A batching transport
     /// ([`udp::UdpBus`] with [`udp::Batching::UntilFlush`]) sends its datagram. A caller that sends a
     /// burst per cycle calls it once after the burst; the daemon after each cycle's sends. Wrappers
-    /// that forward `CanBus` must forward this too, or batched frames wait for the next receive.
+    /// that forward `CanBus` must forward this too, or batched frames wait until the transport sends
+    /// them by itself (for [`udp::UdpBus`]: when the datagram is full or before `wait_rx` waits).
     ///
     /// # Errors
     /// [`BusError::TxFull`] when the transport cannot take the batch now (it stays queued); others as
