@@ -1,0 +1,235 @@
+#!/usr/bin/env bash
+# SocketCAN end to end on a real kernel CAN stack, in a VM.
+#
+# The development and CI machines' kernel has no SocketCAN (no vcan, socket(AF_CAN) fails), so this
+# boots a stock Debian kernel (resolved at run time) under qemu with an initramfs holding busybox, the
+# CAN modules, can-utils and the project's binaries, and runs the scenarios of tests/vm/init.sh on
+# vcan0. Results come back on the serial console as `RTD-VM-RESULT name=... status=pass|fail ...`;
+# bus captures come back between RTD-VM-CAPTURE markers and are decoded here with the project's DBC
+# (cantools, tests/vm/decode_capture.py). Exit status: 0 all passed, 1 a scenario failed or the guest
+# hung/crashed, 2 the harness could not be set up (packages, kernel, build).
+#
+# Usage: bash tests/vm/run.sh            (root for apt-get when packages are missing)
+# Environment:
+#   RTD_VM_DIR      work dir: kernel cache, initramfs, logs (default $CARGO_TARGET_DIR/vm or target/vm)
+#   RTD_VM_TIMEOUT  host-side limit of one boot, s (default 600; a hung guest is killed)
+#   RTD_VM_ACCEL    qemu accelerator (default tcg; kvm under nested virtualization was seen to hang)
+#   RTD_VM_KEEP=1   keep the previous initramfs staging dir for inspection
+# Nothing here is a timing figure: under TCG the guest runs many times slower than the host.
+set -euo pipefail
+
+HERE=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
+REPO=$(cd "$HERE/../.." && pwd)
+TARGET=${CARGO_TARGET_DIR:-$REPO/target}
+WORK=${RTD_VM_DIR:-$TARGET/vm}
+TIMEOUT=${RTD_VM_TIMEOUT:-600}
+ACCEL=${RTD_VM_ACCEL:-tcg}
+# The scenarios the guest must report, in order; a missing one is a failure.
+EXPECTED=(vcan-up conformance candump-cansend sim-capture)
+
+log() { printf 'vm: %s\n' "$*" >&2; }
+die() {
+    log "error: $*"
+    exit 2
+}
+
+# --- 1. packages ------------------------------------------------------------------------------------
+ensure_packages() {
+    local missing=()
+    command -v qemu-system-x86_64 >/dev/null || missing+=(qemu-system-x86)
+    [ -x /bin/busybox ] && file_is_static /bin/busybox || missing+=(busybox-static)
+    command -v cpio >/dev/null || missing+=(cpio)
+    command -v candump >/dev/null && command -v cansend >/dev/null || missing+=(can-utils)
+    command -v dpkg-deb >/dev/null || die "dpkg-deb not found: this harness needs a Debian-like host"
+    if [ ${#missing[@]} -gt 0 ]; then
+        log "installing ${missing[*]}"
+        [ "$(id -u)" = 0 ] || die "need root to apt-get install ${missing[*]}"
+        export DEBIAN_FRONTEND=noninteractive
+        apt-get update -qq
+        apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
+    fi
+}
+
+# True if the ELF file needs no dynamic loader.
+file_is_static() {
+    ! ldd "$1" >/dev/null 2>&1
+}
+
+# --- 2. kernel --------------------------------------------------------------------------------------
+# Sets KERNEL (vmlinuz path) and MODULES (lib/modules/<version> dir).
+fetch_kernel() {
+    local pkg deb dir
+    # linux-image-amd64 is a meta package; its dependency names the versioned image and changes with
+    # Debian point releases, so it is resolved here, never written down.
+    pkg=$(apt-cache depends linux-image-amd64 2>/dev/null | awk '/Depends: linux-image-[0-9]/ { print $2; exit }')
+    [ -n "$pkg" ] || die "apt-cache depends linux-image-amd64 names no linux-image-<version> package (apt-get update?)"
+    mkdir -p "$WORK/cache"
+    deb=$(find "$WORK/cache" -maxdepth 1 -name "${pkg}_*.deb" | sort | tail -n 1)
+    if [ -z "$deb" ]; then
+        log "downloading $pkg"
+        (cd "$WORK/cache" && apt-get download -q "$pkg" 2>&1 | grep -v '^W: Download is performed unsandboxed' >&2) || true
+        deb=$(find "$WORK/cache" -maxdepth 1 -name "${pkg}_*.deb" | sort | tail -n 1)
+        [ -n "$deb" ] || die "apt-get download $pkg failed"
+    fi
+    dir="$WORK/cache/$(basename "$deb" .deb)"
+    if [ ! -d "$dir/boot" ]; then
+        log "unpacking $(basename "$deb")"
+        rm -rf "$dir.tmp"
+        dpkg-deb -x "$deb" "$dir.tmp"
+        mv "$dir.tmp" "$dir"
+    fi
+    KERNEL=$(find "$dir/boot" -name 'vmlinuz-*' | head -n 1)
+    MODULES=$(find "$dir/lib/modules" -mindepth 1 -maxdepth 1 -type d | head -n 1)
+    [ -f "$KERNEL" ] && [ -d "$MODULES" ] || die "no vmlinuz or lib/modules in $deb"
+    log "kernel $(basename "$KERNEL") from $(basename "$deb")"
+}
+
+# --- 3. binaries ------------------------------------------------------------------------------------
+# Sets RTD_BIN, SIM_BIN, CONFORMANCE_BIN.
+build_binaries() {
+    log "building rtd, joint-sim (release) and rtd-can's vcan conformance test"
+    (cd "$REPO" && cargo build --release --locked -p rtd -p rtd-joint-sim) >&2
+    RTD_BIN="$TARGET/release/rtd"
+    SIM_BIN="$TARGET/release/joint-sim"
+    # The test executable's path has a hash in it: ask cargo for it.
+    CONFORMANCE_BIN=$(cd "$REPO" && cargo test --locked -p rtd-can --features conformance --test vcan \
+        --no-run --message-format=json 2>/dev/null |
+        python3 -c '
+import json, sys
+for line in sys.stdin:
+    try:
+        m = json.loads(line)
+    except ValueError:
+        continue
+    if m.get("reason") == "compiler-artifact" and m.get("target", {}).get("name") == "vcan" and m.get("executable"):
+        print(m["executable"])
+')
+    for b in "$RTD_BIN" "$SIM_BIN" "$CONFORMANCE_BIN"; do
+        [ -n "$b" ] && [ -x "$b" ] || die "build produced no executable '$b'"
+    done
+}
+
+# --- 4. initramfs -----------------------------------------------------------------------------------
+# Copies an executable and every shared library it needs (ldd) plus the loader into the root $1.
+copy_with_libs() {
+    local root=$1 src=$2 dest=$3 lib
+    install -D -m 0755 "$src" "$root$dest"
+    # Debug info triples the initramfs and buys nothing in the guest (panics still name functions).
+    if command -v strip >/dev/null; then strip --strip-debug "$root$dest"; fi
+    # ldd prints "name => /path (addr)" and the loader as "/lib64/ld-linux-x86-64.so.2 (addr)".
+    for lib in $(ldd "$src" 2>/dev/null | grep -o '/[^ ]*' || true); do
+        [ -e "$root$lib" ] || install -D -m 0755 "$(readlink -f "$lib")" "$root$lib"
+    done
+}
+
+build_initramfs() {
+    local root="$WORK/root" m src
+    rm -rf "$root"
+    mkdir -p "$root"/{bin,sbin,proc,sys,dev,tmp,etc/rtd,opt/rtd/bin,lib/modules/can}
+    install -m 0755 /bin/busybox "$root/bin/busybox"
+    # /init's interpreter must exist before it runs `busybox --install`.
+    ln -s busybox "$root/bin/sh"
+    install -m 0755 "$HERE/init.sh" "$root/init"
+    install -m 0644 "$HERE/vcan.toml" "$root/etc/rtd/vcan.toml"
+    for m in net/can/can net/can/can-raw drivers/net/can/dev/can-dev drivers/net/can/vcan; do
+        src=$(find "$MODULES/kernel/$(dirname "$m")" -maxdepth 1 -name "$(basename "$m").ko*" | head -n 1)
+        [ -n "$src" ] || die "module $m not found under $MODULES"
+        case "$src" in
+        *.ko) cp "$src" "$root/lib/modules/can/" ;;
+        *.ko.xz) xz -dc "$src" >"$root/lib/modules/can/$(basename "$m").ko" ;;
+        *.ko.zst) zstd -qdc "$src" >"$root/lib/modules/can/$(basename "$m").ko" ;;
+        *) die "unknown module compression: $src" ;;
+        esac
+    done
+    copy_with_libs "$root" "$RTD_BIN" /opt/rtd/bin/rtd
+    copy_with_libs "$root" "$SIM_BIN" /opt/rtd/bin/joint-sim
+    copy_with_libs "$root" "$CONFORMANCE_BIN" /opt/rtd/bin/rtd-can-vcan-conformance
+    for tool in candump cansend cangen; do
+        copy_with_libs "$root" "$(command -v "$tool")" "/usr/bin/$tool"
+    done
+    (cd "$root" && find . | cpio -o -H newc --quiet | gzip -1) >"$WORK/initrd.gz"
+    log "initramfs $(du -h "$WORK/initrd.gz" | cut -f1)"
+}
+
+# --- 5. boot ----------------------------------------------------------------------------------------
+boot() {
+    CONSOLE="$WORK/console.log"
+    log "booting ($ACCEL, host timeout ${TIMEOUT}s); console in $CONSOLE"
+    # -no-reboot + panic=-1: a kernel panic ends qemu instead of looping. stdin is /dev/null so qemu
+    # never waits on a terminal.
+    set +e
+    timeout --kill-after=10 "$TIMEOUT" qemu-system-x86_64 -accel "$ACCEL" -m 1024 -smp 2 \
+        -kernel "$KERNEL" -initrd "$WORK/initrd.gz" \
+        -append "console=ttyS0 panic=-1 quiet loglevel=4" \
+        -nographic -no-reboot -monitor none -serial stdio </dev/null 2>&1 |
+        tr -d '\r' | tee "$CONSOLE" |
+        awk '/^RTD-VM-CAPTURE-BEGIN/ { print; skip = 1; next } /^RTD-VM-CAPTURE-END/ { skip = 0 } !skip'
+    local status=("${PIPESTATUS[@]}")
+    set -e
+    QEMU_RC=${status[0]}
+    return 0
+}
+
+# --- 6. results -------------------------------------------------------------------------------------
+# Decodes every capture block of the console log with the DBC.
+decode_captures() {
+    local name status=0
+    for name in $(sed -n 's/^RTD-VM-CAPTURE-BEGIN name=\([a-z0-9-]*\).*/\1/p' "$CONSOLE"); do
+        sed -n "/^RTD-VM-CAPTURE-BEGIN name=$name\$/,/^RTD-VM-CAPTURE-END name=$name\$/p" "$CONSOLE" |
+            sed '1d;$d' >"$WORK/capture-$name.log"
+        log "decoding capture $name ($(wc -l <"$WORK/capture-$name.log") frames) with drivers/can/rtd_joint.dbc"
+        # Every MotorCommand must carry the watchdog the daemon was configured with.
+        if python3 "$HERE/decode_capture.py" "$REPO/drivers/can/rtd_joint.dbc" "$WORK/capture-$name.log" \
+            --watchdog-ms "$(awk -F' *= *' '$1 == "watchdog_ms" { print $2; exit }' "$HERE/vcan.toml")"; then
+            echo "RTD-VM-RESULT name=decode-$name status=pass detail=host decoded the capture with the DBC"
+        else
+            echo "RTD-VM-RESULT name=decode-$name status=fail detail=decode_capture.py failed"
+            status=1
+        fi
+    done | tee "$WORK/decode.log"
+    return "$status"
+}
+
+summarize() {
+    local failed=0 name line
+    echo
+    echo "==== VM summary ($(basename "$KERNEL"), $ACCEL) ===="
+    for name in "${EXPECTED[@]}"; do
+        line=$(grep -m 1 "^RTD-VM-RESULT name=$name " "$CONSOLE" || true)
+        if [ -z "$line" ]; then
+            printf '  %-20s MISSING (guest never reported it)\n' "$name"
+            failed=1
+        else
+            printf '  %-20s %s\n' "$name" "${line#RTD-VM-RESULT name=$name }"
+            [[ $line == *" status=pass "* ]] || failed=1
+        fi
+    done
+    while read -r line; do
+        name=${line#RTD-VM-RESULT name=}
+        name=${name%% *}
+        printf '  %-20s %s\n' "$name" "${line#RTD-VM-RESULT name=$name }"
+        [[ $line == *" status=pass "* ]] || failed=1
+    done < <(grep '^RTD-VM-RESULT name=decode-' "$WORK/decode.log" || true)
+    if ! grep -q '^RTD-VM-DONE' "$CONSOLE"; then
+        echo "  guest did not finish (qemu exit $QEMU_RC; 124 = killed by the ${TIMEOUT}s timeout)"
+        tail -n 20 "$CONSOLE" | sed 's/^/  console: /'
+        failed=1
+    fi
+    if [ "$failed" = 0 ]; then echo "VM: all scenarios passed"; else echo "VM: FAILED"; fi
+    return "$failed"
+}
+
+main() {
+    mkdir -p "$WORK"
+    ensure_packages
+    python3 -c 'import cantools' 2>/dev/null || die "python3 module cantools missing (pip install cantools)"
+    fetch_kernel
+    build_binaries
+    build_initramfs
+    boot
+    : >"$WORK/decode.log"
+    decode_captures || true
+    summarize
+}
+
+main "$@"
