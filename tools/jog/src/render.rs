@@ -1,0 +1,310 @@
+//! Text tables and JSON objects of the daemon's state, stats and command replies. Pure: values in,
+//! `String` / `serde_json::Value` out.
+//!
+//! JSON keys carry their units (`_rad`, `_rad_s`, `_a`, `_ns`) like the IPC types they come from; bit
+//! sets are lists of the names `rtd-ipc-types` gives them (unknown bits as a hex string).
+
+use core::fmt::Write as _;
+
+use rtd_ipc_types::{
+    CommandKind, DaemonInfo, DaemonStats, FaultBits, JointState, LatencyHistogram, RejectReason, StateSample,
+    WarningBits,
+};
+use serde_json::{Value, json};
+
+/// The joint's name from the daemon's info, or `#<index>` if it has none.
+pub fn joint_name(info: &DaemonInfo, index: u16) -> String {
+    info.joints()
+        .get(usize::from(index))
+        .and_then(|j| j.name.as_str().ok())
+        .filter(|n| !n.is_empty())
+        .map_or_else(|| format!("#{index}"), str::to_owned)
+}
+
+/// Names of the set fault bits (unknown bits as one hex string).
+pub fn fault_names(bits: FaultBits) -> Vec<String> {
+    let mut v: Vec<String> = FaultBits::NAMED
+        .iter()
+        .filter(|(b, _)| bits.contains(*b))
+        .map(|(_, n)| (*n).to_owned())
+        .collect();
+    if bits.unknown_bits() != 0 {
+        v.push(format!("{:#x}", bits.unknown_bits()));
+    }
+    v
+}
+
+/// Names of the set warning bits (unknown bits as one hex string).
+pub fn warning_names(bits: WarningBits) -> Vec<String> {
+    let mut v: Vec<String> = WarningBits::NAMED
+        .iter()
+        .filter(|(b, _)| bits.contains(*b))
+        .map(|(_, n)| (*n).to_owned())
+        .collect();
+    if bits.unknown_bits() != 0 {
+        v.push(format!("{:#x}", bits.unknown_bits()));
+    }
+    v
+}
+
+fn mode_str(j: &JointState) -> String {
+    j.mode()
+        .map_or_else(|e| format!("?{}", e.0), |m| m.as_str().to_owned())
+}
+
+fn motion_str(j: &JointState) -> String {
+    j.motion()
+        .map_or_else(|e| format!("?{}", e.0), |m| m.as_str().to_owned())
+}
+
+/// One joint as a JSON object.
+pub fn joint_json(info: &DaemonInfo, index: u16, j: &JointState) -> Value {
+    json!({
+        "index": index,
+        "name": joint_name(info, index),
+        "mode": mode_str(j),
+        "motion": motion_str(j),
+        "homed": j.homed(),
+        "position_rad": j.position_rad,
+        "velocity_rad_s": j.velocity_rad_s,
+        "setpoint_position_rad": j.setpoint_position_rad,
+        "setpoint_velocity_rad_s": j.setpoint_velocity_rad_s,
+        "following_error_rad": j.following_error_rad,
+        "iq_command_a": j.iq_command_a,
+        "iq_measured_a": j.iq_measured_a,
+        "faults": fault_names(j.faults),
+        "warnings": warning_names(j.warnings),
+    })
+}
+
+fn histogram_json(h: &LatencyHistogram) -> Value {
+    json!({
+        "count": h.count,
+        "mean_ns": h.mean_ns(),
+        "p50_ns": h.percentile(0.5),
+        "p99_ns": h.percentile(0.99),
+        "max_ns": (!h.is_empty()).then_some(h.max_ns),
+    })
+}
+
+/// The loop statistics as a JSON object.
+pub fn stats_json(s: &DaemonStats) -> Value {
+    json!({
+        "cycles": s.cycles,
+        "overruns": s.overruns,
+        "skipped_periods": s.skipped_periods,
+        "state_drops": s.state_drops,
+        "commands": s.commands,
+        "period": histogram_json(&s.period),
+        "lateness": histogram_json(&s.lateness),
+        "busy": histogram_json(&s.busy),
+    })
+}
+
+/// `jog status --json`: daemon, joints and loop statistics (`null` if no snapshot arrived yet).
+pub fn status_json(info: &DaemonInfo, state: &StateSample, stats: Option<&DaemonStats>) -> Value {
+    let joints: Vec<Value> = state
+        .joints()
+        .iter()
+        .zip(0u16..)
+        .map(|(j, i)| joint_json(info, i, j))
+        .collect();
+    json!({
+        "daemon": {
+            "pid": info.pid,
+            "schema_version": info.schema_version,
+            "period_ns": info.period_ns,
+        },
+        "seq": state.seq,
+        "t_ns": state.t_ns,
+        "overruns": state.overruns,
+        "joints": joints,
+        "stats": stats.map(stats_json),
+    })
+}
+
+fn us(ns: Option<u64>) -> String {
+    ns.map_or_else(|| "-".to_owned(), |v| format!("{:.1}", v as f64 / 1e3))
+}
+
+fn list_or_dash(v: &[String]) -> String {
+    if v.is_empty() { "-".to_owned() } else { v.join("|") }
+}
+
+/// `jog status`: one row per joint, then one line of loop statistics.
+pub fn status_text(info: &DaemonInfo, state: &StateSample, stats: Option<&DaemonStats>) -> String {
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
+        "{:>3} {:<12} {:<10} {:<8} {:<5} {:>10} {:>10} {:>10} {:>8} {:<20} WARNINGS",
+        "ID", "JOINT", "MODE", "MOTION", "HOMED", "POS rad", "SETPT rad", "ERR rad", "IQ A", "FAULTS"
+    );
+    for (j, i) in state.joints().iter().zip(0u16..) {
+        let _ = writeln!(
+            out,
+            "{:>3} {:<12} {:<10} {:<8} {:<5} {:>10.5} {:>10.5} {:>10.2e} {:>8.3} {:<20} {}",
+            i,
+            joint_name(info, i),
+            mode_str(j),
+            motion_str(j),
+            if j.homed() { "yes" } else { "no" },
+            j.position_rad,
+            j.setpoint_position_rad,
+            j.following_error_rad,
+            j.iq_measured_a,
+            list_or_dash(&fault_names(j.faults)),
+            list_or_dash(&warning_names(j.warnings)),
+        );
+    }
+    let period_ms = info.period_ns as f64 / 1e6;
+    let _ = write!(out, "loop: period {period_ms:.3} ms, cycle {}", state.seq);
+    match stats {
+        Some(s) => {
+            let _ = write!(
+                out,
+                ", overruns {}, lateness p99 {} µs max {} µs, busy p99 {} µs max {} µs, commands {}",
+                s.overruns,
+                us(s.lateness.percentile(0.99)),
+                us((!s.lateness.is_empty()).then_some(s.lateness.max_ns)),
+                us(s.busy.percentile(0.99)),
+                us((!s.busy.is_empty()).then_some(s.busy.max_ns)),
+                s.commands,
+            );
+        }
+        None => {
+            let _ = write!(out, ", overruns {} (no statistics snapshot yet)", state.overruns);
+        }
+    }
+    out
+}
+
+/// A short stable identifier of a rejection, for scripts (`reason_code` in JSON).
+pub fn reason_code(r: &RejectReason) -> &'static str {
+    match r {
+        RejectReason::UnknownJoint { .. } => "unknown-joint",
+        RejectReason::WrongMode { .. } => "wrong-mode",
+        RejectReason::NotHomed => "not-homed",
+        RejectReason::OutsideLimits { .. } => "outside-limits",
+        RejectReason::LimitExceeded { .. } => "limit-exceeded",
+        RejectReason::InvalidArgument { .. } => "invalid-argument",
+        RejectReason::UnknownCommand { .. } => "unknown-command",
+        RejectReason::Faulted { .. } => "faulted",
+        RejectReason::Busy => "busy",
+        RejectReason::SchemaMismatch { .. } => "schema-mismatch",
+        RejectReason::QueueFull => "queue-full",
+        RejectReason::Timeout => "timeout",
+        RejectReason::ShuttingDown => "shutting-down",
+        RejectReason::Malformed { .. } => "malformed",
+        _ => "other",
+    }
+}
+
+/// A command's outcome for one joint as a JSON object.
+pub fn reply_json(
+    info: &DaemonInfo,
+    index: u16,
+    kind: CommandKind,
+    outcome: Result<(), RejectReason>,
+) -> Value {
+    let mut v = json!({
+        "command": kind.as_str(),
+        "joint": index,
+        "name": joint_name(info, index),
+        "accepted": outcome.is_ok(),
+    });
+    if let (Err(r), Some(obj)) = (outcome, v.as_object_mut()) {
+        obj.insert("reason".into(), Value::from(r.to_string()));
+        obj.insert("reason_code".into(), Value::from(reason_code(&r)));
+    }
+    v
+}
+
+/// A command's outcome for one joint as a line of text.
+pub fn reply_text(
+    info: &DaemonInfo,
+    index: u16,
+    kind: CommandKind,
+    outcome: Result<(), RejectReason>,
+) -> String {
+    let name = joint_name(info, index);
+    match outcome {
+        Ok(()) => format!("{name} ({index}): {kind} accepted"),
+        Err(r) => format!("{name} ({index}): {kind} rejected: {r}"),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rtd_ipc_types::{FixedStr, JointMode};
+
+    fn info() -> DaemonInfo {
+        let mut info = DaemonInfo::EMPTY;
+        info.joint_count = 2;
+        info.period_ns = 1_000_000;
+        info.joints[0].name = FixedStr::new("wrist").unwrap();
+        info
+    }
+
+    #[test]
+    fn names_fall_back_to_the_index() {
+        assert_eq!(joint_name(&info(), 0), "wrist");
+        assert_eq!(joint_name(&info(), 1), "#1");
+        assert_eq!(joint_name(&info(), 9), "#9");
+    }
+
+    #[test]
+    fn bits_become_names_and_unknown_bits_survive() {
+        let f = FaultBits::BUS_OFF | FaultBits::from_bits_retain(1 << 30);
+        assert_eq!(fault_names(f), ["bus-off", "0x40000000"]);
+        assert!(warning_names(WarningBits::empty()).is_empty());
+    }
+
+    #[test]
+    fn status_shows_every_joint_and_the_loop() {
+        let mut s = StateSample::ZERO;
+        s.joint_count = 2;
+        s.seq = 42;
+        s.joints[0].set_mode(JointMode::Fault);
+        s.joints[0].faults = FaultBits::WATCHDOG;
+        s.joints[1].set_homed(true);
+        s.joints[1].position_rad = 1.25;
+        let mut stats = DaemonStats::ZERO;
+        stats.lateness.record(12_000);
+        let text = status_text(&info(), &s, Some(&stats));
+        let lines: Vec<&str> = text.lines().collect();
+        assert_eq!(lines.len(), 4, "{text}");
+        assert!(lines[1].contains("wrist") && lines[1].contains("fault") && lines[1].contains("watchdog"));
+        assert!(lines[2].contains("#1") && lines[2].contains("yes") && lines[2].contains("1.25000"));
+        assert!(
+            lines[3].contains("cycle 42") && lines[3].contains("lateness p99"),
+            "{}",
+            lines[3]
+        );
+
+        let v = status_json(&info(), &s, None);
+        assert_eq!(v["joints"][0]["faults"][0], "watchdog");
+        assert_eq!(v["joints"][1]["position_rad"], 1.25);
+        assert!(v["stats"].is_null());
+    }
+
+    #[test]
+    fn replies_carry_the_typed_reason() {
+        let r = Err(RejectReason::WrongMode {
+            mode: JointMode::Disabled,
+        });
+        let v = reply_json(&info(), 0, CommandKind::MoveTo, r);
+        assert_eq!(v["accepted"], false);
+        assert_eq!(v["reason_code"], "wrong-mode");
+        assert_eq!(v["reason"], "not allowed in mode disabled");
+        assert_eq!(
+            reply_text(&info(), 0, CommandKind::MoveTo, r),
+            "wrist (0): move-to rejected: not allowed in mode disabled"
+        );
+        assert!(
+            reply_json(&info(), 0, CommandKind::Enable, Ok(()))
+                .get("reason")
+                .is_none()
+        );
+    }
+}
