@@ -404,8 +404,7 @@ impl Engine {
     }
 
     /// Command zero current and disable on every motor board (shutdown, or SIGTERM). Latches nothing.
-    pub fn shutdown<B: CanBus>(&mut self, now: Nanos, buses: &mut [B]) {
-        let _ = now;
+    pub fn shutdown<B: CanBus>(&mut self, _now: Nanos, buses: &mut [B]) {
         for slot in &mut self.joints {
             slot.force_disable();
             let bus_index = slot.settings.bus;

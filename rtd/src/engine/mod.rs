@@ -3,7 +3,20 @@
 //! The shell (`rtd::run`) builds an [`Engine`] from [`EngineSettings`] at startup, then calls
 //! `Engine::cycle` once per period with the time and the buses, and feeds it commands. The engine does no
 //! I/O of its own beyond the buses it is handed, never sleeps past its receive window, and does not allocate,
-//! lock, log or format inside a cycle. It does not parse configuration, own threads or talk IPC.
+//! lock, log or format inside a cycle. It does not parse configuration, own threads or talk IPC, and it holds
+//! no control math or physics of its own (those are `rtd-control`'s and `rtd-model`'s).
+//!
+//! Modules, from the bottom up:
+//! - [`settings`]: the plain settings the shell builds from its configuration.
+//! - [`state_machine`]: the CiA 402-style drive state of a joint.
+//! - [`unwrap`]: multi-turn position from the 16-bit motor angle, homing and its persisted record.
+//! - [`safety`]: typed faults, the latch, the reaction policy, the detectors' small helpers.
+//! - [`profile`], [`motion`]: the reference generator (moves, jog, streams, stop ramps, soft limits).
+//! - [`joint`]: the position loop of one joint (K_r, feedforward, saturation, anti-windup, bumpless reset).
+//! - `slot`, `bus`, `command` (private): one joint's and one bus's run-time state, command handling.
+//! - [`Engine`] itself: N joints on M buses, one cycle.
+//! - [`experiment`]: a deterministic rig (SimBus + ManualClock) and the paper's experiment, for tests, the
+//!   `plant_sweep` example and `docs/robustness.md`; the daemon does not use it.
 
 mod bus;
 mod command;

@@ -140,8 +140,14 @@ pub struct JointSettings {
 
 impl JointSettings {
     /// The paper's wrist joint as simulated under `rtd --sim`: bus 0, resolver node 1, motor node 2, I = 80,
-    /// K_r, nominal feedforward, and limits chosen so the paper's 3π/2 move meets its experimental figure on the
-    /// nominal plant (see `docs/robustness.md`).
+    /// K_r, nominal feedforward (K_d = 0), trapezoidal moves.
+    ///
+    /// Limits: 8 rad/s keeps the motor (640 rad/s) below the AD2S1210's 16-bit tracking rate (125 rev/s =
+    /// 9.8 rad/s at the joint) with room for the velocity overshoot of plants that accelerate faster than the
+    /// nominal one; 200 rad/s² (about 1.2 A of feedforward) makes the paper's 3π/2 move a 0.63 s trapezoid,
+    /// which settles within ±0.5 % in 0.61 s on the nominal plant (`docs/robustness.md`); 10 A is
+    /// `rtd-model`'s default board limit. Following error 0.05 rad + 0.1 s × speed (see
+    /// [`FollowingErrorSettings`]) keeps the ±20 % ensemble fault-free.
     #[must_use]
     pub fn paper_wrist(name: &str) -> Self {
         Self {
