@@ -312,7 +312,20 @@ impl Engine {
         }
     }
 
-    /// Apply a validated command to joint `joint` (see [`super::command`] for the rules).
+    /// Apply a validated command to joint `joint`; it takes effect in the next cycle.
+    ///
+    /// | command      | needs                                                        | effect |
+    /// |--------------|--------------------------------------------------------------|--------|
+    /// | enable       | no latched fault; a position and fresh feedback              | bumpless: reference and controller start at the measured position |
+    /// | disable      | not faulted                                                  | zero current, motor board disabled |
+    /// | quick-stop   | enabled                                                      | ramp to rest at the acceleration limit, hold |
+    /// | clear-faults | the causes visible now are gone (feedback, bus, resolver register) | latch cleared, Fault → Disabled, boards asked to clear |
+    /// | move-to      | enabled; absolute: homed and target within the soft limits; bounds ≤ the joint's | profiled move from the current reference |
+    /// | jog          | enabled; bounds ≤ the joint's; not further out past a limit  | velocity ramp, deadman |
+    /// | set-zero     | a position; not moving; not faulted                          | homing offset; reference shifted with it |
+    /// | stream       | enabled; homed; setpoint within limits and bounds, within the following-error floor of the reference | follow, timeout → ramp to rest |
+    ///
+    /// Non-finite arguments are rejected as [`RejectReason::InvalidArgument`].
     ///
     /// # Errors
     /// The [`RejectReason`] why the joint cannot take it now.

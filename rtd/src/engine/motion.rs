@@ -340,3 +340,102 @@ fn ramp(prev: Reference, target_rad_s: f64, accel_rad_s2: f64, dt: f64) -> Refer
         acceleration_rad_s2: acc,
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const LIMITS: MotionLimits = MotionLimits {
+        position_min_rad: -1.0,
+        position_max_rad: 1.0,
+        velocity_rad_s: 5.0,
+        acceleration_rad_s2: 50.0,
+    };
+
+    fn ms(k: u64) -> Nanos {
+        Nanos::from_millis(k)
+    }
+
+    #[test]
+    fn jog_ramps_at_the_acceleration_and_brakes_to_rest_at_the_limit() {
+        let mut m = Motion::new(0.0);
+        m.update(ms(0), &LIMITS, true);
+        m.jog(4.0, 50.0, ms(10_000));
+        let mut max = f64::MIN;
+        let mut at_limit = false;
+        for k in 1..=2000 {
+            let (r, w) = m.update(ms(k), &LIMITS, true);
+            assert!(r.acceleration_rad_s2.abs() <= 50.0 + 1e-9);
+            max = max.max(r.position_rad);
+            at_limit |= w.contains(WarningBits::AT_POSITION_LIMIT);
+        }
+        let r = m.reference();
+        assert!(max <= 1.0, "{max}");
+        assert!(r.position_rad > 0.99, "stopped short: {r:?}");
+        assert_eq!(r.velocity_rad_s, 0.0);
+        assert_eq!(m.kind(), MotionKind::Idle);
+        assert!(at_limit);
+        assert!(!m.jog_allowed(1.0, &LIMITS, true));
+        assert!(m.jog_allowed(-1.0, &LIMITS, true));
+        assert!(m.jog_allowed(1.0, &LIMITS, false), "unhomed: no absolute limits");
+    }
+
+    #[test]
+    fn outside_a_limit_the_reference_only_comes_back() {
+        let mut m = Motion::new(1.5);
+        m.update(ms(0), &LIMITS, true);
+        m.jog(2.0, 50.0, ms(1000));
+        for k in 1..100 {
+            m.update(ms(k), &LIMITS, true);
+        }
+        assert_eq!(m.reference().position_rad, 1.5, "moved further out");
+        m.jog(-2.0, 50.0, ms(1000));
+        for k in 100..200 {
+            m.update(ms(k), &LIMITS, true);
+        }
+        assert!(m.reference().position_rad < 1.5);
+    }
+
+    #[test]
+    fn stream_is_extrapolated_then_times_out_to_rest() {
+        let mut m = Motion::new(0.0);
+        m.update(ms(0), &LIMITS, true);
+        let sp = Reference {
+            position_rad: 0.1,
+            velocity_rad_s: 2.0,
+            acceleration_rad_s2: 0.0,
+        };
+        m.stream(ms(1), sp, ms(11));
+        let (r, _) = m.update(ms(6), &LIMITS, true);
+        assert!((r.position_rad - (0.1 + 2.0 * 0.005)).abs() < 1e-12);
+        assert_eq!(m.kind(), MotionKind::Stream);
+        let (r, w) = m.update(ms(12), &LIMITS, true);
+        assert!(w.contains(WarningBits::STREAM_TIMEOUT));
+        assert!(r.velocity_rad_s < 2.0 && r.velocity_rad_s > 0.0);
+        for k in 13..200 {
+            m.update(ms(k), &LIMITS, true);
+        }
+        assert_eq!(m.kind(), MotionKind::Idle);
+        assert_eq!(m.reference().velocity_rad_s, 0.0);
+    }
+
+    #[test]
+    fn quick_stop_ramps_down_and_shift_moves_the_coordinates_only() {
+        let mut m = Motion::new(0.0);
+        m.update(ms(0), &LIMITS, false);
+        m.jog(3.0, 50.0, ms(10_000));
+        for k in 1..=100 {
+            m.update(ms(k), &LIMITS, false);
+        }
+        m.stop(30.0);
+        let (r, _) = m.update(ms(101), &LIMITS, false);
+        assert!((r.acceleration_rad_s2 + 30.0).abs() < 1e-9);
+        for k in 102..=300 {
+            m.update(ms(k), &LIMITS, false);
+        }
+        assert_eq!(m.kind(), MotionKind::Idle);
+        let before = m.reference().position_rad;
+        m.shift(0.25);
+        assert_eq!(m.reference().position_rad, before + 0.25);
+    }
+}
