@@ -140,7 +140,9 @@ pub fn move_and_wait(
         trace: Vec::with_capacity(8192),
         t0_ns: None,
         started: false,
-        last_seq: Some(before.seq),
+        // Gaps are counted between samples after the command only: a new subscriber's history
+        // sample may be followed by a jump (iceoryx2's late-joiner window), which is not a loss.
+        last_seq: None,
         lost: 0,
         ended: None,
         inside_since: None,

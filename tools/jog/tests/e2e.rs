@@ -1,0 +1,198 @@
+//! End to end: the real daemon (`rtd --sim`, the paper's wrist joint simulated in-process) driven by
+//! the `jog` binary and the two examples.
+//!
+//! The `rtd` binary is taken from `RTD_BIN`, else from the same target directory as `jog` (a workspace
+//! `cargo test` builds it for rtd's own tests). `cargo test -p rtd-jog` alone does not build it: run
+//! `cargo build -p rtd --bin rtd` first, or this test fails and says so.
+
+mod support;
+
+use std::path::PathBuf;
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use support::{JOG, example_path, jog, json, stderr, stdout, unique_instance};
+
+fn rtd_binary() -> PathBuf {
+    if let Some(p) = std::env::var_os("RTD_BIN") {
+        return PathBuf::from(p);
+    }
+    let sibling = PathBuf::from(JOG).with_file_name("rtd");
+    assert!(
+        sibling.exists(),
+        "{} not found: build the daemon first (`cargo build -p rtd --bin rtd`) or set RTD_BIN",
+        sibling.display()
+    );
+    sibling
+}
+
+/// `rtd --sim` on its own instance and state file; killed on drop.
+struct Sim {
+    child: Child,
+    instance: String,
+    dir: PathBuf,
+}
+
+impl Sim {
+    fn start(tag: &str) -> Self {
+        let instance = unique_instance(tag);
+        let dir = std::env::temp_dir().join(format!("jog-e2e-{instance}"));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        let child = Command::new(rtd_binary())
+            .args([
+                "--sim",
+                "--rt-strictness",
+                "warn",
+                "--duration",
+                "120",
+                "--instance",
+                &instance,
+            ])
+            .arg("--state-file")
+            .arg(dir.join("state.toml"))
+            .env("RUST_LOG", "warn")
+            .stdout(Stdio::null())
+            .stderr(Stdio::from(std::fs::File::create(dir.join("rtd.log")).unwrap()))
+            .spawn()
+            .expect("rtd starts");
+        let mut sim = Self { child, instance, dir };
+        let deadline = Instant::now() + Duration::from_secs(20);
+        loop {
+            if let Ok(Some(status)) = sim.child.try_wait() {
+                panic!("rtd exited early with {status}:\n{}", sim.log());
+            }
+            if jog(&sim.instance, &["status"]).status.success() {
+                break;
+            }
+            assert!(Instant::now() < deadline, "rtd did not come up:\n{}", sim.log());
+            std::thread::sleep(Duration::from_millis(100));
+        }
+        sim
+    }
+
+    fn log(&self) -> String {
+        std::fs::read_to_string(self.dir.join("rtd.log")).unwrap_or_default()
+    }
+
+    fn jog(&self, args: &[&str]) -> std::process::Output {
+        jog(&self.instance, args)
+    }
+}
+
+impl Drop for Sim {
+    fn drop(&mut self) {
+        let _ = Command::new("kill")
+            .args(["-TERM", &self.child.id().to_string()])
+            .status();
+        let deadline = Instant::now() + Duration::from_secs(5);
+        while Instant::now() < deadline {
+            if let Ok(Some(_)) = self.child.try_wait() {
+                let _ = std::fs::remove_dir_all(&self.dir);
+                return;
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+#[test]
+fn jog_and_the_examples_drive_rtd_sim() {
+    let sim = Sim::start("e2e");
+
+    let o = sim.jog(&["status"]);
+    let out = stdout(&o);
+    assert!(
+        out.contains("wrist") && out.contains("disabled") && out.contains("not-homed"),
+        "{out}"
+    );
+
+    let o = sim.jog(&["enable"]);
+    assert_eq!(o.status.code(), Some(0), "{o:?}");
+    assert!(stdout(&o).contains("wrist (0): enable accepted"));
+
+    // Unhomed (fresh state file): the engine's typed rejection, exit 1.
+    let o = sim.jog(&["move", "1.0", "--wait", "--json"]);
+    assert_eq!(o.status.code(), Some(1), "{o:?}");
+    assert_eq!(json(&o)["reason_code"], "not-homed");
+
+    let o = sim.jog(&["home"]);
+    assert_eq!(o.status.code(), Some(0), "{o:?}");
+
+    let o = sim.jog(&["move", "1.0", "--wait", "--json"]);
+    assert_eq!(o.status.code(), Some(0), "{o:?}\n{}", sim.log());
+    let v = json(&o);
+    eprintln!("jog move 1.0 --wait --json on rtd --sim: {v}");
+    assert_eq!(v["status"], "settled", "{v}");
+    assert_eq!(v["target_rad"], 1.0);
+    let duration = v["duration_s"].as_f64().unwrap();
+    let settling = v["settling_time_s"].as_f64().unwrap();
+    assert!(
+        duration > 0.0 && settling > 0.0 && settling < duration + 2.0,
+        "{v}"
+    );
+    assert!(v["final_error_rad"].as_f64().unwrap().abs() <= 0.005, "{v}");
+    assert!(v["peak_iq_a"].as_f64().unwrap() > 0.0, "{v}");
+    assert!(v["overshoot_rad"].as_f64().unwrap() >= 0.0);
+
+    let o = sim.jog(&["status", "--json"]);
+    let v = json(&o);
+    let wrist = &v["joints"][0];
+    assert_eq!(
+        (wrist["name"].as_str(), wrist["mode"].as_str()),
+        (Some("wrist"), Some("enabled"))
+    );
+    assert_eq!(wrist["homed"], true);
+    assert!(
+        (wrist["position_rad"].as_f64().unwrap() - 1.0).abs() < 0.01,
+        "{v}"
+    );
+    assert!(v["stats"]["cycles"].as_u64().unwrap() > 100, "{v}");
+
+    let o = Command::new(example_path("subscriber"))
+        .args(["--instance", &sim.instance, "--count", "3", "--every", "50"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(0), "{o:?}");
+    assert_eq!(
+        stdout(&o)
+            .lines()
+            .filter(|l| l.contains(" wrist enabled "))
+            .count(),
+        3,
+        "{}",
+        stdout(&o)
+    );
+
+    let o = Command::new(example_path("planner"))
+        .args([
+            "--instance",
+            &sim.instance,
+            "--seconds",
+            "1",
+            "--amplitude",
+            "0.2",
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(0), "{o:?}\n{}", stderr(&o));
+    eprintln!("planner on rtd --sim: {}", stdout(&o));
+    assert!(stdout(&o).contains("streamed "), "{}", stdout(&o));
+
+    let o = sim.jog(&["jog", "0.2", "--for", "0.3", "--json"]);
+    assert_eq!(o.status.code(), Some(0), "{o:?}");
+    assert!(json(&o)["renewals"].as_u64().unwrap() >= 2);
+
+    assert_eq!(sim.jog(&["stop"]).status.code(), Some(0));
+    let o = sim.jog(&["move", "0.5", "--rel"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(
+        stderr(&o).contains("not allowed in mode quick-stop"),
+        "{}",
+        stderr(&o)
+    );
+    assert_eq!(sim.jog(&["disable"]).status.code(), Some(0));
+    assert_eq!(sim.jog(&["clear"]).status.code(), Some(0));
+}
