@@ -60,7 +60,7 @@ pub enum Command {
         #[arg(long)]
         rule: Option<SelectionRuleArg>,
         /// Weights ω1,ω2,ω3 for `--rule weights`.
-        #[arg(long, value_delimiter = ',', num_args = 3)]
+        #[arg(long, value_delimiter = ',')]
         weights: Option<Vec<f64>>,
         /// NSGA-II seed; overrides the parameter file.
         #[arg(long)]

@@ -1,0 +1,138 @@
+//! The binary end to end: every subcommand runs with the paper's defaults and prints valid JSON;
+//! parameter files round-trip through `--print-params`; bad files are usage errors (exit 2); and
+//! the loop analysis agrees with an independent computation (python-control), when available.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_joint-design"))
+}
+
+fn temp_dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("joint-design-{name}-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn json(args: &[&str]) -> serde_json::Value {
+    let out = bin().arg("--json").args(args).output().unwrap();
+    assert!(
+        out.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+#[test]
+fn every_subcommand_prints_json_with_the_papers_numbers() {
+    let v = json(&["viscosity"]);
+    assert!((v["at_depth"]["viscosity_pa_s"].as_f64().unwrap() - 0.0790).abs() < 5e-4);
+    let c = json(&["compensator"]);
+    assert!(c["convergence"]["converged"].as_bool().unwrap());
+    let s = json(&["seal", "--rule", "weights", "--weights", "1,1,1"]);
+    assert!((s["normalization"]["contact_pressure_pa"]["min"].as_f64().unwrap() - 0.809e7).abs() < 0.01e7);
+    assert!(s["selected"]["indicators"]["delta_m"].as_f64().unwrap() < 0.21e-3);
+    let o = json(&["oil-loss", "--depth-m", "500"]);
+    assert_eq!(o["at_depth"]["depth_m"].as_f64().unwrap(), 500.0);
+    let d = json(&["discretize", "--period-us", "2000"]);
+    assert_eq!(d["params"]["period_us"].as_u64().unwrap(), 2000);
+    let dir = temp_dir("short");
+    let p = dir.join("a.toml");
+    std::fs::write(&p, "horizon_s = 1.0\nrandom_plants = 1\n").unwrap();
+    let a = json(&["analyze", "--params", p.to_str().unwrap()]);
+    assert_eq!(a["continuous"].as_array().unwrap().len(), 2);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn print_params_round_trips_and_unknown_keys_are_usage_errors() {
+    let dir = temp_dir("params");
+    for cmd in [
+        "viscosity",
+        "compensator",
+        "seal",
+        "oil-loss",
+        "analyze",
+        "discretize",
+    ] {
+        let out = bin().args([cmd, "--print-params"]).output().unwrap();
+        assert!(out.status.success(), "{cmd}");
+        let file = dir.join(format!("{cmd}.toml"));
+        std::fs::write(&file, &out.stdout).unwrap();
+        let again = bin()
+            .args([cmd, "--print-params", "--params", file.to_str().unwrap()])
+            .output()
+            .unwrap();
+        assert!(
+            again.status.success(),
+            "{cmd}: {}",
+            String::from_utf8_lossy(&again.stderr)
+        );
+        assert_eq!(out.stdout, again.stdout, "{cmd}");
+    }
+    let bad = dir.join("bad.toml");
+    std::fs::write(&bad, "no_such_key = 1\n").unwrap();
+    let out = bin()
+        .args(["compensator", "--params", bad.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("no_such_key"));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+fn python_control_available() -> bool {
+    Command::new("python3")
+        .args(["-c", "import control, scipy, numpy"])
+        .output()
+        .map(|o| o.status.success())
+        .unwrap_or(false)
+}
+
+/// The figures of `analyze` (poles, margins, step metrics of the nominal plant and 20 random
+/// plants, continuous and discrete) against python-control. Skipped without python-control unless
+/// `RTD_REQUIRE_PYCONTROL=1` (CI), which turns a missing install into a failure.
+#[test]
+fn analyze_agrees_with_python_control() {
+    if !python_control_available() {
+        let required = std::env::var("RTD_REQUIRE_PYCONTROL").is_ok_and(|v| v == "1");
+        assert!(
+            !required,
+            "RTD_REQUIRE_PYCONTROL=1 but `python3 -c 'import control, scipy, numpy'` fails: \
+             install them with `pip install control scipy numpy`"
+        );
+        eprintln!("skipped: python-control not importable (pip install control scipy numpy)");
+        return;
+    }
+    let dir = temp_dir("crosscheck");
+    let params = dir.join("cc.toml");
+    // The lag model of the current loop is rational, so python-control rebuilds it exactly.
+    std::fs::write(
+        &params,
+        "horizon_s = 5.0\nrandom_plants = 20\n\n[current_loop]\nkind = \"lag\"\ntime_constant_s = 0.00125\n",
+    )
+    .unwrap();
+    let report = dir.join("report.json");
+    let out = bin()
+        .args(["--json", "analyze", "--params", params.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    std::fs::write(&report, &out.stdout).unwrap();
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("crosscheck/check_analyze.py");
+    let check = Command::new("python3")
+        .arg(&script)
+        .arg(&report)
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&check.stdout);
+    assert!(
+        check.status.success(),
+        "python-control disagrees:\n{text}{}",
+        String::from_utf8_lossy(&check.stderr)
+    );
+    assert!(text.contains("checked 42 loops: 0 mismatches"), "{text}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
