@@ -95,7 +95,7 @@ pub struct JointArg {
 #[derive(Debug, Args)]
 pub struct MoveArgs {
     /// Target position, rad (an offset from the current setpoint with --rel).
-    #[arg(allow_negative_numbers = true)]
+    #[arg(value_name = "POS", allow_negative_numbers = true, value_parser = parse_finite)]
     pub position: f64,
     /// POS is relative to the current position setpoint (allowed unhomed).
     #[arg(long)]
@@ -118,7 +118,7 @@ pub struct MoveArgs {
 #[derive(Debug, Args)]
 pub struct JogArgs {
     /// Joint velocity, rad/s (any sign).
-    #[arg(allow_negative_numbers = true, value_parser = parse_finite)]
+    #[arg(value_name = "VEL", allow_negative_numbers = true, value_parser = parse_finite)]
     pub velocity: f64,
     /// Acceleration limit, rad/s² (default: the joint's limit).
     #[arg(long, value_name = "A", value_parser = parse_positive)]

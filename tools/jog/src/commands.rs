@@ -4,7 +4,7 @@
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
-use rtd_ipc_types::{CommandKind, JointCommand, MoveTarget, RejectReason, StateSample};
+use rtd_ipc_types::{Command, CommandKind, JointCommand, MoveTarget, RejectReason, StateSample};
 use serde_json::json;
 
 use crate::cli::{GlobalArgs, JogArgs, JointArg, MoveArgs};
@@ -15,11 +15,6 @@ use crate::{EXIT_FAILED, EXIT_OK, interrupt, render, wait};
 pub const JOG_DEADMAN_MS: u32 = 300;
 /// How often `jog jog` renews the deadman.
 pub const JOG_RENEW: Duration = Duration::from_millis(100);
-
-fn kind_of(cmd: &JointCommand) -> CommandKind {
-    // The constructors always write a valid kind; `Stream` is never sent by these commands.
-    CommandKind::try_from(cmd.kind).unwrap_or(CommandKind::Stream)
-}
 
 fn exit(ok: bool) -> ExitCode {
     ExitCode::from(if ok { EXIT_OK } else { EXIT_FAILED })
@@ -66,12 +61,14 @@ fn print_outcome(
     }
 }
 
-/// `jog enable|disable|stop|clear [JOINT]`: one command to one joint, or to every joint.
-pub fn simple(g: &GlobalArgs, joint: &JointArg, cmd: JointCommand) -> anyhow::Result<ExitCode> {
+/// `jog enable|disable|stop|clear [JOINT]`: one argument-less command (enable, disable, quick-stop,
+/// clear-faults) to one joint, or to every joint.
+pub fn simple(g: &GlobalArgs, joint: &JointArg, cmd: Command) -> anyhow::Result<ExitCode> {
     let session = Session::connect(&g.instance, g.timeout)?;
     let given = joint.joint.as_deref().or(g.joint.as_deref());
     let joints = resolve_joints(&session.info, given)?;
-    let kind = kind_of(&cmd);
+    let kind = cmd.kind();
+    let cmd = JointCommand::from(cmd);
     let mut all_ok = true;
     let mut results = Vec::new();
     for index in joints {

@@ -12,6 +12,8 @@
 //! What it deliberately does not do: no retries (a rejected command is reported, not repeated), no
 //! configuration of the daemon, no recording to files (that is `rtd-log`).
 
+#![deny(missing_docs)]
+
 pub mod cli;
 mod commands;
 mod interrupt;
@@ -24,6 +26,7 @@ mod watch;
 use std::process::ExitCode;
 
 use clap::CommandFactory;
+use rtd_ipc_types::Command;
 
 use crate::cli::{Cli, JogCommand, Shell};
 pub use crate::session::UsageError;
@@ -53,10 +56,10 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         }
         JogCommand::Status => commands::status(g),
         JogCommand::Watch { for_ } => watch::watch(g, *for_),
-        JogCommand::Enable(j) => commands::simple(g, j, rtd_ipc_types::JointCommand::enable()),
-        JogCommand::Disable(j) => commands::simple(g, j, rtd_ipc_types::JointCommand::disable()),
-        JogCommand::Stop(j) => commands::simple(g, j, rtd_ipc_types::JointCommand::quick_stop()),
-        JogCommand::Clear(j) => commands::simple(g, j, rtd_ipc_types::JointCommand::clear_faults()),
+        JogCommand::Enable(j) => commands::simple(g, j, Command::Enable),
+        JogCommand::Disable(j) => commands::simple(g, j, Command::Disable),
+        JogCommand::Stop(j) => commands::simple(g, j, Command::QuickStop),
+        JogCommand::Clear(j) => commands::simple(g, j, Command::ClearFaults),
         JogCommand::Home { at } => commands::home(g, *at),
         JogCommand::Move(m) => commands::move_to(g, m),
         JogCommand::Jog(j) => commands::jog(g, j),

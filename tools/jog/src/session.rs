@@ -38,7 +38,7 @@ pub fn resolve_joints(info: &DaemonInfo, given: Option<&str>) -> Result<Vec<u16>
     match given {
         Some(g) => Ok(vec![resolve_one(info, g)?]),
         None if info.joints().is_empty() => Err(UsageError::NoJoints),
-        None => Ok((0..info.joint_count.min(rtd_ipc_types::MAX_JOINTS as u16)).collect()),
+        None => Ok((0u16..).take(info.joints().len()).collect()),
     }
 }
 

@@ -290,3 +290,45 @@ fn jog_feeds_the_deadman_and_stops_on_sigint() {
     assert!(stdout(&o).contains("stopped wrist (0)"), "{}", stdout(&o));
     assert_eq!(d.shared.commands(CommandKind::Jog).last(), Some(&(0, 0.0)));
 }
+
+#[test]
+fn ctrl_c_during_move_wait_quick_stops_the_joint() {
+    let d = FakeDaemon::start("mint", &["wrist"]);
+    assert_eq!(d.jog(&["enable"]).status.code(), Some(0));
+    let child = Command::new(JOG)
+        .args([
+            "move",
+            "2.0",
+            "--rel",
+            "--vel",
+            "0.5",
+            "--wait",
+            "--json",
+            "--instance",
+            &d.instance,
+        ])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(500));
+    assert!(
+        Command::new("kill")
+            .args(["-INT", &child.id().to_string()])
+            .status()
+            .unwrap()
+            .success()
+    );
+    let o = child.wait_with_output().unwrap();
+    assert_eq!(o.status.code(), Some(1), "{o:?}");
+    let v = json(&o);
+    assert_eq!(v["status"], "interrupted");
+    assert_eq!(
+        v["duration_s"],
+        serde_json::Value::Null,
+        "the profile never ended"
+    );
+    assert_eq!(d.shared.commands(CommandKind::QuickStop), [(0, 0.0)]);
+    let o = d.jog(&["status", "--json"]);
+    assert_eq!(json(&o)["joints"][0]["mode"], "quick-stop");
+}
