@@ -151,6 +151,30 @@ fn jog_and_the_examples_drive_rtd_sim() {
     );
     assert!(v["stats"]["cycles"].as_u64().unwrap() > 100, "{v}");
 
+    // Human form of the same, back by a relative move.
+    let o = sim.jog(&["move", "-0.5", "--rel", "--wait"]);
+    assert_eq!(o.status.code(), Some(0), "{o:?}");
+    let out = stdout(&o);
+    assert!(
+        out.contains("wrist (0): move 1.0000 -> 0.5000 rad") && out.contains("settling ±0.5%"),
+        "{out}"
+    );
+
+    let o = sim.jog(&["watch", "--for", "0.4", "--json"]);
+    assert_eq!(o.status.code(), Some(0), "{o:?}");
+    let frames: Vec<serde_json::Value> = stdout(&o)
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert!(frames.len() >= 3, "{} frames", frames.len());
+    let seqs: Vec<u64> = frames.iter().map(|f| f["seq"].as_u64().unwrap()).collect();
+    assert!(
+        seqs.windows(2).all(|w| w[0] < w[1]),
+        "frames show the live state: {seqs:?}"
+    );
+    assert_eq!(frames[0]["joints"][0]["name"], "wrist");
+    assert_eq!(frames[0]["fault_history"].as_array().map(Vec::len), Some(0));
+
     let o = Command::new(example_path("subscriber"))
         .args(["--instance", &sim.instance, "--count", "3", "--every", "50"])
         .output()
