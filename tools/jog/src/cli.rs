@@ -74,12 +74,12 @@ pub enum JogCommand {
         )]
         at: f64,
     },
-    /// Print a shell completion script.
+    /// Print a shell completion script (e.g. `jog completions bash > /etc/bash_completion.d/jog`).
     Completions {
         /// The shell.
         shell: Shell,
     },
-    /// Print the man page (roff) on stdout.
+    /// Print the man page (roff) on stdout (e.g. `jog man > /usr/local/share/man/man1/jog.1`).
     Man,
 }
 

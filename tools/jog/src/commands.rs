@@ -137,11 +137,16 @@ pub fn jog(g: &GlobalArgs, a: &JogArgs) -> anyhow::Result<ExitCode> {
         if interrupt::interrupted() || a.for_.is_some_and(|d| start.elapsed() >= d) {
             break;
         }
-        match session.command(index, run)? {
-            Ok(()) => renewals += 1,
-            Err(r) => {
+        match session.command(index, run) {
+            Ok(Ok(())) => renewals += 1,
+            Ok(Err(r)) => {
                 rejected = Some(r);
                 break;
+            }
+            Err(e) => {
+                // No verdict (daemon gone or slow): try to stop once; the deadman stops it otherwise.
+                let _ = session.command(index, JointCommand::jog(0.0, acc, JOG_DEADMAN_MS));
+                return Err(e.context(format!("jog of {name} ({index}) interrupted")));
             }
         }
         std::thread::sleep(JOG_RENEW);
