@@ -20,11 +20,24 @@
 //! `StateSample` into a preallocated SPSC ring (measured: no allocation) and this module's thread
 //! publishes it.
 //!
-//! The cost is latency, not throughput: a sample waits in the ring until the IPC thread's next poll,
-//! at most [`IpcConfig::poll_interval`] (200 µs by default) plus the thread's wake-up latency, then
-//! one extra copy (5.6 KiB, well below 1 µs). Figures measured on the build machine (debug build of
-//! the test, shared 2-vCPU VM, so indicative only) are printed by `ipc_loan_alloc.rs`; see the report
-//! of the commit that added it.
+//! The cost is latency, not CPU time. Measured by `cargo test -p rtd --release --test ipc_loan_alloc
+//! -- --nocapture --test-threads=1` (release, shared 2-vCPU VM with a load average of ~14 from other
+//! builds, not PREEMPT_RT; medians are meaningful, tails are the machine's):
+//!
+//! | operation (StateSample, 5.6 KiB)                        | allocations | p50     | p99      |
+//! |---------------------------------------------------------|-------------|---------|----------|
+//! | iceoryx2 `loan_uninit`                                  | 1 per loan  | 105 ns  | 136 ns   |
+//! | iceoryx2 `write_payload` + `send`                       | 0           | 165 ns  | 215 ns   |
+//! | RT side: `RtIpc::push_state` + `pop_command`            | 0           | 0.52 µs | 1.2 µs   |
+//! | push → IPC thread (poll 200 µs) → iceoryx2 → subscriber | —           | 211 µs  | 23 ms    |
+//!
+//! So publishing from the RT thread would cost it about as much CPU as the ring copy does, but with a
+//! malloc per cycle; the ring keeps the RT cycle allocation-free and adds about one poll interval
+//! (plus the IPC thread's wake-up latency, large on a loaded non-RT kernel) before a subscriber sees
+//! the sample. Sequence numbers are untouched, so consumers see every sample, only later; the state
+//! ring (256 samples) absorbs IPC-thread stalls of a quarter second at 1 kHz before it drops (counted
+//! in `RtIpc::counters`, to be copied into `DaemonStats::state_drops`). Lower
+//! [`IpcConfig::poll_interval`] trades CPU for latency.
 //!
 //! # What this module does not do
 //! No control decisions: commands are checked here only for what needs no joint state

@@ -9,7 +9,7 @@
 //! a slow subscriber loses its oldest samples, the publisher never waits); refresh connections so late
 //! joiners get the history-1 sample (also of `DaemonInfo`, published once); take command requests into
 //! the [`CommandForwarder`] and send the replies it hands back. On shutdown pending commands get
-//! `ShuttingDown` and the node is dropped, which removes the services if no one else holds them.
+//! `ShuttingDown` (after a last drain of the rings and replies) and the node is dropped, which removes the services if no one else holds them.
 
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -213,7 +213,8 @@ fn remove_stale_nodes(ice: &iceoryx2::config::Config) -> Result<u64, IpcError> {
 }
 
 struct Ports {
-    node: Node<Svc>,
+    /// Owns the services; kept alive for as long as the ports.
+    _node: Node<Svc>,
     state: Publisher<Svc, rtd_ipc_types::StateSample, ()>,
     stats: Publisher<Svc, rtd_ipc_types::DaemonStats, ()>,
     info: Publisher<Svc, DaemonInfo, ()>,
@@ -271,7 +272,7 @@ impl Ports {
             stats: publisher(&node, instance)?,
             info: publisher(&node, instance)?,
             server,
-            node,
+            _node: node,
             report: IpcReport {
                 stale_nodes_removed,
                 ..IpcReport::default()
@@ -355,9 +356,22 @@ impl Ports {
             forwarder.poll(now, |active, reply| respond(active, reply, &mut report));
             std::thread::sleep(config.poll_interval);
         }
+        // Publish what the RT thread queued before the stop, so a clean shutdown loses nothing.
+        drain_into(
+            &mut state_rx,
+            &self.state,
+            &mut report.state_published,
+            &mut report.publish_errors,
+        );
+        drain_into(
+            &mut stats_rx,
+            &self.stats,
+            &mut report.stats_published,
+            &mut report.publish_errors,
+        );
+        forwarder.poll(clock.now(), |active, reply| respond(active, reply, &mut report));
         forwarder.shutdown(|active, reply| respond(active, reply, &mut report));
         report.commands = forwarder.counters();
-        let _ = &self.node;
         info!(?report, "IPC thread stopped");
         report
     }
