@@ -478,3 +478,37 @@ fn two_buses_three_joints_run_in_one_cycle() {
     assert_eq!(rig.engine.bus_count(), 2);
     assert!(rig.engine.bus_counters(1).unwrap().tx_frames > 1500);
 }
+
+#[test]
+fn frames_after_the_receive_window_are_counted_late_and_still_used() {
+    // Replies 0.7 ms after the SYNC miss the 0.5 ms window: each is missed in its cycle and drained, late, at
+    // the start of the next one, where it still refreshes the feedback (well inside the 10 ms timeout).
+    let sim = SimJointConfig {
+        reply_latency_ns: 700_000,
+        ..SimJointConfig::default()
+    };
+    let mut rig = Rig::single(JointSettings::paper_wrist("j"), sim, Duration::from_millis(1)).unwrap();
+    rig.run(5);
+    rig.command(0, Command::Enable).unwrap();
+    rig.run(200);
+    let c = rig.engine.joint_counters(0).unwrap();
+    assert!(c.late >= 400, "{c:?}");
+    assert!(c.missed >= 400, "{c:?}");
+    let s = rig.state(0);
+    assert!(s.faults.is_empty(), "{:?}", rig.engine.first_fault(0));
+    assert_eq!(s.mode(), Ok(JointMode::Enabled));
+    assert!(s.warnings.contains(WarningBits::FRAME_LATE));
+}
+
+#[test]
+fn shutdown_commands_zero_current_and_disable() {
+    let mut rig = enabled_homed();
+    rig.command(0, move_to(2.0)).unwrap();
+    rig.run(100);
+    assert!(rig.buses[0].last_command(2).unwrap().enable);
+    let now = rig.now();
+    rig.engine.shutdown(now, &mut rig.buses);
+    let cmd = rig.buses[0].last_command(2).unwrap();
+    assert!(!cmd.enable);
+    assert_eq!(cmd.iq_a, 0.0);
+}
