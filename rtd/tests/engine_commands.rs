@@ -512,3 +512,27 @@ fn shutdown_commands_zero_current_and_disable() {
     assert!(!cmd.enable);
     assert_eq!(cmd.iq_a, 0.0);
 }
+
+#[test]
+fn the_homing_record_is_reported_again_when_the_joint_rests_on_another_turn() {
+    let mut rig = rig_at(0.0);
+    rig.command(0, Command::Enable).unwrap();
+    rig.command(0, Command::SetZero { position_rad: 0.0 }).unwrap();
+    assert_eq!(rig.step().homing_changed, 1, "set-zero is reported");
+    let first = rig.engine.homing_record(0).unwrap();
+    // 1 rad at the joint is 80 rad (12.7 turns) at the motor.
+    rig.command(0, move_to(1.0)).unwrap();
+    let mut reports = Vec::new();
+    for k in 0..1500 {
+        if rig.step().homing_changed != 0 {
+            reports.push(k);
+        }
+    }
+    assert_eq!(reports.len(), 1, "once, when the move ended: {reports:?}");
+    let now = rig.engine.homing_record(0).unwrap();
+    assert_eq!(now.offset_rad, first.offset_rad);
+    assert_eq!(
+        now.turns,
+        (1.0_f64 * 80.0 / core::f64::consts::TAU).floor() as i64
+    );
+}

@@ -61,6 +61,8 @@ pub(super) struct JointSlot {
     pub counters: JointCanCounters,
     pub restore_outcome: Option<RestoreOutcome>,
     pub homing_changed: bool,
+    /// Turn count of the last record reported for persisting.
+    persisted_turns: Option<i64>,
     /// Cycles left during which commands carry `clear_faults` (see [`BOARD_CLEAR_CYCLES`]).
     pub board_clear_cycles: u8,
     // Feedback.
@@ -113,6 +115,7 @@ impl JointSlot {
             counters: JointCanCounters::ZERO,
             restore_outcome: None,
             homing_changed: false,
+            persisted_turns: None,
             board_clear_cycles: 0,
             resolver_fresh: false,
             motor_fresh: false,
@@ -373,6 +376,16 @@ impl JointSlot {
             warnings.insert(WarningBits::NOT_HOMED);
         }
         self.warnings = warnings;
+        // The persisted record holds the turn count: report it again whenever the joint comes to rest on another
+        // turn, so a restart finds the current count (a crash in the middle of a move leaves the count of the
+        // last rest; the restore check then sees a different motor angle and starts unhomed).
+        if let Some(record) = self.tracker.record()
+            && self.persisted_turns != Some(record.turns)
+            && (self.homing_changed || !self.motion.is_moving())
+        {
+            self.persisted_turns = Some(record.turns);
+            self.homing_changed = true;
+        }
         out.homing_changed = core::mem::take(&mut self.homing_changed);
         out
     }
