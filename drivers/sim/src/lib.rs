@@ -9,7 +9,8 @@
 //!   silence, board faults).
 //! - [`SimBus`]: an in-process [`rtd_can::bus::CanBus`] carrying several joints, driven by an injected
 //!   clock; bus-off injection.
-//! - the `joint-sim` binary serves the same boards on a SocketCAN interface.
+//! - the `joint-sim` binary serves the same boards on a SocketCAN interface or over CAN-over-UDP
+//!   (cannelloni format, rtd-can's `UdpBus`), with loss/delay injection at start and at run time.
 //!
 //! What it deliberately does not do: no physics of its own (all of it is `rtd-model`), no scaling or
 //! ids of its own (all of it is `rtd-can`), no control (tests bring `rtd-control`), no sleeping or

@@ -1,36 +1,61 @@
-//! `joint-sim`: serve simulated joints (resolver + motor board each) on a SocketCAN interface, so that
-//! the simulator can stand in for the hardware on a real or virtual bus.
+//! `joint-sim`: serve simulated joints (resolver + motor board each) on a CAN bus, so that the
+//! simulator can stand in for the hardware: a SocketCAN interface (real or virtual), or CAN over UDP
+//! in cannelloni's format (for `rtd` and `joint-sim` as two processes on a kernel without SocketCAN).
 //!
 //! ```text
-//! joint-sim --iface vcan0 [--config sim.toml] [--joints N] [--seed S]
+//! joint-sim --iface vcan0 [--config sim.toml] [--joints N] [--seed S] [fault options]
+//! joint-sim --udp-bind 127.0.0.1:20001 --udp-remote 127.0.0.1:20000 [--udp-batching until-flush] ...
 //! ```
 //! The TOML file ([`SimFileConfig`], annotated in `drivers/sim/joint-sim.example.toml`) holds a
 //! `[joint]` template; joint `k` (0-based) gets the template's node ids plus `2k` (by default
-//! resolver `2k+1`, motor `2k+2`) and seed `seed + k`.
-//! Exit codes: 0 never (runs until killed), 1 runtime or bus error, 2 usage or configuration error.
+//! resolver `2k+1`, motor `2k+2`) and seed `seed + k`. The fault options (`--drop-every`,
+//! `--drop-probability`, `--corrupt-every`, `--reply-delay-us`, `--silent`) override the file's
+//! `[joint.faults]` for every joint; `--control-stdin` changes them while running (see [`control`]).
+//!
+//! Replies to a SYNC are sent as soon as they are due; over UDP with `until-flush` batching they leave
+//! together in one datagram (flushed after each round of replies).
+//!
+//! Exit codes: 0 never (runs until killed), 1 runtime or bus error (interface missing, UDP port in
+//! use), 2 usage or configuration error (bad file, bad or unusable UDP addresses).
+
+mod control;
+mod transport;
 
 use anyhow::Context;
 use clap::Parser;
-use rtd_can::bus::socketcan::SocketCanBus;
-use rtd_can::bus::{BusEvent, CanBus};
+use control::ControlCommand;
+use rtd_can::bus::BusEvent;
+use rtd_can::bus::udp::Batching;
 use rtd_can::time::{Clock, MonotonicClock};
-use rtd_joint_sim::{SimFileConfig, SimJoint};
+use rtd_joint_sim::{FaultKnobs, SimFileConfig, SimJoint};
+use std::net::SocketAddr;
 use std::process::ExitCode;
+use std::sync::mpsc::Receiver;
 use std::time::Duration;
+use transport::{Transport, TransportSpec};
 
-/// Longest wait for a frame before the joints' timers are serviced.
+/// Longest wait for a frame before the joints' timers (and control commands) are serviced.
 const IDLE_POLL: Duration = Duration::from_millis(1);
 
 #[derive(Debug, Parser)]
 #[command(
     name = "joint-sim",
     version,
-    about = "Simulated oil-filled joints on a SocketCAN interface"
+    about = "Simulated oil-filled joints on a SocketCAN interface or CAN over UDP (cannelloni format)"
 )]
 struct Args {
     /// SocketCAN interface to serve (e.g. vcan0, can0).
-    #[arg(long)]
-    iface: String,
+    #[arg(long, required_unless_present = "udp_bind", conflicts_with_all = ["udp_bind", "udp_remote", "udp_batching"])]
+    iface: Option<String>,
+    /// CAN over UDP: local address to bind, IP:PORT (e.g. 127.0.0.1:20001).
+    #[arg(long, value_name = "ADDR", requires = "udp_remote")]
+    udp_bind: Option<SocketAddr>,
+    /// CAN over UDP: the daemon's (or gateway's) address, IP:PORT; only its datagrams are accepted.
+    #[arg(long, value_name = "ADDR", requires = "udp_bind")]
+    udp_remote: Option<SocketAddr>,
+    /// CAN over UDP: one datagram per frame, or one per round of replies (default per-frame).
+    #[arg(long, value_name = "MODE", requires = "udp_bind", value_parser = transport::parse_batching)]
+    udp_batching: Option<Batching>,
     /// TOML configuration file (format: drivers/sim/joint-sim.example.toml).
     #[arg(long)]
     config: Option<std::path::PathBuf>,
@@ -40,35 +65,92 @@ struct Args {
     /// Base seed of every random draw, overrides the file.
     #[arg(long)]
     seed: Option<u64>,
+    /// Drop every N-th frame each joint sends (0 = off), overrides the file.
+    #[arg(long, value_name = "N")]
+    drop_every: Option<u32>,
+    /// Drop each frame with probability P (0..=1, seeded), overrides the file.
+    #[arg(long, value_name = "P")]
+    drop_probability: Option<f64>,
+    /// Corrupt the CRC of every N-th frame each joint sends (0 = off), overrides the file.
+    #[arg(long, value_name = "N")]
+    corrupt_every: Option<u32>,
+    /// Delay every reply by this many microseconds (on top of `reply_latency_ns`), overrides the file.
+    #[arg(long, value_name = "US")]
+    reply_delay_us: Option<u64>,
+    /// Start with both boards of every joint silent (they take commands but send nothing).
+    #[arg(long)]
+    silent: bool,
+    /// Read fault commands from standard input while running (silent, drop-every N, normal, ...).
+    #[arg(long)]
+    control_stdin: bool,
+}
+
+impl Args {
+    fn transport(&self) -> TransportSpec {
+        match (&self.iface, self.udp_bind, self.udp_remote) {
+            (_, Some(bind), Some(remote)) => transport::udp_spec(bind, remote, self.udp_batching),
+            // clap guarantees `--iface` when there is no complete UDP pair.
+            (iface, _, _) => TransportSpec::SocketCan(iface.clone().unwrap_or_default()),
+        }
+    }
+
+    /// The file's fault knobs with the command-line overrides.
+    fn faults(&self, file: FaultKnobs) -> FaultKnobs {
+        FaultKnobs {
+            drop_every_nth: self.drop_every.unwrap_or(file.drop_every_nth),
+            drop_probability: self.drop_probability.unwrap_or(file.drop_probability),
+            corrupt_every_nth: self.corrupt_every.unwrap_or(file.corrupt_every_nth),
+            reply_delay_ns: self
+                .reply_delay_us
+                .map_or(file.reply_delay_ns, |us| us.saturating_mul(1000)),
+            resolver_silent: file.resolver_silent || self.silent,
+            motor_silent: file.motor_silent || self.silent,
+            ..file
+        }
+    }
 }
 
 fn build_joints(args: &Args) -> anyhow::Result<Vec<SimJoint>> {
-    let file = match &args.config {
+    let mut file = match &args.config {
         Some(path) => {
             let text = std::fs::read_to_string(path).with_context(|| format!("read {}", path.display()))?;
             SimFileConfig::from_toml(&text).with_context(|| format!("parse {}", path.display()))?
         }
         None => SimFileConfig::default(),
     };
-    let mut file = file;
     if let Some(seed) = args.seed {
         file.joint.seed = seed;
     }
+    file.joint.faults = args.faults(file.joint.faults);
     let configs = file.joint_configs(args.joints)?;
     Ok(configs.into_iter().map(SimJoint::new).collect::<Result<_, _>>()?)
 }
 
-fn serve(bus: &mut SocketCanBus, joints: &mut [SimJoint]) -> anyhow::Result<()> {
+/// Serves the joints until a bus error; `control` delivers run-time fault commands.
+fn serve(
+    transport: &mut Transport,
+    joints: &mut [SimJoint],
+    control: Option<&Receiver<ControlCommand>>,
+) -> anyhow::Result<()> {
     let clock = MonotonicClock;
+    let start: Vec<FaultKnobs> = joints.iter().map(|j| j.config().faults).collect();
     loop {
-        bus.wait_rx(IDLE_POLL).context("wait for frames")?;
-        while let Some(event) = bus.try_recv().context("receive")? {
+        if let Some(rx) = control {
+            for cmd in rx.try_iter() {
+                for (j, start) in joints.iter_mut().zip(&start) {
+                    let knobs = j.faults_mut();
+                    *knobs = cmd.apply(*knobs, *start);
+                }
+            }
+        }
+        transport.bus().wait_rx(IDLE_POLL).context("wait for frames")?;
+        while let Some(event) = transport.bus().try_recv().context("receive")? {
             let now = clock.now();
             match event {
                 BusEvent::Frame(frame) => joints.iter_mut().for_each(|j| j.handle_frame(now, &frame)),
                 BusEvent::Error(e) => eprintln!("joint-sim: bus reports {e}"),
             }
-            flush(bus, joints)?;
+            transmit(transport, joints)?;
         }
         let now = clock.now();
         for j in joints.iter_mut() {
@@ -76,20 +158,27 @@ fn serve(bus: &mut SocketCanBus, joints: &mut [SimJoint]) -> anyhow::Result<()> 
                 j.advance_to(now);
             }
         }
-        flush(bus, joints)?;
+        transmit(transport, joints)?;
     }
 }
 
-fn flush(bus: &mut SocketCanBus, joints: &mut [SimJoint]) -> anyhow::Result<()> {
+/// Sends every due reply, then flushes (one datagram per round under `until-flush`).
+fn transmit(transport: &mut Transport, joints: &mut [SimJoint]) -> anyhow::Result<()> {
+    let mut sent = false;
     for j in joints.iter_mut() {
         while let Some(frame) = j.poll_transmit() {
-            match bus.send(&frame) {
-                Ok(()) => {}
-                // A full queue or a bus-off controller loses the frame, as a real board's would; the
-                // daemon sees the gap. The controller recovers by itself (or by `ip link ... restart`).
-                Err(rtd_can::bus::BusError::TxFull | rtd_can::bus::BusError::BusOff) => {}
+            match transport.bus().send(&frame) {
+                Ok(()) => sent = true,
+                Err(e) if transport.loses_only_the_frame(e) => {}
                 Err(e) => return Err(e).context("send"),
             }
+        }
+    }
+    if sent {
+        match transport.bus().flush() {
+            Ok(()) => {}
+            Err(e) if transport.loses_only_the_frame(e) => {}
+            Err(e) => return Err(e).context("flush"),
         }
     }
     Ok(())
@@ -104,15 +193,37 @@ fn main() -> ExitCode {
             return ExitCode::from(2);
         }
     };
-    let mut bus = match SocketCanBus::open(&args.iface) {
-        Ok(b) => b,
+    let mut transport = match args.transport().open() {
+        Ok(t) => t,
         Err(e) => {
-            eprintln!("joint-sim: {e}");
-            return ExitCode::from(1);
+            match e.os_reason() {
+                Some(reason) => eprintln!("joint-sim: {e} ({reason})"),
+                None => eprintln!("joint-sim: {e}"),
+            }
+            return ExitCode::from(e.exit_code());
         }
     };
-    eprintln!("joint-sim: serving {} joint(s) on {}", joints.len(), bus.name());
-    match serve(&mut bus, &mut joints) {
+    let control = if args.control_stdin {
+        match control::spawn_stdin_reader() {
+            Ok(rx) => Some(rx),
+            Err(e) => {
+                eprintln!("joint-sim: cannot start the control reader: {e}");
+                return ExitCode::from(1);
+            }
+        }
+    } else {
+        None
+    };
+    eprintln!(
+        "joint-sim: serving {} joint(s) on {}",
+        joints.len(),
+        transport.bus().name()
+    );
+    let result = serve(&mut transport, &mut joints, control.as_ref());
+    if let Some(summary) = transport.summary() {
+        eprintln!("joint-sim: {summary}");
+    }
+    match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("joint-sim: {e:#}");
