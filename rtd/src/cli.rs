@@ -142,14 +142,17 @@ pub fn exit_code(e: &RunError) -> u8 {
     if e.is_config() { EXIT_CONFIG } else { EXIT_FAULT }
 }
 
-/// Installs the `tracing` subscriber: human-readable lines on stderr, level from `RUST_LOG` (default
-/// `info`; iceoryx2's own log level follows `IOX2_LOG_LEVEL`).
+/// Installs the `tracing` subscriber: human-readable lines on stderr (coloured only on a terminal),
+/// level from `RUST_LOG` (default `info`).
 pub fn init_tracing() {
     let filter = tracing_subscriber::EnvFilter::try_from_default_env()
         .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"));
+    // Colours only on a terminal: the journal and test logs get plain text.
+    let ansi = std::io::IsTerminal::is_terminal(&std::io::stderr());
     let _ = tracing_subscriber::fmt()
         .with_env_filter(filter)
         .with_writer(std::io::stderr)
+        .with_ansi(ansi)
         .try_init();
 }
 
