@@ -4,7 +4,6 @@
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
-use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Duration;
 
 use rtd::engine::JointSettings;
@@ -14,23 +13,23 @@ use rtd_joint_sim::SimJointConfig;
 
 struct Counting;
 
-static ALLOCATIONS: AtomicU64 = AtomicU64::new(0);
-static BYTES: AtomicU64 = AtomicU64::new(0);
-
 thread_local! {
-    // Only the test's own thread is counted (the harness may allocate in others).
+    // Per thread: only the counting test's own thread is counted (the harness and the other tests allocate in
+    // theirs, concurrently).
     static ARMED: Cell<bool> = const { Cell::new(false) };
+    static ALLOCATIONS: Cell<u64> = const { Cell::new(0) };
+    static BYTES: Cell<u64> = const { Cell::new(0) };
 }
 
 fn note(size: usize) {
     if ARMED.with(Cell::get) {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        BYTES.fetch_add(size as u64, Ordering::Relaxed);
+        ALLOCATIONS.with(|a| a.set(a.get() + 1));
+        BYTES.with(|b| b.set(b.get() + size as u64));
     }
 }
 
-// SAFETY: forwards every call unchanged to the system allocator; the counting touches only atomics and a
-// const-initialised thread-local without destructor, neither of which allocates.
+// SAFETY: forwards every call unchanged to the system allocator; the counting touches only const-initialised
+// thread-locals without destructors, which do not allocate.
 #[allow(unsafe_code)]
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
@@ -58,16 +57,12 @@ unsafe impl GlobalAlloc for Counting {
 static GLOBAL: Counting = Counting;
 
 fn counted<R>(f: impl FnOnce() -> R) -> (R, u64, u64) {
-    let a0 = ALLOCATIONS.load(Ordering::Relaxed);
-    let b0 = BYTES.load(Ordering::Relaxed);
+    let a0 = ALLOCATIONS.with(Cell::get);
+    let b0 = BYTES.with(Cell::get);
     ARMED.with(|c| c.set(true));
     let r = f();
     ARMED.with(|c| c.set(false));
-    (
-        r,
-        ALLOCATIONS.load(Ordering::Relaxed) - a0,
-        BYTES.load(Ordering::Relaxed) - b0,
-    )
+    (r, ALLOCATIONS.with(Cell::get) - a0, BYTES.with(Cell::get) - b0)
 }
 
 #[test]
