@@ -19,6 +19,8 @@ struct MoveResult {
     /// Cycles the daemon overran (and skipped) during the move: on a loaded machine the simulated plant
     /// keeps moving in real time while skipped cycles apply no new control.
     overruns: u64,
+    /// Worst wake-up lateness during the move, ns.
+    max_lateness_ns: u64,
     overshoot: f64,
     settling_s: f64,
     max_abs_iq: f64,
@@ -56,6 +58,7 @@ fn analyse(samples: &[StateSample]) -> MoveResult {
     }
     MoveResult {
         overruns: run.last().map_or(0, |s| s.overruns) - run[0].overruns,
+        max_lateness_ns: run.iter().map(|s| s.lateness_ns).max().unwrap_or(0),
         overshoot: ((peak - TARGET) / TARGET).max(0.0),
         settling_s: (settled_at - t0) as f64 * 1e-9,
         max_abs_iq: run
@@ -97,36 +100,71 @@ fn paper_move(tag: &str, args: &[&str]) -> MoveResult {
     assert_eq!(d.wait(Duration::from_secs(5)).code(), Some(0), "{}", d.stderr());
     let r = analyse(&samples);
     eprintln!(
-        "{tag}: overshoot {:.4} %, settling {:.3} s, max |i_q| {:.3} A, faults {}, overruns {}",
+        "{tag}: overshoot {:.4} %, settling {:.3} s, max |i_q| {:.3} A, faults {}, overruns {}, max lateness {} us",
         100.0 * r.overshoot,
         r.settling_s,
         r.max_abs_iq,
         r.faults,
-        r.overruns
+        r.overruns,
+        r.max_lateness_ns / 1000
     );
     r
 }
 
-fn check(r: &MoveResult) {
-    assert!(r.faults.is_empty(), "faults latched: {}", r.faults);
-    assert!(
-        r.overshoot <= 0.005,
-        "overshoot {:.3} % ({} overruns)",
-        100.0 * r.overshoot,
-        r.overruns
-    );
-    assert!(
-        r.settling_s <= 0.76,
-        "settling {:.3} s ({} overruns)",
-        r.settling_s,
-        r.overruns
-    );
-    assert!(r.max_abs_iq <= LIMIT_A, "|i_q| {:.3} A", r.max_abs_iq);
+/// The figures the issue asks for, or why not.
+fn verdict(r: &MoveResult) -> Result<(), String> {
+    if !r.faults.is_empty() {
+        return Err(format!("faults latched: {}", r.faults));
+    }
+    if r.overshoot > 0.005 {
+        return Err(format!("overshoot {:.3} %", 100.0 * r.overshoot));
+    }
+    if r.settling_s > 0.76 {
+        return Err(format!("settling {:.3} s", r.settling_s));
+    }
+    if r.max_abs_iq > LIMIT_A {
+        return Err(format!("|i_q| {:.3} A", r.max_abs_iq));
+    }
+    Ok(())
+}
+
+/// A wake-up later than this means the machine stalled the RT thread (other processes on a shared
+/// 2-CPU machine): the simulated plant runs on in real time meanwhile, so the figures say nothing about
+/// the controller.
+const STALL_NS: u64 = 2_000_000;
+
+/// Runs the move; one retry only if the first attempt missed the figures *and* the daemon itself
+/// reported a stall of its RT thread during the move.
+fn check(tag: &str, args: &[&str]) {
+    let first = paper_move(tag, args);
+    match verdict(&first) {
+        Ok(()) => {}
+        Err(why) if first.max_lateness_ns > STALL_NS => {
+            eprintln!(
+                "{tag}: {why} after an RT stall of {} us ({} overruns): running it once more",
+                first.max_lateness_ns / 1000,
+                first.overruns
+            );
+            let second = paper_move(&format!("{tag}-2"), args);
+            if let Err(why) = verdict(&second) {
+                panic!(
+                    "{why} (max lateness {} us, {} overruns)",
+                    second.max_lateness_ns / 1000,
+                    second.overruns
+                );
+            }
+        }
+        Err(why) => panic!(
+            "{why} (max lateness {} us, {} overruns)",
+            first.max_lateness_ns / 1000,
+            first.overruns
+        ),
+    }
 }
 
 #[test]
 fn paper_move_nominal_plant_without_oil_loss() {
-    check(&paper_move("move-kd0", &["--sim"]));
+    check("move-kd0", &["--sim"]);
 }
 
 #[test]
@@ -142,5 +180,5 @@ fn paper_move_nominal_plant_with_the_oil_loss_default() {
         );
     let dir = temp_dir("move-oil-config");
     let path = write_config(&dir, &text);
-    check(&paper_move("move-oil", &["--config", path.to_str().unwrap()]));
+    check("move-oil", &["--config", path.to_str().unwrap()]);
 }
