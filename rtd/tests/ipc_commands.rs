@@ -8,7 +8,8 @@ use std::time::{Duration, Instant};
 use ipc_support::{daemon, daemon_manual, unique_config};
 use rtd::ipc::{self, Client, IpcError, RingCapacities};
 use rtd_ipc_types::{
-    CommandField, CommandRequest, JointCommand, JointMode, MoveTarget, RejectReason, SCHEMA_VERSION,
+    CommandField, CommandReply, CommandRequest, JointCommand, JointMode, MoveTarget, RejectReason,
+    SCHEMA_VERSION,
 };
 
 const T: Duration = Duration::from_secs(2);
@@ -156,7 +157,7 @@ fn an_rt_thread_that_does_not_answer_gives_a_timeout_reply() {
 fn a_full_command_ring_is_queue_full() {
     let config = unique_config("full");
     // Nobody pops the command ring of capacity 1.
-    let (handle, _rt) = daemon_manual(
+    let (handle, mut rt) = daemon_manual(
         &config,
         1,
         &RingCapacities {
@@ -166,20 +167,27 @@ fn a_full_command_ring_is_queue_full() {
     );
     let other = Client::connect(&config).unwrap();
     std::thread::scope(|s| {
-        // The first request occupies the ring (and times out after the default 100 ms). Clients are
-        // !Send (iceoryx2 ipc ports), so this one is created in its thread.
+        // The first request occupies the ring. Clients are !Send (iceoryx2 ipc ports), so this one is
+        // created in its thread.
         let first = s.spawn(|| {
             let client = Client::connect(&config).unwrap();
             client
                 .command(&CommandRequest::new(0, JointCommand::enable()), T)
                 .unwrap()
         });
-        std::thread::sleep(Duration::from_millis(50));
+        let t0 = Instant::now();
+        while rt.commands_queued() == 0 {
+            assert!(t0.elapsed() < T, "the first request never reached the ring");
+            std::thread::sleep(Duration::from_millis(1));
+        }
         let second = other
             .command(&CommandRequest::new(0, JointCommand::enable()), T)
             .unwrap();
         assert_eq!(second.outcome(), Err(RejectReason::QueueFull));
-        assert_eq!(first.join().unwrap().outcome(), Err(RejectReason::Timeout));
+        // Now the "RT thread" answers the first one.
+        let ticket = rt.pop_command().unwrap();
+        assert!(rt.push_reply(ticket.id, CommandReply::accepted(0)));
+        assert_eq!(first.join().unwrap().outcome(), Ok(()));
     });
     handle.shutdown().unwrap();
 }

@@ -25,23 +25,36 @@ fn wait_until(what: &str, mut cond: impl FnMut() -> bool) {
 
 #[test]
 fn the_state_stream_has_no_sequence_gaps() {
+    // Bursts of half a subscriber buffer, each received in full before the next, so the check does not
+    // depend on this test thread being scheduled in time on a loaded machine (the daemon-side path is
+    // what is tested: ring -> IPC thread -> iceoryx2).
     let config = unique_config("gap");
-    let (handle, rt) = daemon(&config, 3);
+    let (handle, mut rt) = daemon_manual(&config, 3, &RingCapacities::default());
     let client = Client::connect(&config).unwrap();
     let sub = client.subscribe_state().unwrap();
-    let first = sub.recv_timeout(T).unwrap();
-    let mut last = first.seq;
-    for _ in 0..300 {
-        let s = sub.recv_timeout(T).unwrap();
-        assert_eq!(s.seq, last + 1, "gap after seq {last}");
-        assert_eq!(s.joints().len(), 3);
-        assert!(s.joints().iter().all(|j| j.seq == s.seq));
-        last = s.seq;
+    let burst = qos::STATE_SUBSCRIBER_MAX_BUFFER_SIZE as u64 / 2;
+    let mut s = StateSample::ZERO;
+    s.joint_count = 3;
+    let mut expected = 0u64;
+    for round in 0..20u64 {
+        for seq in round * burst..(round + 1) * burst {
+            s.seq = seq;
+            for j in s.joints_mut() {
+                j.seq = seq;
+            }
+            assert!(rt.push_state(&s));
+        }
+        for _ in 0..burst {
+            let got = sub.recv_timeout(T).unwrap();
+            assert_eq!(got.seq, expected, "gap or reordering");
+            assert_eq!(got.joints().len(), 3);
+            assert!(got.joints().iter().all(|j| j.seq == got.seq));
+            expected += 1;
+        }
     }
-    let rt_ends = rt.stop();
-    assert_eq!(rt_ends.counters().state_drops, 0);
+    assert_eq!(rt.counters().state_drops, 0);
     let report = handle.shutdown().unwrap();
-    assert_eq!(report.publish_errors, 0);
+    assert_eq!((report.state_published, report.publish_errors), (20 * burst, 0));
 }
 
 #[test]

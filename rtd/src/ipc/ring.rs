@@ -177,6 +177,11 @@ impl RtIpc {
         self.counters
     }
 
+    /// Commands waiting in the command ring (for tests and diagnostics).
+    pub fn commands_queued(&self) -> usize {
+        self.command_rx.occupied_len()
+    }
+
     /// Free slots in the state ring (for tests and diagnostics).
     pub fn state_vacant(&self) -> usize {
         self.state_tx.vacant_len()
