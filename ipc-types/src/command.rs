@@ -10,127 +10,13 @@
 
 use iceoryx2::prelude::ZeroCopySend;
 
-use crate::{RejectReason, SCHEMA_VERSION, UnknownValue};
+use crate::{CommandField, CommandKind, RejectReason, SCHEMA_VERSION};
 
 /// Longest jog deadman accepted, ms. A deadman is a safety timeout: a longer one is not a deadman.
 pub const MAX_DEADMAN_MS: u32 = 10_000;
 
 /// Longest stream timeout accepted, ms.
 pub const MAX_STREAM_TIMEOUT_MS: u32 = 10_000;
-
-/// The command kinds (the `kind` byte of [`JointCommand`]).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-#[repr(u8)]
-pub enum CommandKind {
-    /// Disabled → Enabled, or QuickStop → Enabled (bumpless: the setpoint starts at the measured position).
-    Enable = 1,
-    /// Any non-fault mode → Disabled (zero current, motor board disabled).
-    Disable = 2,
-    /// Enabled → QuickStop: decelerate at the joint's limit to rest and hold.
-    QuickStop = 3,
-    /// Fault → Disabled, if the faults' causes are gone.
-    ClearFaults = 4,
-    /// Profiled move to an absolute or relative position.
-    MoveTo = 5,
-    /// Move at a velocity until the deadman timeout expires unless renewed.
-    Jog = 6,
-    /// Homing: the current position becomes the given value.
-    SetZero = 7,
-    /// One streamed setpoint from a planner.
-    Stream = 8,
-}
-
-impl TryFrom<u8> for CommandKind {
-    type Error = UnknownValue;
-    fn try_from(v: u8) -> Result<Self, UnknownValue> {
-        Ok(match v {
-            1 => Self::Enable,
-            2 => Self::Disable,
-            3 => Self::QuickStop,
-            4 => Self::ClearFaults,
-            5 => Self::MoveTo,
-            6 => Self::Jog,
-            7 => Self::SetZero,
-            8 => Self::Stream,
-            _ => return Err(UnknownValue(v)),
-        })
-    }
-}
-
-impl CommandKind {
-    /// Short lower-case name, as tools print it.
-    pub const fn as_str(self) -> &'static str {
-        match self {
-            Self::Enable => "enable",
-            Self::Disable => "disable",
-            Self::QuickStop => "quick-stop",
-            Self::ClearFaults => "clear-faults",
-            Self::MoveTo => "move-to",
-            Self::Jog => "jog",
-            Self::SetZero => "set-zero",
-            Self::Stream => "stream",
-        }
-    }
-}
-
-impl core::fmt::Display for CommandKind {
-    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        f.write_str(self.as_str())
-    }
-}
-
-/// Which field of a request an [`RejectReason::InvalidArgument`] is about.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-#[repr(u8)]
-pub enum CommandField {
-    /// [`JointCommand::flags`].
-    Flags = 1,
-    /// A reserved byte that must be zero.
-    Reserved = 2,
-    /// [`JointCommand::position_rad`].
-    Position = 3,
-    /// [`JointCommand::velocity_rad_s`].
-    Velocity = 4,
-    /// [`JointCommand::acceleration_rad_s2`].
-    Acceleration = 5,
-    /// [`JointCommand::timeout_ms`].
-    Timeout = 6,
-}
-
-impl TryFrom<u8> for CommandField {
-    type Error = UnknownValue;
-    fn try_from(v: u8) -> Result<Self, UnknownValue> {
-        Ok(match v {
-            1 => Self::Flags,
-            2 => Self::Reserved,
-            3 => Self::Position,
-            4 => Self::Velocity,
-            5 => Self::Acceleration,
-            6 => Self::Timeout,
-            _ => return Err(UnknownValue(v)),
-        })
-    }
-}
-
-impl CommandField {
-    /// The field's name in [`JointCommand`].
-    pub const fn as_str(self) -> &'static str {
-        match self {
-            Self::Flags => "flags",
-            Self::Reserved => "reserved",
-            Self::Position => "position_rad",
-            Self::Velocity => "velocity_rad_s",
-            Self::Acceleration => "acceleration_rad_s2",
-            Self::Timeout => "timeout_ms",
-        }
-    }
-}
-
-impl core::fmt::Display for CommandField {
-    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        f.write_str(self.as_str())
-    }
-}
 
 /// Target of a move.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -39,19 +39,18 @@ mod command;
 mod fixed_str;
 mod info;
 mod joint;
+mod kind;
 mod reply;
 pub mod service;
 mod state;
 pub mod stats;
 
 pub use bits::{FaultBits, WarningBits};
-pub use command::{
-    Command, CommandField, CommandKind, CommandRequest, JointCommand, MAX_DEADMAN_MS, MAX_STREAM_TIMEOUT_MS,
-    MoveTarget,
-};
+pub use command::{Command, CommandRequest, JointCommand, MAX_DEADMAN_MS, MAX_STREAM_TIMEOUT_MS, MoveTarget};
 pub use fixed_str::{FixedStr, FixedStrError};
 pub use info::{BUS_NAME_LEN, DaemonInfo, JOINT_NAME_LEN, JointInfo};
 pub use joint::{JointMode, JointState, MotionKind};
+pub use kind::{CommandField, CommandKind};
 pub use reply::{CommandReply, RejectReason};
 pub use state::StateSample;
 pub use stats::{BusCounters, DaemonStats, JointCanCounters, LatencyHistogram};
