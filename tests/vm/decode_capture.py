@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Decode a `candump -L` capture from the VM with the project's DBC (cantools) and check it.
 
-Usage: decode_capture.py DBC CAPTURE [--watchdog-ms MS] [--show N]
+Usage: decode_capture.py DBC CAPTURE [--watchdog-ms MS] [--expect-motion] [--final-zero-current N] [--show N]
 
 cantools is an implementation of the DBC format independent of rtd-can, so a capture that decodes here
 proves the frames on the real kernel CAN stack are the ones the spec (drivers/can/rtd_joint.dbc)
@@ -10,6 +10,8 @@ describes. Every frame must map to a DBC message, have the DBC's length and a va
 drivers/can/tests/cantools_check.py state). Rolling-counter gaps are reported, not failed: candump may
 drop under emulation. Prints the first N decoded frames and a per-message summary.
 With --watchdog-ms, every MotorCommand must carry that watchdog (the daemon's configured watchdog_ms).
+With --expect-motion, some MotorCommand must enable the drive with a non-zero current (a move happened).
+With --final-zero-current N, the last N MotorCommands must command zero current (a fault reaction).
 Exit status: 0 all frames good and SYNC, MotorCommand, ResolverSample and MotorStatus all present;
 1 otherwise; 2 on usage error or missing cantools.
 """
@@ -52,6 +54,8 @@ def main():
     ap.add_argument("dbc")
     ap.add_argument("capture")
     ap.add_argument("--watchdog-ms", type=int, default=None)
+    ap.add_argument("--expect-motion", action="store_true")
+    ap.add_argument("--final-zero-current", type=int, default=0, metavar="N")
     ap.add_argument("--show", type=int, default=24, help="decoded frames to print (default 24)")
     args = ap.parse_args()
 
@@ -61,6 +65,7 @@ def main():
     per_id = {}  # frame id -> {"kind", "count", "last_counter", "gaps"}
     shown = 0
     total = 0
+    commands = []  # (IqCommand A, Enable) of every MotorCommand, in capture order
     with open(args.capture) as f:
         for lineno, raw in enumerate(f, 1):
             line = raw.strip()
@@ -86,6 +91,8 @@ def main():
                 errors.append(f"line {lineno}: {frame_id:03X}#{m['data']} CRC {data[-1]:#04x}, computed {crc:#04x}")
             values = msg.decode(data, decode_choices=False, scaling=True)
             kind = kind_of(msg.name)
+            if kind == "MotorCommand":
+                commands.append((values["IqCommand"], int(values["Enable"])))
             if kind == "MotorCommand" and args.watchdog_ms is not None:
                 if int(values["WatchdogTimeout"]) != args.watchdog_ms:
                     errors.append(f"line {lineno}: MotorCommand watchdog {values['WatchdogTimeout']} ms, "
@@ -111,6 +118,17 @@ def main():
     for kind in REQUIRED:
         if kind not in kinds:
             errors.append(f"no {kind} frame in the capture")
+    moving = sum(1 for iq, en in commands if en and iq != 0)
+    print(f"  MotorCommand: {moving} of {len(commands)} enable the drive with non-zero current, "
+          f"peak |i_q| {max((abs(iq) for iq, _ in commands), default=0):g} A")
+    if args.expect_motion and moving == 0:
+        errors.append("no MotorCommand enables the drive with a non-zero current (no move)")
+    if args.final_zero_current:
+        tail = commands[-args.final_zero_current:]
+        print(f"  last {len(tail)} MotorCommands: i_q {[f'{iq:g}' for iq, _ in tail]} A, "
+              f"enable {[en for _, en in tail]}")
+        if len(tail) < args.final_zero_current or any(iq != 0 for iq, _ in tail):
+            errors.append(f"the last {args.final_zero_current} MotorCommands do not all command zero current")
     for e in errors[:20]:
         print(f"  ERROR: {e}")
     if len(errors) > 20:

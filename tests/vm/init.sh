@@ -165,12 +165,239 @@ scenario_capture() {
 }
 
 # ---------------------------------------------------------------------------------------------------
+# Scenario 3: a move commanded over iceoryx2 (jog) completes through the real stack; then faults on it.
+
+export RTD_INSTANCE=vmmove
+
+# The first number after "KEY": in JSON file $2 (jog prints one joint; good enough for one).
+json_num() {
+    grep -o "\"$1\": *[-0-9.eE+]*" "$2" | head -n 1 | sed 's/.*: *//'
+}
+
+# The "faults" array of JSON file $1, e.g. ["resolver-feedback-lost"].
+json_faults() {
+    tr -d '\n ' <"$1" | grep -o '"faults":\[[^]]*\]' | head -n 1 | sed 's/"faults"://'
+}
+
+# True if |$1 - $2| <= $3.
+near() {
+    awk -v a="$1" -v b="$2" -v t="$3" 'BEGIN { d = a - b; if (d < 0) d = -d; exit !(a != "" && d <= t) }'
+}
+
+# True while the daemon runs; records why not otherwise.
+rtd_alive() {
+    kill -0 "$RTD_PID" 2>/dev/null
+}
+
+# jog with a generous reply timeout (TCG is slow); output in /tmp/jog.json.
+jogj() {
+    timeout 180 jog --timeout 20 --json "$@" >/tmp/jog.json 2>/tmp/jog.err
+}
+
+# Prints the daemon's CAN counters (tests/tests/vm.rs probe) into $1. grep -o: with --nocapture,
+# libtest writes "test <name> ... " in front of the test's first line.
+probe_counters() {
+    RTD_VM_PROBE=can-counters timeout 120 rtd-vm-probe --exact guest_probe_prints_can_counters \
+        --nocapture --test-threads=1 2>&1 | grep -o 'RTD-VM-STATS .*' >"$1"
+}
+
+# Field $2 of the RTD-VM-STATS line of file $1 that starts with $3 (bus=0 or joint=0).
+counter() {
+    grep "^RTD-VM-STATS $3 " "$1" | grep -o " $2=[0-9]*" | cut -d= -f2
+}
+
+scenario_move() {
+    if ! start_sim; then
+        result daemon-move fail "joint-sim exited: $(tail -n 1 /tmp/joint-sim.log)"
+        return 1
+    fi
+    candump -L vcan0 >/tmp/move-capture.log 2>&1 &
+    MOVE_DUMP=$!
+    rtd --config /etc/rtd/vcan.toml >/tmp/rtd-move.log 2>&1 &
+    RTD_PID=$!
+    i=0
+    until jogj status; do
+        i=$((i + 1))
+        if [ $i -gt 60 ] || ! rtd_alive; then
+            show_tail rtd /tmp/rtd-move.log 30
+            result daemon-move fail "daemon never answered jog status: $(cat /tmp/jog.err)"
+            return 1
+        fi
+        sleep 1
+    done
+    start=$(json_num position_rad /tmp/jog.json)
+    # Where the move starts in the capture: the host gets the capture from here on.
+    MOVE_LINE=$(wc -l </tmp/move-capture.log)
+    if ! jogj enable wrist; then
+        result daemon-move fail "jog enable: $(cat /tmp/jog.err) $(cat /tmp/jog.json)"
+        return 1
+    fi
+    # Relative: the joint is not homed. 0.5 rad at <= 1 rad/s, 5 rad/s^2.
+    if ! jogj --joint wrist move 0.5 --rel --wait --timeout 120; then
+        show_tail rtd /tmp/rtd-move.log 20
+        result daemon-move fail "jog move: $(cat /tmp/jog.err) $(cat /tmp/jog.json)"
+        return 1
+    fi
+    cp /tmp/jog.json /tmp/move.json
+    sleep 1
+    jogj status
+    cp /tmp/jog.json /tmp/after-move.json
+    end=$(json_num position_rad /tmp/after-move.json)
+    target=$(awk -v a="$start" 'BEGIN { print a + 0.5 }')
+    faults=$(json_faults /tmp/after-move.json)
+    detail="position $start -> $end rad (target $target), faults $faults, mode $(grep -o '"mode": *"[a-z-]*"' /tmp/after-move.json | head -n 1)"
+    if near "$end" "$target" 0.02 && [ "$faults" = "[]" ]; then
+        result daemon-move pass "$detail"
+    else
+        cat /tmp/move.json
+        result daemon-move fail "$detail"
+    fi
+}
+
+scenario_sim_silent() {
+    # The boards stop answering (SIGSTOP: the process is frozen, its socket stays open).
+    kill -STOP "$SIM_PID"
+    sleep 3
+    jogj status
+    faults=$(json_faults /tmp/jog.json)
+    iq=$(json_num iq_command_a /tmp/jog.json)
+    mode=$(grep -o '"mode": *"[a-z-]*"' /tmp/jog.json | head -n 1 | sed 's/.*: *//')
+    sleep 1
+    # The capture of the move and of the fault goes to the host, which checks that the daemon's last
+    # MotorCommands carry zero current.
+    stop "$MOVE_DUMP"
+    echo "RTD-VM-CAPTURE-BEGIN name=daemon-move"
+    # From just before the enable to the end (the fault reaction); a long one is cut in the middle.
+    tail -n +$((MOVE_LINE > 10 ? MOVE_LINE - 10 : 1)) /tmp/move-capture.log >/tmp/move-excerpt.log
+    if [ "$(wc -l </tmp/move-excerpt.log)" -le 1500 ]; then
+        cat /tmp/move-excerpt.log
+    else
+        head -n 1000 /tmp/move-excerpt.log
+        tail -n 400 /tmp/move-excerpt.log
+    fi
+    echo "RTD-VM-CAPTURE-END name=daemon-move"
+    detail="sim frozen: mode $mode, faults $faults, iq_command $iq A"
+    case "$faults" in
+    *feedback-lost* | *status-lost*)
+        if [ "$mode" = '"fault"' ] && near "$iq" 0 0; then
+            result sim-silent pass "$detail"
+        else
+            result sim-silent fail "$detail"
+        fi
+        ;;
+    *) result sim-silent fail "$detail" ;;
+    esac
+    kill -CONT "$SIM_PID"
+}
+
+scenario_link_down_up() {
+    ip link set vcan0 down
+    sleep 3
+    alive_down=no
+    rtd_alive && alive_down=yes
+    ip link set vcan0 up
+    sleep 2
+    # joint-sim gives up on a bus error (it is a test peer, not a daemon); start it again if so.
+    sim_note="joint-sim survived"
+    if ! kill -0 "$SIM_PID" 2>/dev/null; then
+        wait "$SIM_PID" 2>/dev/null
+        sim_note="joint-sim exited ($(tail -n 1 /tmp/joint-sim.log)), restarted"
+        start_sim
+    fi
+    sleep 2
+    jogj clear wrist
+    cleared=$?
+    jogj enable wrist
+    enabled=$?
+    jogj --joint wrist move 0.2 --rel --wait --timeout 120
+    moved=$?
+    err=$(cat /tmp/jog.err)
+    detail="daemon alive while down: $alive_down; $sim_note; after up: clear $cleared, enable $enabled, move $moved $err"
+    if [ "$alive_down" = yes ] && rtd_alive && [ "$cleared" = 0 ] && [ "$enabled" = 0 ] && [ "$moved" = 0 ]; then
+        result link-down-up pass "$detail"
+    else
+        show_tail rtd /tmp/rtd-move.log 20
+        result link-down-up fail "$detail"
+    fi
+}
+
+scenario_bad_frames() {
+    probe_counters /tmp/counters-before.log
+    # Per round: a resolver sample and a motor status with a wrong CRC, a resolver sample one byte
+    # long, SYNC with a wrong length, two ids no joint has, an extended-id frame. 7 frames a round.
+    n=0
+    for r in 1 2 3 4 5; do
+        cansend vcan0 101#0000000000000000
+        cansend vcan0 182#FFFFFFFFFFFFFFFF
+        cansend vcan0 101#00
+        cansend vcan0 080#00112233
+        cansend vcan0 555#DEADBEEF
+        cansend vcan0 7FF#
+        cansend vcan0 1FFFFFFF#0102
+        n=$((n + 7))
+        sleep 0.2
+    done
+    sleep 2
+    probe_counters /tmp/counters-after.log
+    cat /tmp/counters-before.log /tmp/counters-after.log
+    deltas=
+    for f in "bus=0 rx_unclaimed" "joint=0 crc_errors" "joint=0 counter_errors" "joint=0 missed"; do
+        set -- $f
+        b=$(counter /tmp/counters-before.log "$2" "$1")
+        a=$(counter /tmp/counters-after.log "$2" "$1")
+        if [ -n "$a" ]; then
+            deltas="$deltas $1.$2+$((a - ${b:-0}))"
+        else
+            deltas="$deltas $1.$2=n/a"
+        fi
+    done
+    ca=$(counter /tmp/counters-after.log crc_errors joint=0)
+    cb=$(counter /tmp/counters-before.log crc_errors joint=0)
+    crc=$((${ca:-0} - ${cb:-0}))
+    detail="$n bad frames sent; counter changes:$deltas"
+    if ! rtd_alive; then
+        show_tail rtd /tmp/rtd-move.log 20
+        result bad-frames fail "daemon died: $detail"
+    elif [ ! -s /tmp/counters-after.log ]; then
+        result bad-frames fail "no counters from the probe"
+    elif grep -q panicked /tmp/rtd-move.log; then
+        result bad-frames fail "daemon panicked: $detail"
+    elif [ "$crc" -ge 10 ]; then
+        # At least the 10 frames with a joint's id and a wrong CRC (2 a round, 5 rounds) must be counted
+        # as CRC errors; how the rest is counted (short, foreign ids, a SYNC from elsewhere) is the
+        # daemon's choice and is reported above.
+        result bad-frames pass "$detail"
+    else
+        result bad-frames fail "$detail"
+    fi
+}
+
+scenario_clean_stop() {
+    kill -TERM "$RTD_PID"
+    wait "$RTD_PID"
+    rc=$?
+    stop "$SIM_PID"
+    if [ "$rc" = 0 ] && ! grep -q panicked /tmp/rtd-move.log; then
+        result clean-stop pass "rtd exit 0 on SIGTERM, no panic in its log"
+    else
+        show_tail rtd /tmp/rtd-move.log 20
+        result clean-stop fail "rtd exit $rc"
+    fi
+}
+
+# ---------------------------------------------------------------------------------------------------
 
 echo "RTD-VM-BOOTED kernel=$(uname -r)"
 if scenario_vcan_up; then
     scenario_conformance
     scenario_candump_cansend
     scenario_capture
+    if scenario_move; then
+        scenario_sim_silent
+        scenario_link_down_up
+        scenario_bad_frames
+        scenario_clean_stop
+    fi
 fi
 echo "RTD-VM-DONE failed=$FAILED"
 sync

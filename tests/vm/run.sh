@@ -25,7 +25,7 @@ WORK=${RTD_VM_DIR:-$TARGET/vm}
 TIMEOUT=${RTD_VM_TIMEOUT:-600}
 ACCEL=${RTD_VM_ACCEL:-tcg}
 # The scenarios the guest must report, in order; a missing one is a failure.
-EXPECTED=(vcan-up conformance candump-cansend sim-capture)
+EXPECTED=(vcan-up conformance candump-cansend sim-capture daemon-move sim-silent link-down-up bad-frames clean-stop)
 
 log() { printf 'vm: %s\n' "$*" >&2; }
 die() {
@@ -85,26 +85,35 @@ fetch_kernel() {
 }
 
 # --- 3. binaries ------------------------------------------------------------------------------------
-# Sets RTD_BIN, SIM_BIN, CONFORMANCE_BIN.
-build_binaries() {
-    log "building rtd, joint-sim (release) and rtd-can's vcan conformance test"
-    (cd "$REPO" && cargo build --release --locked -p rtd -p rtd-joint-sim) >&2
-    RTD_BIN="$TARGET/release/rtd"
-    SIM_BIN="$TARGET/release/joint-sim"
-    # The test executable's path has a hash in it: ask cargo for it.
-    CONFORMANCE_BIN=$(cd "$REPO" && cargo test --locked -p rtd-can --features conformance --test vcan \
-        --no-run --message-format=json 2>/dev/null |
-        python3 -c '
-import json, sys
+# Prints the path of integration test $2 of package $1 (further args go to cargo), building it.
+test_executable() {
+    local pkg=$1 test=$2
+    shift 2
+    # The executable's name has a hash in it: ask cargo for it.
+    (cd "$REPO" && cargo test --locked -p "$pkg" "$@" --test "$test" --no-run --message-format=json) |
+        TEST="$test" python3 -c '
+import json, os, sys
 for line in sys.stdin:
     try:
         m = json.loads(line)
     except ValueError:
         continue
-    if m.get("reason") == "compiler-artifact" and m.get("target", {}).get("name") == "vcan" and m.get("executable"):
+    if m.get("reason") == "compiler-artifact" and m.get("target", {}).get("name") == os.environ["TEST"] and m.get("executable"):
         print(m["executable"])
-')
-    for b in "$RTD_BIN" "$SIM_BIN" "$CONFORMANCE_BIN"; do
+'
+}
+
+# Sets RTD_BIN, SIM_BIN, JOG_BIN, CONFORMANCE_BIN, PROBE_BIN.
+build_binaries() {
+    log "building rtd, joint-sim, jog (release), rtd-can's vcan conformance test and the VM probe"
+    (cd "$REPO" && cargo build --release --locked -p rtd -p rtd-joint-sim -p rtd-jog) >&2
+    RTD_BIN="$TARGET/release/rtd"
+    SIM_BIN="$TARGET/release/joint-sim"
+    JOG_BIN="$TARGET/release/jog"
+    CONFORMANCE_BIN=$(test_executable rtd-can vcan --features conformance)
+    # tests/tests/vm.rs: its guest probe prints the daemon's CAN counters.
+    PROBE_BIN=$(test_executable rtd-tests vm)
+    for b in "$RTD_BIN" "$SIM_BIN" "$JOG_BIN" "$CONFORMANCE_BIN" "$PROBE_BIN"; do
         [ -n "$b" ] && [ -x "$b" ] || die "build produced no executable '$b'"
     done
 }
@@ -143,7 +152,9 @@ build_initramfs() {
     done
     copy_with_libs "$root" "$RTD_BIN" /opt/rtd/bin/rtd
     copy_with_libs "$root" "$SIM_BIN" /opt/rtd/bin/joint-sim
+    copy_with_libs "$root" "$JOG_BIN" /opt/rtd/bin/jog
     copy_with_libs "$root" "$CONFORMANCE_BIN" /opt/rtd/bin/rtd-can-vcan-conformance
+    copy_with_libs "$root" "$PROBE_BIN" /opt/rtd/bin/rtd-vm-probe
     for tool in candump cansend cangen; do
         copy_with_libs "$root" "$(command -v "$tool")" "/usr/bin/$tool"
     done
@@ -178,9 +189,12 @@ decode_captures() {
         sed -n "/^RTD-VM-CAPTURE-BEGIN name=$name\$/,/^RTD-VM-CAPTURE-END name=$name\$/p" "$CONSOLE" |
             sed '1d;$d' >"$WORK/capture-$name.log"
         log "decoding capture $name ($(wc -l <"$WORK/capture-$name.log") frames) with drivers/can/rtd_joint.dbc"
-        # Every MotorCommand must carry the watchdog the daemon was configured with.
+        # Every MotorCommand must carry the watchdog the daemon was configured with; the move's capture
+        # must show the drive enabled with current, and end (the sim frozen) with zero current.
+        local checks=(--watchdog-ms "$(awk -F' *= *' '$1 == "watchdog_ms" { print $2; exit }' "$HERE/vcan.toml")")
+        [ "$name" = daemon-move ] && checks+=(--expect-motion --final-zero-current 5)
         if python3 "$HERE/decode_capture.py" "$REPO/drivers/can/rtd_joint.dbc" "$WORK/capture-$name.log" \
-            --watchdog-ms "$(awk -F' *= *' '$1 == "watchdog_ms" { print $2; exit }' "$HERE/vcan.toml")"; then
+            "${checks[@]}"; then
             echo "RTD-VM-RESULT name=decode-$name status=pass detail=host decoded the capture with the DBC"
         else
             echo "RTD-VM-RESULT name=decode-$name status=fail detail=decode_capture.py failed"
