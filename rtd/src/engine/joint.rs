@@ -2,14 +2,15 @@
 //! feedforward (switchable), current saturation with anti-windup, and the bumpless reset.
 //!
 //! The control math is `rtd-control`'s ([`DiscreteController`]: Tustin, well-conditioned sections, conditional
-//! integration while clamped) and the model `rtd-model`'s ([`LinearCoefficients`] of Eq. 38); this module only
+//! integration while clamped; [`Feedforward`] on the nominal model of Eq. 38); this module only
 //! wires them together per cycle. Bumpless: on enable the engine resets the reference to the measured position
 //! and calls [`JointLoop::reset`], which zeroes the controller state, so the first output is zero and the joint
 //! does not jump.
 
-use rtd_control::{DiscreteController, DiscretizeError, TfError, TransferFunction};
+use rtd_control::{
+    DiscreteController, DiscretizeError, Feedforward, FeedforwardError, TfError, TransferFunction,
+};
 use rtd_model::JointParams;
-use rtd_model::plant::LinearCoefficients;
 
 use super::motion::Reference;
 use super::settings::JointSettings;
@@ -25,7 +26,7 @@ pub enum LoopBuildError {
     Discretize(#[from] DiscretizeError),
     /// The feedforward's nominal model is not physical.
     #[error("feedforward model: {0}")]
-    Model(#[from] rtd_model::params::ParamsError),
+    Model(#[from] FeedforwardError),
     /// The current limit is not finite and > 0.
     #[error("current limit must be finite and > 0 A, got {0}")]
     CurrentLimit(f64),
@@ -48,7 +49,7 @@ pub struct LoopOutput {
 #[derive(Debug)]
 pub struct JointLoop {
     controller: DiscreteController,
-    feedforward: Option<LinearCoefficients>,
+    feedforward: Option<Feedforward>,
     current_limit_a: f64,
 }
 
@@ -69,8 +70,7 @@ impl JointLoop {
                 gear_ratio: settings.gear_ratio,
                 oil_damping_nms_per_rad: ff.oil_damping_nms_per_rad,
             };
-            params.validate()?;
-            Some(LinearCoefficients::from_params(&params))
+            Some(Feedforward::from_params(&params)?)
         } else {
             None
         };
@@ -94,8 +94,8 @@ impl JointLoop {
     /// with the feedforward off.
     #[must_use]
     pub fn feedforward_a(&self, reference: &Reference) -> f64 {
-        self.feedforward.map_or(0.0, |c| {
-            (reference.acceleration_rad_s2 + c.a_per_s * reference.velocity_rad_s) / c.b_rad_s2_per_a
+        self.feedforward.map_or(0.0, |ff| {
+            ff.current(reference.velocity_rad_s, reference.acceleration_rad_s2)
         })
     }
 
@@ -161,7 +161,7 @@ mod tests {
         let s = JointSettings::paper_wrist("j");
         let l = JointLoop::new(&s, 1e-3).unwrap();
         let p = JointParams::paper_nominal();
-        let c = LinearCoefficients::from_params(&p);
+        let c = rtd_model::plant::LinearCoefficients::from_params(&p);
         let r = Reference {
             position_rad: 0.0,
             velocity_rad_s: 3.0,
