@@ -66,6 +66,8 @@ def main():
     shown = 0
     total = 0
     commands = []  # (IqCommand A, Enable) of every MotorCommand, in capture order
+    lines = []  # every decoded frame, printable
+    first_moving = None  # index in `lines` of the first MotorCommand enabling the drive with current
     with open(args.capture) as f:
         for lineno, raw in enumerate(f, 1):
             line = raw.strip()
@@ -93,6 +95,8 @@ def main():
             kind = kind_of(msg.name)
             if kind == "MotorCommand":
                 commands.append((values["IqCommand"], int(values["Enable"])))
+                if first_moving is None and values["Enable"] and values["IqCommand"] != 0:
+                    first_moving = len(lines)
             if kind == "MotorCommand" and args.watchdog_ms is not None:
                 if int(values["WatchdogTimeout"]) != args.watchdog_ms:
                     errors.append(f"line {lineno}: MotorCommand watchdog {values['WatchdogTimeout']} ms, "
@@ -103,12 +107,18 @@ def main():
                 st["gaps"] += 1
             st["last"] = counter
             st["count"] += 1
-            if shown < args.show:
-                pretty = " ".join(f"{k}={v:g}" if isinstance(v, float) else f"{k}={v}"
-                                  for k, v in msg.decode(data, decode_choices=True).items()
-                                  if not (k.startswith("Fault_") and v == 0))
-                print(f"  {frame_id:03X}#{m['data']:<16} {msg.name:<17} node {frame_id & 0x7F:>3}: {pretty}")
-                shown += 1
+            pretty = " ".join(f"{k}={v:g}" if isinstance(v, float) else f"{k}={v}"
+                              for k, v in msg.decode(data, decode_choices=True).items()
+                              if not (k.startswith("Fault_") and v == 0))
+            lines.append(f"  {frame_id:03X}#{m['data']:<16} {msg.name:<17} node {frame_id & 0x7F:>3}: {pretty}")
+    for line in lines[:args.show]:
+        print(line)
+        shown += 1
+    if first_moving is not None and first_moving >= args.show:
+        print(f"  ... from frame {first_moving + 1}, the first command with current:")
+        for line in lines[first_moving:first_moving + args.show // 2]:
+            print(line)
+            shown += 1
     if total > shown:
         print(f"  ... {total - shown} more frames")
     print(f"decode_capture: {total} frames, cantools {cantools.__version__}")

@@ -14,7 +14,7 @@
 #   RTD_VM_DIR      work dir: kernel cache, initramfs, logs (default $CARGO_TARGET_DIR/vm or target/vm)
 #   RTD_VM_TIMEOUT  host-side limit of one boot, s (default 600; a hung guest is killed)
 #   RTD_VM_ACCEL    qemu accelerator (default tcg; kvm under nested virtualization was seen to hang)
-#   RTD_VM_KEEP=1   keep the previous initramfs staging dir for inspection
+# The initramfs staging dir ($RTD_VM_DIR/root) and console.log stay after a run for inspection.
 # Nothing here is a timing figure: under TCG the guest runs many times slower than the host.
 set -euo pipefail
 
@@ -61,7 +61,13 @@ fetch_kernel() {
     local pkg deb dir
     # linux-image-amd64 is a meta package; its dependency names the versioned image and changes with
     # Debian point releases, so it is resolved here, never written down.
-    pkg=$(apt-cache depends linux-image-amd64 2>/dev/null | awk '/Depends: linux-image-[0-9]/ { print $2; exit }')
+    resolve() { apt-cache depends linux-image-amd64 2>/dev/null | awk '/Depends: linux-image-[0-9]/ { print $2; exit }'; }
+    pkg=$(resolve)
+    # A fresh container may have no package lists yet.
+    if [ -z "$pkg" ] && [ "$(id -u)" = 0 ]; then
+        apt-get update -qq
+        pkg=$(resolve)
+    fi
     [ -n "$pkg" ] || die "apt-cache depends linux-image-amd64 names no linux-image-<version> package (apt-get update?)"
     mkdir -p "$WORK/cache"
     deb=$(find "$WORK/cache" -maxdepth 1 -name "${pkg}_*.deb" | sort | tail -n 1)
