@@ -1,0 +1,354 @@
+//! The two-process loopback test of CAN over UDP (issue 5): `joint-sim` plays the wrist joint's boards
+//! over UDP on 127.0.0.1 (cannelloni's datagram format, rtd-can's `UdpBus` on both ends) and
+//! `rtd --config` drives them from another process. A move commanded over iceoryx2 with the repo's
+//! client completes; then the simulator's replies are lost (joint-sim goes silent at run time, so the
+//! plant and its position are kept) and the daemon must latch the feedback faults and command zero
+//! current, and still stop cleanly.
+//!
+//! The daemon's config key is `transport = { kind = "udp", bind = "IP:PORT", remote = "IP:PORT",
+//! batching = "per-frame" | "until-flush" }` (batching optional). Until `rtd --check-config` accepts
+//! that kind, the test prints why it is skipped and passes; the rest of its config is checked against
+//! the real parser with a SocketCAN transport in its place, so the skip cannot hide a broken file.
+//!
+//! The `joint-sim` binary is taken from next to `rtd` (same target dir and profile); if it is not
+//! there it is built with the same cargo (`cargo build -p rtd-joint-sim --bin joint-sim`).
+
+mod daemon_support;
+
+use std::io::Write;
+use std::net::{SocketAddr, UdpSocket};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use daemon_support::{Daemon, RTD, collect, command_ok, rtd, temp_dir, write_config};
+use nix::sys::signal::Signal;
+use rtd_ipc_types::{FaultBits, JointCommand, JointMode, JointState, MoveTarget};
+
+/// Target of the move, rad (joint side).
+const TARGET_RAD: f64 = 1.0;
+/// "Completed": within this of the target, at rest, no fault.
+const DONE_BAND_RAD: f64 = 0.005;
+/// Feedback timeout of the test's config, ms.
+const FEEDBACK_TIMEOUT_MS: f64 = 50.0;
+
+/// A 500 Hz wrist joint (the paper's K_r and feedforward, Tustin at 2 ms) on one UDP bus. The period
+/// and the timeouts leave room for two debug-build processes on a shared 2-CPU machine: this test
+/// proves the path, not the paper's timing (`daemon_move` does that in-process).
+fn config_text(transport: &str) -> String {
+    format!(
+        r#"period_us = 2000
+rx_window_us = 1200
+
+[rt]
+priority = 50
+cpu_affinity = []
+strictness = "warn"
+lock_memory = false
+
+[[bus]]
+name = "udp0"
+bitrate_bit_s = 1000000
+transport = {transport}
+
+[[joint]]
+name = "wrist"
+bus = "udp0"
+resolver_node = 1
+motor_node = 2
+gear_ratio = 80.0
+resolver_offset_rad = 0.0
+watchdog_ms = 100
+feedback_timeout_ms = {FEEDBACK_TIMEOUT_MS:.1}
+command_timeout_ms = 500.0
+saturation_timeout_ms = 2000.0
+
+[joint.limits]
+position_min_rad = -10.0
+position_max_rad = 10.0
+max_velocity_rad_s = 2.0
+max_acceleration_rad_s2 = 10.0
+max_current_a = 10.0
+
+[joint.following_error]
+floor_rad = 0.2
+per_speed_s = 0.1
+
+[joint.controller]
+numerator = [173.7, 362.6, 95.88]
+denominator = [1.0, 61.22, 2430.0, 2.414]
+
+[joint.feedforward]
+enabled = true
+inertia_kgm2 = 9.6e-6
+torque_constant_nm_per_a = 0.132
+viscous_damping_nms_per_rad = 2e-5
+oil_damping_nms_per_rad = 0.0
+
+[joint.profile]
+shape = "trapezoid"
+"#
+    )
+}
+
+fn udp_transport(bind: SocketAddr, remote: SocketAddr) -> String {
+    format!(r#"{{ kind = "udp", bind = "{bind}", remote = "{remote}", batching = "until-flush" }}"#)
+}
+
+/// A free UDP port on 127.0.0.1 (bound, read, released).
+fn free_addr() -> SocketAddr {
+    UdpSocket::bind("127.0.0.1:0").unwrap().local_addr().unwrap()
+}
+
+/// Whether the daemon accepts the UDP transport yet; panics if the rest of the config is wrong.
+fn daemon_knows_udp(dir: &Path) -> bool {
+    let socketcan = dir.join("socketcan.toml");
+    std::fs::write(
+        &socketcan,
+        config_text(r#"{ kind = "socketcan", interface = "can0" }"#),
+    )
+    .unwrap();
+    let out = rtd(&["--check-config", socketcan.to_str().unwrap()]);
+    assert!(
+        out.status.success(),
+        "the test's config is invalid apart from its transport:\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let udp = dir.join("udp.toml");
+    std::fs::write(&udp, config_text(&udp_transport(free_addr(), free_addr()))).unwrap();
+    let out = rtd(&["--check-config", udp.to_str().unwrap()]);
+    if out.status.success() {
+        return true;
+    }
+    eprintln!(
+        "SKIPPED daemon_udp: `rtd --check-config` rejects transport kind \"udp\" (the daemon's config does not \
+         know CAN over UDP yet):\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    false
+}
+
+/// The `joint-sim` binary of the same target dir and profile as `rtd`, built if missing.
+fn joint_sim_binary() -> PathBuf {
+    let rtd = Path::new(RTD);
+    let path = rtd.with_file_name("joint-sim");
+    if path.exists() {
+        return path;
+    }
+    let profile_dir = rtd.parent().unwrap();
+    let target_dir = profile_dir.parent().unwrap();
+    let mut cmd = Command::new(env!("CARGO"));
+    cmd.args([
+        "build",
+        "-p",
+        "rtd-joint-sim",
+        "--bin",
+        "joint-sim",
+        "--target-dir",
+    ])
+    .arg(target_dir)
+    .current_dir(env!("CARGO_MANIFEST_DIR"));
+    match profile_dir.file_name().and_then(|n| n.to_str()) {
+        Some("debug") => {}
+        Some("release") => {
+            cmd.arg("--release");
+        }
+        Some(other) => {
+            cmd.args(["--profile", other]);
+        }
+        None => {}
+    }
+    let status = cmd.status().unwrap();
+    assert!(status.success() && path.exists(), "building joint-sim failed");
+    path
+}
+
+/// `joint-sim` over UDP with run-time control on its stdin; killed on drop.
+struct JointSim {
+    child: Child,
+    log: PathBuf,
+}
+
+impl JointSim {
+    fn spawn(dir: &Path, bind: SocketAddr, remote: SocketAddr) -> JointSim {
+        let log = dir.join("joint-sim.log");
+        let child = Command::new(joint_sim_binary())
+            .args([
+                "--udp-bind",
+                &bind.to_string(),
+                "--udp-remote",
+                &remote.to_string(),
+            ])
+            .args([
+                "--udp-batching",
+                "until-flush",
+                "--joints",
+                "1",
+                "--seed",
+                "7",
+                "--control-stdin",
+            ])
+            .stdin(Stdio::piped())
+            .stdout(Stdio::null())
+            .stderr(Stdio::from(std::fs::File::create(&log).unwrap()))
+            .spawn()
+            .unwrap();
+        JointSim { child, log }
+    }
+
+    fn control(&mut self, line: &str) {
+        let stdin = self.child.stdin.as_mut().unwrap();
+        writeln!(stdin, "{line}").unwrap();
+        stdin.flush().unwrap();
+    }
+
+    fn log(&self) -> String {
+        std::fs::read_to_string(&self.log).unwrap_or_default()
+    }
+
+    fn assert_running(&mut self) {
+        if let Ok(Some(status)) = self.child.try_wait() {
+            panic!("joint-sim exited with {status}:\n{}", self.log());
+        }
+    }
+}
+
+impl Drop for JointSim {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+/// Polls the state stream until `done` holds for joint 0 or `timeout` passes; the last sample seen.
+fn wait_for(
+    sub: &rtd::ipc::Subscription<rtd_ipc_types::StateSample>,
+    timeout: Duration,
+    done: impl Fn(&JointState) -> bool,
+) -> (bool, Option<JointState>) {
+    let end = Instant::now() + timeout;
+    let mut last = None;
+    while Instant::now() < end {
+        while let Some(s) = sub.try_recv().unwrap() {
+            let j = s.joints()[0];
+            last = Some(j);
+            if done(&j) {
+                return (true, last);
+            }
+        }
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    (false, last)
+}
+
+/// Spawns both processes, completes a move, then sends `loss` to joint-sim and expects the daemon to
+/// latch the feedback fault with zero current, and to stop cleanly.
+fn move_then_lose_feedback(tag: &str, loss: &str) {
+    let dir = temp_dir(tag);
+    if !daemon_knows_udp(&dir) {
+        return;
+    }
+    let daemon_addr = free_addr();
+    let sim_addr = free_addr();
+    let mut sim = JointSim::spawn(&dir, sim_addr, daemon_addr);
+    let config = write_config(&dir, &config_text(&udp_transport(daemon_addr, sim_addr)));
+    let mut d = Daemon::spawn_in(tag, dir.clone(), &["--config", config.to_str().unwrap()], &[]);
+    let client = d.client(Duration::from_secs(20));
+    let sub = client.subscribe_state().unwrap();
+
+    // The link works before anything moves: feedback arrives, no fault.
+    let (alive, last) = wait_for(&sub, Duration::from_secs(5), |j| {
+        j.mode() == Ok(JointMode::Disabled) && j.faults.is_empty()
+    });
+    assert!(
+        alive,
+        "no healthy state over UDP: {last:?}\n{}\n{}",
+        d.stderr(),
+        sim.log()
+    );
+
+    command_ok(&client, JointCommand::set_zero(0.0));
+    command_ok(&client, JointCommand::enable());
+    let move_start = last.map_or(0, |j| j.t_ns);
+    command_ok(
+        &client,
+        JointCommand::move_to(MoveTarget::Absolute(TARGET_RAD), 0.0, 0.0),
+    );
+    let (moved, last) = wait_for(&sub, Duration::from_secs(10), |j| {
+        (j.position_rad - TARGET_RAD).abs() < DONE_BAND_RAD
+            && (j.setpoint_position_rad - TARGET_RAD).abs() < 1e-9
+            && j.velocity_rad_s.abs() < 0.01
+    });
+    assert!(
+        moved,
+        "the move over UDP did not complete: {last:?}\n{}\n{}",
+        d.stderr(),
+        sim.log()
+    );
+    let move_s = last.map_or(0, |j| j.t_ns).saturating_sub(move_start) as f64 * 1e-9;
+    let held = collect(&sub, Duration::from_millis(200));
+    for s in &held {
+        let j = s.joints()[0];
+        assert_eq!(j.mode(), Ok(JointMode::Enabled), "{j:?}");
+        assert!(j.faults.is_empty(), "fault on a healthy link: {}", j.faults);
+    }
+    sim.assert_running();
+
+    let before_loss = held.last().map_or(0, |s| s.joints()[0].t_ns);
+    sim.control(loss);
+    let lost = FaultBits::RESOLVER_FEEDBACK_LOST;
+    let (faulted, last) = wait_for(&sub, Duration::from_secs(2), |j| j.faults.contains(lost));
+    assert!(
+        faulted,
+        "no feedback fault after the replies stopped: {last:?}\n{}",
+        d.stderr()
+    );
+    let j = last.unwrap();
+    eprintln!(
+        "daemon_udp {tag}: move of {TARGET_RAD} rad done (±{DONE_BAND_RAD} rad, at rest) {move_s:.3} s after the command; \
+         `{loss}` -> feedback fault {:.1} ms (daemon time) after the last healthy sample collected, faults {}",
+        j.t_ns.saturating_sub(before_loss) as f64 * 1e-6,
+        j.faults
+    );
+    assert_eq!(j.mode(), Ok(JointMode::Fault), "{j:?}");
+    assert_eq!(
+        j.iq_command_a, 0.0,
+        "current must be zero in the detecting cycle: {j:?}"
+    );
+    // It stays that way: latched, zero current.
+    for s in collect(&sub, Duration::from_millis(300)) {
+        let j = s.joints()[0];
+        assert_eq!(j.mode(), Ok(JointMode::Fault), "{j:?}");
+        assert_eq!(j.iq_command_a, 0.0, "{j:?}");
+    }
+    sim.assert_running();
+
+    d.signal(Signal::SIGTERM);
+    assert_eq!(d.wait(Duration::from_secs(5)).code(), Some(0), "{}", d.stderr());
+    assert!(!d.stderr().contains("panicked"), "{}", d.stderr());
+}
+
+/// The daemon and the test's joint-sim instances are serialized: two SCHED_FIFO daemons and two
+/// simulators on a 2-CPU machine would starve each other and skip cycles.
+static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn serial() -> std::sync::MutexGuard<'static, ()> {
+    ONE_AT_A_TIME
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner)
+}
+
+#[test]
+fn udp_move_completes_then_datagram_loss_latches_feedback_lost_with_zero_current() {
+    let _serial = serial();
+    // Every reply lost from now on (the boards still obey commands: the watchdog is the board's own).
+    move_then_lose_feedback("udp-loss", "silent");
+}
+
+#[test]
+fn udp_move_completes_then_reply_delay_beyond_the_timeout_latches_feedback_lost() {
+    let _serial = serial();
+    // 100 ms of delay (twice the feedback timeout): no reply arrives for 100 ms after the switch, and
+    // the ones that do arrive later are stale; the transmit queue overflows and loses frames as well.
+    move_then_lose_feedback("udp-delay", "reply-delay-us 100000");
+}
