@@ -249,7 +249,13 @@ fn move_then_lose_feedback(tag: &str, loss: &str) {
         return;
     }
     let daemon_addr = free_addr();
-    let sim_addr = free_addr();
+    let sim_addr = loop {
+        // Both ports are released before use; make sure they are not the same one.
+        let a = free_addr();
+        if a != daemon_addr {
+            break a;
+        }
+    };
     let mut sim = JointSim::spawn(&dir, sim_addr, daemon_addr);
     let config = write_config(&dir, &config_text(&udp_transport(daemon_addr, sim_addr)));
     let mut d = Daemon::spawn_in(tag, dir.clone(), &["--config", config.to_str().unwrap()], &[]);
