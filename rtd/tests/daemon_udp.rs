@@ -241,78 +241,120 @@ fn wait_for(
     (false, last)
 }
 
-/// Spawns both processes, completes a move, then sends `loss` to joint-sim and expects the daemon to
-/// latch the feedback fault with zero current, and to stop cleanly.
-fn move_then_lose_feedback(tag: &str, loss: &str) {
-    let dir = temp_dir(tag);
-    if !daemon_knows_udp(&dir) {
-        return;
-    }
-    let daemon_addr = free_addr();
-    let sim_addr = loop {
-        // Both ports are released before use; make sure they are not the same one.
-        let a = free_addr();
-        if a != daemon_addr {
-            break a;
+/// Both processes, connected, the joint homed at 0 and enabled.
+struct Rig {
+    sim: JointSim,
+    d: Daemon,
+    client: rtd::ipc::Client,
+    sub: rtd::ipc::Subscription<rtd_ipc_types::StateSample>,
+}
+
+impl Rig {
+    /// `None` (after printing why) while the daemon does not know the UDP transport.
+    fn start(tag: &str) -> Option<Rig> {
+        let dir = temp_dir(tag);
+        if !daemon_knows_udp(&dir) {
+            return None;
         }
-    };
-    let mut sim = JointSim::spawn(&dir, sim_addr, daemon_addr);
-    let config = write_config(&dir, &config_text(&udp_transport(daemon_addr, sim_addr)));
-    let mut d = Daemon::spawn_in(tag, dir.clone(), &["--config", config.to_str().unwrap()], &[]);
-    let client = d.client(Duration::from_secs(20));
-    let sub = client.subscribe_state().unwrap();
-
-    // The link works before anything moves: feedback arrives, no fault.
-    let (alive, last) = wait_for(&sub, Duration::from_secs(5), |j| {
-        j.mode() == Ok(JointMode::Disabled) && j.faults.is_empty()
-    });
-    assert!(
-        alive,
-        "no healthy state over UDP: {last:?}\n{}\n{}",
-        d.stderr(),
-        sim.log()
-    );
-
-    command_ok(&client, JointCommand::set_zero(0.0));
-    command_ok(&client, JointCommand::enable());
-    let move_start = last.map_or(0, |j| j.t_ns);
-    command_ok(
-        &client,
-        JointCommand::move_to(MoveTarget::Absolute(TARGET_RAD), 0.0, 0.0),
-    );
-    let (moved, last) = wait_for(&sub, Duration::from_secs(10), |j| {
-        (j.position_rad - TARGET_RAD).abs() < DONE_BAND_RAD
-            && (j.setpoint_position_rad - TARGET_RAD).abs() < 1e-9
-            && j.velocity_rad_s.abs() < 0.01
-    });
-    assert!(
-        moved,
-        "the move over UDP did not complete: {last:?}\n{}\n{}",
-        d.stderr(),
-        sim.log()
-    );
-    let move_s = last.map_or(0, |j| j.t_ns).saturating_sub(move_start) as f64 * 1e-9;
-    let held = collect(&sub, Duration::from_millis(200));
-    for s in &held {
-        let j = s.joints()[0];
-        assert_eq!(j.mode(), Ok(JointMode::Enabled), "{j:?}");
-        assert!(j.faults.is_empty(), "fault on a healthy link: {}", j.faults);
+        let daemon_addr = free_addr();
+        let sim_addr = loop {
+            // Both ports are released before use; make sure they are not the same one.
+            let a = free_addr();
+            if a != daemon_addr {
+                break a;
+            }
+        };
+        let sim = JointSim::spawn(&dir, sim_addr, daemon_addr);
+        let config = write_config(&dir, &config_text(&udp_transport(daemon_addr, sim_addr)));
+        let mut d = Daemon::spawn_in(tag, dir.clone(), &["--config", config.to_str().unwrap()], &[]);
+        let client = d.client(Duration::from_secs(20));
+        let sub = client.subscribe_state().unwrap();
+        let rig = Rig { sim, d, client, sub };
+        // The link works before anything moves: feedback arrives, no fault.
+        let (alive, last) = wait_for(&rig.sub, Duration::from_secs(5), |j| {
+            j.mode() == Ok(JointMode::Disabled) && j.faults.is_empty()
+        });
+        assert!(alive, "no healthy state over UDP: {last:?}\n{}", rig.logs());
+        command_ok(&rig.client, JointCommand::set_zero(0.0));
+        command_ok(&rig.client, JointCommand::enable());
+        Some(rig)
     }
-    sim.assert_running();
 
-    let before_loss = held.last().map_or(0, |s| s.joints()[0].t_ns);
-    sim.control(loss);
+    fn logs(&self) -> String {
+        format!(
+            "--- rtd:\n{}\n--- joint-sim:\n{}",
+            self.d.stderr(),
+            self.sim.log()
+        )
+    }
+
+    /// Moves to `target` and waits until it is there at rest, fault-free; seconds it took (daemon time).
+    fn move_to(&mut self, target: f64) -> f64 {
+        let start = self.sub.latest().unwrap().map_or(0, |s| s.t_ns);
+        command_ok(
+            &self.client,
+            JointCommand::move_to(MoveTarget::Absolute(target), 0.0, 0.0),
+        );
+        let (moved, last) = wait_for(&self.sub, Duration::from_secs(10), |j| {
+            (j.position_rad - target).abs() < DONE_BAND_RAD
+                && (j.setpoint_position_rad - target).abs() < 1e-9
+                && j.velocity_rad_s.abs() < 0.01
+        });
+        assert!(
+            moved,
+            "the move to {target} rad over UDP did not complete: {last:?}\n{}",
+            self.logs()
+        );
+        let held = collect(&self.sub, Duration::from_millis(200));
+        for s in &held {
+            let j = s.joints()[0];
+            assert_eq!(j.mode(), Ok(JointMode::Enabled), "{j:?}");
+            assert!(
+                j.faults.is_empty(),
+                "fault latched: {}\n{}",
+                j.faults,
+                self.logs()
+            );
+        }
+        self.sim.assert_running();
+        last.map_or(0, |j| j.t_ns).saturating_sub(start) as f64 * 1e-9
+    }
+
+    fn stats(&self) -> rtd_ipc_types::DaemonStats {
+        let sub = self.client.subscribe_stats().unwrap();
+        sub.recv_timeout(Duration::from_secs(3)).unwrap()
+    }
+
+    fn stop(mut self) {
+        self.d.signal(Signal::SIGTERM);
+        assert_eq!(
+            self.d.wait(Duration::from_secs(5)).code(),
+            Some(0),
+            "{}",
+            self.logs()
+        );
+        assert!(!self.d.stderr().contains("panicked"), "{}", self.logs());
+    }
+}
+
+/// Completes a move, then sends `loss` to joint-sim and expects the daemon to latch the feedback fault
+/// with zero current, and to stop cleanly.
+fn move_then_lose_feedback(tag: &str, loss: &str) {
+    let Some(mut rig) = Rig::start(tag) else { return };
+    let move_s = rig.move_to(TARGET_RAD);
+    let before_loss = rig.sub.latest().unwrap().map_or(0, |s| s.t_ns);
+    rig.sim.control(loss);
     let lost = FaultBits::RESOLVER_FEEDBACK_LOST;
-    let (faulted, last) = wait_for(&sub, Duration::from_secs(2), |j| j.faults.contains(lost));
+    let (faulted, last) = wait_for(&rig.sub, Duration::from_secs(2), |j| j.faults.contains(lost));
     assert!(
         faulted,
-        "no feedback fault after the replies stopped: {last:?}\n{}",
-        d.stderr()
+        "no feedback fault after `{loss}`: {last:?}\n{}",
+        rig.logs()
     );
     let j = last.unwrap();
     eprintln!(
         "daemon_udp {tag}: move of {TARGET_RAD} rad done (±{DONE_BAND_RAD} rad, at rest) {move_s:.3} s after the command; \
-         `{loss}` -> feedback fault {:.1} ms (daemon time) after the last healthy sample collected, faults {}",
+         `{loss}` -> feedback fault {:.1} ms (daemon time) after the last sample before it, faults {}",
         j.t_ns.saturating_sub(before_loss) as f64 * 1e-6,
         j.faults
     );
@@ -322,16 +364,13 @@ fn move_then_lose_feedback(tag: &str, loss: &str) {
         "current must be zero in the detecting cycle: {j:?}"
     );
     // It stays that way: latched, zero current.
-    for s in collect(&sub, Duration::from_millis(300)) {
+    for s in collect(&rig.sub, Duration::from_millis(300)) {
         let j = s.joints()[0];
         assert_eq!(j.mode(), Ok(JointMode::Fault), "{j:?}");
         assert_eq!(j.iq_command_a, 0.0, "{j:?}");
     }
-    sim.assert_running();
-
-    d.signal(Signal::SIGTERM);
-    assert_eq!(d.wait(Duration::from_secs(5)).code(), Some(0), "{}", d.stderr());
-    assert!(!d.stderr().contains("panicked"), "{}", d.stderr());
+    rig.sim.assert_running();
+    rig.stop();
 }
 
 /// The daemon and the test's joint-sim instances are serialized: two SCHED_FIFO daemons and two
@@ -357,4 +396,34 @@ fn udp_move_completes_then_reply_delay_beyond_the_timeout_latches_feedback_lost(
     // 100 ms of delay (twice the feedback timeout): no reply arrives for 100 ms after the switch, and
     // the ones that do arrive later are stale; the transmit queue overflows and loses frames as well.
     move_then_lose_feedback("udp-delay", "reply-delay-us 100000");
+}
+
+#[test]
+fn udp_partial_loss_and_corruption_are_counted_and_a_move_still_completes() {
+    let _serial = serial();
+    let Some(mut rig) = Rig::start("udp-partial") else {
+        return;
+    };
+    rig.move_to(TARGET_RAD);
+    let before = rig.stats().joints()[0];
+    // Every 5th reply frame lost, every 7th with a broken CRC: never two cycles without a sample, far
+    // inside the 50 ms feedback timeout, so the daemon counts the damage and carries on.
+    rig.sim.control("drop-every 5");
+    rig.sim.control("corrupt-every 7");
+    let back_s = rig.move_to(0.0);
+    std::thread::sleep(Duration::from_millis(500));
+    let after = rig.stats().joints()[0];
+    let missed = after.missed - before.missed;
+    let crc = after.crc_errors - before.crc_errors;
+    eprintln!(
+        "daemon_udp udp-partial: move back done {back_s:.3} s after the command under drop-every 5 + \
+         corrupt-every 7; daemon counted {missed} missed frames, {crc} CRC errors, {} counter errors",
+        after.counter_errors - before.counter_errors
+    );
+    assert!(missed > 0, "lost frames not counted: {before:?} -> {after:?}");
+    assert!(crc > 0, "corrupted frames not counted: {before:?} -> {after:?}");
+    let j = rig.sub.latest().unwrap().unwrap().joints()[0];
+    assert_eq!(j.mode(), Ok(JointMode::Enabled), "{j:?}");
+    assert!(j.faults.is_empty(), "partial loss latched {}", j.faults);
+    rig.stop();
 }
