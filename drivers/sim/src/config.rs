@@ -258,7 +258,8 @@ impl FaultKnobs {
     }
 }
 
-/// The `joint-sim` configuration file: a `[joint]` template and the number of joints.
+/// The `joint-sim` configuration file: a `[joint]` template, the number of joints and, optionally, the
+/// bus to serve.
 ///
 /// Joint `k` (0-based) is `joint.for_index(k)`: the template's node ids plus `2k` (default resolver
 /// `2k+1`, motor `2k+2`), seed `seed + k`. See `drivers/sim/joint-sim.example.toml`.
@@ -267,8 +268,32 @@ impl FaultKnobs {
 pub struct SimFileConfig {
     /// Number of joints, 1..=63 (default 1).
     pub joints: Option<u8>,
+    /// The bus to serve (default none: the command line names it; its options override this).
+    pub transport: Option<SimTransport>,
     /// Template for every joint.
     pub joint: SimJointConfig,
+}
+
+/// The `transport` key of the `joint-sim` file, in the daemon's spelling:
+/// `{ kind = "socketcan", interface = "vcan0" }` or
+/// `{ kind = "udp", bind = "IP:PORT", remote = "IP:PORT", batching = "per-frame" | "until-flush" }`.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum SimTransport {
+    /// A SocketCAN interface.
+    Socketcan {
+        /// Interface name, e.g. `vcan0`.
+        interface: String,
+    },
+    /// CAN over UDP in cannelloni's format (rtd-can's `UdpBus`).
+    Udp {
+        /// Local address to bind.
+        bind: std::net::SocketAddr,
+        /// The daemon's (or gateway's) address; only its datagrams are accepted.
+        remote: std::net::SocketAddr,
+        /// `"per-frame"` (default) or `"until-flush"` ([`rtd_can::bus::udp::Batching::name`]).
+        batching: Option<String>,
+    },
 }
 
 /// Why a `joint-sim` configuration file was rejected.
@@ -353,6 +378,40 @@ mod tests {
             bad.joint_configs(None),
             Err(SimFileError::Joint { index: 0, .. })
         ));
+    }
+
+    #[test]
+    fn the_transport_key_takes_the_daemons_spelling() {
+        let f = SimFileConfig::from_toml(
+            "transport = { kind = \"udp\", bind = \"127.0.0.1:20001\", remote = \"127.0.0.1:20000\", batching = \"until-flush\" }\n",
+        )
+        .unwrap();
+        assert_eq!(
+            f.transport,
+            Some(SimTransport::Udp {
+                bind: "127.0.0.1:20001".parse().unwrap(),
+                remote: "127.0.0.1:20000".parse().unwrap(),
+                batching: Some("until-flush".into()),
+            })
+        );
+        let f = SimFileConfig::from_toml("transport = { kind = \"socketcan\", interface = \"vcan0\" }\n")
+            .unwrap();
+        assert_eq!(
+            f.transport,
+            Some(SimTransport::Socketcan {
+                interface: "vcan0".into()
+            })
+        );
+        for bad in [
+            "transport = { kind = \"udp\", bind = \"nonsense\", remote = \"127.0.0.1:1\" }\n",
+            "transport = { kind = \"pigeon\" }\n",
+            "transport = { kind = \"udp\", bind = \"127.0.0.1:2\", remote = \"127.0.0.1:1\", mtu = 3 }\n",
+        ] {
+            assert!(
+                matches!(SimFileConfig::from_toml(bad), Err(SimFileError::Parse(_))),
+                "{bad}"
+            );
+        }
     }
 
     #[test]

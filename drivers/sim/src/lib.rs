@@ -50,6 +50,6 @@ mod outbox;
 
 pub use bus::{SimBus, SimBusStats};
 pub use config::{
-    DisturbanceConfig, FaultKnobs, SimConfigError, SimFileConfig, SimFileError, SimJointConfig,
+    DisturbanceConfig, FaultKnobs, SimConfigError, SimFileConfig, SimFileError, SimJointConfig, SimTransport,
 };
 pub use joint::{SimJoint, SimJointStats};

@@ -312,3 +312,44 @@ fn unusable_udp_addresses_exit_2_and_a_taken_port_exits_1() {
     assert!(stderr.contains("cannot open the UDP bus"), "{stderr}");
     assert!(stderr.contains("in use"), "{stderr}");
 }
+
+#[test]
+fn the_file_can_name_the_udp_bus_and_a_missing_bus_exits_2() {
+    let (sock, addr) = Controller::bind();
+    let sim_addr = free_addr();
+    let dir = std::env::temp_dir().join(format!("joint-sim-udp-file-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("sim.toml");
+    std::fs::write(
+        &file,
+        format!(
+            "transport = {{ kind = \"udp\", bind = \"{sim_addr}\", remote = \"{addr}\", batching = \"until-flush\" }}\n"
+        ),
+    )
+    .unwrap();
+    let child = Command::new(JOINT_SIM)
+        .args(["--config", file.to_str().unwrap()])
+        .stdout(Stdio::null())
+        .spawn()
+        .unwrap();
+    let _sim = Sim {
+        child,
+        addr: sim_addr,
+    };
+    let mut ctl = Controller::connect(sock, sim_addr, Batching::PerFrame);
+    ctl.until_answered();
+    assert!(ctl.cycle(Duration::from_millis(50)).len() >= 2);
+
+    let (code, stderr) = run(&[]);
+    assert_eq!(code, Some(2), "{stderr}");
+    assert!(stderr.contains("no bus to serve"), "{stderr}");
+    std::fs::write(
+        &file,
+        "transport = { kind = \"udp\", bind = \"127.0.0.1:0\", remote = \"127.0.0.1:9\", batching = \"often\" }\n",
+    )
+    .unwrap();
+    let (code, stderr) = run(&["--config", file.to_str().unwrap()]);
+    assert_eq!(code, Some(2), "{stderr}");
+    assert!(stderr.contains("per-frame or until-flush"), "{stderr}");
+    std::fs::remove_dir_all(&dir).ok();
+}

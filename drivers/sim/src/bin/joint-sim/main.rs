@@ -11,6 +11,8 @@
 //! resolver `2k+1`, motor `2k+2`) and seed `seed + k`. The fault options (`--drop-every`,
 //! `--drop-probability`, `--corrupt-every`, `--reply-delay-us`, `--silent`) override the file's
 //! `[joint.faults]` for every joint; `--control-stdin` changes them while running (see [`control`]).
+//! The bus may also come from the file's `transport` key (the daemon's spelling, [`SimTransport`]);
+//! `--iface` or `--udp-bind`/`--udp-remote` override it.
 //!
 //! Replies to a SYNC are sent as soon as they are due; over UDP with `until-flush` batching they leave
 //! together in one datagram (flushed after each round of replies).
@@ -27,7 +29,7 @@ use control::ControlCommand;
 use rtd_can::bus::BusEvent;
 use rtd_can::bus::udp::Batching;
 use rtd_can::time::{Clock, MonotonicClock};
-use rtd_joint_sim::{FaultKnobs, SimFileConfig, SimJoint};
+use rtd_joint_sim::{FaultKnobs, SimFileConfig, SimJoint, SimTransport};
 use std::net::SocketAddr;
 use std::process::ExitCode;
 use std::sync::mpsc::Receiver;
@@ -45,7 +47,7 @@ const IDLE_POLL: Duration = Duration::from_millis(1);
 )]
 struct Args {
     /// SocketCAN interface to serve (e.g. vcan0, can0).
-    #[arg(long, required_unless_present = "udp_bind", conflicts_with_all = ["udp_bind", "udp_remote", "udp_batching"])]
+    #[arg(long, conflicts_with_all = ["udp_bind", "udp_remote", "udp_batching"])]
     iface: Option<String>,
     /// CAN over UDP: local address to bind, IP:PORT (e.g. 127.0.0.1:20001).
     #[arg(long, value_name = "ADDR", requires = "udp_remote")]
@@ -86,11 +88,31 @@ struct Args {
 }
 
 impl Args {
-    fn transport(&self) -> TransportSpec {
-        match (&self.iface, self.udp_bind, self.udp_remote) {
-            (_, Some(bind), Some(remote)) => transport::udp_spec(bind, remote, self.udp_batching),
-            // clap guarantees `--iface` when there is no complete UDP pair.
-            (iface, _, _) => TransportSpec::SocketCan(iface.clone().unwrap_or_default()),
+    /// The bus: the command line's if it names one, else the file's `transport`.
+    fn transport(&self, file: Option<&SimTransport>) -> anyhow::Result<TransportSpec> {
+        if let Some(iface) = &self.iface {
+            return Ok(TransportSpec::SocketCan(iface.clone()));
+        }
+        if let (Some(bind), Some(remote)) = (self.udp_bind, self.udp_remote) {
+            return Ok(transport::udp_spec(bind, remote, self.udp_batching));
+        }
+        match file {
+            Some(SimTransport::Socketcan { interface }) => Ok(TransportSpec::SocketCan(interface.clone())),
+            Some(SimTransport::Udp {
+                bind,
+                remote,
+                batching,
+            }) => {
+                let batching = batching
+                    .as_deref()
+                    .map(transport::parse_batching)
+                    .transpose()
+                    .map_err(|e| anyhow::anyhow!("transport.batching: {e}"))?;
+                Ok(transport::udp_spec(*bind, *remote, batching))
+            }
+            None => anyhow::bail!(
+                "no bus to serve: give --iface IFACE, --udp-bind ADDR --udp-remote ADDR, or `transport` in --config"
+            ),
         }
     }
 
@@ -110,7 +132,8 @@ impl Args {
     }
 }
 
-fn build_joints(args: &Args) -> anyhow::Result<Vec<SimJoint>> {
+/// The joints and the bus to serve them on, from the file and the command line.
+fn build(args: &Args) -> anyhow::Result<(Vec<SimJoint>, TransportSpec)> {
     let mut file = match &args.config {
         Some(path) => {
             let text = std::fs::read_to_string(path).with_context(|| format!("read {}", path.display()))?;
@@ -123,7 +146,8 @@ fn build_joints(args: &Args) -> anyhow::Result<Vec<SimJoint>> {
     }
     file.joint.faults = args.faults(file.joint.faults);
     let configs = file.joint_configs(args.joints)?;
-    Ok(configs.into_iter().map(SimJoint::new).collect::<Result<_, _>>()?)
+    let joints = configs.into_iter().map(SimJoint::new).collect::<Result<_, _>>()?;
+    Ok((joints, args.transport(file.transport.as_ref())?))
 }
 
 /// Serves the joints until a bus error; `control` delivers run-time fault commands.
@@ -186,14 +210,14 @@ fn transmit(transport: &mut Transport, joints: &mut [SimJoint]) -> anyhow::Resul
 
 fn main() -> ExitCode {
     let args = Args::parse();
-    let mut joints = match build_joints(&args) {
-        Ok(j) => j,
+    let (mut joints, spec) = match build(&args) {
+        Ok(built) => built,
         Err(e) => {
             eprintln!("joint-sim: {e:#}");
             return ExitCode::from(2);
         }
     };
-    let mut transport = match args.transport().open() {
+    let mut transport = match spec.open() {
         Ok(t) => t,
         Err(e) => {
             match e.os_reason() {
