@@ -114,6 +114,8 @@ impl Controller {
         while self.cycle(Duration::from_millis(50)).is_empty() {
             assert!(Instant::now() < deadline, "joint-sim never answered a SYNC");
         }
+        // Replies to SYNCs that reached joint-sim while it was starting may still be on their way.
+        self.collect(Duration::from_millis(100));
     }
 }
 
@@ -190,30 +192,32 @@ fn a_motor_command_over_udp_enables_the_board_and_drives_current() {
     );
 }
 
-/// Frames per SYNC counter for one joint with default node ids: resolver + status (+ health).
-fn frames_generated(syncs: std::ops::Range<u8>) -> usize {
-    syncs
-        .map(|c| 2 + usize::from(protocol::health_due(c, node(2))))
+/// Frames one joint (default node ids) generates for `n` SYNCs from counter `first` on: resolver
+/// sample + motor status, and a health frame on the motor board's slot.
+fn frames_generated(first: u8, n: u8) -> usize {
+    (0..n)
+        .map(|i| 2 + usize::from(protocol::health_due(first.wrapping_add(i), node(2))))
         .sum()
 }
 
 #[test]
-fn drop_every_loses_exactly_every_nth_frame() {
+fn drop_every_loses_every_nth_frame() {
     let (_sim, mut ctl) = start(Batching::PerFrame, &["--drop-every", "3"]);
-    // SYNCs sent before joint-sim had bound its port were never seen; the ones after the first answer
-    // all were. The drop counter runs over every frame generated since start, so the expected count
-    // is the kept frames of all SYNCs minus those of the SYNCs up to the first answer. (If a SYNC
-    // before the first answer was lost, the counts shift and this fails: loopback UDP does not lose.)
     ctl.until_answered();
+    let first = ctl.sync;
     let mut received = 0;
-    for _ in 0..30 {
+    for _ in 0..60 {
         received += ctl.cycle(Duration::from_millis(20)).len();
     }
-    let total_syncs = ctl.sync;
-    let generated = frames_generated(0..total_syncs);
-    let generated_before = frames_generated(0..total_syncs - 30);
-    let expected = (generated - generated / 3) - (generated_before - generated_before / 3);
-    assert_eq!(received, expected, "{generated} generated in total");
+    // The drop counter runs over every frame generated since start, so where the window starts in its
+    // phase is unknown: a third of the window's frames are lost, give or take one at each end.
+    let generated = frames_generated(first, 60);
+    let kept = generated - generated / 3;
+    assert!(
+        received.abs_diff(kept) <= 2,
+        "{received} frames received of {generated} generated; drop-every 3 keeps {kept}"
+    );
+    assert!(received < generated - 10, "frames were dropped");
 }
 
 #[test]
