@@ -1,2 +1,158 @@
-//! rtd-bench: the latency benchmark harness (being written).
-fn main() {}
+//! rtd-bench: the latency benchmark harness of rtd (issue 6). See the library docs and
+//! `docs/benchmarks.md`.
+//!
+//! `rtd-bench [OPTIONS] <cost|wakeup|ipc|reaction|load|all>`: runs the measurement(s), prints the
+//! markdown report (or JSON with `--json`) on stdout, and writes the markdown to `--report FILE` if given.
+
+use std::time::Duration;
+
+use clap::{Parser, ValueEnum};
+use rtd_bench::report::{Report, RunSettings};
+use rtd_bench::rtenv::Sched;
+use rtd_bench::{cost, ipc, machine, reaction, wakeup};
+use rtd_ipc_types::{JointState, StateSample};
+
+/// Which measurement to run.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+enum Which {
+    /// Cost of Engine::cycle vs joints (1..64) on a replay bus, as a fraction of the period.
+    Cost,
+    /// Wake-up latency of rtd's periodic loop vs cyclictest (same priority, period, affinity).
+    Wakeup,
+    /// IPC latency: iceoryx2 (1, 4, 16 subscribers) vs Unix datagram vs UDP loopback.
+    Ipc,
+    /// Reaction: frames available -> command written, loopback vs CAN-over-UDP, 1/6/32 joints.
+    Reaction,
+    /// Wake-up latency under stress-ng load, SCHED_OTHER vs SCHED_FIFO.
+    Load,
+    /// All of the above.
+    All,
+}
+
+/// The rtd latency benchmark harness.
+#[derive(Debug, Parser)]
+#[command(name = "rtd-bench", version, about)]
+struct Cli {
+    /// Measurement to run.
+    which: Which,
+    /// Seconds per measurement (cost: simulated seconds of cycles).
+    #[arg(long, default_value_t = 10.0)]
+    duration: f64,
+    /// Control period, µs.
+    #[arg(long, default_value_t = 1000)]
+    period: u64,
+    /// SCHED_FIFO priority of the measured threads (1..=99).
+    #[arg(long, default_value_t = 80, value_parser = clap::value_parser!(u8).range(1..=99))]
+    priority: u8,
+    /// CPU to pin the measured threads (and cyclictest) to.
+    #[arg(long)]
+    cpu: Option<usize>,
+    /// Print JSON instead of markdown on stdout.
+    #[arg(long)]
+    json: bool,
+    /// Also write the markdown report to this file.
+    #[arg(long)]
+    report: Option<std::path::PathBuf>,
+}
+
+fn main() -> anyhow::Result<()> {
+    let cli = Cli::parse();
+    if !(cli.duration.is_finite() && cli.duration > 0.0) || cli.period == 0 {
+        anyhow::bail!("--duration and --period must be positive");
+    }
+    let duration = Duration::from_secs_f64(cli.duration);
+    let period = Duration::from_micros(cli.period);
+    let machine = machine::describe();
+    if !machine.can_fifo {
+        eprintln!(
+            "rtd-bench: no root or CAP_SYS_NICE: SCHED_FIFO will be refused; runs are SCHED_OTHER and labelled so"
+        );
+    }
+    let sched = Sched {
+        fifo_priority: Some(cli.priority),
+        cpu: cli.cpu,
+        lock_memory: true,
+    };
+    let mut report = Report {
+        schema: 1,
+        machine,
+        settings: RunSettings {
+            command: std::env::args().collect::<Vec<_>>().join(" "),
+            duration_s: cli.duration,
+            period_ns: u64::try_from(period.as_nanos())?,
+            priority: cli.priority,
+            cpu: cli.cpu,
+        },
+        cost: None,
+        wakeup: None,
+        ipc: Vec::new(),
+        reaction: None,
+        load: None,
+        errors: Vec::new(),
+    };
+    let all = cli.which == Which::All;
+    let want = |w: Which| all || cli.which == w;
+    let mut fail = |what: &str, e: anyhow::Error| {
+        eprintln!("rtd-bench: {what}: {e:#}");
+        report.errors.push(format!("{what}: {e:#}"));
+    };
+    if want(Which::Cost) {
+        eprintln!("rtd-bench: cost per cycle…");
+        // The cost loop runs pinned and at the RT priority too, so it is not preempted by the desktop.
+        let sched2 = Sched {
+            lock_memory: false,
+            ..sched.clone()
+        };
+        match rtd_bench::rtenv::run_on(&sched2, move || cost::measure(period, duration)) {
+            Ok((_, Ok(c))) => report.cost = Some(c),
+            Ok((_, Err(e))) | Err(e) => fail("cost", e),
+        }
+    }
+    if want(Which::Wakeup) {
+        eprintln!("rtd-bench: wake-up vs cyclictest…");
+        match wakeup::versus_cyclictest(&sched, period, duration, 2) {
+            Ok(w) => report.wakeup = Some(w),
+            Err(e) => fail("wakeup", e),
+        }
+    }
+    if want(Which::Ipc) {
+        eprintln!("rtd-bench: IPC…");
+        for r in [
+            ipc::measure::<JointState>(&sched, period, duration / 2),
+            ipc::measure::<StateSample>(&sched, period, duration / 2),
+        ] {
+            match r {
+                Ok(i) => report.ipc.push(i),
+                Err(e) => fail("ipc", e),
+            }
+        }
+    }
+    if want(Which::Reaction) {
+        eprintln!("rtd-bench: reaction…");
+        match reaction::measure(&sched, period, duration) {
+            Ok(r) => report.reaction = Some(r),
+            Err(e) => fail("reaction", e),
+        }
+    }
+    if want(Which::Load) {
+        eprintln!("rtd-bench: under load…");
+        match wakeup::under_load(&sched, period, duration, 2) {
+            Ok(l) => report.load = Some(l),
+            Err(e) => fail("load", e),
+        }
+    }
+    let md = report.markdown();
+    if let Some(path) = &cli.report {
+        std::fs::write(path, &md)?;
+    }
+    if cli.json {
+        println!("{}", serde_json::to_string_pretty(&report)?);
+    } else {
+        print!("{md}");
+    }
+    if report.errors.is_empty() {
+        Ok(())
+    } else {
+        anyhow::bail!("{} measurement(s) failed", report.errors.len())
+    }
+}
