@@ -354,6 +354,9 @@ scenario_bad_frames() {
     ca=$(counter /tmp/counters-after.log crc_errors joint=0)
     cb=$(counter /tmp/counters-before.log crc_errors joint=0)
     crc=$((${ca:-0} - ${cb:-0}))
+    ua=$(counter /tmp/counters-after.log rx_unclaimed bus=0)
+    ub=$(counter /tmp/counters-before.log rx_unclaimed bus=0)
+    unclaimed=$((${ua:-0} - ${ub:-0}))
     detail="$n bad frames sent; counter changes:$deltas"
     if ! rtd_alive; then
         show_tail rtd /tmp/rtd-move.log 20
@@ -362,10 +365,11 @@ scenario_bad_frames() {
         result bad-frames fail "no counters from the probe"
     elif grep -q panicked /tmp/rtd-move.log; then
         result bad-frames fail "daemon panicked: $detail"
-    elif [ "$crc" -ge 10 ]; then
-        # At least the 10 frames with a joint's id and a wrong CRC (2 a round, 5 rounds) must be counted
-        # as CRC errors; how the rest is counted (short, foreign ids, a SYNC from elsewhere) is the
-        # daemon's choice and is reported above.
+    elif [ "$crc" -ge 10 ] && [ "$unclaimed" -ge 20 ]; then
+        # The 10 frames with a joint's id and a wrong CRC (2 a round, 5 rounds) count as the joint's
+        # CRC errors; the 20 standard-id frames no codec accepts (short, wrong length, foreign ids: 4 a
+        # round) as the bus's unclaimed frames. Extended ids are not CAN frames of this protocol and
+        # are not required to be counted.
         result bad-frames pass "$detail"
     else
         result bad-frames fail "$detail"

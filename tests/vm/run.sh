@@ -104,6 +104,9 @@ for line in sys.stdin:
         m = json.loads(line)
     except ValueError:
         continue
+    # Compiler errors arrive as JSON too: show them.
+    if m.get("reason") == "compiler-message" and m["message"].get("level") == "error":
+        sys.stderr.write(m["message"].get("rendered") or "")
     if m.get("reason") == "compiler-artifact" and m.get("target", {}).get("name") == os.environ["TEST"] and m.get("executable"):
         print(m["executable"])
 '
@@ -112,13 +115,13 @@ for line in sys.stdin:
 # Sets RTD_BIN, SIM_BIN, JOG_BIN, CONFORMANCE_BIN, PROBE_BIN.
 build_binaries() {
     log "building rtd, joint-sim, jog (release), rtd-can's vcan conformance test and the VM probe"
-    (cd "$REPO" && cargo build --release --locked -p rtd -p rtd-joint-sim -p rtd-jog) >&2
+    (cd "$REPO" && cargo build --release --locked -p rtd -p rtd-joint-sim -p rtd-jog) >&2 || die "cargo build failed"
     RTD_BIN="$TARGET/release/rtd"
     SIM_BIN="$TARGET/release/joint-sim"
     JOG_BIN="$TARGET/release/jog"
-    CONFORMANCE_BIN=$(test_executable rtd-can vcan --features conformance)
+    CONFORMANCE_BIN=$(test_executable rtd-can vcan --features conformance) || die "building rtd-can's vcan test failed"
     # tests/tests/vm.rs: its guest probe prints the daemon's CAN counters.
-    PROBE_BIN=$(test_executable rtd-tests vm)
+    PROBE_BIN=$(test_executable rtd-tests vm) || die "building tests/tests/vm.rs failed"
     for b in "$RTD_BIN" "$SIM_BIN" "$JOG_BIN" "$CONFORMANCE_BIN" "$PROBE_BIN"; do
         [ -n "$b" ] && [ -x "$b" ] || die "build produced no executable '$b'"
     done
