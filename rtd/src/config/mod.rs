@@ -20,6 +20,8 @@ use core::fmt;
 use core::time::Duration;
 use std::path::{Path, PathBuf};
 
+use rtd_can::bus::udp::UdpConfig;
+
 use crate::engine::{EngineSettings, JointSettings};
 use crate::rt::{RtThreadSettings, Strictness};
 
@@ -76,6 +78,8 @@ pub enum Transport {
         /// Interface name (1..=15 bytes).
         interface: String,
     },
+    /// CAN over UDP (cannelloni's format).
+    Udp(UdpConfig),
     /// In-process simulated joints.
     Sim {
         /// Seed of the simulated boards' noise.
@@ -280,6 +284,17 @@ impl fmt::Display for Config {
                         f,
                         "bus {}: socketcan {interface}, {} bit/s, {n} joint(s)",
                         b.name, b.bitrate_bit_s
+                    )?;
+                }
+                Transport::Udp(u) => {
+                    writeln!(
+                        f,
+                        "bus {}: udp {} -> {} ({}), {} bit/s, {n} joint(s)",
+                        b.name,
+                        u.bind,
+                        u.remote,
+                        u.options.batching.name(),
+                        b.bitrate_bit_s
                     )?;
                 }
                 Transport::Sim { seed, .. } => {

@@ -64,8 +64,8 @@ pub struct RawBus {
     pub transport: RawTransport,
 }
 
-/// `bus.transport`: `{ kind = "socketcan", interface = "can0" }` or `{ kind = "sim", ... }`.
-/// (CAN over UDP is a later transport kind.)
+/// `bus.transport`: `{ kind = "socketcan", interface = "can0" }`, `{ kind = "udp", bind = "...", remote =
+/// "..." }` (CAN over UDP in cannelloni's format) or `{ kind = "sim", ... }`.
 #[derive(Clone, Debug, Deserialize)]
 #[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
 pub enum RawTransport {
@@ -73,6 +73,17 @@ pub enum RawTransport {
     Socketcan {
         /// Interface name, e.g. `can0` (at most 15 bytes).
         interface: String,
+    },
+    /// CAN frames in UDP datagrams, cannelloni's format (a gateway, cannelloni, or `joint-sim --udp-*`).
+    Udp {
+        /// Local address to bind, `IP:PORT` (e.g. `0.0.0.0:20000`).
+        bind: String,
+        /// The peer's address, `IP:PORT`: datagrams go there, and only the peer's are received.
+        remote: String,
+        /// `"per-frame"` (default: one datagram per frame) or `"until-flush"` (one datagram per cycle).
+        batching: Option<String>,
+        /// Largest datagram sent, bytes (18..=65507). Default 1472 (an Ethernet MTU, like cannelloni).
+        max_datagram: Option<i64>,
     },
     /// Simulated joints in-process (rtd-joint-sim's SimBus); the plants come from each joint's `[joint.sim]`.
     Sim {

@@ -565,3 +565,92 @@ fn the_summary_names_buses_and_joints() {
         "{s}"
     );
 }
+
+/// The default config with its bus turned into CAN over UDP (and the joint's sim plant removed).
+fn udp_bus(t: &mut Table, transport: &str) {
+    joint0(t).remove("sim");
+    bus0(t).insert(
+        "transport".into(),
+        toml::from_str::<Table>(transport).unwrap().into(),
+    );
+}
+
+#[test]
+fn a_udp_bus_validates_with_its_addresses_and_options() {
+    let mut t = base();
+    udp_bus(
+        &mut t,
+        r#"kind = "udp"
+           bind = "127.0.0.1:20000"
+           remote = "127.0.0.1:20001"
+           batching = "until-flush"
+           max_datagram = 512"#,
+    );
+    let c = validate_table(&t, Mode::Hardware).unwrap();
+    let Transport::Udp(u) = &c.buses()[0].transport else {
+        panic!("not udp: {:?}", c.buses()[0].transport)
+    };
+    assert_eq!(u.bind, "127.0.0.1:20000".parse().unwrap());
+    assert_eq!(u.remote, "127.0.0.1:20001".parse().unwrap());
+    assert_eq!(u.options.batching, rtd_can::bus::udp::Batching::UntilFlush);
+    assert_eq!(u.options.max_datagram, 512);
+    assert!(
+        c.to_string()
+            .contains("udp 127.0.0.1:20000 -> 127.0.0.1:20001 (until-flush)"),
+        "{c}"
+    );
+}
+
+#[test]
+fn udp_addresses_must_parse_and_differ() {
+    let v = one_violation("bus[0].transport.bind", |t| {
+        udp_bus(
+            t,
+            r#"kind = "udp"
+                      bind = "localhost"
+                      remote = "127.0.0.1:20001""#,
+        )
+    });
+    assert_eq!(v.value, "\"localhost\"");
+    assert!(v.message.contains("IP:PORT"), "{v:?}");
+    let v = one_violation("bus[0].transport.remote", |t| {
+        udp_bus(
+            t,
+            r#"kind = "udp"
+                      bind = "127.0.0.1:20000"
+                      remote = "127.0.0.1:20000""#,
+        )
+    });
+    assert!(v.message.contains("own frames"), "{v:?}");
+    let v = one_violation("bus[0].transport.remote", |t| {
+        udp_bus(
+            t,
+            r#"kind = "udp"
+                      bind = "127.0.0.1:20000"
+                      remote = "[::1]:20001""#,
+        )
+    });
+    assert!(v.message.contains("address family"), "{v:?}");
+}
+
+#[test]
+fn udp_batching_and_datagram_size_are_checked() {
+    let v = violations(|t| {
+        udp_bus(
+            t,
+            r#"kind = "udp"
+                      bind = "127.0.0.1:20000"
+                      remote = "127.0.0.1:20001"
+                      batching = "sometimes"
+                      max_datagram = 17"#,
+        )
+    });
+    let keys: Vec<&str> = v.iter().map(|v| v.key.as_str()).collect();
+    assert_eq!(
+        keys,
+        ["bus[0].transport.batching", "bus[0].transport.max_datagram"],
+        "{v:#?}"
+    );
+    assert!(v[0].message.contains("per-frame"), "{v:?}");
+    assert!(v[1].message.contains("18..=65507"), "{v:?}");
+}

@@ -7,8 +7,10 @@
 use core::ops::RangeInclusive;
 use core::time::Duration;
 use std::collections::HashMap;
+use std::net::SocketAddr;
 use std::path::PathBuf;
 
+use rtd_can::bus::udp::{Batching, MIN_MAX_DATAGRAM, UdpConfig, UdpOptions, wire::MAX_UDP_PAYLOAD};
 use rtd_can::protocol;
 use rtd_ipc_types::{BUS_NAME_LEN, JOINT_NAME_LEN, MAX_BUSES, MAX_JOINTS};
 
@@ -266,6 +268,19 @@ fn buses(c: &mut Checker, raw: &[RawBus]) -> Vec<BusConfig> {
                     interface: interface.clone(),
                 }
             }
+            RawTransport::Udp {
+                bind,
+                remote,
+                batching,
+                max_datagram,
+            } => Transport::Udp(udp_transport(
+                c,
+                &key,
+                bind,
+                remote,
+                batching.as_deref(),
+                *max_datagram,
+            )),
             RawTransport::Sim {
                 seed,
                 resolver_noise_rad,
@@ -290,6 +305,77 @@ fn buses(c: &mut Checker, raw: &[RawBus]) -> Vec<BusConfig> {
         });
     }
     out
+}
+
+/// `transport = { kind = "udp", ... }`: addresses parse, differ and share a family; batching and datagram size
+/// are ones rtd-can's `UdpBus` accepts.
+fn udp_transport(
+    c: &mut Checker,
+    key: &dyn Fn(&str) -> String,
+    bind: &str,
+    remote: &str,
+    batching: Option<&str>,
+    max_datagram: Option<i64>,
+) -> UdpConfig {
+    let unspecified = SocketAddr::from(([0, 0, 0, 0], 0));
+    let addr = |c: &mut Checker, field: &str, text: &str| match text.parse::<SocketAddr>() {
+        Ok(a) => a,
+        Err(_) => {
+            c.report(
+                key(field),
+                format!("{text:?}"),
+                "must be an IP:PORT socket address, e.g. \"127.0.0.1:20000\" or \"[::1]:20000\"".to_owned(),
+            );
+            unspecified
+        }
+    };
+    let bind_addr = addr(c, "transport.bind", bind);
+    let remote_addr = addr(c, "transport.remote", remote);
+    if bind_addr != unspecified && remote_addr != unspecified {
+        if bind_addr.is_ipv4() != remote_addr.is_ipv4() {
+            c.report(
+                key("transport.remote"),
+                format!("{remote:?}"),
+                format!("must be of the same address family as transport.bind ({bind:?})"),
+            );
+        } else if bind_addr == remote_addr {
+            c.report(
+                key("transport.remote"),
+                format!("{remote:?}"),
+                "must differ from transport.bind: the bus would receive its own frames".to_owned(),
+            );
+        }
+    }
+    let mut options = UdpOptions::default();
+    if let Some(name) = batching {
+        match Batching::from_name(name) {
+            Some(b) => options.batching = b,
+            None => c.report(
+                key("transport.batching"),
+                format!("{name:?}"),
+                format!(
+                    "must be \"{}\" or \"{}\"",
+                    Batching::PerFrame.name(),
+                    Batching::UntilFlush.name()
+                ),
+            ),
+        }
+    }
+    if let Some(size) = max_datagram {
+        match usize::try_from(size) {
+            Ok(s) if (MIN_MAX_DATAGRAM..=MAX_UDP_PAYLOAD).contains(&s) => options.max_datagram = s,
+            _ => c.report(
+                key("transport.max_datagram"),
+                size,
+                format!("must be within {MIN_MAX_DATAGRAM}..={MAX_UDP_PAYLOAD} bytes"),
+            ),
+        }
+    }
+    UdpConfig {
+        bind: bind_addr,
+        remote: remote_addr,
+        options,
+    }
 }
 
 fn joints(

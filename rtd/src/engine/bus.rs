@@ -128,13 +128,25 @@ impl BusSlot {
         }
     }
 
+    /// Flush the transport's batch (CAN over UDP), counting the outcome like a send; true if it went out.
+    pub(super) fn flush<B: CanBus>(&mut self, bus: &mut B) -> bool {
+        let outcome = bus.flush();
+        self.count_tx_error(outcome)
+    }
+
     /// Send `frame`, counting the outcome; true if it was queued.
     pub(super) fn send<B: CanBus>(&mut self, bus: &mut B, frame: &CanFrame) -> bool {
-        match bus.send(frame) {
-            Ok(()) => {
-                self.counters.tx_frames = self.counters.tx_frames.wrapping_add(1);
-                true
-            }
+        let queued = self.count_tx_error(bus.send(frame));
+        if queued {
+            self.counters.tx_frames = self.counters.tx_frames.wrapping_add(1);
+        }
+        queued
+    }
+
+    /// Count a failed transmit (full queue, bus-off); true if `outcome` is `Ok`.
+    fn count_tx_error(&mut self, outcome: Result<(), BusError>) -> bool {
+        match outcome {
+            Ok(()) => true,
             Err(BusError::TxFull) => {
                 self.counters.tx_full = self.counters.tx_full.wrapping_add(1);
                 false

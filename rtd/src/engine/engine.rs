@@ -413,7 +413,16 @@ impl Engine {
                 slot.fill_state(self.seq, now, state);
             }
         }
+        // 6. Batching transports (CAN over UDP) send the cycle's commands now, not next cycle.
+        self.flush(buses);
         report
+    }
+
+    /// Flush every bus once (a no-op for transports that send each frame at once).
+    fn flush<B: CanBus>(&mut self, buses: &mut [B]) {
+        for (bus, bslot) in buses.iter_mut().zip(self.buses.iter_mut()) {
+            bslot.flush(bus);
+        }
     }
 
     /// Command zero current and disable on every motor board (shutdown, or SIGTERM). Latches nothing.
@@ -429,6 +438,7 @@ impl Engine {
                 bslot.send(bus, &frame);
             }
         }
+        self.flush(buses);
     }
 
     /// Drain every pending event of bus `b`.

@@ -7,6 +7,7 @@ use core::time::Duration;
 use std::sync::Arc;
 
 use rtd_can::bus::socketcan::{OpenBusError, SocketCanBus};
+use rtd_can::bus::udp::{OpenUdpError, UdpBus};
 use rtd_can::bus::{BusError, BusEvent, CanBus};
 use rtd_can::frame::CanFrame;
 use rtd_can::time::Clock;
@@ -21,6 +22,8 @@ use crate::config::{Config, JointConfig, OilLoss, SimJointConfig as SimPlant, Tr
 pub enum AnyBus {
     /// A SocketCAN interface.
     SocketCan(SocketCanBus),
+    /// CAN over UDP (cannelloni's format; boxed like `Sim`: its counters make it large).
+    Udp(Box<UdpBus>),
     /// Simulated joints in-process (boxed: the simulator state is large and the variant sizes differ).
     Sim(Box<SimBus>),
 }
@@ -29,13 +32,23 @@ impl CanBus for AnyBus {
     fn send(&mut self, frame: &CanFrame) -> Result<(), BusError> {
         match self {
             Self::SocketCan(b) => b.send(frame),
+            Self::Udp(b) => b.send(frame),
             Self::Sim(b) => b.send(frame),
+        }
+    }
+
+    fn flush(&mut self) -> Result<(), BusError> {
+        match self {
+            Self::SocketCan(b) => b.flush(),
+            Self::Udp(b) => b.flush(),
+            Self::Sim(b) => b.flush(),
         }
     }
 
     fn try_recv(&mut self) -> Result<Option<BusEvent>, BusError> {
         match self {
             Self::SocketCan(b) => b.try_recv(),
+            Self::Udp(b) => b.try_recv(),
             Self::Sim(b) => b.try_recv(),
         }
     }
@@ -43,6 +56,7 @@ impl CanBus for AnyBus {
     fn wait_rx(&mut self, timeout: Duration) -> Result<bool, BusError> {
         match self {
             Self::SocketCan(b) => b.wait_rx(timeout),
+            Self::Udp(b) => b.wait_rx(timeout),
             Self::Sim(b) => b.wait_rx(timeout),
         }
     }
@@ -50,6 +64,7 @@ impl CanBus for AnyBus {
     fn name(&self) -> &str {
         match self {
             Self::SocketCan(b) => b.name(),
+            Self::Udp(b) => b.name(),
             Self::Sim(b) => b.name(),
         }
     }
@@ -65,6 +80,14 @@ pub enum OpenError {
         bus: String,
         /// rtd-can's error.
         source: OpenBusError,
+    },
+    /// The UDP socket could not be set up.
+    #[error("bus {bus}: CAN over UDP: {source}")]
+    Udp {
+        /// The bus name from the config.
+        bus: String,
+        /// rtd-can's error.
+        source: OpenUdpError,
     },
     /// A simulated joint's configuration was refused by the simulator.
     #[error("bus {bus}, joint {joint}: simulated joint refused: {source}")]
@@ -92,6 +115,13 @@ pub fn open_buses(cfg: &Config, clock: &Arc<dyn Clock>) -> Result<Vec<AnyBus>, O
                     source,
                 })?;
                 out.push(AnyBus::SocketCan(b));
+            }
+            Transport::Udp(udp) => {
+                let b = UdpBus::open(udp).map_err(|source| OpenError::Udp {
+                    bus: bus.name.clone(),
+                    source,
+                })?;
+                out.push(AnyBus::Udp(Box::new(b)));
             }
             Transport::Sim {
                 seed,
