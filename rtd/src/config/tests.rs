@@ -654,3 +654,18 @@ fn udp_batching_and_datagram_size_are_checked() {
     assert!(v[0].message.contains("per-frame"), "{v:?}");
     assert!(v[1].message.contains("18..=65507"), "{v:?}");
 }
+
+#[test]
+fn a_velocity_limit_the_turn_counting_cannot_follow_is_a_violation_with_the_fix() {
+    // 1 kHz, I = 80: the unwrapping follows half a motor turn per cycle; rtd keeps a factor 2 of margin,
+    // so 0.5 * (pi / 1 ms) / 80 = 19.635 rad/s at the joint.
+    let v = one_violation("joint[0].limits.max_velocity_rad_s", |t| {
+        joint0(t)["limits"]
+            .as_table_mut()
+            .unwrap()
+            .insert("max_velocity_rad_s".into(), 25.0.into());
+    });
+    assert_eq!(v.value, "25");
+    assert!(v.message.contains("19.635 rad/s"), "{v:?}");
+    assert!(v.message.contains("shorten the period"), "{v:?}");
+}

@@ -9,9 +9,11 @@ use core::time::Duration;
 use std::collections::HashMap;
 use std::net::SocketAddr;
 use std::path::PathBuf;
+use std::sync::Arc;
 
 use rtd_can::bus::udp::{Batching, MIN_MAX_DATAGRAM, UdpConfig, UdpOptions, wire::MAX_UDP_PAYLOAD};
 use rtd_can::protocol;
+use rtd_can::time::{ManualClock, Nanos};
 use rtd_ipc_types::{BUS_NAME_LEN, JOINT_NAME_LEN, MAX_BUSES, MAX_JOINTS};
 
 use super::raw::{
@@ -22,6 +24,7 @@ use super::{BusConfig, Config, JointConfig, Mode, OilLoss, RtConfig, SimJointCon
 use crate::engine::{
     ControllerSettings, FeedforwardSettings, FollowingErrorSettings, JointLimits, JointSettings, ProfileShape,
 };
+use crate::engine::{Engine, EngineError, unwrap};
 use crate::rt::{RtThreadSettings, Strictness};
 
 /// Default control period, µs (1 kHz).
@@ -165,17 +168,59 @@ pub(super) fn validate(raw: &RawConfig, mode: Mode) -> Result<Config, Vec<Violat
         bus_budget(&mut c, &buses, &joints, period, rx_window);
     }
 
-    if c.violations.is_empty() {
-        Ok(Config {
-            period,
-            rx_window,
-            state_file,
-            rt,
-            buses,
-            joints,
-        })
-    } else {
-        Err(c.violations)
+    if !c.violations.is_empty() {
+        return Err(c.violations);
+    }
+    let config = Config {
+        period,
+        rx_window,
+        state_file,
+        rt,
+        buses,
+        joints,
+    };
+    // Last line of defence: whatever the engine itself refuses at startup is a violation here too, so
+    // `--check-config` never passes a file that the daemon then rejects.
+    if let Err(e) = Engine::new(&config.engine_settings(), Arc::new(ManualClock::new(Nanos(0)))) {
+        engine_violation(&mut c, &config, &e);
+        return Err(c.violations);
+    }
+    Ok(config)
+}
+
+/// Report an [`EngineError`] at the key it is about, with the fix.
+fn engine_violation(c: &mut Checker, config: &Config, e: &EngineError) {
+    match *e {
+        EngineError::TooFast { joint, limit_rad_s } => {
+            let period_s = config.period.as_secs_f64();
+            let gear = config.joints.get(joint).map_or(1.0, |j| j.settings.gear_ratio);
+            let max = 0.5 * unwrap::max_motor_speed_rad_s(period_s) / gear;
+            c.report(
+                format!("joint[{joint}].limits.max_velocity_rad_s"),
+                limit_rad_s,
+                format!(
+                    "must be <= {max:.3} rad/s at period_us = {} and gear_ratio = {gear}: the motor would turn \
+                     more than a quarter turn per cycle and the multi-turn count could not follow; lower it or \
+                     shorten the period",
+                    config.period.as_micros()
+                ),
+            );
+        }
+        EngineError::BusIndex { joint, .. }
+        | EngineError::NodeId { joint, .. }
+        | EngineError::Setting { joint, .. }
+        | EngineError::Loop { joint, .. } => {
+            c.report(
+                format!("joint[{joint}]"),
+                "(see message)",
+                format!("the control engine refuses it: {e}"),
+            );
+        }
+        _ => c.report(
+            "period_us",
+            config.period.as_micros(),
+            format!("the control engine refuses it: {e}"),
+        ),
     }
 }
 
