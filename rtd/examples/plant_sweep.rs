@@ -1,73 +1,309 @@
 //! The paper's experiment (a 3π/2 rad move) on the engine with the simulated wrist joint: the nominal plant
 //! and 20 seeded random plants (±20 % on J, k_t, k_b, as `JointParams::sample(seed, 0, 0.2)`), each with
-//! K_d = 0 and with the rated-depth oil loss, at 1 kHz. Prints one markdown table per oil case.
+//! K_d = 0 and with the rated-depth oil loss, at 1 kHz. Deterministic: ManualClock, no noise.
 //!
-//! `cargo run --release -p rtd --example plant_sweep` (deterministic: ManualClock, no noise).
+//! - `cargo run --release -p rtd --example plant_sweep`: K_r (+ feedforward) alone, one table per oil case.
+//! - `... -- --observer 300`: K_r alone and K_r + the disturbance observer at 300 rad/s side by side on the
+//!   same plants, then a step load torque during hold (peak error, recovery) with and without it.
+//! - `... -- --observer 300 --summary`: only the counts (for scanning bandwidths).
+//! - `--jerk J` (either mode): jerk-limited moves with jerk bound J rad/s³ instead of the trapezoid.
 
 use core::time::Duration;
 
-use rtd::engine::experiment::{self, MoveMetrics, OilCase};
-use rtd_model::JointParams;
+use rtd::engine::JointSettings;
+use rtd::engine::experiment::{self, MoveMetrics, OilCase, PAPER_MOVE_RAD, Rig};
+use rtd::engine::settings::{ObserverSettings, ProfileShape};
+use rtd_ipc_types::{Command, FaultBits};
+use rtd_model::{DisturbanceTorques, JointParams};
 
 const RUN: Duration = Duration::from_secs(15);
+const PERIOD: Duration = Duration::from_millis(1);
 const PLANTS: u64 = 20;
+/// The load steps of the hold test, N·m on the motor shaft (0.1 N·m is `engine_faults.rs`'s dragging load).
+const LOADS_NM: [f64; 2] = [0.01, 0.1];
 
-fn row(label: &str, p: &JointParams, m: &MoveMetrics) -> String {
+#[derive(Clone, Copy, Debug)]
+struct Options {
+    observer_rad_s: Option<f64>,
+    jerk_rad_s3: Option<f64>,
+    summary: bool,
+}
+
+fn options() -> Result<Options, String> {
+    let mut o = Options {
+        observer_rad_s: None,
+        jerk_rad_s3: None,
+        summary: false,
+    };
+    let mut args = std::env::args().skip(1);
+    while let Some(a) = args.next() {
+        let mut number = |what: &str| -> Result<f64, String> {
+            args.next()
+                .and_then(|v| v.parse().ok())
+                .ok_or_else(|| format!("{what} needs a number"))
+        };
+        match a.as_str() {
+            "--observer" => o.observer_rad_s = Some(number("--observer")?),
+            "--jerk" => o.jerk_rad_s3 = Some(number("--jerk")?),
+            "--summary" => o.summary = true,
+            other => return Err(format!("unknown argument {other}")),
+        }
+    }
+    Ok(o)
+}
+
+/// The `--sim` wrist for `oil`, with the observer at `observer` rad/s (None = off) and the profile of `o`.
+fn settings(oil: OilCase, observer: Option<f64>, o: &Options) -> JointSettings {
+    let mut s = experiment::wrist_settings(oil);
+    if let Some(bandwidth_rad_s) = observer {
+        s.observer = ObserverSettings {
+            enabled: true,
+            bandwidth_rad_s,
+        };
+    }
+    if let Some(jerk_rad_s3) = o.jerk_rad_s3 {
+        s.profile = ProfileShape::JerkLimited { jerk_rad_s3 };
+    }
+    s
+}
+
+fn meets(m: &MoveMetrics, limit_a: f64) -> bool {
+    m.faults.is_empty()
+        && m.overshoot_pct <= 0.5
+        && m.settling_time_s.is_some_and(|t| t <= 0.76)
+        && m.max_abs_iq_a <= limit_a
+}
+
+fn settle(m: &MoveMetrics) -> String {
+    m.settling_time_s
+        .map_or_else(|| "> 15".to_owned(), |t| format!("{t:.3}"))
+}
+
+fn ratios(p: &JointParams) -> String {
     let n = JointParams::paper_nominal();
-    let settle = m
-        .settling_time_s
-        .map_or_else(|| "> 15".to_owned(), |t| format!("{t:.3}"));
-    let meets = m.faults.is_empty() && m.overshoot_pct <= 0.5 && m.settling_time_s.is_some_and(|t| t <= 0.76);
     format!(
-        "| {label} | {:.3} | {:.3} | {:.3} | {:.2} | {settle} | {:.2} | {:.3} | {} | {} |",
+        "{:.3} | {:.3} | {:.3}",
         p.inertia_kgm2 / n.inertia_kgm2,
         p.torque_constant_nm_per_a / n.torque_constant_nm_per_a,
-        p.viscous_damping_nms_per_rad / n.viscous_damping_nms_per_rad,
-        m.overshoot_pct,
-        m.max_abs_iq_a,
-        m.max_following_error_rad,
-        m.faults,
-        if meets { "yes" } else { "no" },
+        p.viscous_damping_nms_per_rad / n.viscous_damping_nms_per_rad
     )
 }
 
-fn main() -> Result<(), Box<dyn std::error::Error>> {
-    for oil in [OilCase::Dry, OilCase::RatedDepth] {
-        let kd = oil.oil_damping(JointParams::paper_nominal().gear_ratio);
-        println!("### K_d = {kd:.4} N·m·s/rad ({oil:?})\n");
+fn plants() -> impl Iterator<Item = Option<u64>> {
+    std::iter::once(None).chain((0..PLANTS).map(Some))
+}
+
+fn label(plant: Option<u64>) -> String {
+    plant.map_or_else(|| "nominal".to_owned(), |p| format!("{p}"))
+}
+
+/// The original table: K_r alone.
+fn kr_table(oil: OilCase, o: &Options) -> Result<(), Box<dyn std::error::Error>> {
+    let limit = JointSettings::paper_wrist("w").limits.current_a;
+    println!(
+        "| plant | J/J₀ | k_t/k_t₀ | k_b/k_b₀ | overshoot % | settling ±0.5 % (s) | max abs(i_q) (A) | max following error (rad) | faults | meets 0.5 % / 0.76 s |"
+    );
+    println!("|---|---|---|---|---|---|---|---|---|---|");
+    let mut met = 0;
+    let mut settled = Vec::new();
+    for plant in plants() {
+        let sim = experiment::wrist_sim(oil, plant);
+        let params = sim.effective_params();
+        let m = experiment::paper_move(settings(oil, None, o), sim, PERIOD, RUN)?;
         println!(
-            "| plant | J/J₀ | k_t/k_t₀ | k_b/k_b₀ | overshoot % | settling ±0.5 % (s) | max abs(i_q) (A) | max following error (rad) | faults | meets 0.5 % / 0.76 s |"
+            "| {} | {} | {:.2} | {} | {:.2} | {:.3} | {} | {} |",
+            label(plant),
+            ratios(&params),
+            m.overshoot_pct,
+            settle(&m),
+            m.max_abs_iq_a,
+            m.max_following_error_rad,
+            m.faults,
+            if meets(&m, limit) { "yes" } else { "no" },
         );
-        println!("|---|---|---|---|---|---|---|---|---|---|");
-        let mut met = 0;
-        let mut settled = Vec::new();
-        for plant in std::iter::once(None).chain((0..PLANTS).map(Some)) {
-            let sim = experiment::wrist_sim(oil, plant);
-            let params = sim.effective_params();
-            let m = experiment::paper_move(
-                experiment::wrist_settings(oil),
-                sim,
-                Duration::from_millis(1),
-                RUN,
-            )?;
-            let label = plant.map_or_else(|| "nominal".to_owned(), |p| format!("{p}"));
-            println!("{}", row(&label, &params, &m));
-            if plant.is_some() {
-                if m.faults.is_empty()
-                    && m.overshoot_pct <= 0.5
-                    && m.settling_time_s.is_some_and(|t| t <= 0.76)
-                {
-                    met += 1;
-                }
-                settled.push(m.settling_time_s.unwrap_or(f64::INFINITY));
+        if plant.is_some() {
+            met += usize::from(meets(&m, limit));
+            settled.push(m.settling_time_s.unwrap_or(f64::INFINITY));
+        }
+    }
+    settled.sort_by(f64::total_cmp);
+    let median = settled.get(settled.len() / 2).copied().unwrap_or(f64::NAN);
+    let worst = settled.last().copied().unwrap_or(f64::NAN);
+    println!(
+        "\n{met} of {PLANTS} random plants meet the paper's figure; settling time median {median:.2} s, worst {worst:.2} s.\n"
+    );
+    Ok(())
+}
+
+/// K_r alone and K_r + observer side by side; returns (runs meeting with the observer, runs).
+fn compare_table(oil: OilCase, bw: f64, o: &Options) -> Result<(usize, usize), Box<dyn std::error::Error>> {
+    let limit = JointSettings::paper_wrist("w").limits.current_a;
+    if !o.summary {
+        println!(
+            "| plant | J/J₀ | k_t/k_t₀ | k_b/k_b₀ | K_r: overshoot % | K_r: settling (s) | K_r: max abs(i_q) (A) | K_r meets | +DOB: overshoot % | +DOB: settling (s) | +DOB: max abs(i_q) (A) | +DOB: max following error (rad) | +DOB: faults | +DOB meets |"
+        );
+        println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    }
+    let (mut met_kr, mut met_dob, mut runs) = (0, 0, 0);
+    let (mut worst_os, mut worst_ts, mut worst_iq) = (0.0_f64, 0.0_f64, 0.0_f64);
+    for plant in plants() {
+        let sim = experiment::wrist_sim(oil, plant);
+        let params = sim.effective_params();
+        let kr = experiment::paper_move(settings(oil, None, o), sim.clone(), PERIOD, RUN)?;
+        let dob = experiment::paper_move(settings(oil, Some(bw), o), sim, PERIOD, RUN)?;
+        runs += 1;
+        met_kr += usize::from(meets(&kr, limit));
+        met_dob += usize::from(meets(&dob, limit));
+        worst_os = worst_os.max(dob.overshoot_pct);
+        worst_ts = worst_ts.max(dob.settling_time_s.unwrap_or(f64::INFINITY));
+        worst_iq = worst_iq.max(dob.max_abs_iq_a);
+        if !o.summary {
+            println!(
+                "| {} | {} | {:.2} | {} | {:.2} | {} | {:.3} | {} | {:.2} | {:.3} | {} | {} |",
+                label(plant),
+                ratios(&params),
+                kr.overshoot_pct,
+                settle(&kr),
+                kr.max_abs_iq_a,
+                if meets(&kr, limit) { "yes" } else { "no" },
+                dob.overshoot_pct,
+                settle(&dob),
+                dob.max_abs_iq_a,
+                dob.max_following_error_rad,
+                dob.faults,
+                if meets(&dob, limit) { "yes" } else { "no" },
+            );
+        }
+    }
+    println!(
+        "\n{oil:?}, observer {bw} rad/s: K_r alone meets 0.5 % / 0.76 s on {met_kr} of {runs} runs, K_r + observer on \
+         {met_dob} of {runs}; with the observer worst overshoot {worst_os:.3} %, worst settling {worst_ts:.3} s, \
+         max abs(i_q) {worst_iq:.2} A.\n"
+    );
+    Ok((met_dob, runs))
+}
+
+/// What a step load during hold did.
+struct LoadResponse {
+    peak_error_rad: f64,
+    /// From the step until |error| stays below 1 mrad; None if not within the record (or faulted).
+    recovery_s: Option<f64>,
+    final_error_rad: f64,
+    max_abs_iq_a: f64,
+    faults: FaultBits,
+}
+
+/// Hold the nominal joint at 0 for 0.5 s, then a step load `load_nm` on the motor shaft; 5 s record.
+fn hold_against_load(
+    oil: OilCase,
+    observer: Option<f64>,
+    load_nm: f64,
+    o: &Options,
+) -> Result<LoadResponse, Box<dyn std::error::Error>> {
+    let mut rig = Rig::single(
+        settings(oil, observer, o),
+        experiment::wrist_sim(oil, None),
+        PERIOD,
+    )?;
+    rig.run(5);
+    rig.command(0, Command::Enable)
+        .map_err(experiment::RigError::Rejected)?;
+    rig.command(0, Command::SetZero { position_rad: 0.0 })
+        .map_err(experiment::RigError::Rejected)?;
+    rig.run(500);
+    if let Some(sim) = rig.sim(0)
+        && let Some(joint) = sim.joints_mut().first_mut()
+    {
+        joint.set_disturbance(DisturbanceTorques {
+            load_nm,
+            ..DisturbanceTorques::default()
+        });
+    }
+    let mut r = LoadResponse {
+        peak_error_rad: 0.0,
+        recovery_s: None,
+        final_error_rad: 0.0,
+        max_abs_iq_a: 0.0,
+        faults: FaultBits::empty(),
+    };
+    let mut last_out = 0.0;
+    let cycles = 5000;
+    for k in 0..cycles {
+        rig.step();
+        let s = rig.state(0);
+        let e = s.position_rad;
+        r.peak_error_rad = r.peak_error_rad.max(e.abs());
+        r.max_abs_iq_a = r.max_abs_iq_a.max(s.iq_command_a.abs());
+        r.faults.insert(s.faults);
+        if e.abs() > 1e-3 {
+            last_out = f64::from(k + 1) * PERIOD.as_secs_f64();
+        }
+        r.final_error_rad = e;
+    }
+    if r.faults.is_empty() && last_out < f64::from(cycles) * PERIOD.as_secs_f64() {
+        r.recovery_s = Some(last_out);
+    }
+    Ok(r)
+}
+
+fn load_table(bw: f64, o: &Options) -> Result<(), Box<dyn std::error::Error>> {
+    println!(
+        "| oil | load (N·m, motor shaft) | K_r: peak error (rad) | K_r: recovery to 1 mrad (s) | K_r: faults | +DOB: peak error (rad) | +DOB: recovery to 1 mrad (s) | +DOB: max abs(i_q) (A) | +DOB: faults |"
+    );
+    println!("|---|---|---|---|---|---|---|---|---|");
+    for oil in [OilCase::Dry, OilCase::RatedDepth] {
+        for load in LOADS_NM {
+            let kr = hold_against_load(oil, None, load, o)?;
+            let dob = hold_against_load(oil, Some(bw), load, o)?;
+            let rec = |r: &LoadResponse| {
+                r.recovery_s
+                    .map_or_else(|| "> 5".to_owned(), |t| format!("{t:.3}"))
+            };
+            println!(
+                "| {oil:?} | {load} | {:.4} | {} | {} | {:.4} | {} | {:.2} | {} |",
+                kr.peak_error_rad,
+                rec(&kr),
+                kr.faults,
+                dob.peak_error_rad,
+                rec(&dob),
+                dob.max_abs_iq_a,
+                dob.faults,
+            );
+            let _ = (kr.final_error_rad, kr.max_abs_iq_a, dob.final_error_rad);
+        }
+    }
+    println!();
+    Ok(())
+}
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let o = options()?;
+    let _ = PAPER_MOVE_RAD;
+    match o.observer_rad_s {
+        None => {
+            for oil in [OilCase::Dry, OilCase::RatedDepth] {
+                let kd = oil.oil_damping(JointParams::paper_nominal().gear_ratio);
+                println!("### K_d = {kd:.4} N·m·s/rad ({oil:?})\n");
+                kr_table(oil, &o)?;
             }
         }
-        settled.sort_by(f64::total_cmp);
-        let median = settled.get(settled.len() / 2).copied().unwrap_or(f64::NAN);
-        let worst = settled.last().copied().unwrap_or(f64::NAN);
-        println!(
-            "\n{met} of {PLANTS} random plants meet the paper's figure; settling time median {median:.2} s, worst {worst:.2} s.\n"
-        );
+        Some(bw) => {
+            let (mut met, mut runs) = (0, 0);
+            for oil in [OilCase::Dry, OilCase::RatedDepth] {
+                if !o.summary {
+                    let kd = oil.oil_damping(JointParams::paper_nominal().gear_ratio);
+                    println!("### K_d = {kd:.4} N·m·s/rad ({oil:?}), observer {bw} rad/s\n");
+                }
+                let (m, r) = compare_table(oil, bw, &o)?;
+                met += m;
+                runs += r;
+            }
+            println!("All: K_r + observer at {bw} rad/s meets the figure on {met} of {runs} runs.\n");
+            if !o.summary {
+                println!("### Step load during hold (nominal plant, at 0 rad), observer {bw} rad/s\n");
+                load_table(bw, &o)?;
+            }
+        }
     }
     Ok(())
 }

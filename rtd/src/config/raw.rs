@@ -128,6 +128,8 @@ pub struct RawJoint {
     pub feedforward: Option<RawFeedforward>,
     /// Motion profile. Default trapezoid.
     pub profile: Option<RawProfile>,
+    /// Lumped-disturbance observer. Default off, 600 rad/s.
+    pub observer: Option<RawObserver>,
     /// The simulated plant, for joints on a `sim` bus only.
     pub sim: Option<RawSimJoint>,
 }
@@ -195,6 +197,16 @@ pub enum RawProfile {
         /// Jerk bound, rad/s³.
         jerk_rad_s3: f64,
     },
+}
+
+/// `[joint.observer]`: the lumped-disturbance observer on the feedforward's nominal model.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawObserver {
+    /// Add the observer's compensation to the current command. Default false.
+    pub enabled: Option<bool>,
+    /// Observer bandwidth, rad/s (all three error poles there). Default 600.
+    pub bandwidth_rad_s: Option<f64>,
 }
 
 /// `[joint.sim]`: the simulated joint's plant.

@@ -17,10 +17,11 @@ use rtd_can::time::{ManualClock, Nanos};
 use rtd_ipc_types::{BUS_NAME_LEN, JOINT_NAME_LEN, MAX_BUSES, MAX_JOINTS};
 
 use super::raw::{
-    RawBus, RawConfig, RawController, RawFeedforward, RawJoint, RawOilLoss, RawProfile, RawSimJoint,
-    RawStrictness, RawTransport,
+    RawBus, RawConfig, RawController, RawFeedforward, RawJoint, RawObserver, RawOilLoss, RawProfile,
+    RawSimJoint, RawStrictness, RawTransport,
 };
 use super::{BusConfig, Config, JointConfig, Mode, OilLoss, RtConfig, SimJointConfig, Transport, Violation};
+use crate::engine::settings::ObserverSettings;
 use crate::engine::{
     ControllerSettings, FeedforwardSettings, FollowingErrorSettings, JointLimits, JointSettings, ProfileShape,
 };
@@ -585,6 +586,7 @@ fn joints(
         };
         let controller = controller(c, &key("controller"), j.controller.as_ref(), period);
         let feedforward = feedforward(c, &key("feedforward"), j.feedforward.as_ref());
+        let observer = observer(c, &key("observer"), j.observer.as_ref(), period);
         let profile = match &j.profile {
             None | Some(RawProfile::Trapezoid) => ProfileShape::Trapezoid,
             Some(RawProfile::JerkLimited { jerk_rad_s3 }) => ProfileShape::JerkLimited {
@@ -627,6 +629,7 @@ fn joints(
                 saturation_timeout,
                 controller,
                 feedforward,
+                observer,
                 profile,
                 watchdog_ms,
             },
@@ -703,6 +706,30 @@ fn controller(
         );
     }
     settings
+}
+
+/// `[joint.observer]`: the bandwidth must be below the period's Nyquist rate (`π/T`, where the discrete
+/// poles `e^{−ω T}` stop being distinct from a negative real pole); checked while disabled too.
+fn observer(c: &mut Checker, key: &str, raw: Option<&RawObserver>, period: Duration) -> ObserverSettings {
+    let d = ObserverSettings::default_off();
+    let Some(r) = raw else { return d };
+    let nyquist = core::f64::consts::PI / period.as_secs_f64();
+    let k = format!("{key}.bandwidth_rad_s");
+    let bw = r.bandwidth_rad_s.unwrap_or(d.bandwidth_rad_s);
+    let bandwidth_rad_s = if bw.is_finite() && bw > 0.0 && bw < nyquist {
+        bw
+    } else {
+        c.report(
+            k,
+            bw,
+            format!("must be finite, > 0 and < pi/period ({nyquist:.0} rad/s)"),
+        );
+        d.bandwidth_rad_s
+    };
+    ObserverSettings {
+        enabled: r.enabled.unwrap_or(d.enabled),
+        bandwidth_rad_s,
+    }
 }
 
 fn feedforward(c: &mut Checker, key: &str, raw: Option<&RawFeedforward>) -> FeedforwardSettings {

@@ -1,16 +1,33 @@
 //! The position loop of one joint: feedback controller (K_r, discretized), nominal-model current
-//! feedforward (switchable), current saturation with anti-windup, and the bumpless reset.
+//! feedforward (switchable), the lumped-disturbance observer's compensation (switchable, issue 8), current
+//! saturation with anti-windup, and the bumpless reset.
 //!
 //! The control math is `rtd-control`'s ([`DiscreteController`]: Tustin, well-conditioned sections, conditional
-//! integration while clamped; [`Feedforward`] on the nominal model of Eq. 38); this module only
-//! wires them together per cycle. Bumpless: on enable the engine resets the reference to the measured position
-//! and calls [`JointLoop::reset`], which zeroes the controller state, so the first output is zero and the joint
-//! does not jump.
+//! integration while clamped; [`Feedforward`] on the nominal model of Eq. 38; [`DisturbanceObserver`]: an
+//! extended-state observer of `[θ, ω, d]` on the same nominal model, ZOH at the period); this module only
+//! wires them together per cycle:
+//!
+//! ```text
+//! i_q = clamp( K_r(e) + i_ff + i_dob , ±limit ),   i_dob = clamp(d̂/b, ±limit)
+//! ```
+//!
+//! The three terms share the limit: the compensation and the feedforward are summed first (and clamped), the
+//! feedback gets the headroom the sum leaves, and `rtd-control` holds the slowest section's integration while
+//! that clamp is active. The observer is fed the current actually commanded (after the limit), so a saturated
+//! command cannot make its estimate run away.
+//!
+//! Bumpless: on enable the engine resets the reference to the measured position and calls
+//! [`JointLoop::reset`], which zeroes the controller state and re-arms the observer; the next
+//! [`JointLoop::step`] starts the observer at the measured position, at rest, with `d̂ = 0`. So the first
+//! output is zero and the joint does not jump. Not here: whether a joint runs the observer and at which
+//! bandwidth (configuration, [`super::settings::ObserverSettings`]), the faults a saturated or non-finite
+//! output raises (the slot's).
 
+use rtd_control::observer::{DisturbanceObserver, Estimate, ObserverError};
 use rtd_control::{
     DiscreteController, DiscretizeError, Feedforward, FeedforwardError, TfError, TransferFunction,
 };
-use rtd_model::JointParams;
+use rtd_model::{JointParams, LinearCoefficients};
 
 use super::motion::Reference;
 use super::settings::JointSettings;
@@ -27,6 +44,9 @@ pub enum LoopBuildError {
     /// The feedforward's nominal model is not physical.
     #[error("feedforward model: {0}")]
     Model(#[from] FeedforwardError),
+    /// The observer cannot be built on the nominal model at this period and bandwidth.
+    #[error("disturbance observer: {0}")]
+    Observer(#[from] ObserverError),
     /// The current limit is not finite and > 0.
     #[error("current limit must be finite and > 0 A, got {0}")]
     CurrentLimit(f64),
@@ -39,17 +59,30 @@ pub struct LoopOutput {
     pub iq_a: f64,
     /// Feedforward part (before saturation), A.
     pub feedforward_a: f64,
+    /// Observer compensation `d̂/b` after its own clamp to ±limit, A (0 with the observer off).
+    pub compensation_a: f64,
     /// The command hit the current limit.
     pub saturated: bool,
-    /// A term (feedback or feedforward) was NaN or infinite.
+    /// A term (feedback, feedforward or compensation) was NaN or infinite.
     pub non_finite: bool,
 }
 
-/// Feedback + feedforward + saturation for one joint.
+/// The observer and what it needs between cycles.
+#[derive(Clone, Copy, Debug)]
+struct ObserverState {
+    observer: DisturbanceObserver,
+    /// The current commanded in the previous cycle (after the limit), A: the observer's input.
+    applied_a: f64,
+    /// Start from the next measured position (set by [`JointLoop::reset`] and after a non-finite output).
+    rearm: bool,
+}
+
+/// Feedback + feedforward + observer compensation + saturation for one joint.
 #[derive(Debug)]
 pub struct JointLoop {
     controller: DiscreteController,
     feedforward: Option<Feedforward>,
+    observer: Option<ObserverState>,
     current_limit_a: f64,
 }
 
@@ -62,15 +95,31 @@ impl JointLoop {
         let tf = TransferFunction::new(&settings.controller.numerator, &settings.controller.denominator)?;
         let controller = DiscreteController::tustin(&tf, period_s)?;
         let ff = &settings.feedforward;
+        let params = JointParams {
+            inertia_kgm2: ff.inertia_kgm2,
+            torque_constant_nm_per_a: ff.torque_constant_nm_per_a,
+            viscous_damping_nms_per_rad: ff.viscous_damping_nms_per_rad,
+            gear_ratio: settings.gear_ratio,
+            oil_damping_nms_per_rad: ff.oil_damping_nms_per_rad,
+        };
         let feedforward = if ff.enabled {
-            let params = JointParams {
-                inertia_kgm2: ff.inertia_kgm2,
-                torque_constant_nm_per_a: ff.torque_constant_nm_per_a,
-                viscous_damping_nms_per_rad: ff.viscous_damping_nms_per_rad,
-                gear_ratio: settings.gear_ratio,
-                oil_damping_nms_per_rad: ff.oil_damping_nms_per_rad,
-            };
             Some(Feedforward::from_params(&params)?)
+        } else {
+            None
+        };
+        let obs = settings.observer;
+        // Built only when on: a model the feedforward tolerates (its NaN is a run-time fault) must not stop a
+        // joint that does not use the observer. The configuration checks the bandwidth either way.
+        let observer = if obs.enabled {
+            Some(ObserverState {
+                observer: DisturbanceObserver::new(
+                    LinearCoefficients::from_params(&params),
+                    period_s,
+                    obs.bandwidth_rad_s,
+                )?,
+                applied_a: 0.0,
+                rearm: true,
+            })
         } else {
             None
         };
@@ -81,13 +130,31 @@ impl JointLoop {
         Ok(Self {
             controller,
             feedforward,
+            observer,
             current_limit_a: limit,
         })
     }
 
-    /// Zero the controller state (bumpless start at zero error).
+    /// Bumpless start: zero the controller state and re-arm the observer, which starts from the position
+    /// measured in the next [`JointLoop::step`] (at rest, `d̂ = 0`).
     pub fn reset(&mut self) {
         self.controller.reset();
+        if let Some(o) = &mut self.observer {
+            o.rearm = true;
+            o.applied_a = 0.0;
+        }
+    }
+
+    /// Whether the observer's compensation is applied.
+    #[must_use]
+    pub fn observer_enabled(&self) -> bool {
+        self.observer.is_some()
+    }
+
+    /// The observer's estimate after the last step (`None` with the observer off).
+    #[must_use]
+    pub fn observer_estimate(&self) -> Option<Estimate> {
+        self.observer.map(|o| o.observer.estimate())
     }
 
     /// The nominal model's current for a reference: `i_ff = (acc + a·vel) / b` (the inverse of Eq. 38), or 0
@@ -99,41 +166,73 @@ impl JointLoop {
         })
     }
 
-    /// One cycle: feedback on `reference.position − position`, plus feedforward, saturated at the limit.
+    /// The observer's compensation for this cycle, after updating it with `position_rad` and the previous
+    /// command (0 with the observer off).
+    fn compensation(&mut self, position_rad: f64) -> f64 {
+        let limit = self.current_limit_a;
+        let Some(o) = &mut self.observer else {
+            return 0.0;
+        };
+        if !position_rad.is_finite() {
+            return 0.0;
+        }
+        if o.rearm {
+            o.observer.reset(position_rad);
+            o.applied_a = 0.0;
+            o.rearm = false;
+        }
+        o.observer.update(position_rad, o.applied_a);
+        o.observer.compensation_a().clamp(-limit, limit)
+    }
+
+    /// One cycle: feedback on `reference.position − position`, plus feedforward, plus the observer's
+    /// compensation (if on), saturated at the limit.
     ///
-    /// Anti-windup: the feedback is clamped to the headroom the feedforward leaves (`limit − |i_ff|`), and
-    /// `rtd-control` holds the slowest section's integration while that clamp is active.
+    /// Anti-windup: feedforward and compensation are summed and clamped to ±limit, the feedback is clamped to
+    /// the headroom the sum leaves (`limit − |i_ff + i_dob|`), and `rtd-control` holds the slowest section's
+    /// integration while that clamp is active; the observer sees the command after the limit.
     pub fn step(&mut self, reference: &Reference, position_rad: f64) -> LoopOutput {
         let limit = self.current_limit_a;
         let ff = self.feedforward_a(reference);
+        let comp = self.compensation(position_rad);
         let error = reference.position_rad - position_rad;
-        if !(ff.is_finite() && error.is_finite()) {
-            return LoopOutput {
-                iq_a: 0.0,
-                feedforward_a: ff,
-                saturated: false,
-                non_finite: true,
-            };
+        if !(ff.is_finite() && error.is_finite() && comp.is_finite()) {
+            return self.fail(ff, comp);
         }
-        let headroom = (limit - ff.abs()).max(0.0);
+        let bias = (ff + comp).clamp(-limit, limit);
+        let headroom = limit - bias.abs();
         let fb = self.controller.step_limited(error, headroom);
-        let raw = fb + ff;
+        let raw = fb + bias;
         if !raw.is_finite() {
             self.controller.reset();
-            return LoopOutput {
-                iq_a: 0.0,
-                feedforward_a: ff,
-                saturated: false,
-                non_finite: true,
-            };
+            return self.fail(ff, comp);
         }
         let iq = raw.clamp(-limit, limit);
         let saturated = fb.abs() >= headroom || raw.abs() >= limit;
+        if let Some(o) = &mut self.observer {
+            o.applied_a = iq;
+        }
         LoopOutput {
             iq_a: iq,
             feedforward_a: ff,
+            compensation_a: comp,
             saturated,
             non_finite: false,
+        }
+    }
+
+    /// A non-finite term: zero current, and the observer starts over from the next good measurement.
+    fn fail(&mut self, ff: f64, comp: f64) -> LoopOutput {
+        if let Some(o) = &mut self.observer {
+            o.rearm = true;
+            o.applied_a = 0.0;
+        }
+        LoopOutput {
+            iq_a: 0.0,
+            feedforward_a: ff,
+            compensation_a: comp,
+            saturated: false,
+            non_finite: true,
         }
     }
 }
@@ -205,5 +304,71 @@ mod tests {
             acceleration_rad_s2: 0.0,
         };
         assert!(l.step(&r, 0.0).non_finite);
+    }
+
+    fn with_observer() -> JointSettings {
+        let mut s = JointSettings::paper_wrist("j");
+        s.observer.enabled = true;
+        s
+    }
+
+    #[test]
+    fn observer_is_bumpless_on_enable_at_any_position() {
+        let mut l = JointLoop::new(&with_observer(), 1e-3).unwrap();
+        assert!(l.observer_enabled());
+        // Run against a fake load so the estimate is far from zero, then re-enable somewhere else.
+        for _ in 0..200 {
+            l.step(&Reference::at_rest(0.0), -0.01);
+        }
+        l.reset();
+        let out = l.step(&Reference::at_rest(2.5), 2.5);
+        assert_eq!(out.iq_a, 0.0);
+        assert_eq!(out.compensation_a, 0.0);
+        let e = l.observer_estimate().unwrap();
+        assert_eq!(
+            (e.position_rad, e.velocity_rad_s, e.disturbance_rad_s2),
+            (2.5, 0.0, 0.0)
+        );
+        assert!(
+            JointLoop::new(&JointSettings::paper_wrist("j"), 1e-3)
+                .unwrap()
+                .observer_estimate()
+                .is_none()
+        );
+    }
+
+    #[test]
+    fn compensation_shares_the_current_limit() {
+        let s = with_observer();
+        let limit = s.limits.current_a;
+        let mut l = JointLoop::new(&s, 1e-3).unwrap();
+        l.reset();
+        // A joint that does not move under any current: the estimated disturbance grows until the command
+        // saturates, and neither the compensation nor the total ever passes the limit.
+        let mut out = LoopOutput::default();
+        for _ in 0..2000 {
+            out = l.step(&Reference::at_rest(0.5), 0.0);
+            assert!(
+                out.iq_a.abs() <= limit && out.compensation_a.abs() <= limit,
+                "{out:?}"
+            );
+        }
+        assert_eq!(out.iq_a, limit);
+        assert!(out.saturated);
+        // Anti-windup: fed the command after the limit, the estimate settles at what 10 A explains for a
+        // joint that does not move (d = b · 10 A), instead of growing without bound.
+        let b = rtd_model::LinearCoefficients::from_params(&JointParams::paper_nominal()).b_rad_s2_per_a;
+        let d = l.observer_estimate().unwrap().disturbance_rad_s2;
+        assert!((d / (b * limit) - 1.0).abs() < 1e-3, "{d} vs {}", b * limit);
+    }
+
+    #[test]
+    fn observer_bandwidth_is_checked() {
+        let mut s = with_observer();
+        s.observer.bandwidth_rad_s = 5000.0; // > π/T at 1 kHz
+        assert!(matches!(
+            JointLoop::new(&s, 1e-3),
+            Err(LoopBuildError::Observer(_))
+        ));
     }
 }

@@ -64,6 +64,32 @@ impl FeedforwardSettings {
     }
 }
 
+/// The lumped-disturbance observer (issue 8): an extended-state observer on the feedforward's nominal model
+/// ([`FeedforwardSettings`]'s J, k_t, k_b, K_d and the joint's gear ratio) whose disturbance estimate is
+/// cancelled through the current command, on top of the feedback controller and the feedforward.
+///
+/// Discretized (zero-order hold) at the loop period when the engine is built; all three error poles at
+/// `e^{−bandwidth·T}`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ObserverSettings {
+    /// Add the observer's compensation `d̂/b` to the current command.
+    pub enabled: bool,
+    /// Observer bandwidth ω_o in rad/s, in `(0, π/period)` (the configuration checks it even while disabled).
+    pub bandwidth_rad_s: f64,
+}
+
+impl ObserverSettings {
+    /// Off, with the bandwidth that meets the paper's figure on all 42 runs of `docs/robustness.md`
+    /// (600 rad/s) ready for when it is switched on.
+    #[must_use]
+    pub fn default_off() -> Self {
+        Self {
+            enabled: false,
+            bandwidth_rad_s: 600.0,
+        }
+    }
+}
+
 /// The motion profile moves are planned with.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum ProfileShape {
@@ -131,6 +157,8 @@ pub struct JointSettings {
     pub controller: ControllerSettings,
     /// Nominal model feedforward.
     pub feedforward: FeedforwardSettings,
+    /// Lumped-disturbance observer (on the feedforward's nominal model).
+    pub observer: ObserverSettings,
     /// Motion profile shape for moves.
     pub profile: ProfileShape,
     /// Watchdog the motor board applies to every command frame, in ms (> 0): no command for this long and the
@@ -173,6 +201,7 @@ impl JointSettings {
             saturation_timeout: Duration::from_millis(500),
             controller: ControllerSettings::paper_kr(),
             feedforward: FeedforwardSettings::paper_nominal(),
+            observer: ObserverSettings::default_off(),
             profile: ProfileShape::Trapezoid,
             watchdog_ms: 20,
         }

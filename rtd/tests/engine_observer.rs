@@ -1,0 +1,127 @@
+//! The disturbance observer in the engine's loop (issue 8), on the deterministic rig (SimBus, ManualClock):
+//! the paper's 3π/2 rad move with K_r alone and with K_r + observer, and a step load during hold.
+//!
+//! Measured figures for all 42 runs are in `docs/robustness.md` (`plant_sweep --observer 300`).
+
+use core::time::Duration;
+
+use rtd::engine::JointSettings;
+use rtd::engine::experiment::{self, MoveMetrics, OilCase, Rig};
+use rtd::engine::settings::ObserverSettings;
+use rtd_ipc_types::{Command, FaultBits};
+use rtd_model::DisturbanceTorques;
+
+const PERIOD: Duration = Duration::from_millis(1);
+const BANDWIDTH_RAD_S: f64 = 600.0;
+
+fn with_observer(oil: OilCase) -> JointSettings {
+    let mut s = experiment::wrist_settings(oil);
+    s.observer = ObserverSettings {
+        enabled: true,
+        bandwidth_rad_s: BANDWIDTH_RAD_S,
+    };
+    s
+}
+
+fn paper_move(s: JointSettings, oil: OilCase, plant: Option<u64>, run_s: u64) -> MoveMetrics {
+    experiment::paper_move(
+        s,
+        experiment::wrist_sim(oil, plant),
+        PERIOD,
+        Duration::from_secs(run_s),
+    )
+    .unwrap()
+}
+
+fn meets(m: &MoveMetrics) -> bool {
+    let limit = JointSettings::paper_wrist("w").limits.current_a;
+    m.faults.is_empty()
+        && m.overshoot_pct <= 0.5
+        && m.settling_time_s.is_some_and(|t| t <= 0.76)
+        && m.max_abs_iq_a <= limit
+}
+
+#[test]
+fn nominal_plant_meets_the_papers_figure_with_the_observer() {
+    for oil in [OilCase::Dry, OilCase::RatedDepth] {
+        let m = paper_move(with_observer(oil), oil, None, 3);
+        println!("{oil:?}: {m:?}");
+        assert!(meets(&m), "{oil:?}: {m:?}");
+    }
+}
+
+/// The observer must make the ensemble better, never worse: more runs meet the figure than with K_r alone,
+/// every run stays fault-free, within the current limit, and settled by the end of the record.
+#[test]
+fn observer_improves_the_random_plants_and_keeps_them_fault_free() {
+    for oil in [OilCase::Dry, OilCase::RatedDepth] {
+        let (mut met_kr, mut met_dob) = (0, 0);
+        for plant in 0..20 {
+            let kr = paper_move(experiment::wrist_settings(oil), oil, Some(plant), 3);
+            let dob = paper_move(with_observer(oil), oil, Some(plant), 3);
+            println!("{oil:?} plant {plant}: K_r {kr:?}\n  +DOB {dob:?}");
+            met_kr += usize::from(meets(&kr));
+            met_dob += usize::from(meets(&dob));
+            assert!(dob.faults.is_empty(), "{oil:?} plant {plant}: {dob:?}");
+            assert!(dob.max_abs_iq_a <= 10.0, "{oil:?} plant {plant}: {dob:?}");
+            assert!(dob.overshoot_pct < 1.0, "{oil:?} plant {plant}: {dob:?}");
+            assert!(
+                dob.settling_time_s.is_some_and(|t| t < 1.0),
+                "{oil:?} plant {plant}: {dob:?}"
+            );
+        }
+        println!("{oil:?}: K_r meets on {met_kr}/20, K_r + observer on {met_dob}/20");
+        assert!(met_dob > met_kr, "{oil:?}: {met_dob} vs {met_kr}");
+    }
+}
+
+/// Issue 8's goal on every run: the nominal plant and 20 random ones, dry and with the oil loss, each within
+/// 0.5 % overshoot and ±0.5 % in 0.76 s with |i_q| within the limit (3 s records; the 15 s records of
+/// `plant_sweep --observer 600` give the same figures).
+#[test]
+fn every_plant_meets_the_papers_figure_with_the_observer() {
+    for oil in [OilCase::Dry, OilCase::RatedDepth] {
+        for plant in std::iter::once(None).chain((0..20).map(Some)) {
+            let m = paper_move(with_observer(oil), oil, plant, 3);
+            assert!(meets(&m), "{oil:?} plant {plant:?}: {m:?}");
+        }
+    }
+}
+
+/// Hold at 0, step load on the motor shaft at 0.5 s; returns (peak |error| rad, |error| 2 s later, faults).
+fn hold_against_load(s: JointSettings, load_nm: f64) -> (f64, f64, FaultBits) {
+    let mut rig = Rig::single(s, experiment::wrist_sim(OilCase::Dry, None), PERIOD).unwrap();
+    rig.run(5);
+    rig.command(0, Command::Enable).unwrap();
+    rig.command(0, Command::SetZero { position_rad: 0.0 }).unwrap();
+    rig.run(500);
+    rig.sim(0).unwrap().joints_mut()[0].set_disturbance(DisturbanceTorques {
+        load_nm,
+        ..DisturbanceTorques::default()
+    });
+    let (mut peak, mut faults) = (0.0_f64, FaultBits::empty());
+    for _ in 0..2000 {
+        rig.step();
+        peak = peak.max(rig.state(0).position_rad.abs());
+        faults.insert(rig.state(0).faults);
+    }
+    (peak, rig.state(0).position_rad.abs(), faults)
+}
+
+#[test]
+fn observer_stiffens_the_hold_against_a_step_load() {
+    // 0.01 N·m (0.076 A worth): K_r alone sags, the observer cancels it within a few tens of ms.
+    let (peak_kr, late_kr, f_kr) = hold_against_load(experiment::wrist_settings(OilCase::Dry), 0.01);
+    let (peak_dob, late_dob, f_dob) = hold_against_load(with_observer(OilCase::Dry), 0.01);
+    println!("K_r: peak {peak_kr} late {late_kr} {f_kr}; +DOB: peak {peak_dob} late {late_dob} {f_dob}");
+    assert!(f_dob.is_empty());
+    assert!(peak_dob < 0.2 * peak_kr, "{peak_dob} vs {peak_kr}");
+    assert!(late_dob < 1e-3, "{late_dob}");
+    // 0.1 N·m drags K_r alone into a following-error fault (engine_faults.rs); with the observer it holds.
+    let (_, _, f_kr) = hold_against_load(experiment::wrist_settings(OilCase::Dry), 0.1);
+    let (peak_dob, late_dob, f_dob) = hold_against_load(with_observer(OilCase::Dry), 0.1);
+    assert!(f_kr.contains(FaultBits::FOLLOWING_ERROR), "{f_kr}");
+    assert!(f_dob.is_empty(), "{f_dob}");
+    // Held, and recovering; the last millimetres are K_r's slow tail (docs/robustness.md), not asserted here.
+    assert!(peak_dob < 0.05 && late_dob < peak_dob, "{peak_dob} {late_dob}");
+}
