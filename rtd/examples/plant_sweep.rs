@@ -11,7 +11,7 @@
 use core::time::Duration;
 
 use rtd::engine::JointSettings;
-use rtd::engine::experiment::{self, MoveMetrics, OilCase, PAPER_MOVE_RAD, Rig};
+use rtd::engine::experiment::{self, MoveMetrics, OilCase, Rig};
 use rtd::engine::settings::{ObserverSettings, ProfileShape};
 use rtd_ipc_types::{Command, FaultBits};
 use rtd_model::{DisturbanceTorques, JointParams};
@@ -188,7 +188,6 @@ struct LoadResponse {
     peak_error_rad: f64,
     /// From the step until |error| stays below 1 mrad; None if not within the record (or faulted).
     recovery_s: Option<f64>,
-    final_error_rad: f64,
     max_abs_iq_a: f64,
     faults: FaultBits,
 }
@@ -222,7 +221,6 @@ fn hold_against_load(
     let mut r = LoadResponse {
         peak_error_rad: 0.0,
         recovery_s: None,
-        final_error_rad: 0.0,
         max_abs_iq_a: 0.0,
         faults: FaultBits::empty(),
     };
@@ -238,7 +236,6 @@ fn hold_against_load(
         if e.abs() > 1e-3 {
             last_out = f64::from(k + 1) * PERIOD.as_secs_f64();
         }
-        r.final_error_rad = e;
     }
     if r.faults.is_empty() && last_out < f64::from(cycles) * PERIOD.as_secs_f64() {
         r.recovery_s = Some(last_out);
@@ -269,7 +266,6 @@ fn load_table(bw: f64, o: &Options) -> Result<(), Box<dyn std::error::Error>> {
                 dob.max_abs_iq_a,
                 dob.faults,
             );
-            let _ = (kr.final_error_rad, kr.max_abs_iq_a, dob.final_error_rad);
         }
     }
     println!();
@@ -278,7 +274,6 @@ fn load_table(bw: f64, o: &Options) -> Result<(), Box<dyn std::error::Error>> {
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let o = options()?;
-    let _ = PAPER_MOVE_RAD;
     match o.observer_rad_s {
         None => {
             for oil in [OilCase::Dry, OilCase::RatedDepth] {
