@@ -258,9 +258,11 @@ fn current_saturated_too_long() {
 
 #[test]
 fn non_finite_controller_output() {
-    // A feedforward model whose J·I overflows: its coefficients become 0 and inf, and the feedforward NaN.
+    // A feedforward model that passes startup validation (a and b are finite and > 0, if subnormal) but whose
+    // per-acceleration gain 1/b overflows to infinity: at rest (acc = 0) the feedforward is inf·0 = NaN.
+    // (J = 1e308 makes b = 0, which the engine already refuses at startup.)
     let mut s = JointSettings::paper_wrist("j");
-    s.feedforward.inertia_kgm2 = 1e308;
+    s.feedforward.inertia_kgm2 = 1e306;
     let mut rig = Rig::single(s, SimJointConfig::default(), Duration::from_millis(1)).unwrap();
     rig.run(3);
     rig.command(0, Command::Enable).unwrap();
