@@ -3,6 +3,9 @@
 //! global allocator counts the allocations of the measuring thread only: the test harness' own
 //! thread allocates at unpredictable moments (it did, 4 allocations in some runs, before counting
 //! was made per-thread).
+mod counting_alloc;
+use counting_alloc::{ALLOCATIONS, COUNTING, Counting};
+
 use rtd_can::CanFrame;
 use rtd_can::bus::socketcan::{IfaceName, SocketCanBus};
 use rtd_can::bus::{BusEvent, CanBus, loopback};
@@ -11,48 +14,10 @@ use rtd_can::protocol::{
     ResolverSample, Sync,
 };
 use rtd_can::time::{Clock, ManualClock, MonotonicClock};
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
 use std::os::fd::OwnedFd;
 use std::os::unix::net::UnixDatagram;
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::atomic::Ordering;
 use std::time::Duration;
-
-struct Counting;
-
-static ALLOCATIONS: AtomicU64 = AtomicU64::new(0);
-
-thread_local! {
-    /// Whether allocations of this thread are counted (const-initialised, no destructor: reading it
-    /// never allocates).
-    static COUNTING: Cell<bool> = const { Cell::new(false) };
-}
-
-fn count() {
-    if COUNTING.try_with(Cell::get).unwrap_or(false) {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-    }
-}
-
-// A test-only allocator: it counts and forwards every call to the system allocator unchanged.
-#[allow(unsafe_code)]
-// SAFETY: every method forwards to `System` with the caller's arguments, so `System`'s guarantees hold.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        count();
-        // SAFETY: same contract as the caller's.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: `ptr` came from `System.alloc` with this layout.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        count();
-        // SAFETY: same contract as the caller's.
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
 
 #[global_allocator]
 static GLOBAL: Counting = Counting;

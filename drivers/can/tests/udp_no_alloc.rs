@@ -1,51 +1,16 @@
 //! [`UdpBus`] send, flush, try_recv and wait_rx allocate nothing, in both batching modes and on the
-//! malformed-datagram, foreign-frame and sequence-gap paths. The same per-thread counting allocator as
-//! `tests/no_alloc.rs` (which covers the codecs, loopback and SocketCAN): only the measuring thread's
-//! allocations count, as libtest's main thread allocates at unpredictable moments.
+//! malformed-datagram, foreign-frame and sequence-gap paths. The per-thread counting allocator is
+//! `tests/counting_alloc`, shared with `tests/no_alloc.rs` (codecs, loopback, SocketCAN): only the
+//! measuring thread's allocations count, as libtest's main thread allocates at unpredictable moments.
+mod counting_alloc;
+use counting_alloc::{ALLOCATIONS, COUNTING, Counting};
 
 use rtd_can::CanFrame;
 use rtd_can::bus::udp::{Batching, UdpBus, UdpOptions};
 use rtd_can::bus::{BusEvent, CanBus};
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
 use std::net::UdpSocket;
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::atomic::Ordering;
 use std::time::Duration;
-
-struct Counting;
-
-static ALLOCATIONS: AtomicU64 = AtomicU64::new(0);
-
-thread_local! {
-    /// Whether allocations of this thread are counted (const-initialised, no destructor).
-    static COUNTING: Cell<bool> = const { Cell::new(false) };
-}
-
-fn count() {
-    if COUNTING.try_with(Cell::get).unwrap_or(false) {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-    }
-}
-
-// A test-only allocator: it counts and forwards every call to the system allocator unchanged.
-#[allow(unsafe_code)]
-// SAFETY: every method forwards to `System` with the caller's arguments, so `System`'s guarantees hold.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        count();
-        // SAFETY: same contract as the caller's.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: `ptr` came from `System.alloc` with this layout.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        count();
-        // SAFETY: same contract as the caller's.
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
 
 #[global_allocator]
 static GLOBAL: Counting = Counting;
