@@ -115,6 +115,9 @@ bit_set! {
         MOTOR_STATE_MISMATCH = 12, "motor-state-mismatch";
         /// The bus could not accept the joint's command frames (transmit queue full) for too long.
         TX_FAILED = 13, "tx-failed";
+        /// The control loop overran more often than its budget allows (`[rt]` `overrun_budget` overruns within
+        /// `overrun_window_ms`): the loop did not run when it should have.
+        TIMING = 14, "timing";
     }
 }
 
@@ -144,6 +147,8 @@ bit_set! {
         BUS_VOLTAGE = 9, "bus-voltage";
         /// The joint is not homed (absolute moves are rejected).
         NOT_HOMED = 10, "not-homed";
+        /// The control loop overran (skipped at least one period) within the last overrun window.
+        OVERRUN = 11, "overrun";
     }
 }
 

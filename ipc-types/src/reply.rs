@@ -35,6 +35,32 @@ pub enum RejectReason {
         /// Upper soft limit, rad.
         max: f64,
     },
+    /// Homing (set-zero, `jog home --at`) would put the joint's current position outside its soft limits.
+    HomingOutsideLimits {
+        /// The position the joint (or its held setpoint) would have after homing, rad.
+        position: f64,
+        /// Lower soft limit, rad.
+        min: f64,
+        /// Upper soft limit, rad.
+        max: f64,
+    },
+    /// A target of an unhomed joint beyond its unhomed travel (`[joint.limits]` `unhomed_travel_rad` around the
+    /// position it started at): an unhomed joint does not know where its limits are.
+    OutsideTravel {
+        /// The requested target (in the unhomed coordinates), rad.
+        value: f64,
+        /// Lower end of the travel, rad.
+        min: f64,
+        /// Upper end of the travel, rad.
+        max: f64,
+    },
+    /// The planned move would not finish in time (bounds far below the joint's limits, or not finite).
+    ProfileTooLong {
+        /// The planned duration, s (may be infinite or NaN).
+        duration_s: f64,
+        /// The longest move the daemon plans, s.
+        max_s: f64,
+    },
     /// A requested velocity or acceleration limit above the joint's configured one.
     LimitExceeded {
         /// Which argument.
@@ -102,6 +128,18 @@ impl core::fmt::Display for RejectReason {
                     "target {value} rad is outside the soft limits [{min}, {max}] rad"
                 )
             }
+            Self::HomingOutsideLimits { position, min, max } => write!(
+                f,
+                "homing would put the joint at {position} rad, outside the soft limits [{min}, {max}] rad"
+            ),
+            Self::OutsideTravel { value, min, max } => write!(
+                f,
+                "target {value} rad is beyond the unhomed travel [{min}, {max}] rad (home the joint first)"
+            ),
+            Self::ProfileTooLong { duration_s, max_s } => write!(
+                f,
+                "the move would take {duration_s} s, more than {max_s} s: raise its velocity or acceleration bound"
+            ),
             Self::LimitExceeded { field, value, limit } => {
                 write!(f, "{field} {value} exceeds the joint's limit {limit}")
             }
@@ -158,6 +196,9 @@ const R_SCHEMA_MISMATCH: u8 = 10;
 const R_QUEUE_FULL: u8 = 11;
 const R_TIMEOUT: u8 = 12;
 const R_SHUTTING_DOWN: u8 = 13;
+const R_HOMING_OUTSIDE_LIMITS: u8 = 14;
+const R_OUTSIDE_TRAVEL: u8 = 15;
+const R_PROFILE_TOO_LONG: u8 = 16;
 
 impl CommandReply {
     const EMPTY: Self = Self {
@@ -204,6 +245,18 @@ impl CommandReply {
             RejectReason::OutsideLimits { value, min, max } => {
                 r.reason = R_OUTSIDE_LIMITS;
                 r.arg_f64 = [value, min, max];
+            }
+            RejectReason::HomingOutsideLimits { position, min, max } => {
+                r.reason = R_HOMING_OUTSIDE_LIMITS;
+                r.arg_f64 = [position, min, max];
+            }
+            RejectReason::OutsideTravel { value, min, max } => {
+                r.reason = R_OUTSIDE_TRAVEL;
+                r.arg_f64 = [value, min, max];
+            }
+            RejectReason::ProfileTooLong { duration_s, max_s } => {
+                r.reason = R_PROFILE_TOO_LONG;
+                r.arg_f64 = [duration_s, max_s, 0.0];
             }
             RejectReason::LimitExceeded { field, value, limit } => {
                 r.reason = R_LIMIT_EXCEEDED;
@@ -282,6 +335,20 @@ impl CommandReply {
                 min: f1,
                 max: f2,
             },
+            R_HOMING_OUTSIDE_LIMITS => RejectReason::HomingOutsideLimits {
+                position: f0,
+                min: f1,
+                max: f2,
+            },
+            R_OUTSIDE_TRAVEL => RejectReason::OutsideTravel {
+                value: f0,
+                min: f1,
+                max: f2,
+            },
+            R_PROFILE_TOO_LONG => RejectReason::ProfileTooLong {
+                duration_s: f0,
+                max_s: f1,
+            },
             R_LIMIT_EXCEEDED => match field {
                 Ok(field) => RejectReason::LimitExceeded {
                     field,
@@ -337,6 +404,10 @@ mod tests {
         assert_eq!(offset_of!(CommandReply, arg_f64), 16);
         // Reason codes are wire values: append only.
         assert_eq!([R_UNKNOWN_JOINT, R_WRONG_MODE, R_SHUTTING_DOWN], [1, 2, 13]);
+        assert_eq!(
+            [R_HOMING_OUTSIDE_LIMITS, R_OUTSIDE_TRAVEL, R_PROFILE_TOO_LONG],
+            [14, 15, 16]
+        );
     }
 
     #[test]
@@ -373,6 +444,20 @@ mod tests {
             RejectReason::QueueFull,
             RejectReason::Timeout,
             RejectReason::ShuttingDown,
+            RejectReason::HomingOutsideLimits {
+                position: 50.0,
+                min: -10.0,
+                max: 10.0,
+            },
+            RejectReason::OutsideTravel {
+                value: 4.0,
+                min: -3.0,
+                max: 3.0,
+            },
+            RejectReason::ProfileTooLong {
+                duration_s: 1e9,
+                max_s: 3600.0,
+            },
             RejectReason::Malformed { status: 1, code: 250 },
         ];
         for r in reasons {

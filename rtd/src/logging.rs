@@ -22,7 +22,8 @@ use ringbuf::{HeapCons, HeapProd, HeapRb};
 pub enum LogCode {
     /// The cycle overran: `[cycle, periods skipped, wake-up lateness ns, busy ns]`.
     Overrun,
-    /// A joint latched a fault: `[cycle, joint index, fault bits (rtd-ipc-types FaultBits), 0]`.
+    /// A joint latched a fault: `[cycle, joint index, fault bits (rtd-ipc-types FaultBits), overruns of the
+    /// loop within the overrun window when the first of them latched]`.
     FaultLatched,
     /// A joint changed mode: `[cycle, joint index, old mode, new mode]` (rtd-ipc-types JointMode as u8).
     ModeChanged,
@@ -55,6 +56,10 @@ impl fmt::Display for LogRecord {
             LogCode::Overrun => write!(
                 f,
                 "cycle {a}: overrun, {b} period(s) skipped (late {c} ns, busy {d} ns)"
+            ),
+            LogCode::FaultLatched if d > 0 => write!(
+                f,
+                "cycle {a}: joint {b} latched fault bits {c:#x} ({d} loop overrun(s) within the window before)"
             ),
             LogCode::FaultLatched => write!(f, "cycle {a}: joint {b} latched fault bits {c:#x}"),
             LogCode::ModeChanged => write!(f, "cycle {a}: joint {b} mode {c} -> {d}"),

@@ -453,6 +453,7 @@ fn two_buses_three_joints_run_in_one_cycle() {
         period: Duration::from_millis(1),
         rx_window: Duration::from_micros(500),
         joints,
+        overrun_budget: rtd::engine::OverrunBudget::DEFAULT,
     };
     let mut rig = Rig::new(&settings, sims).unwrap();
     rig.run(3);

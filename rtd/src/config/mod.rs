@@ -22,7 +22,7 @@ use std::path::{Path, PathBuf};
 
 use rtd_can::bus::udp::UdpConfig;
 
-use crate::engine::{EngineSettings, JointSettings};
+use crate::engine::{EngineSettings, JointSettings, OverrunBudget};
 use crate::rt::{RtThreadSettings, Strictness};
 
 /// The embedded default configuration used by `rtd --sim` and printed by `--print-default-config`:
@@ -57,6 +57,8 @@ pub struct RtConfig {
     pub thread: RtThreadSettings,
     /// What to do when it is refused.
     pub strictness: Strictness,
+    /// Overruns tolerated within a window before the joints latch the `timing` fault.
+    pub overrun_budget: OverrunBudget,
 }
 
 /// A validated bus.
@@ -252,6 +254,7 @@ impl Config {
             period: self.period,
             rx_window: self.rx_window,
             joints: self.joints.iter().map(|j| j.settings.clone()).collect(),
+            overrun_budget: self.rt.overrun_budget,
         }
     }
 }
@@ -273,8 +276,13 @@ impl fmt::Display for Config {
         )?;
         writeln!(
             f,
-            "rt: SCHED_FIFO {}, cpus {:?}, lock memory {}, strictness {strict}",
-            self.rt.thread.priority, self.rt.thread.cpus, self.rt.thread.lock_memory
+            "rt: SCHED_FIFO {}, cpus {:?}, lock memory {}, strictness {strict}, timing fault past {} overrun(s) \
+             in {} ms",
+            self.rt.thread.priority,
+            self.rt.thread.cpus,
+            self.rt.thread.lock_memory,
+            self.rt.overrun_budget.max_overruns,
+            self.rt.overrun_budget.window.as_secs_f64() * 1e3
         )?;
         for (i, b) in self.buses.iter().enumerate() {
             let n = self.joints.iter().filter(|j| j.settings.bus == i).count();

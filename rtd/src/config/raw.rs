@@ -40,6 +40,10 @@ pub struct RawRt {
     pub strictness: Option<RawStrictness>,
     /// Lock all memory. Default true.
     pub lock_memory: Option<bool>,
+    /// Overruns of the loop tolerated within `overrun_window_ms`; one more faults every joint. Default 5.
+    pub overrun_budget: Option<i64>,
+    /// The sliding window of `overrun_budget`, ms. Default 100.
+    pub overrun_window_ms: Option<f64>,
 }
 
 /// `rt.strictness`.
@@ -153,6 +157,9 @@ pub struct RawLimits {
     pub max_acceleration_rad_s2: f64,
     /// |i_q| bound, A.
     pub max_current_a: f64,
+    /// How far an unhomed joint may move either way from where it started, rad. Default π, at most the width of
+    /// the soft limits.
+    pub unhomed_travel_rad: Option<f64>,
 }
 
 /// `[joint.following_error]`.

@@ -28,6 +28,8 @@ use crate::engine::{
 use crate::engine::{Engine, EngineError, unwrap};
 use crate::rt::{RtThreadSettings, Strictness};
 
+mod budgets;
+
 /// Default control period, µs (1 kHz).
 pub(super) const DEFAULT_PERIOD_US: u64 = 1000;
 /// Allowed control periods, µs (10 kHz .. 10 Hz).
@@ -164,7 +166,8 @@ pub(super) fn validate(raw: &RawConfig, mode: Mode) -> Result<Config, Vec<Violat
         },
     };
 
-    let rt = rt_config(&mut c, raw, mode);
+    let mut rt = rt_config(&mut c, raw, mode);
+    rt.overrun_budget = budgets::overrun_budget(&mut c, &raw.rt, period);
     let buses = buses(&mut c, &raw.buses);
     let joints = joints(&mut c, &raw.joints, &raw.buses, &buses, period);
     if timing_valid {
@@ -258,6 +261,7 @@ fn rt_config(c: &mut Checker, raw: &RawConfig, mode: Mode) -> RtConfig {
             lock_memory: raw.rt.lock_memory.unwrap_or(true),
         },
         strictness,
+        overrun_budget: crate::engine::OverrunBudget::DEFAULT,
     }
 }
 
@@ -700,6 +704,13 @@ fn limits(c: &mut Checker, key: &str, j: &RawJoint) -> JointLimits {
             1.0,
         ),
         current_a: c.f64_in(&k("max_current_a"), l.max_current_a, &CURRENT_A, "A", 1.0),
+        unhomed_travel_rad: budgets::unhomed_travel(
+            c,
+            &k("unhomed_travel_rad"),
+            l.unhomed_travel_rad,
+            min,
+            max,
+        ),
     }
 }
 

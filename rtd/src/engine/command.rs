@@ -1,25 +1,34 @@
 //! Command handling for one joint: every command that needs another state, homing or limits is rejected with
-//! the typed [`RejectReason`]; an accepted one takes effect in the next cycle.
+//! the typed [`RejectReason`]; an accepted one takes effect in the next cycle. This table is the one statement
+//! of which command needs what (`Engine::handle_command` points here):
 //!
 //! | command      | needs                                                        | effect |
 //! |--------------|--------------------------------------------------------------|--------|
-//! | enable       | no latched fault; a position and fresh feedback               | bumpless: reference and controller start at the measured position |
+//! | enable       | no latched fault; no fault cause present now (as for clear-faults); a position | bumpless: reference and controller start at the measured position |
 //! | disable      | not faulted                                                  | zero current, motor board disabled |
 //! | quick-stop   | enabled                                                      | ramp to rest at the acceleration limit, hold |
-//! | clear-faults | the causes that can be seen now are gone (feedback, bus, resolver register) | latch cleared, Fault → Disabled, boards asked to clear |
-//! | move-to      | enabled; absolute: homed and target within the soft limits; bounds ≤ the joint's | profiled move from the current reference |
-//! | jog          | enabled; bounds ≤ the joint's; not further out past a limit   | velocity ramp, deadman |
-//! | set-zero     | a position; not moving                                       | homing offset; reference shifted with it |
-//! | stream       | enabled; homed; setpoint within limits and bounds, close to the current reference | follow, timeout → ramp to rest |
+//! | clear-faults | the causes that can be seen now are gone (feedback, bus, resolver register, CRC errors, the loop's overruns within budget) | latch cleared, Fault → Disabled, boards asked to clear |
+//! | move-to      | enabled; absolute: homed; the target within the position bounds; bounds finite, > 0, ≤ the joint's; the move ends within `MAX_MOVE_DURATION_S` | profiled move from the current reference |
+//! | jog          | enabled; velocity and bound ≤ the joint's; deadman 1..=`MAX_DEADMAN_MS`; not further out past a position bound | velocity ramp, deadman |
+//! | set-zero     | a position; not moving; not faulted; the position it sets within the soft limits | homing offset; reference shifted with it |
+//! | stream       | enabled; homed; setpoint within the soft limits and the joint's velocity and acceleration, within the following-error floor of the reference; timeout 1..=`MAX_STREAM_TIMEOUT_MS` | follow, timeout → ramp to rest |
+//!
+//! The position bounds are the soft limits once the joint is homed and, before, the unhomed travel
+//! (`unhomed_travel_rad` either way from where the joint started). Values reach the reference only through
+//! the gate of [`super::motion::Motion`] (`start_move`, `jog`, `stream`), which checks them against these
+//! bounds; this module decides what the joint's state allows. Non-finite arguments are rejected as
+//! [`RejectReason::InvalidArgument`] (the wire form's validation rejects them first; a direct caller might not).
+
+use core::time::Duration;
 
 use rtd_can::time::Nanos;
-use rtd_ipc_types::{Command, CommandField, MoveTarget, RejectReason};
+use rtd_ipc_types::{Command, CommandField, MAX_DEADMAN_MS, MAX_STREAM_TIMEOUT_MS, MoveTarget, RejectReason};
 
 use super::bus::BusCondition;
 use super::motion::Reference;
-use super::profile::MoveProfile;
 use super::slot::{BOARD_CLEAR_CYCLES, JointSlot, mode_of};
 use super::state_machine::{DriveState, TransitionError};
+use super::timing::OverrunWindow;
 
 impl JointSlot {
     fn wrong_mode(&self) -> RejectReason {
@@ -48,28 +57,6 @@ impl JointSlot {
         }
     }
 
-    /// A requested bound, or the joint's; above the joint's is rejected.
-    fn bound(requested: Option<f64>, limit: f64, field: CommandField) -> Result<f64, RejectReason> {
-        match requested {
-            Some(v) if v > limit => Err(RejectReason::LimitExceeded {
-                field,
-                value: v,
-                limit,
-            }),
-            Some(v) => Ok(v),
-            None => Ok(limit),
-        }
-    }
-
-    fn within_limits(&self, value: f64) -> Result<(), RejectReason> {
-        let (min, max) = (self.limits.position_min_rad, self.limits.position_max_rad);
-        if (min..=max).contains(&value) {
-            Ok(())
-        } else {
-            Err(RejectReason::OutsideLimits { value, min, max })
-        }
-    }
-
     /// NaN or infinity in an argument (the wire form's validation rejects them; a direct caller might not).
     fn finite(field: CommandField, value: f64) -> Result<f64, RejectReason> {
         if value.is_finite() {
@@ -79,19 +66,33 @@ impl JointSlot {
         }
     }
 
-    /// Apply `command` at `now`. `started` is the engine's first cycle time (for the feedback-age checks).
+    /// A deadman or stream timeout, ms, in `1..=max` (the wire form's rule, for direct callers too).
+    fn timeout(ms: u32, max: u32) -> Result<Duration, RejectReason> {
+        if (1..=max).contains(&ms) {
+            Ok(Duration::from_millis(u64::from(ms)))
+        } else {
+            Err(RejectReason::InvalidArgument {
+                field: CommandField::Timeout,
+                value: f64::from(ms),
+            })
+        }
+    }
+
+    /// Apply `command` at `now`. `started` is the engine's first cycle time (for the feedback-age checks);
+    /// `bus` and `overruns` are the conditions of the joint's bus and of the loop's timing now.
     pub(super) fn apply(
         &mut self,
         now: Nanos,
         started: Nanos,
         command: &Command,
         bus: BusCondition,
+        overruns: OverrunWindow,
     ) -> Result<(), RejectReason> {
         match *command {
             Command::Enable => {
                 let next = self.drive.enable().map_err(|e| self.transition_error(e))?;
                 if self.drive == DriveState::Disabled {
-                    let present = self.present_faults(now, started, bus);
+                    let present = self.present_faults(now, started, bus, overruns);
                     let Some(position) = self.tracker.position_rad() else {
                         return Err(RejectReason::Busy);
                     };
@@ -114,7 +115,7 @@ impl JointSlot {
                 Ok(())
             }
             Command::ClearFaults => {
-                let present = self.present_faults(now, started, bus);
+                let present = self.present_faults(now, started, bus, overruns);
                 if !present.is_empty() {
                     return Err(RejectReason::Faulted {
                         faults: present.union(self.latch.bits()),
@@ -135,40 +136,20 @@ impl JointSlot {
                 self.require_enabled()?;
                 let (MoveTarget::Absolute(p) | MoveTarget::Relative(p)) = target;
                 Self::finite(CommandField::Position, p)?;
-                let v = Self::bound(
-                    max_velocity_rad_s,
-                    self.limits.velocity_rad_s,
-                    CommandField::Velocity,
-                )?;
-                let a = Self::bound(
-                    max_acceleration_rad_s2,
-                    self.limits.acceleration_rad_s2,
-                    CommandField::Acceleration,
-                )?;
-                let r = self.motion.reference();
-                let homed = self.tracker.is_homed();
+                let limits = self.motion_limits();
                 let goal = match target {
-                    MoveTarget::Absolute(p) if homed => p,
+                    MoveTarget::Absolute(p) if self.tracker.is_homed() => p,
                     MoveTarget::Absolute(_) => return Err(RejectReason::NotHomed),
-                    MoveTarget::Relative(d) => r.position_rad + d,
+                    MoveTarget::Relative(d) => self.motion.reference().position_rad + d,
                 };
-                if homed {
-                    self.within_limits(goal)?;
-                }
-                let profile = MoveProfile::plan(
+                self.motion.start_move(
+                    now,
                     self.settings.profile,
-                    r.position_rad,
-                    r.velocity_rad_s,
                     goal,
-                    v,
-                    a,
+                    max_velocity_rad_s.unwrap_or(limits.velocity_rad_s),
+                    max_acceleration_rad_s2.unwrap_or(limits.acceleration_rad_s2),
+                    &limits,
                 )
-                .map_err(|_| RejectReason::InvalidArgument {
-                    field: CommandField::Position,
-                    value: goal,
-                })?;
-                self.motion.start_move(now, profile);
-                Ok(())
             }
             Command::Jog {
                 velocity_rad_s,
@@ -176,35 +157,14 @@ impl JointSlot {
                 deadman_ms,
             } => {
                 self.require_enabled()?;
-                Self::finite(CommandField::Velocity, velocity_rad_s)?;
-                let vmax = self.limits.velocity_rad_s;
-                if velocity_rad_s.abs() > vmax {
-                    return Err(RejectReason::LimitExceeded {
-                        field: CommandField::Velocity,
-                        value: velocity_rad_s,
-                        limit: vmax,
-                    });
-                }
-                let a = Self::bound(
-                    max_acceleration_rad_s2,
-                    self.limits.acceleration_rad_s2,
-                    CommandField::Acceleration,
-                )?;
-                if !self
-                    .motion
-                    .jog_allowed(velocity_rad_s, &self.limits, self.tracker.is_homed())
-                {
-                    let r = self.motion.reference();
-                    return Err(RejectReason::OutsideLimits {
-                        value: r.position_rad,
-                        min: self.limits.position_min_rad,
-                        max: self.limits.position_max_rad,
-                    });
-                }
-                let deadline =
-                    now.saturating_add_duration(core::time::Duration::from_millis(u64::from(deadman_ms)));
-                self.motion.jog(velocity_rad_s, a, deadline);
-                Ok(())
+                let deadman = Self::timeout(deadman_ms, MAX_DEADMAN_MS)?;
+                let limits = self.motion_limits();
+                self.motion.jog(
+                    velocity_rad_s,
+                    max_acceleration_rad_s2.unwrap_or(limits.acceleration_rad_s2),
+                    now.saturating_add_duration(deadman),
+                    &limits,
+                )
             }
             Command::SetZero { position_rad } => {
                 Self::finite(CommandField::Position, position_rad)?;
@@ -217,6 +177,17 @@ impl JointSlot {
                     return Err(RejectReason::Busy);
                 }
                 let before = self.tracker.position_rad().ok_or(RejectReason::Busy)?;
+                // The joint is where it is: homing that calls it a place outside its soft limits is wrong, and the
+                // next absolute move would drive the whole difference at full speed. The reference (held a
+                // following error away) shifts with it and must stay inside too.
+                let (min, max) = (self.limits.position_min_rad, self.limits.position_max_rad);
+                let reference = self.motion.reference().position_rad + (position_rad - before);
+                if let Some(position) = [position_rad, reference]
+                    .into_iter()
+                    .find(|p| !(min..=max).contains(p))
+                {
+                    return Err(RejectReason::HomingOutsideLimits { position, min, max });
+                }
                 self.tracker
                     .set_zero(position_rad)
                     .map_err(|_| RejectReason::Busy)?;
@@ -232,48 +203,27 @@ impl JointSlot {
                 timeout_ms,
             } => {
                 self.require_enabled()?;
-                Self::finite(CommandField::Position, position_rad)?;
-                Self::finite(CommandField::Velocity, velocity_rad_s)?;
-                Self::finite(CommandField::Acceleration, acceleration_rad_s2)?;
                 if !self.tracker.is_homed() {
                     return Err(RejectReason::NotHomed);
                 }
-                self.within_limits(position_rad)?;
-                let l = &self.limits;
-                if velocity_rad_s.abs() > l.velocity_rad_s {
-                    return Err(RejectReason::LimitExceeded {
-                        field: CommandField::Velocity,
-                        value: velocity_rad_s,
-                        limit: l.velocity_rad_s,
-                    });
-                }
-                if acceleration_rad_s2.abs() > l.acceleration_rad_s2 {
-                    return Err(RejectReason::LimitExceeded {
-                        field: CommandField::Acceleration,
-                        value: acceleration_rad_s2,
-                        limit: l.acceleration_rad_s2,
-                    });
-                }
-                // A setpoint further from the current reference than the following-error floor is a jump the
-                // joint cannot follow: the planner must start where the joint is.
-                let r = self.motion.reference();
-                if (position_rad - r.position_rad).abs() > self.settings.following_error.floor_rad {
-                    return Err(RejectReason::InvalidArgument {
-                        field: CommandField::Position,
-                        value: position_rad,
-                    });
-                }
-                let timeout = timeout_ms.map_or(self.settings.command_timeout, |ms| {
-                    core::time::Duration::from_millis(u64::from(ms))
-                });
+                let timeout = match timeout_ms {
+                    None => self.settings.command_timeout,
+                    Some(ms) => Self::timeout(ms, MAX_STREAM_TIMEOUT_MS)?,
+                };
                 let setpoint = Reference {
                     position_rad,
                     velocity_rad_s,
                     acceleration_rad_s2,
                 };
-                self.motion
-                    .stream(now, setpoint, now.saturating_add_duration(timeout));
-                Ok(())
+                // A setpoint further from the current reference than the following-error floor is a jump the
+                // joint cannot follow: the planner must start where the joint is.
+                self.motion.stream(
+                    now,
+                    setpoint,
+                    now.saturating_add_duration(timeout),
+                    self.settings.following_error.floor_rad,
+                    &self.motion_limits(),
+                )
             }
         }
     }

@@ -7,7 +7,8 @@
 //! 3. Receive the boards' answers until every expected frame (one resolver sample and one motor status per joint)
 //!    arrived or the receive window (`EngineSettings::rx_window` after `now`) is over, using
 //!    [`CanBus::wait_rx`] with the time left; never waiting past the window.
-//! 4. Per joint: count missed frames, detect faults (timeouts, board faults, bus state), run the loop (reference,
+//! 4. Per joint: count missed frames, detect faults (the loop's overruns against their budget, timeouts, board
+//!    faults, bus state), run the loop (reference,
 //!    feedback, feedforward, saturation), detect loop faults (following error, limits, saturation time,
 //!    non-finite values), and react in the same cycle: zero current and a disable command.
 //! 5. Send one command frame per motor board (each re-arms the board's watchdog) and fill the `JointState`s.
@@ -32,6 +33,7 @@ use super::joint::{JointLoop, LoopBuildError};
 use super::safety::{Fault, FaultPolicy};
 use super::settings::EngineSettings;
 use super::slot::JointSlot;
+use super::timing::{OverrunWindow, TimingMonitor};
 use super::unwrap::{self, HomingRecord, RestoreOutcome};
 
 /// Why an [`Engine`] cannot be built from its settings.
@@ -41,8 +43,11 @@ pub enum EngineError {
     /// No joints, or more than `MAX_JOINTS`.
     #[error("joint count {0} is outside 1..={MAX_JOINTS}")]
     JointCount(usize),
-    /// The period is zero, or the receive window is zero or not shorter than the period.
-    #[error("period {period:?} and receive window {rx_window:?}: need 0 < window < period")]
+    /// The period is zero, or the receive window is zero or not shorter than the period, or the overrun budget
+    /// is outside `1..TimingMonitor::CAPACITY` overruns in a window > 0.
+    #[error(
+        "period {period:?} and receive window {rx_window:?}: need 0 < window < period (and a valid overrun budget)"
+    )]
     Timing {
         /// The period.
         period: Duration,
@@ -119,6 +124,7 @@ pub struct Engine {
     joints: Vec<JointSlot>,
     buses: Vec<BusSlot>,
     policy: FaultPolicy,
+    timing: TimingMonitor,
     seq: u64,
     started: Option<Nanos>,
 }
@@ -145,7 +151,12 @@ impl Engine {
         if n == 0 || n > MAX_JOINTS {
             return Err(EngineError::JointCount(n));
         }
-        if settings.period.is_zero() || settings.rx_window.is_zero() || settings.rx_window >= settings.period
+        let budget = settings.overrun_budget;
+        if settings.period.is_zero()
+            || settings.rx_window.is_zero()
+            || settings.rx_window >= settings.period
+            || budget.window.is_zero()
+            || !(1..TimingMonitor::CAPACITY).contains(&usize::try_from(budget.max_overruns).unwrap_or(0))
         {
             return Err(EngineError::Timing {
                 period: settings.period,
@@ -244,6 +255,7 @@ impl Engine {
             joints,
             buses,
             policy: FaultPolicy,
+            timing: TimingMonitor::new(settings.overrun_budget),
             seq: 0,
             started: None,
         })
@@ -288,6 +300,28 @@ impl Engine {
         self.joints.get(joint).and_then(|j| j.latch.first())
     }
 
+    /// The loop's overruns within the window when joint `joint`'s first fault latched (`None`: none, or no
+    /// fault): a stall that ended in another fault shows here.
+    #[must_use]
+    pub fn first_fault_overruns(&self, joint: usize) -> Option<OverrunWindow> {
+        self.joints
+            .get(joint)
+            .and_then(|j| j.latch.overruns_before_first())
+    }
+
+    /// One overrun of the loop, reported by the shell's cycle timer after the cycle that ran late: at `at`
+    /// (the cycle's wake-up), finished `late_ns` after its due time, `skipped` periods skipped. The next cycles
+    /// judge the window against the budget (the `overrun` warning, the `timing` fault). Allocation-free.
+    pub fn record_overrun(&mut self, at: Nanos, late_ns: u64, skipped: u64) {
+        self.timing.record(at, late_ns, skipped);
+    }
+
+    /// The loop's overruns within the window ending at `now`.
+    #[must_use]
+    pub fn overruns(&self, now: Nanos) -> OverrunWindow {
+        self.timing.window(now)
+    }
+
     /// Cumulative CAN counters of joint `joint`.
     #[must_use]
     pub fn joint_counters(&self, joint: usize) -> Option<JointCanCounters> {
@@ -312,20 +346,10 @@ impl Engine {
         }
     }
 
-    /// Apply a validated command to joint `joint`; it takes effect in the next cycle.
-    ///
-    /// | command      | needs                                                        | effect |
-    /// |--------------|--------------------------------------------------------------|--------|
-    /// | enable       | no latched fault; a position and fresh feedback              | bumpless: reference and controller start at the measured position |
-    /// | disable      | not faulted                                                  | zero current, motor board disabled |
-    /// | quick-stop   | enabled                                                      | ramp to rest at the acceleration limit, hold |
-    /// | clear-faults | the causes visible now are gone (feedback, bus, resolver register) | latch cleared, Fault → Disabled, boards asked to clear |
-    /// | move-to      | enabled; absolute: homed and target within the soft limits; bounds ≤ the joint's | profiled move from the current reference |
-    /// | jog          | enabled; bounds ≤ the joint's; not further out past a limit  | velocity ramp, deadman |
-    /// | set-zero     | a position; not moving; not faulted                          | homing offset; reference shifted with it |
-    /// | stream       | enabled; homed; setpoint within limits and bounds, within the following-error floor of the reference | follow, timeout → ramp to rest |
-    ///
-    /// Non-finite arguments are rejected as [`RejectReason::InvalidArgument`].
+    /// Apply a validated command to joint `joint`; it takes effect in the next cycle. Which command needs
+    /// what is the table in `rtd/src/engine/command.rs` (one copy); every value reaches the reference through
+    /// the checks of [`super::motion::Motion`]'s entry points. Non-finite arguments are rejected as
+    /// [`RejectReason::InvalidArgument`].
     ///
     /// # Errors
     /// The [`RejectReason`] why the joint cannot take it now.
@@ -345,7 +369,8 @@ impl Engine {
             .get(slot.settings.bus)
             .map(BusSlot::condition)
             .unwrap_or_default();
-        slot.apply(now, self.started.unwrap_or(now), command, bus_state)
+        let overruns = self.timing.window(now);
+        slot.apply(now, self.started.unwrap_or(now), command, bus_state, overruns)
     }
 
     /// Run one control cycle at `now` (the cycle's start, read once by the caller) on `buses` (indexed as in
@@ -389,6 +414,7 @@ impl Engine {
         report.rx_wait_ns = self.clock.now().saturating_sub(wait_start).as_nanos();
 
         // 4.-5. Per joint: faults, control, command, state.
+        let overruns = self.timing.window(now);
         for (j, slot) in self.joints.iter_mut().enumerate() {
             let bus_index = slot.settings.bus;
             let condition = self
@@ -396,7 +422,7 @@ impl Engine {
                 .get(bus_index)
                 .map(BusSlot::condition)
                 .unwrap_or_default();
-            let outcome = slot.control(now, started, condition, &self.policy);
+            let outcome = slot.control(now, started, condition, overruns, &self.policy);
             report.new_faults = report.new_faults.saturating_add(outcome.new_faults);
             report.missed_frames = report.missed_frames.saturating_add(outcome.missed);
             if outcome.homing_changed {

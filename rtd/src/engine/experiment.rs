@@ -155,6 +155,7 @@ impl Rig {
             period,
             rx_window,
             joints: vec![joint],
+            overrun_budget: super::settings::OverrunBudget::DEFAULT,
         };
         Self::new(&settings, vec![vec![sim]])
     }
@@ -169,6 +170,20 @@ impl Rig {
     pub fn step(&mut self) -> CycleReport {
         let now = self.clock.now();
         let report = self.engine.cycle(now, &mut self.buses, &mut self.states);
+        self.clock.advance_by(self.period);
+        report
+    }
+
+    /// A late wake-up, as the daemon's cycle timer reports it: the thread wakes `periods` periods after the
+    /// current cycle's due time, runs that cycle, finds its next due times passed and reports the overrun; the
+    /// `periods` cycles in between never run (the clock ends on the next due time after the stall).
+    pub fn stall(&mut self, periods: u32) -> CycleReport {
+        let late = self.period * periods;
+        self.clock.advance_by(late);
+        let woke = self.clock.now();
+        let report = self.engine.cycle(woke, &mut self.buses, &mut self.states);
+        let late_ns = u64::try_from(late.as_nanos()).unwrap_or(u64::MAX);
+        self.engine.record_overrun(woke, late_ns, u64::from(periods));
         self.clock.advance_by(self.period);
         report
     }

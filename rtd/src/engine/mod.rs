@@ -12,12 +12,15 @@
 //! - [`unwrap`]: multi-turn position from the 16-bit motor angle, homing and its persisted record.
 //! - [`safety`]: typed faults, the latch, the reaction policy, the detectors' small helpers.
 //! - [`profile`], [`motion`]: the reference generator (moves, jog, streams, stop ramps, soft limits).
+//! - [`timing`]: the overruns the shell reports, counted in a window against the budget (the `timing` fault).
 //! - [`joint`]: the position loop of one joint (K_r, feedforward, saturation, anti-windup, bumpless reset).
-//! - `slot`, `bus`, `command` (private): one joint's and one bus's run-time state, command handling.
+//! - `slot`, `bus`, `command`, `admit` (private): one joint's and one bus's run-time state, command handling, the
+//!   checks commanded values pass on their way into the reference.
 //! - [`Engine`] itself: N joints on M buses, one cycle.
 //! - [`experiment`]: a deterministic rig (SimBus + ManualClock) and the paper's experiment, for tests, the
 //!   `plant_sweep` example and `docs/robustness.md`; the daemon does not use it.
 
+mod admit;
 mod bus;
 mod command;
 #[allow(clippy::module_inception)]
@@ -30,13 +33,14 @@ pub mod safety;
 pub mod settings;
 mod slot;
 pub mod state_machine;
+pub mod timing;
 pub mod unwrap;
 
 pub use bus::BusCondition;
 pub use engine::{CycleReport, Engine, EngineError};
 pub use settings::{
     ControllerSettings, EngineSettings, FeedforwardSettings, FollowingErrorSettings, JointLimits,
-    JointSettings, ProfileShape,
+    JointSettings, OverrunBudget, ProfileShape,
 };
 pub use state_machine::DriveState;
 pub use unwrap::{HomingRecord, PositionTracker, RestoreOutcome};

@@ -6,15 +6,27 @@
 //! sequences it). Jog ramps the reference velocity toward the commanded one at the acceleration limit and
 //! stops when its deadman expires; a stream follows a planner's setpoints (extrapolated with their velocity
 //! between arrivals) and, if they stop coming for longer than the stream timeout, decelerates to rest and holds.
-//! Near a soft position limit the reference brakes at the acceleration limit so that it comes to rest at the
-//! limit; motion back inside is always allowed (see [`Motion::jog_allowed`]).
+//! Near a position bound (the soft limits once homed, the unhomed travel before, [`MotionLimits`]) the reference
+//! brakes at the acceleration limit so that it comes to rest at the bound; motion back inside is always allowed
+//! (see [`Motion::jog_allowed`]).
+//!
+//! The entry points [`Motion::start_move`], [`Motion::jog`] and [`Motion::stream`] are the one gate through
+//! which commanded values reach the reference: each argument must be finite and within the bounds, and a move
+//! must finish within [`MAX_MOVE_DURATION_S`], or the call is refused with the typed [`RejectReason`] and the
+//! motion is left as it was. Which commands a joint's state allows is `command`'s business, not this module's.
 //!
 //! All state is `Copy` and fixed-size; nothing here allocates. Time is `now` from the caller.
 
 use rtd_can::time::Nanos;
-use rtd_ipc_types::{MotionKind, WarningBits};
+use rtd_ipc_types::{CommandField, MotionKind, RejectReason, WarningBits};
 
+use super::admit::{admit_bound, admit_position, admit_rate, outside};
 use super::profile::MoveProfile;
+use super::settings::ProfileShape;
+
+/// The longest move that is planned, s: a move that would take longer (bounds far below the joint's) is refused
+/// with [`RejectReason::ProfileTooLong`], so that every move ends.
+pub const MAX_MOVE_DURATION_S: f64 = 3600.0;
 
 /// The setpoint of one cycle, joint side.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -47,13 +59,24 @@ impl Reference {
     }
 }
 
+/// What the position bounds of [`MotionLimits`] are.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PositionBounds {
+    /// The joint's soft limits (homed).
+    SoftLimits,
+    /// The unhomed travel around the position the joint started at.
+    UnhomedTravel,
+}
+
 /// The kinematic limits the reference respects.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct MotionLimits {
-    /// Lower soft position limit, rad.
+    /// Lower position bound, rad.
     pub position_min_rad: f64,
-    /// Upper soft position limit, rad.
+    /// Upper position bound, rad.
     pub position_max_rad: f64,
+    /// What the position bounds are (for the reason a target is refused).
+    pub bounds: PositionBounds,
     /// Velocity bound, rad/s (> 0).
     pub velocity_rad_s: f64,
     /// Acceleration bound, rad/s² (> 0): also the stop ramp's deceleration.
@@ -156,39 +179,125 @@ impl Motion {
         !matches!(self.mode, Mode::Hold)
     }
 
-    /// Start a planned move at `now`. The profile must start at the current reference.
-    pub fn start_move(&mut self, now: Nanos, profile: MoveProfile) {
+    /// Start a move at `now` from the current reference to rest at `target_rad`, planned with `shape` within
+    /// `max_velocity_rad_s` and `max_acceleration_rad_s2` (each finite, > 0 and at most the limit's).
+    ///
+    /// # Errors
+    /// The target outside the bounds ([`RejectReason::OutsideLimits`], [`RejectReason::OutsideTravel`]), a bound
+    /// not finite and positive ([`RejectReason::InvalidArgument`]) or above the limit's
+    /// ([`RejectReason::LimitExceeded`]), a move longer than [`MAX_MOVE_DURATION_S`]
+    /// ([`RejectReason::ProfileTooLong`]). The motion is unchanged then.
+    pub fn start_move(
+        &mut self,
+        now: Nanos,
+        shape: ProfileShape,
+        target_rad: f64,
+        max_velocity_rad_s: f64,
+        max_acceleration_rad_s2: f64,
+        limits: &MotionLimits,
+    ) -> Result<(), RejectReason> {
+        let target = admit_position(target_rad, limits)?;
+        let v = admit_bound(CommandField::Velocity, max_velocity_rad_s, limits.velocity_rad_s)?;
+        let a = admit_bound(
+            CommandField::Acceleration,
+            max_acceleration_rad_s2,
+            limits.acceleration_rad_s2,
+        )?;
+        let r = self.reference;
+        let profile =
+            MoveProfile::plan(shape, r.position_rad, r.velocity_rad_s, target, v, a).map_err(|_| {
+                RejectReason::InvalidArgument {
+                    field: CommandField::Position,
+                    value: target,
+                }
+            })?;
+        let duration_s = profile.duration_s();
+        if !(0.0..=MAX_MOVE_DURATION_S).contains(&duration_s) {
+            return Err(RejectReason::ProfileTooLong {
+                duration_s,
+                max_s: MAX_MOVE_DURATION_S,
+            });
+        }
         self.mode = Mode::Move { profile, start: now };
+        Ok(())
     }
 
     /// Jog: ramp toward `velocity_rad_s` at `acceleration_rad_s2` until `deadline` (renew by calling again).
-    pub fn jog(&mut self, velocity_rad_s: f64, acceleration_rad_s2: f64, deadline: Nanos) {
+    ///
+    /// # Errors
+    /// A velocity that is not finite or above the limit, an acceleration as for [`Self::start_move`], or a jog
+    /// further out from a position bound ([`Self::jog_allowed`]). The motion is unchanged then.
+    pub fn jog(
+        &mut self,
+        velocity_rad_s: f64,
+        acceleration_rad_s2: f64,
+        deadline: Nanos,
+        limits: &MotionLimits,
+    ) -> Result<(), RejectReason> {
+        let velocity_rad_s = admit_rate(CommandField::Velocity, velocity_rad_s, limits.velocity_rad_s)?;
+        let acceleration_rad_s2 = admit_bound(
+            CommandField::Acceleration,
+            acceleration_rad_s2,
+            limits.acceleration_rad_s2,
+        )?;
+        if !self.jog_allowed(velocity_rad_s, limits) {
+            return Err(outside(self.reference.position_rad, limits));
+        }
         self.mode = Mode::Jog {
             velocity_rad_s,
             acceleration_rad_s2,
             deadline,
         };
+        Ok(())
     }
 
-    /// Whether a jog at `velocity_rad_s` is allowed from the current reference: anything inside the limits,
-    /// and at or beyond a limit only motion back inside (zero velocity is always allowed).
+    /// Whether a jog at `velocity_rad_s` is allowed from the current reference: anything inside the bounds,
+    /// and at or beyond one only motion back inside (zero velocity is always allowed).
     #[must_use]
-    pub fn jog_allowed(&self, velocity_rad_s: f64, limits: &MotionLimits, homed: bool) -> bool {
-        if !homed {
-            return true;
-        }
+    pub fn jog_allowed(&self, velocity_rad_s: f64, limits: &MotionLimits) -> bool {
         let p = self.reference.position_rad;
         !((p >= limits.position_max_rad && velocity_rad_s > 0.0)
             || (p <= limits.position_min_rad && velocity_rad_s < 0.0))
     }
 
-    /// One streamed setpoint, received at `now`, valid until `deadline`.
-    pub fn stream(&mut self, now: Nanos, setpoint: Reference, deadline: Nanos) {
+    /// One streamed setpoint, received at `now`, valid until `deadline`, at most `max_step_rad` from the
+    /// current reference.
+    ///
+    /// # Errors
+    /// A position outside the bounds, a velocity or acceleration that is not finite or above its limit, a step
+    /// further than `max_step_rad` ([`RejectReason::InvalidArgument`] on the position). The motion is unchanged
+    /// then.
+    pub fn stream(
+        &mut self,
+        now: Nanos,
+        setpoint: Reference,
+        deadline: Nanos,
+        max_step_rad: f64,
+        limits: &MotionLimits,
+    ) -> Result<(), RejectReason> {
+        let p = admit_position(setpoint.position_rad, limits)?;
+        admit_rate(
+            CommandField::Velocity,
+            setpoint.velocity_rad_s,
+            limits.velocity_rad_s,
+        )?;
+        admit_rate(
+            CommandField::Acceleration,
+            setpoint.acceleration_rad_s2,
+            limits.acceleration_rad_s2,
+        )?;
+        if (p - self.reference.position_rad).abs() > max_step_rad {
+            return Err(RejectReason::InvalidArgument {
+                field: CommandField::Position,
+                value: p,
+            });
+        }
         self.mode = Mode::Stream {
             setpoint,
             received: now,
             deadline,
         };
+        Ok(())
     }
 
     /// Ramp to rest at `deceleration_rad_s2` and hold (quick-stop).
@@ -205,9 +314,9 @@ impl Motion {
         }
     }
 
-    /// Advance to `now` and return the cycle's reference plus the warnings it raises. `homed` enables the soft
-    /// limits (an unhomed position is relative, so limits in absolute coordinates do not apply to it).
-    pub fn update(&mut self, now: Nanos, limits: &MotionLimits, homed: bool) -> (Reference, WarningBits) {
+    /// Advance to `now` and return the cycle's reference plus the warnings it raises, keeping the reference
+    /// within `limits`' position bounds (the soft limits once homed, the unhomed travel before).
+    pub fn update(&mut self, now: Nanos, limits: &MotionLimits) -> (Reference, WarningBits) {
         let dt = self
             .last
             .map_or(0.0, |last| now.saturating_sub(last).as_secs_f64());
@@ -276,11 +385,7 @@ impl Motion {
                 self.mode = Mode::Hold;
             }
         }
-        if homed {
-            self.at_limit = self.apply_limits(prev.position_rad, limits);
-        } else {
-            self.at_limit = false;
-        }
+        self.at_limit = self.apply_limits(prev.position_rad, limits);
         if self.at_limit {
             warnings.insert(WarningBits::AT_POSITION_LIMIT);
         }
@@ -348,8 +453,17 @@ mod tests {
     const LIMITS: MotionLimits = MotionLimits {
         position_min_rad: -1.0,
         position_max_rad: 1.0,
+        bounds: PositionBounds::SoftLimits,
         velocity_rad_s: 5.0,
         acceleration_rad_s2: 50.0,
+    };
+
+    /// Bounds far away, for tests of the ramps alone.
+    const WIDE: MotionLimits = MotionLimits {
+        position_min_rad: -1e3,
+        position_max_rad: 1e3,
+        bounds: PositionBounds::UnhomedTravel,
+        ..LIMITS
     };
 
     fn ms(k: u64) -> Nanos {
@@ -359,12 +473,12 @@ mod tests {
     #[test]
     fn jog_ramps_at_the_acceleration_and_brakes_to_rest_at_the_limit() {
         let mut m = Motion::new(0.0);
-        m.update(ms(0), &LIMITS, true);
-        m.jog(4.0, 50.0, ms(10_000));
+        m.update(ms(0), &LIMITS);
+        m.jog(4.0, 50.0, ms(10_000), &LIMITS).unwrap();
         let mut max = f64::MIN;
         let mut at_limit = false;
         for k in 1..=2000 {
-            let (r, w) = m.update(ms(k), &LIMITS, true);
+            let (r, w) = m.update(ms(k), &LIMITS);
             assert!(r.acceleration_rad_s2.abs() <= 50.0 + 1e-9);
             max = max.max(r.position_rad);
             at_limit |= w.contains(WarningBits::AT_POSITION_LIMIT);
@@ -375,23 +489,30 @@ mod tests {
         assert_eq!(r.velocity_rad_s, 0.0);
         assert_eq!(m.kind(), MotionKind::Idle);
         assert!(at_limit);
-        assert!(!m.jog_allowed(1.0, &LIMITS, true));
-        assert!(m.jog_allowed(-1.0, &LIMITS, true));
-        assert!(m.jog_allowed(1.0, &LIMITS, false), "unhomed: no absolute limits");
+        assert!(!m.jog_allowed(1.0, &LIMITS));
+        assert!(m.jog_allowed(-1.0, &LIMITS));
+        assert_eq!(
+            m.jog(1.0, 50.0, ms(3000), &LIMITS),
+            Err(RejectReason::OutsideLimits {
+                value: m.reference().position_rad,
+                min: -1.0,
+                max: 1.0
+            })
+        );
     }
 
     #[test]
     fn outside_a_limit_the_reference_only_comes_back() {
         let mut m = Motion::new(1.5);
-        m.update(ms(0), &LIMITS, true);
-        m.jog(2.0, 50.0, ms(1000));
+        m.update(ms(0), &LIMITS);
+        m.jog(2.0, 50.0, ms(1000), &WIDE).unwrap();
         for k in 1..100 {
-            m.update(ms(k), &LIMITS, true);
+            m.update(ms(k), &LIMITS);
         }
         assert_eq!(m.reference().position_rad, 1.5, "moved further out");
-        m.jog(-2.0, 50.0, ms(1000));
+        m.jog(-2.0, 50.0, ms(1000), &LIMITS).unwrap();
         for k in 100..200 {
-            m.update(ms(k), &LIMITS, true);
+            m.update(ms(k), &LIMITS);
         }
         assert!(m.reference().position_rad < 1.5);
     }
@@ -399,21 +520,21 @@ mod tests {
     #[test]
     fn stream_is_extrapolated_then_times_out_to_rest() {
         let mut m = Motion::new(0.0);
-        m.update(ms(0), &LIMITS, true);
+        m.update(ms(0), &LIMITS);
         let sp = Reference {
             position_rad: 0.1,
             velocity_rad_s: 2.0,
             acceleration_rad_s2: 0.0,
         };
-        m.stream(ms(1), sp, ms(11));
-        let (r, _) = m.update(ms(6), &LIMITS, true);
+        m.stream(ms(1), sp, ms(11), 0.5, &LIMITS).unwrap();
+        let (r, _) = m.update(ms(6), &LIMITS);
         assert!((r.position_rad - (0.1 + 2.0 * 0.005)).abs() < 1e-12);
         assert_eq!(m.kind(), MotionKind::Stream);
-        let (r, w) = m.update(ms(12), &LIMITS, true);
+        let (r, w) = m.update(ms(12), &LIMITS);
         assert!(w.contains(WarningBits::STREAM_TIMEOUT));
         assert!(r.velocity_rad_s < 2.0 && r.velocity_rad_s > 0.0);
         for k in 13..200 {
-            m.update(ms(k), &LIMITS, true);
+            m.update(ms(k), &LIMITS);
         }
         assert_eq!(m.kind(), MotionKind::Idle);
         assert_eq!(m.reference().velocity_rad_s, 0.0);
@@ -422,16 +543,16 @@ mod tests {
     #[test]
     fn quick_stop_ramps_down_and_shift_moves_the_coordinates_only() {
         let mut m = Motion::new(0.0);
-        m.update(ms(0), &LIMITS, false);
-        m.jog(3.0, 50.0, ms(10_000));
+        m.update(ms(0), &WIDE);
+        m.jog(3.0, 50.0, ms(10_000), &WIDE).unwrap();
         for k in 1..=100 {
-            m.update(ms(k), &LIMITS, false);
+            m.update(ms(k), &WIDE);
         }
         m.stop(30.0);
-        let (r, _) = m.update(ms(101), &LIMITS, false);
+        let (r, _) = m.update(ms(101), &WIDE);
         assert!((r.acceleration_rad_s2 + 30.0).abs() < 1e-9);
         for k in 102..=300 {
-            m.update(ms(k), &LIMITS, false);
+            m.update(ms(k), &WIDE);
         }
         assert_eq!(m.kind(), MotionKind::Idle);
         let before = m.reference().position_rad;

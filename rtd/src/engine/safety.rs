@@ -8,6 +8,8 @@
 use rtd_can::time::Nanos;
 use rtd_ipc_types::FaultBits;
 
+use super::timing::OverrunWindow;
+
 /// Which value turned out NaN or infinite.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum NonFiniteSource {
@@ -91,6 +93,13 @@ pub enum Fault {
         /// How long the mismatch has lasted, ns.
         for_ns: u64,
     },
+    /// The control loop overran more often than its budget allows within the window.
+    Timing {
+        /// Overruns within the window.
+        overruns: u32,
+        /// The worst of them: how long after its due time the overrunning cycle finished, ns.
+        worst_late_ns: u64,
+    },
 }
 
 impl Fault {
@@ -112,6 +121,7 @@ impl Fault {
             Self::FrameErrors { .. } => FaultBits::FRAME_ERRORS,
             Self::Watchdog => FaultBits::WATCHDOG,
             Self::MotorStateMismatch { .. } => FaultBits::MOTOR_STATE_MISMATCH,
+            Self::Timing { .. } => FaultBits::TIMING,
         }
     }
 }
@@ -148,7 +158,8 @@ impl FaultPolicy {
             | Fault::TxFailed
             | Fault::FrameErrors { .. }
             | Fault::Watchdog
-            | Fault::MotorStateMismatch { .. } => Reaction::Disable,
+            | Fault::MotorStateMismatch { .. }
+            | Fault::Timing { .. } => Reaction::Disable,
         }
     }
 }
@@ -158,18 +169,29 @@ impl FaultPolicy {
 pub struct FaultLatch {
     bits: FaultBits,
     first: Option<Fault>,
+    /// The loop's overruns in the window when the first fault latched, if there were any.
+    overruns_before_first: Option<OverrunWindow>,
 }
 
 impl FaultLatch {
-    /// Latch `fault`; returns true if its bit was not latched before.
-    pub fn latch(&mut self, fault: Fault) -> bool {
+    /// Latch `fault`; returns true if its bit was not latched before. `overruns` is the loop's overrun window
+    /// of this cycle: kept with the first fault when it holds any, so that a stall that ends in another fault
+    /// (following error, the board's watchdog) still shows as the cause.
+    pub fn latch(&mut self, fault: Fault, overruns: OverrunWindow) -> bool {
         let bit = fault.bit();
         let new = !self.bits.contains(bit);
         self.bits.insert(bit);
         if self.first.is_none() {
             self.first = Some(fault);
+            self.overruns_before_first = (overruns.overruns > 0).then_some(overruns);
         }
         new
+    }
+
+    /// The loop's overruns within the window when the first fault latched (`None`: there were none).
+    #[must_use]
+    pub fn overruns_before_first(&self) -> Option<OverrunWindow> {
+        self.overruns_before_first
     }
 
     /// The latched bits.
@@ -359,18 +381,36 @@ mod tests {
     #[test]
     fn latch_keeps_every_fault_and_the_first_until_clear() {
         let mut l = FaultLatch::default();
+        let none = OverrunWindow::default();
+        let stalled = OverrunWindow {
+            overruns: 2,
+            worst_late_ns: 3_000_000,
+            skipped_periods: 5,
+            over_budget: false,
+            recent: true,
+        };
         assert!(l.is_empty());
-        assert!(l.latch(Fault::BusOff));
-        assert!(!l.latch(Fault::BusOff));
-        assert!(l.latch(Fault::FollowingError {
-            error_rad: 0.2,
-            threshold_rad: 0.1
-        }));
+        assert!(l.latch(Fault::BusOff, none));
+        assert!(!l.latch(Fault::BusOff, stalled));
+        assert!(l.latch(
+            Fault::FollowingError {
+                error_rad: 0.2,
+                threshold_rad: 0.1
+            },
+            stalled
+        ));
         assert_eq!(l.bits(), FaultBits::BUS_OFF | FaultBits::FOLLOWING_ERROR);
         assert_eq!(l.first(), Some(Fault::BusOff));
+        assert_eq!(
+            l.overruns_before_first(),
+            None,
+            "only the first fault's window is kept"
+        );
         l.clear();
         assert!(l.is_empty());
         assert_eq!(l.first(), None);
+        l.latch(Fault::Watchdog, stalled);
+        assert_eq!(l.overruns_before_first(), Some(stalled));
     }
 
     #[test]
@@ -401,6 +441,10 @@ mod tests {
                 commanded_enable: true,
                 reported_state: 0,
                 for_ns: 1,
+            },
+            Fault::Timing {
+                overruns: 4,
+                worst_late_ns: 3_000_000,
             },
         ];
         let mut acc = FaultBits::empty();

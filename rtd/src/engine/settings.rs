@@ -8,6 +8,8 @@
 
 use core::time::Duration;
 
+pub use super::timing::OverrunBudget;
+
 /// The controller as a continuous-time transfer function from position error (rad) to `i_q` (A).
 ///
 /// Coefficients are in descending powers of `s`. The engine discretizes it (Tustin, f64) at the loop
@@ -130,6 +132,20 @@ pub struct JointLimits {
     pub acceleration_rad_s2: f64,
     /// Current bound |i_q| in A (> 0): the controller output saturates here.
     pub current_a: f64,
+    /// How far an unhomed joint's reference may go either way from the position the joint started at, rad
+    /// (> 0, at most `position_max_rad − position_min_rad`): the soft limits need homing, this bounds relative
+    /// moves and jogs before it.
+    pub unhomed_travel_rad: f64,
+}
+
+impl JointLimits {
+    /// The default unhomed travel: half a joint turn, or the width of the soft limits if that is less. Enough
+    /// to find a reference by hand or by a relative move; it keeps a joint whose position is unknown from
+    /// winding its cables or driving through more than half a turn before it is homed.
+    #[must_use]
+    pub fn default_unhomed_travel_rad(position_min_rad: f64, position_max_rad: f64) -> f64 {
+        core::f64::consts::PI.min(position_max_rad - position_min_rad)
+    }
 }
 
 /// Following-error fault threshold: `floor_rad + per_speed_s · speed`, where `speed` is the peak |reference
@@ -209,6 +225,7 @@ impl JointSettings {
                 velocity_rad_s: 8.0,
                 acceleration_rad_s2: 200.0,
                 current_a: 10.0,
+                unhomed_travel_rad: JointLimits::default_unhomed_travel_rad(-10.0, 10.0),
             },
             following_error: FollowingErrorSettings {
                 floor_rad: 0.05,
@@ -237,6 +254,8 @@ pub struct EngineSettings {
     pub rx_window: Duration,
     /// The joints, at most `rtd_ipc_types::MAX_JOINTS`; their order is the order of the `JointState`s.
     pub joints: Vec<JointSettings>,
+    /// Overruns of the loop tolerated within a window before every joint latches the `timing` fault.
+    pub overrun_budget: OverrunBudget,
 }
 
 impl EngineSettings {
@@ -247,6 +266,7 @@ impl EngineSettings {
             period: Duration::from_millis(1),
             rx_window: Duration::from_micros(500),
             joints: vec![JointSettings::paper_wrist("wrist")],
+            overrun_budget: OverrunBudget::DEFAULT,
         }
     }
 }

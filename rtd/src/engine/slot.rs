@@ -13,13 +13,14 @@ use rtd_ipc_types::{JointCanCounters, JointMode, JointState, MotionKind, Warning
 
 use super::bus::BusCondition;
 use super::joint::JointLoop;
-use super::motion::{Motion, MotionLimits, Reference};
+use super::motion::{Motion, MotionLimits, PositionBounds, Reference};
 use super::safety::{
     self, Fault, FaultLatch, FaultPolicy, FrameErrorScore, HoldTimer, LimitCrossing, NonFiniteSource,
     Reaction, SpeedEnvelope,
 };
 use super::settings::JointSettings;
 use super::state_machine::DriveState;
+use super::timing::OverrunWindow;
 use super::unwrap::{PositionTracker, RestoreOutcome};
 
 /// Command frames that carry `clear_faults` after a clear, during which the board's (not yet cleared) fault
@@ -52,6 +53,7 @@ pub(super) struct ControlOutcome {
 #[derive(Debug)]
 pub(super) struct JointSlot {
     pub settings: JointSettings,
+    /// The soft limits (the position bounds once homed).
     pub limits: MotionLimits,
     pub motor_node: NodeId,
     pub tracker: PositionTracker,
@@ -93,6 +95,8 @@ pub(super) struct JointSlot {
     state_mismatch: HoldTimer,
     limit_crossing: LimitCrossing,
     speed: SpeedEnvelope,
+    /// The loop's overruns within the window, as of this cycle (kept with a fault that latches).
+    overruns: OverrunWindow,
 }
 
 impl JointSlot {
@@ -106,6 +110,7 @@ impl JointSlot {
         let limits = MotionLimits {
             position_min_rad: l.position_min_rad,
             position_max_rad: l.position_max_rad,
+            bounds: PositionBounds::SoftLimits,
             velocity_rad_s: l.velocity_rad_s,
             acceleration_rad_s2: l.acceleration_rad_s2,
         };
@@ -147,6 +152,23 @@ impl JointSlot {
             state_mismatch: HoldTimer::default(),
             limit_crossing: LimitCrossing::default(),
             speed: SpeedEnvelope::new(period_s),
+            overruns: OverrunWindow::default(),
+        }
+    }
+
+    /// The limits the reference keeps to now: the soft limits once homed; before, the unhomed travel either
+    /// way from the position the joint started at (the soft limits are in homed coordinates).
+    pub(super) fn motion_limits(&self) -> MotionLimits {
+        if self.tracker.is_homed() {
+            return self.limits;
+        }
+        let origin = self.tracker.unhomed_origin_rad().unwrap_or(0.0);
+        let travel = self.settings.limits.unhomed_travel_rad;
+        MotionLimits {
+            position_min_rad: origin - travel,
+            position_max_rad: origin + travel,
+            bounds: PositionBounds::UnhomedTravel,
+            ..self.limits
         }
     }
 
@@ -179,7 +201,16 @@ impl JointSlot {
         self.resolver_fresh |= !late;
         self.last_resolver_at = Some(now);
         self.resolver_faults = sample.faults;
-        if let Some(outcome) = self.tracker.update(sample.angle_raw) {
+        if let Some(mut outcome) = self.tracker.update(sample.angle_raw) {
+            // A record that puts the joint outside its soft limits (another joint's, a planted or stale file, changed
+            // limits) is refused like one whose motor angle disagrees.
+            let (min, max) = (self.limits.position_min_rad, self.limits.position_max_rad);
+            if let (RestoreOutcome::Restored, Some(position_rad)) = (outcome, self.tracker.position_rad())
+                && !(min..=max).contains(&position_rad)
+            {
+                self.tracker.forget_homing();
+                outcome = RestoreOutcome::OutsideLimits { position_rad };
+            }
             self.restore_outcome = Some(outcome);
             self.homing_changed = true;
         }
@@ -211,7 +242,7 @@ impl JointSlot {
 
     /// Latch `fault` and apply the policy's reaction; returns 1 if it was new, for counting.
     fn raise(&mut self, fault: Fault, policy: &FaultPolicy) -> u32 {
-        let new = self.latch.latch(fault);
+        let new = self.latch.latch(fault, self.overruns);
         match policy.decide(&fault) {
             Reaction::Disable => {
                 self.drive = self.drive.fault();
@@ -233,8 +264,12 @@ impl JointSlot {
         now: Nanos,
         started: Nanos,
         bus: BusCondition,
+        overruns: OverrunWindow,
     ) -> rtd_ipc_types::FaultBits {
         let mut bits = rtd_ipc_types::FaultBits::empty();
+        if overruns.over_budget {
+            bits.insert(rtd_ipc_types::FaultBits::TIMING);
+        }
         if self.silent_ns(now, self.last_resolver_at, started).is_some() {
             bits.insert(rtd_ipc_types::FaultBits::RESOLVER_FEEDBACK_LOST);
         }
@@ -256,16 +291,33 @@ impl JointSlot {
         bits
     }
 
-    /// Steps 4 of the cycle for this joint: missed frames, fault detection, the loop, the reaction.
+    /// Steps 4 of the cycle for this joint: missed frames, fault detection, the loop, the reaction. `overruns`
+    /// is the loop's overrun window as of this cycle.
     pub(super) fn control(
         &mut self,
         now: Nanos,
         started: Nanos,
         bus: BusCondition,
+        overruns: OverrunWindow,
         policy: &FaultPolicy,
     ) -> ControlOutcome {
         let mut out = ControlOutcome::default();
         let mut warnings = WarningBits::empty();
+        // Timing first: when a stall also starves the feedback or the following error, the fault record names
+        // the stall (and any fault latched while overruns are in the window keeps them, `FaultLatch::latch`).
+        self.overruns = overruns;
+        if overruns.recent {
+            warnings.insert(WarningBits::OVERRUN);
+        }
+        if overruns.over_budget && self.drive.is_closed_loop() {
+            out.new_faults += self.raise(
+                Fault::Timing {
+                    overruns: overruns.overruns,
+                    worst_late_ns: overruns.worst_late_ns,
+                },
+                policy,
+            );
+        }
         if !self.resolver_fresh {
             self.counters.missed = self.counters.missed.wrapping_add(1);
             out.missed += 1;
@@ -348,7 +400,7 @@ impl JointSlot {
         let position = self.tracker.position_rad();
         match (self.drive.is_closed_loop(), position) {
             (true, Some(position)) => {
-                let (reference, w) = self.motion.update(now, &self.limits, homed);
+                let (reference, w) = self.motion.update(now, &self.motion_limits());
                 warnings.insert(w);
                 let fb = self.control.step(&reference, position);
                 self.iq_a = fb.iq_a;

@@ -41,7 +41,7 @@ pub struct HomingRecord {
 }
 
 /// Result of applying a stored [`HomingRecord`] to the first live reading.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub enum RestoreOutcome {
     /// The live angle agreed: the joint is homed with the stored offset and turn count.
     Restored,
@@ -49,6 +49,12 @@ pub enum RestoreOutcome {
     Mismatch {
         /// |live − stored| in resolver counts, the short way round the circle.
         difference_counts: u16,
+    },
+    /// The live angle agreed, but the record puts the joint outside its soft limits (or its offset is not
+    /// finite): the joint starts unhomed. Decided by the engine, which knows the limits.
+    OutsideLimits {
+        /// The position the record gives the joint, rad.
+        position_rad: f64,
     },
 }
 
@@ -77,6 +83,8 @@ pub struct PositionTracker {
     resolver_offset_rad: f64,
     /// Unwrapped motor angle in counts (turns · 2¹⁶ + raw); `None` before the first sample.
     count: Option<i64>,
+    /// `count` after the first sample: where the unhomed coordinates put the joint at start.
+    first_count: Option<i64>,
     last_raw: u16,
     homing: Homing,
 }
@@ -90,6 +98,7 @@ impl PositionTracker {
             gear_ratio,
             resolver_offset_rad,
             count: None,
+            first_count: None,
             last_raw: 0,
             homing: Homing::Unhomed,
         }
@@ -111,6 +120,14 @@ impl PositionTracker {
 
     /// Feed one resolver sample. Returns the outcome of a pending restore, if this sample decided one.
     pub fn update(&mut self, raw: u16) -> Option<RestoreOutcome> {
+        let outcome = self.unwrap_sample(raw);
+        if self.first_count.is_none() {
+            self.first_count = self.count;
+        }
+        outcome
+    }
+
+    fn unwrap_sample(&mut self, raw: u16) -> Option<RestoreOutcome> {
         match self.count {
             Some(count) => {
                 // Two's-complement difference is the short way round the circle.
@@ -156,8 +173,23 @@ impl PositionTracker {
 
     /// Joint angle in rad without the homing offset (relative to the first sample's turn), if known.
     fn unhomed_rad(&self) -> Option<f64> {
-        self.count
-            .map(|c| (c as f64 * RAD_PER_COUNT - self.resolver_offset_rad) / self.gear_ratio)
+        self.count.map(|c| self.joint_rad(c))
+    }
+
+    fn joint_rad(&self, count: i64) -> f64 {
+        (count as f64 * RAD_PER_COUNT - self.resolver_offset_rad) / self.gear_ratio
+    }
+
+    /// Where the joint was at the first sample, in the coordinates [`Self::position_rad`] uses while unhomed
+    /// (the centre of the unhomed travel); `None` before the first sample.
+    #[must_use]
+    pub fn unhomed_origin_rad(&self) -> Option<f64> {
+        self.first_count.map(|c| self.joint_rad(c))
+    }
+
+    /// Drop the homing (a restored record the engine refuses): the position becomes unhomed again.
+    pub fn forget_homing(&mut self) {
+        self.homing = Homing::Unhomed;
     }
 
     /// Joint position in rad: homed if [`Self::is_homed`], else relative to the start-up turn. `None` before

@@ -5,7 +5,8 @@
 //! control, command frames, joint states) → timing fields → the state sample into the IPC ring → homing
 //! changes to the state-file writer, mode/fault changes to the log ring → statistics (a snapshot a few
 //! times a second) → heartbeat for the watchdog feeder. [`run`] wraps it in the absolute-deadline timer
-//! and the overrun bookkeeping.
+//! and the overrun bookkeeping ([`RtCycle::end`]: each overrun goes to the statistics, the log and the
+//! engine, which judges them against the `[rt]` overrun budget).
 //!
 //! Nothing in a cycle allocates, locks, formats or logs: the `StateSample` and the statistics are
 //! preallocated, the rings are SPSC, and events are fixed-size log records. A unit test below runs
@@ -214,7 +215,8 @@ impl RtCycle {
         let n = self.joint_count;
         let joints = self.sample.joints.get_mut(..n).unwrap_or(&mut []);
         let report = self.engine.cycle(now, &mut self.buses, joints);
-        self.events.log_changes(self.seq, joints, &mut self.log);
+        self.events
+            .log_changes(self.seq, joints, &self.engine, &mut self.log);
         let mut changed = report.homing_changed;
         while changed != 0 {
             let j = changed.trailing_zeros() as usize;
@@ -262,10 +264,16 @@ impl RtCycle {
         self.heartbeat.store(self.seq, Ordering::Release);
     }
 
-    /// Bookkeeping after the timer closed the cycle: counts and logs an overrun.
+    /// Bookkeeping after the timer closed the cycle: counts and logs an overrun and hands it to the engine
+    /// (at the wake-up, finished `lateness + busy` after its due time).
     pub fn end(&mut self, wake: &Wake, end: CycleEnd) {
         if end.skipped > 0 {
             self.stats.record_overrun(end.skipped);
+            self.engine.record_overrun(
+                Nanos(wake.now_ns),
+                wake.lateness_ns.saturating_add(end.busy_ns),
+                end.skipped,
+            );
             self.log.push(
                 LogCode::Overrun,
                 [
@@ -309,7 +317,7 @@ impl Default for EventTracker {
 }
 
 impl EventTracker {
-    fn log_changes(&mut self, seq: u64, joints: &[JointState], log: &mut RtLog) {
+    fn log_changes(&mut self, seq: u64, joints: &[JointState], engine: &Engine, log: &mut RtLog) {
         for (j, ((state, mode), faults)) in joints
             .iter()
             .zip(&mut self.mode)
@@ -326,7 +334,11 @@ impl EventTracker {
             }
             let f = state.faults.bits();
             if f & !*faults != 0 {
-                log.push(LogCode::FaultLatched, [seq as i64, j as i64, i64::from(f), 0]);
+                let overruns = engine.first_fault_overruns(j).map_or(0, |w| w.overruns);
+                log.push(
+                    LogCode::FaultLatched,
+                    [seq as i64, j as i64, i64::from(f), i64::from(overruns)],
+                );
             }
             *faults = f;
         }

@@ -111,6 +111,7 @@ pub fn build(n: usize, period: Duration) -> anyhow::Result<(EngineSettings, Vec<
         period,
         rx_window: period / 2,
         joints,
+        overrun_budget: rtd::engine::OverrunBudget::DEFAULT,
     };
     Ok((settings, sims))
 }
