@@ -1,5 +1,6 @@
 //! The engine's cycle does not allocate: a counting global allocator over 10 000+ cycles (after warm-up) of
-//! moves, jog, a setpoint stream, a fault and its clear, on the simulated joint (SimBus + ManualClock).
+//! moves, jog, a setpoint stream, a fault and its clear, loop overruns (the warning, the timing fault, refused
+//! commands), on the simulated joint (SimBus + ManualClock).
 //! Commands go through `Engine::handle_command` in the same thread, as the daemon's RT thread does.
 
 use std::time::Duration;
@@ -114,12 +115,28 @@ fn ten_thousand_cycles_of_moves_jog_stream_and_a_fault_allocate_nothing() {
         rig.command(0, Command::Enable).unwrap();
         rig.command(0, Command::QuickStop).unwrap();
         cycle(&mut rig, 100);
+        // A burst of overruns past the budget: the overrun warning, then the timing fault, refused commands
+        // (their reasons are values, not strings), the window drains, cleared.
+        rig.command(0, Command::Enable).unwrap();
+        for _ in 0..8 {
+            rig.stall(2);
+            cycle(&mut rig, 3);
+        }
+        let saw_timing = rig.state(0).faults.contains(FaultBits::TIMING)
+            && rig.command(0, Command::ClearFaults).is_err()
+            && rig.command(0, Command::SetZero { position_rad: 50.0 }).is_err();
+        cycle(&mut rig, 200);
+        rig.command(0, Command::ClearFaults).unwrap();
+        cycle(&mut rig, 10);
         rig.command(0, Command::Enable).unwrap();
         cycle(&mut rig, 2500);
-        (cycles, saw_fault)
+        (cycles, saw_fault && saw_timing)
     });
     assert!(cycles >= 10_000, "{cycles} cycles");
-    assert!(saw_fault, "the run must include a latched fault");
+    assert!(
+        saw_fault,
+        "the run must include a latched fault and the timing fault"
+    );
     assert!(rig.state(0).faults.is_empty(), "cleared at the end");
     assert_eq!((allocations, bytes), (0, 0), "allocations in {cycles} cycles");
 }

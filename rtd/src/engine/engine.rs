@@ -314,6 +314,10 @@ impl Engine {
     /// judge the window against the budget (the `overrun` warning, the `timing` fault). Allocation-free.
     pub fn record_overrun(&mut self, at: Nanos, late_ns: u64, skipped: u64) {
         self.timing.record(at, late_ns, skipped);
+        let window = self.timing.window(at);
+        for j in &mut self.joints {
+            j.latch.overrun_in_cycle(at, window);
+        }
     }
 
     /// The loop's overruns within the window ending at `now`.

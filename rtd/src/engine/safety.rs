@@ -103,6 +103,15 @@ pub enum Fault {
 }
 
 impl Fault {
+    /// The timing fault of an overrun window over its budget.
+    #[must_use]
+    pub fn timing(window: OverrunWindow) -> Self {
+        Self::Timing {
+            overruns: window.overruns,
+            worst_late_ns: window.worst_late_ns,
+        }
+    }
+
     /// The IPC fault bit this fault sets.
     #[must_use]
     pub fn bit(&self) -> FaultBits {
@@ -171,21 +180,32 @@ pub struct FaultLatch {
     first: Option<Fault>,
     /// The loop's overruns in the window when the first fault latched, if there were any.
     overruns_before_first: Option<OverrunWindow>,
+    /// The cycle in which the first fault latched.
+    first_at: Option<Nanos>,
 }
 
 impl FaultLatch {
-    /// Latch `fault`; returns true if its bit was not latched before. `overruns` is the loop's overrun window
-    /// of this cycle: kept with the first fault when it holds any, so that a stall that ends in another fault
-    /// (following error, the board's watchdog) still shows as the cause.
-    pub fn latch(&mut self, fault: Fault, overruns: OverrunWindow) -> bool {
+    /// Latch `fault` in the cycle at `at`; returns true if its bit was not latched before. `overruns` is the
+    /// loop's overrun window of this cycle: kept with the first fault when it holds any, so that a stall that
+    /// ends in another fault (following error, the board's watchdog) still shows as the cause.
+    pub fn latch(&mut self, fault: Fault, at: Nanos, overruns: OverrunWindow) -> bool {
         let bit = fault.bit();
         let new = !self.bits.contains(bit);
         self.bits.insert(bit);
         if self.first.is_none() {
             self.first = Some(fault);
+            self.first_at = Some(at);
             self.overruns_before_first = (overruns.overruns > 0).then_some(overruns);
         }
         new
+    }
+
+    /// The cycle at `at` overran (reported after it ran; `window` includes it): if that cycle latched the first
+    /// fault, the stall is part of its record too (the late cycle is the one that sees its consequences).
+    pub fn overrun_in_cycle(&mut self, at: Nanos, window: OverrunWindow) {
+        if self.first_at == Some(at) && window.overruns > 0 {
+            self.overruns_before_first = Some(window);
+        }
     }
 
     /// The loop's overruns within the window when the first fault latched (`None`: there were none).
@@ -390,13 +410,14 @@ mod tests {
             recent: true,
         };
         assert!(l.is_empty());
-        assert!(l.latch(Fault::BusOff, none));
-        assert!(!l.latch(Fault::BusOff, stalled));
+        assert!(l.latch(Fault::BusOff, Nanos(1), none));
+        assert!(!l.latch(Fault::BusOff, Nanos(2), stalled));
         assert!(l.latch(
             Fault::FollowingError {
                 error_rad: 0.2,
                 threshold_rad: 0.1
             },
+            Nanos(2),
             stalled
         ));
         assert_eq!(l.bits(), FaultBits::BUS_OFF | FaultBits::FOLLOWING_ERROR);
@@ -406,10 +427,18 @@ mod tests {
             None,
             "only the first fault's window is kept"
         );
+        l.overrun_in_cycle(Nanos(2), stalled);
+        assert_eq!(l.overruns_before_first(), None, "not the first fault's cycle");
+        l.overrun_in_cycle(Nanos(1), stalled);
+        assert_eq!(
+            l.overruns_before_first(),
+            Some(stalled),
+            "the cycle that latched it ran late"
+        );
         l.clear();
         assert!(l.is_empty());
         assert_eq!(l.first(), None);
-        l.latch(Fault::Watchdog, stalled);
+        l.latch(Fault::Watchdog, Nanos(3), stalled);
         assert_eq!(l.overruns_before_first(), Some(stalled));
     }
 

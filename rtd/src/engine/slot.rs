@@ -95,7 +95,8 @@ pub(super) struct JointSlot {
     state_mismatch: HoldTimer,
     limit_crossing: LimitCrossing,
     speed: SpeedEnvelope,
-    /// The loop's overruns within the window, as of this cycle (kept with a fault that latches).
+    /// This cycle's time and the loop's overruns within the window then (kept with a fault that latches).
+    cycle_at: Nanos,
     overruns: OverrunWindow,
 }
 
@@ -152,6 +153,7 @@ impl JointSlot {
             state_mismatch: HoldTimer::default(),
             limit_crossing: LimitCrossing::default(),
             speed: SpeedEnvelope::new(period_s),
+            cycle_at: Nanos::ZERO,
             overruns: OverrunWindow::default(),
         }
     }
@@ -242,7 +244,7 @@ impl JointSlot {
 
     /// Latch `fault` and apply the policy's reaction; returns 1 if it was new, for counting.
     fn raise(&mut self, fault: Fault, policy: &FaultPolicy) -> u32 {
-        let new = self.latch.latch(fault, self.overruns);
+        let new = self.latch.latch(fault, self.cycle_at, self.overruns);
         match policy.decide(&fault) {
             Reaction::Disable => {
                 self.drive = self.drive.fault();
@@ -305,18 +307,13 @@ impl JointSlot {
         let mut warnings = WarningBits::empty();
         // Timing first: when a stall also starves the feedback or the following error, the fault record names
         // the stall (and any fault latched while overruns are in the window keeps them, `FaultLatch::latch`).
-        self.overruns = overruns;
+        (self.cycle_at, self.overruns) = (now, overruns);
         if overruns.recent {
             warnings.insert(WarningBits::OVERRUN);
         }
-        if overruns.over_budget && self.drive.is_closed_loop() {
-            out.new_faults += self.raise(
-                Fault::Timing {
-                    overruns: overruns.overruns,
-                    worst_late_ns: overruns.worst_late_ns,
-                },
-                policy,
-            );
+        // A disabled joint has no current to protect: it only refuses enable while over budget (present_faults).
+        if overruns.over_budget && self.drive != DriveState::Disabled {
+            out.new_faults += self.raise(Fault::timing(overruns), policy);
         }
         if !self.resolver_fresh {
             self.counters.missed = self.counters.missed.wrapping_add(1);

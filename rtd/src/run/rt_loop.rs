@@ -444,14 +444,25 @@ mod tests {
             }
             manual.advance(1_000_000);
             let now = manual.now().0;
-            cycle.step(
-                Wake {
-                    deadline_ns: now,
-                    now_ns: now,
-                    lateness_ns: 0,
+            let wake = Wake {
+                deadline_ns: now,
+                now_ns: now,
+                lateness_ns: 0,
+            };
+            cycle.step(wake, 0);
+            // Three overruns (within the budget): counted, logged and judged by the engine, allocation-free.
+            let skipped = u64::from((8_000..8_003).contains(&k));
+            cycle.end(
+                &wake,
+                CycleEnd {
+                    busy_ns: 100_000 + skipped * 1_000_000,
+                    skipped,
                 },
-                0,
             );
+            if k == 8_003 {
+                let w = cycle.engine.overruns(Nanos(now));
+                assert_eq!((w.overruns, w.skipped_periods, w.over_budget), (3, 3, false));
+            }
             // The IPC side: consume what the cycle produced (no allocation either).
             while let Some(s) = rings.state_rx.try_pop() {
                 samples += 1;
@@ -472,6 +483,7 @@ mod tests {
         assert_eq!(samples, total);
         assert_eq!(heartbeat.load(Ordering::Acquire), total);
         assert!(saw_fault, "the silenced resolver must latch a fault");
+        assert_eq!(cycle.stats.current().overruns, 3);
         assert_eq!(last_mode, JointMode::Enabled, "cleared and re-enabled");
     }
 }
