@@ -23,7 +23,7 @@ pub const MAX_STREAM_TIMEOUT_MS: u32 = 10_000;
 pub enum MoveTarget {
     /// Absolute joint position, rad (needs a homed joint).
     Absolute(f64),
-    /// Offset from the current position setpoint, rad (allowed unhomed).
+    /// Offset from the current position setpoint, rad (allowed unhomed, within the joint's unhomed travel).
     Relative(f64),
 }
 

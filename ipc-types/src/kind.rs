@@ -19,7 +19,7 @@ pub enum CommandKind {
     MoveTo = 5,
     /// Move at a velocity until the deadman timeout expires unless renewed.
     Jog = 6,
-    /// Homing: the current position becomes the given value.
+    /// Homing: the current position becomes the given value (which must lie within the joint's soft limits).
     SetZero = 7,
     /// One streamed setpoint from a planner.
     Stream = 8,

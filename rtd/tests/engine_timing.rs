@@ -105,9 +105,8 @@ fn a_burst_over_the_budget_latches_timing_until_the_window_drains() {
         FaultBits::TIMING,
         "timing is the cause shown"
     );
-    // Latched; enable and clear are refused while the window holds too many.
-    rig.run(10);
-    assert_eq!(rig.state(0).mode(), Ok(JointMode::Fault));
+    // Enable and clear are refused while the window holds too many.
+    assert!(rig.engine.overruns(rig.now()).over_budget);
     assert!(matches!(
         rig.command(0, Command::Enable),
         Err(RejectReason::Faulted { .. })
@@ -118,9 +117,10 @@ fn a_burst_over_the_budget_latches_timing_until_the_window_drains() {
             faults: FaultBits::TIMING
         })
     );
-    // Once the window has drained, the clear works and the joint can be enabled again.
+    // Latched after the window has drained; the clear works then and the joint can be enabled again.
     rig.run(usize::try_from(budget.window.as_millis()).unwrap());
     assert!(!rig.engine.overruns(rig.now()).over_budget);
+    assert_eq!(rig.state(0).mode(), Ok(JointMode::Fault));
     assert!(rig.state(0).faults.contains(FaultBits::TIMING), "still latched");
     rig.command(0, Command::ClearFaults).unwrap();
     rig.run(5);

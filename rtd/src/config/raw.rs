@@ -40,9 +40,9 @@ pub struct RawRt {
     pub strictness: Option<RawStrictness>,
     /// Lock all memory. Default true.
     pub lock_memory: Option<bool>,
-    /// Overruns of the loop tolerated within `overrun_window_ms`; one more faults every joint. Default 5.
+    /// Overruns of the loop tolerated within `overrun_window_ms`; one more faults every joint. Default 6.
     pub overrun_budget: Option<i64>,
-    /// The sliding window of `overrun_budget`, ms. Default 100.
+    /// The sliding window of `overrun_budget`, ms. Default 50.
     pub overrun_window_ms: Option<f64>,
 }
 

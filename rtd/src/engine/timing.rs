@@ -23,12 +23,12 @@ pub struct OverrunBudget {
 }
 
 impl OverrunBudget {
-    /// The default: 5 overruns within 100 ms; the 6th faults. On the shared development VM under full load the
-    /// loop overran at most 3 times in any 100 ms (`docs/faults.md`, "Timing"); the burst of issue 14 was 8 in
+    /// The default: 6 overruns within 50 ms; the 7th faults. On the shared development VM under full load the
+    /// loop overran at most 4 times in any 50 ms (`docs/faults.md`, "Timing"); the burst of issue 14 was 8 in
     /// 50 ms.
     pub const DEFAULT: Self = Self {
-        max_overruns: 5,
-        window: Duration::from_millis(100),
+        max_overruns: 6,
+        window: Duration::from_millis(50),
     };
 }
 
