@@ -91,7 +91,7 @@ impl Cli {
             return ExitCode::from(EXIT_OK);
         }
         if let Some(path) = &self.check_config {
-            return match Config::from_file(path, Mode::Hardware) {
+            return match Config::from_file_in_time(path, Mode::Hardware) {
                 Ok(cfg) => {
                     println!("{}: OK\n{cfg}", path.display());
                     ExitCode::from(EXIT_OK)
@@ -103,7 +103,7 @@ impl Cli {
             };
         }
         let loaded = match &self.config {
-            Some(path) => Config::from_file(path, Mode::Hardware),
+            Some(path) => Config::from_file_in_time(path, Mode::Hardware),
             None => Config::sim_default(),
         };
         let mut cfg = match loaded {

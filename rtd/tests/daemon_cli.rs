@@ -72,7 +72,7 @@ fn unknown_keys_and_missing_files_exit_2() {
 #[test]
 fn an_unusable_ipc_root_is_a_configuration_error_not_a_restart_loop() {
     // Exit 2 is what `RestartPreventExitStatus=2` in systemd/rtd.service stops on.
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_rtd"))
+    let out = std::process::Command::new(daemon_support::RTD)
         .args(["--sim", "--duration", "1", "--instance", "cli-bad-root"])
         .env("RTD_IPC_ROOT", "relative/root")
         .env("RUST_LOG", "warn")
@@ -120,4 +120,42 @@ fn a_missing_socketcan_interface_is_a_runtime_fault_naming_the_way_out() {
     assert_eq!(out.status.code(), Some(1), "{err}");
     assert!(err.contains("rtdtest0"), "{err}");
     assert!(err.contains("--sim"), "{err}");
+}
+
+/// Issue 14, defect 4: `--check-config` spun forever at 100 % CPU inside the root finder's balancing on
+/// these denominators (and a unit's `ExecStartPre` with it). Now each is a violation naming the key, within a
+/// bound that only a hang exceeds (the binary itself gives up after `VALIDATION_TIME_LIMIT`, 10 s).
+#[test]
+fn check_config_refuses_coefficients_that_hung_the_root_finder() {
+    let dir = temp_dir("cli-range");
+    for den in ["[1.0, 1e200, 2430.0, 2.414]", "[1e-200, 61.22, 2430.0, 2.414]"] {
+        let text = include_str!("../../config/sim.toml").replace(
+            "denominator = [1.0, 61.22, 2430.0, 2.414]",
+            &format!("denominator = {den}"),
+        );
+        assert!(text.contains(den), "the shipped K_r line moved: update this test");
+        let path = write_config(&dir, &text);
+        let mut child = std::process::Command::new(daemon_support::RTD)
+            .args(["--check-config", path.to_str().unwrap()])
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        let deadline = std::time::Instant::now() + std::time::Duration::from_secs(60);
+        let status = loop {
+            if let Some(status) = child.try_wait().unwrap() {
+                break status;
+            }
+            if std::time::Instant::now() > deadline {
+                child.kill().unwrap();
+                panic!("rtd --check-config with denominator = {den} hung for 60 s");
+            }
+            std::thread::sleep(std::time::Duration::from_millis(20));
+        };
+        let mut err = String::new();
+        std::io::Read::read_to_string(child.stderr.as_mut().unwrap(), &mut err).unwrap();
+        assert_eq!(status.code(), Some(2), "{den}: {err}");
+        assert!(err.contains("joint[0].controller"), "{den}: {err}");
+        assert!(err.contains("coefficient 1 of the denominator"), "{den}: {err}");
+    }
 }

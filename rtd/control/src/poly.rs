@@ -5,12 +5,19 @@
 //! conjugate-paired. Polishing matters for K_r: the slow pole −9.93e-4 rad/s is 6 orders of magnitude smaller
 //! than the companion matrix's norm, so the raw eigenvalue carries an absolute error of ~1e-13 (relative
 //! ~1e-10); Newton brings it to full precision. Startup-time code: allocates.
+//!
+//! Every loop here is bounded. nalgebra 0.35's Parlett–Reinsch balancing loops forever once a row or column
+//! norm overflows to infinity (it halves `inf` until it is small), which a coefficient ratio of about 1e154
+//! or more does (`denominator = [1.0, 1e200, …]` hung `rtd --check-config`, issue 14). [`roots`] therefore
+//! refuses a polynomial whose coefficients, divided by the leading one, exceed [`MAX_COEFFICIENT_RATIO`]
+//! ([`check_dynamic_range`]) before it builds the companion matrix; below that bound every squared norm the
+//! balancing forms is finite, and the Schur iteration is capped at 10 000 steps.
 
 use nalgebra::{DMatrix, Schur};
 use num_complex::Complex64;
 
 /// Why the roots of a polynomial could not be computed.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
+#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
 #[non_exhaustive]
 pub enum RootsError {
     /// The real Schur decomposition of the companion matrix did not converge.
@@ -19,6 +26,44 @@ pub enum RootsError {
     /// A complex root was found without its conjugate partner (should not happen for real coefficients).
     #[error("complex root without a conjugate partner")]
     UnpairedComplexRoot,
+    /// A coefficient divided by the leading one is beyond [`MAX_COEFFICIENT_RATIO`] in magnitude.
+    #[error(
+        "coefficient {index} is {ratio:e} times the leading one, beyond the {MAX_COEFFICIENT_RATIO:e} the root \
+         finder accepts"
+    )]
+    DynamicRange {
+        /// Index in descending powers (0 = highest power).
+        index: usize,
+        /// `|c[index] / c[0]|`.
+        ratio: f64,
+    },
+}
+
+/// The largest `|c_k / c_0|` a polynomial may have. Past about 1e154 the balancing's squared norms overflow;
+/// 1e100 keeps a wide margin and is still far beyond any controller (an 8th-order denominator with every
+/// pole at 1e6 rad/s has ratios up to 7e49).
+pub const MAX_COEFFICIENT_RATIO: f64 = 1e100;
+
+/// Whether every coefficient of `coeffs`, divided by the first, is finite and at most
+/// [`MAX_COEFFICIENT_RATIO`] in magnitude. Constant-time per coefficient; allocates nothing.
+///
+/// # Errors
+/// [`RootsError::DynamicRange`] naming the first coefficient out of range (a zero or non-finite leading
+/// coefficient makes every non-zero ratio out of range).
+pub fn check_dynamic_range(coeffs: &[f64]) -> Result<(), RootsError> {
+    let Some(&lead) = coeffs.first() else {
+        return Ok(());
+    };
+    for (index, &c) in coeffs.iter().enumerate().skip(1) {
+        if c == 0.0 {
+            continue;
+        }
+        let ratio = (c / lead).abs();
+        if !ratio.is_finite() || ratio > MAX_COEFFICIENT_RATIO {
+            return Err(RootsError::DynamicRange { index, ratio });
+        }
+    }
+    Ok(())
 }
 
 /// Evaluates `p(x)` (coefficients in descending powers) by Horner's rule.
@@ -43,11 +88,13 @@ const REAL_ROOT_REL_TOL: f64 = 1e-9;
 /// and complex ones as exact conjugate pairs (positive imaginary part first).
 ///
 /// # Errors
-/// [`RootsError`] if the eigenvalue iteration fails.
+/// [`RootsError`] if the coefficients span too wide a range ([`check_dynamic_range`]) or the eigenvalue
+/// iteration fails.
 pub(crate) fn roots(coeffs: &[f64]) -> Result<Vec<Complex64>, RootsError> {
     let Some((&lead, rest)) = coeffs.split_first() else {
         return Ok(Vec::new());
     };
+    check_dynamic_range(coeffs)?;
     // Exact roots at zero: trailing zero coefficients (integrators, differentiators).
     let trailing_zeros = rest.iter().rev().take_while(|&&c| c == 0.0).count();
     let reduced = coeffs.get(..coeffs.len() - trailing_zeros).unwrap_or(coeffs);
@@ -120,6 +167,8 @@ fn polish(coeffs: &[f64], mut x: Complex64) -> Complex64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::sync::mpsc;
+    use std::time::Duration;
 
     fn sorted_by_re(mut v: Vec<Complex64>) -> Vec<Complex64> {
         v.sort_by(|a, b| a.re.total_cmp(&b.re).then(a.im.total_cmp(&b.im)));
@@ -162,5 +211,52 @@ mod tests {
     #[test]
     fn constant_polynomial_has_no_roots() {
         assert!(roots(&[4.0]).unwrap().is_empty());
+    }
+
+    /// `roots` on another thread, with a generous bound that only a hang exceeds (not a speed target).
+    fn roots_within_bound(coeffs: &'static [f64]) -> Result<Vec<Complex64>, RootsError> {
+        let (tx, rx) = mpsc::channel();
+        std::thread::spawn(move || tx.send(roots(coeffs)));
+        rx.recv_timeout(Duration::from_secs(30))
+            .unwrap_or_else(|_| panic!("roots({coeffs:?}) did not return within 30 s: a hang"))
+    }
+
+    #[test]
+    fn a_coefficient_ratio_that_overflows_the_balancing_is_refused_not_a_hang() {
+        // Issue 14, defect 4: both hung nalgebra's balancing (an infinite squared norm halved forever).
+        for (coeffs, index) in [
+            (&[1.0, 1e200, 2430.0, 2.414][..], 1),
+            (&[1e-200, 61.22, 2430.0, 2.414][..], 1),
+            (&[1.0, 61.22, 2430.0, 1e300][..], 3),
+        ] {
+            match roots_within_bound(coeffs) {
+                Err(RootsError::DynamicRange { index: i, ratio }) => {
+                    assert_eq!(i, index, "{coeffs:?}");
+                    assert!(ratio > MAX_COEFFICIENT_RATIO, "{coeffs:?}: {ratio}");
+                }
+                other => panic!("{coeffs:?}: {other:?}"),
+            }
+        }
+    }
+
+    #[test]
+    fn ratios_up_to_the_bound_still_terminate() {
+        // Just inside the bound the squared norms stay finite: the balancing and the Schur iteration end,
+        // with roots or with NoConvergence, never a hang.
+        for coeffs in [
+            &[1.0, 1e100, 1.0][..],
+            &[1e-40, 1e50, 1.0, 1.0][..],
+            &[1.0, 0.0, 0.0, 1e100][..],
+        ] {
+            match roots_within_bound(coeffs) {
+                Ok(r) => assert_eq!(r.len(), coeffs.len() - 1, "{coeffs:?}"),
+                Err(e) => assert_eq!(e, RootsError::NoConvergence, "{coeffs:?}"),
+            }
+        }
+        assert_eq!(check_dynamic_range(&[1.0, -1e100, 0.0]), Ok(()));
+        assert!(
+            check_dynamic_range(&[0.0, 1.0]).is_err(),
+            "a zero lead makes every ratio infinite"
+        );
     }
 }

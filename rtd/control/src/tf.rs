@@ -1,7 +1,9 @@
 //! Continuous-time transfer functions `N(s)/D(s)`, coefficients in descending powers of `s`.
 //!
 //! A [`TransferFunction`] is validated once ([`TransferFunction::new`]): finite coefficients, a non-zero
-//! leading denominator coefficient, and proper (numerator degree ≤ denominator degree). It is the controller
+//! leading denominator coefficient, proper (numerator degree ≤ denominator degree), of degree at most
+//! [`MAX_DEGREE`], and no coefficient beyond [`crate::poly::MAX_COEFFICIENT_RATIO`] times its polynomial's
+//! leading one (the bounds that keep every later root finding and discretization finite). It is the controller
 //! description the config, the daemon and the design tool exchange;
 //! [`crate::discrete::DiscreteController::tustin`] turns it into the realization that runs per cycle. This
 //! module allocates and is meant for startup and analysis, never per cycle.
@@ -33,6 +35,28 @@ pub enum TfError {
     /// The leading denominator coefficient is zero (the degree would be ambiguous).
     #[error("the leading denominator coefficient is zero")]
     LeadingDenominatorZero,
+    /// The denominator's degree is above [`MAX_DEGREE`].
+    #[error("the denominator's degree {degree} is above the {MAX_DEGREE} a transfer function may have")]
+    DegreeTooHigh {
+        /// Degree of the denominator.
+        degree: usize,
+    },
+    /// A coefficient, divided by its polynomial's leading (non-zero) coefficient, is too large: the
+    /// polynomial's roots would span a range no double-precision root finder handles (and the one here
+    /// refuses rather than hang).
+    #[error(
+        "coefficient {index} of the {part} is {ratio:e} times its leading coefficient (at most {:e}): rescale \
+         the polynomial or check for a typo",
+        poly::MAX_COEFFICIENT_RATIO
+    )]
+    DynamicRange {
+        /// Which polynomial.
+        part: Part,
+        /// Index in descending powers, counted in the coefficients as given (leading zeros included).
+        index: usize,
+        /// `|c[index] / leading|`.
+        ratio: f64,
+    },
     /// The numerator degree exceeds the denominator degree (not realizable).
     #[error("improper transfer function: numerator degree {num_degree} > denominator degree {den_degree}")]
     Improper {
@@ -42,6 +66,11 @@ pub enum TfError {
         den_degree: usize,
     },
 }
+
+/// The highest denominator degree a [`TransferFunction`] may have: far above any controller (the daemon
+/// realizes at most [`crate::MAX_ORDER`]) or analysed loop, and small enough that root finding stays
+/// instant (a 64×64 companion matrix) whatever a configuration file holds.
+pub const MAX_DEGREE: usize = 64;
 
 /// Names the polynomial in a [`TfError`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -103,6 +132,21 @@ impl TransferFunction {
                 num_degree,
                 den_degree,
             });
+        }
+        if den_degree > MAX_DEGREE {
+            return Err(TfError::DegreeTooHigh { degree: den_degree });
+        }
+        for (part, coeffs, offset) in [
+            (Part::Numerator, &num[..], first_nonzero),
+            (Part::Denominator, den, 0),
+        ] {
+            if let Err(RootsError::DynamicRange { index, ratio }) = poly::check_dynamic_range(coeffs) {
+                return Err(TfError::DynamicRange {
+                    part,
+                    index: index + offset,
+                    ratio,
+                });
+            }
         }
         Ok(Self {
             num,
@@ -248,6 +292,50 @@ mod tests {
                 ..
             })
         ));
+    }
+
+    #[test]
+    fn rejects_coefficients_no_root_finder_can_handle() {
+        // Issue 14, defect 4: these hung `rtd --check-config` inside nalgebra's balancing.
+        let kr_num = [173.7, 362.6, 95.88];
+        let e = TransferFunction::new(&kr_num, &[1.0, 1e200, 2430.0, 2.414]).unwrap_err();
+        assert!(
+            matches!(e, TfError::DynamicRange { part: Part::Denominator, index: 1, ratio } if ratio == 1e200)
+        );
+        let e = TransferFunction::new(&kr_num, &[1e-200, 61.22, 2430.0, 2.414]).unwrap_err();
+        assert!(
+            matches!(
+                e,
+                TfError::DynamicRange {
+                    part: Part::Denominator,
+                    index: 1,
+                    ..
+                }
+            ),
+            "{e}"
+        );
+        // The numerator is measured against its own leading non-zero coefficient; the index is as given.
+        let e = TransferFunction::new(&[0.0, 1e-200, 1.0], &[1.0, 61.22, 2430.0, 2.414]).unwrap_err();
+        assert!(
+            matches!(
+                e,
+                TfError::DynamicRange {
+                    part: Part::Numerator,
+                    index: 2,
+                    ..
+                }
+            ),
+            "{e}"
+        );
+        assert!(e.to_string().contains("coefficient 2 of the numerator"), "{e}");
+        let den = vec![1.0; MAX_DEGREE + 2];
+        assert_eq!(
+            TransferFunction::new(&[1.0], &den),
+            Err(TfError::DegreeTooHigh {
+                degree: MAX_DEGREE + 1
+            })
+        );
+        assert!(TransferFunction::new(&[1.0], &den[..=MAX_DEGREE]).is_ok());
     }
 
     #[test]

@@ -10,8 +10,11 @@
 //! does no I/O beyond reading the file it is given and opens no bus; it does not know the engine's
 //! internals either: [`Config::engine_settings`] hands the engine its plain settings.
 
+mod deadline;
 pub mod raw;
 mod validate;
+
+pub use deadline::VALIDATION_TIME_LIMIT;
 
 #[cfg(test)]
 mod tests;
@@ -150,6 +153,19 @@ pub enum ConfigError {
     /// Not valid TOML, an unknown key, or a value of the wrong type (serde stops at the first).
     #[error("{0}")]
     Parse(String),
+    /// Loading and validation did not finish within [`VALIDATION_TIME_LIMIT`] (a bug, never a property
+    /// of a real file).
+    #[error(
+        "validating {path} did not finish within {} s: this is a bug in rtd (please report it with the file); \
+         nothing was started",
+        limit.as_secs()
+    )]
+    TimedOut {
+        /// The file.
+        path: PathBuf,
+        /// The bound that passed.
+        limit: Duration,
+    },
     /// Parsed, but one or more rules are broken; all of them are listed.
     #[error("{} configuration error(s):\n{}", .0.len(), ViolationList(.0))]
     Invalid(Vec<Violation>),
@@ -189,6 +205,21 @@ impl Config {
             source,
         })?;
         Self::from_toml_str(&text, mode)
+    }
+
+    /// [`Config::from_file`] within [`VALIDATION_TIME_LIMIT`]: what the command line uses, so that a file
+    /// can never hang `--check-config` or the daemon's start.
+    ///
+    /// # Errors
+    /// As [`Config::from_file`], plus [`ConfigError::TimedOut`].
+    pub fn from_file_in_time(path: &Path, mode: Mode) -> Result<Self, ConfigError> {
+        let owned = path.to_owned();
+        deadline::within(VALIDATION_TIME_LIMIT, move || Self::from_file(&owned, mode)).unwrap_or_else(|| {
+            Err(ConfigError::TimedOut {
+                path: path.to_owned(),
+                limit: VALIDATION_TIME_LIMIT,
+            })
+        })
     }
 
     /// The embedded `--sim` default ([`SIM_DEFAULT_TOML`]) in [`Mode::Sim`].
