@@ -18,6 +18,9 @@
 //! - `--period-ms P` (any mode): the loop period (default 1 ms).
 //! - `--current-tau-ms T` (any mode): the simulated board's current loop as a first-order lag of T ms
 //!   (default 1.25 ms, i.e. the paper's ~5 ms settling).
+//! - `--plants N` (any mode): N random plants (seeds 0..N) instead of 20; with `--observer` the summary gives the
+//!   fraction of random plants that meet the figure with its exact (Clopper–Pearson) binomial 95 % interval.
+//! - `--help`: this list.
 
 use core::time::Duration;
 
@@ -31,6 +34,7 @@ use rtd_model::resolver::RESOLVER_BITS;
 use rtd_model::{DisturbanceTorques, JointParams};
 
 const RUN: Duration = Duration::from_secs(15);
+/// Random plants per case unless `--plants` says otherwise.
 const PLANTS: u64 = 20;
 /// The load steps of the hold test, N·m on the motor shaft (0.1 N·m is `engine_faults.rs`'s dragging load).
 const LOADS_NM: [f64; 2] = [0.01, 0.1];
@@ -46,7 +50,23 @@ struct Options {
     period: Duration,
     model_kd_scale: f64,
     summary: bool,
+    plants: u64,
 }
+
+const HELP: &str =
+    "plant_sweep: the paper's 3π/2 move on the nominal and N random plants (docs/robustness.md)
+
+  (no option)            K_r alone, one table per oil case
+  --observer W           K_r alone and K_r + the observer at W rad/s side by side, then a step load at hold
+  --summary              with --observer: only the counts
+  --scan W1,W2,..        one row per observer bandwidth, K_r alone first
+  --plants N             N random plants (seeds 0..N, default 20)
+  --jerk J               jerk-limited moves, J rad/s³
+  --noise-lsb N          resolver noise, N LSB rms
+  --current-delay-ms D   the board's current loop as a pure delay of D ms
+  --current-tau-ms T     the board's current loop as a first-order lag of T ms (default 1.25)
+  --model-kd-scale S     the nominal model assumes S × the plant's oil loss (default 1)
+  --period-ms P          loop period (default 1)";
 
 fn options() -> Result<Options, String> {
     let mut o = Options {
@@ -59,6 +79,7 @@ fn options() -> Result<Options, String> {
         period: Duration::from_millis(1),
         model_kd_scale: 1.0,
         summary: false,
+        plants: PLANTS,
     };
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
@@ -84,7 +105,18 @@ fn options() -> Result<Options, String> {
                     .collect::<Result<_, _>>()?;
             }
             "--summary" => o.summary = true,
-            other => return Err(format!("unknown argument {other}")),
+            "--plants" => {
+                o.plants = args
+                    .next()
+                    .and_then(|v| v.parse().ok())
+                    .filter(|&n| n > 0)
+                    .ok_or("--plants needs a whole number ≥ 1")?;
+            }
+            "--help" | "-h" => {
+                println!("{HELP}");
+                std::process::exit(0);
+            }
+            other => return Err(format!("unknown argument {other} (--help lists the options)")),
         }
     }
     Ok(o)
@@ -143,8 +175,9 @@ fn ratios(p: &JointParams) -> String {
     )
 }
 
-fn plants() -> impl Iterator<Item = Option<u64>> {
-    std::iter::once(None).chain((0..PLANTS).map(Some))
+/// The nominal plant (None), then the random plants 0..`o.plants`.
+fn plants(o: &Options) -> impl Iterator<Item = Option<u64>> + use<> {
+    std::iter::once(None).chain((0..o.plants).map(Some))
 }
 
 fn label(plant: Option<u64>) -> String {
@@ -160,7 +193,7 @@ fn kr_table(oil: OilCase, o: &Options) -> Result<(), Box<dyn std::error::Error>>
     println!("|---|---|---|---|---|---|---|---|---|---|");
     let mut met = 0;
     let mut settled = Vec::new();
-    for plant in plants() {
+    for plant in plants(o) {
         let sim = sim(oil, plant, o);
         let params = sim.effective_params();
         let m = experiment::paper_move(settings(oil, None, o), sim, o.period, RUN)?;
@@ -184,7 +217,8 @@ fn kr_table(oil: OilCase, o: &Options) -> Result<(), Box<dyn std::error::Error>>
     let median = settled.get(settled.len() / 2).copied().unwrap_or(f64::NAN);
     let worst = settled.last().copied().unwrap_or(f64::NAN);
     println!(
-        "\n{met} of {PLANTS} random plants meet the paper's figure; settling time median {median:.2} s, worst {worst:.2} s.\n"
+        "\n{met} of {} random plants meet the paper's figure; settling time median {median:.2} s, worst {worst:.2} s.\n",
+        o.plants
     );
     Ok(())
 }
@@ -199,8 +233,10 @@ fn compare_table(oil: OilCase, bw: f64, o: &Options) -> Result<(usize, usize), B
         println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     }
     let (mut met_kr, mut met_dob, mut runs) = (0, 0, 0);
+    // The same counts over the random plants only (the nominal plant is not a draw).
+    let (mut random_kr, mut random_dob) = (0, 0);
     let (mut worst_os, mut worst_ts, mut worst_iq) = (0.0_f64, 0.0_f64, 0.0_f64);
-    for plant in plants() {
+    for plant in plants(o) {
         let sim = sim(oil, plant, o);
         let params = sim.effective_params();
         let kr = experiment::paper_move(settings(oil, None, o), sim.clone(), o.period, RUN)?;
@@ -208,6 +244,10 @@ fn compare_table(oil: OilCase, bw: f64, o: &Options) -> Result<(usize, usize), B
         runs += 1;
         met_kr += usize::from(meets(&kr, limit));
         met_dob += usize::from(meets(&dob, limit));
+        if plant.is_some() {
+            random_kr += u64::from(meets(&kr, limit));
+            random_dob += u64::from(meets(&dob, limit));
+        }
         worst_os = worst_os.max(dob.overshoot_pct);
         worst_ts = worst_ts.max(dob.settling_time_s.unwrap_or(f64::INFINITY));
         worst_iq = worst_iq.max(dob.max_abs_iq_a);
@@ -235,7 +275,71 @@ fn compare_table(oil: OilCase, bw: f64, o: &Options) -> Result<(usize, usize), B
          {met_dob} of {runs}; with the observer worst overshoot {worst_os:.3} %, worst settling {worst_ts:.3} s, \
          max abs(i_q) {worst_iq:.2} A.\n"
     );
+    println!(
+        "{oil:?}, random plants only: K_r alone {}; K_r + observer at {bw} rad/s {}.\n",
+        fraction(random_kr, o.plants),
+        fraction(random_dob, o.plants)
+    );
     Ok((met_dob, runs))
+}
+
+/// `k of n = p % (95 % CI lo–hi %)`, the interval exact (Clopper–Pearson).
+fn fraction(k: u64, n: u64) -> String {
+    let (lo, hi) = clopper_pearson(k, n);
+    format!(
+        "{k} of {n} = {:.1} % (95 % CI {:.1}–{:.1} %)",
+        100.0 * k as f64 / n as f64,
+        100.0 * lo,
+        100.0 * hi
+    )
+}
+
+/// P(X ≥ k) for X ~ Binomial(n, p), summed in log space (exact enough for n up to ~10⁶).
+fn binomial_upper_tail(k: u64, n: u64, p: f64) -> f64 {
+    if k == 0 {
+        return 1.0;
+    }
+    if p <= 0.0 {
+        return 0.0;
+    }
+    if p >= 1.0 {
+        return 1.0;
+    }
+    let ln_choose = |i: u64| -> f64 { (1..=i).map(|j| ((n - i + j) as f64 / j as f64).ln()).sum() };
+    let (lp, lq) = (p.ln(), (1.0 - p).ln());
+    let mut ln_c = ln_choose(k);
+    let mut sum = 0.0;
+    for i in k..=n {
+        sum += (ln_c + i as f64 * lp + (n - i) as f64 * lq).exp();
+        ln_c += ((n - i) as f64 / (i + 1) as f64).ln();
+    }
+    sum.min(1.0)
+}
+
+/// The exact two-sided 95 % interval for a binomial proportion k/n: the p where P(X ≥ k) = 2.5 % (lower) and
+/// P(X ≤ k) = 2.5 % (upper), found by bisection.
+fn clopper_pearson(k: u64, n: u64) -> (f64, f64) {
+    let solve = |f: &dyn Fn(f64) -> f64| {
+        // f increases with p from ≤ 0 at 0 to ≥ 0 at 1.
+        let (mut a, mut b) = (0.0_f64, 1.0_f64);
+        for _ in 0..60 {
+            let m = 0.5 * (a + b);
+            if f(m) < 0.0 { a = m } else { b = m }
+        }
+        0.5 * (a + b)
+    };
+    let lo = if k == 0 {
+        0.0
+    } else {
+        solve(&|p| binomial_upper_tail(k, n, p) - 0.025)
+    };
+    // P(X ≤ k) = 1 − P(X ≥ k + 1) falls with p.
+    let hi = if k == n {
+        1.0
+    } else {
+        solve(&|p| 0.025 - (1.0 - binomial_upper_tail(k + 1, n, p)))
+    };
+    (lo, hi)
 }
 
 /// Worst figures of one controller over the 21 runs of one oil case.
@@ -270,15 +374,16 @@ fn scan_table(o: &Options) -> Result<(), Box<dyn std::error::Error>> {
         let mut w = [Worst::default(); 2];
         let mut runs = 0;
         for (slot, oil) in w.iter_mut().zip([OilCase::Dry, OilCase::RatedDepth]) {
-            for plant in plants() {
+            for plant in plants(o) {
                 let m = experiment::paper_move(settings(oil, bw, o), sim(oil, plant, o), o.period, RUN)?;
                 slot.add(&m, limit);
                 runs += 1;
             }
         }
         let [d, r] = w;
+        let per_case = o.plants + 1;
         println!(
-            "| {} | {}/21 | {}/21 | {}/{runs} | {:.3} / {:.3} | {} / {} | {:.2} / {:.2} | {:.1} / {:.1} |",
+            "| {} | {}/{per_case} | {}/{per_case} | {}/{runs} | {:.3} / {:.3} | {} / {} | {:.2} / {:.2} | {:.1} / {:.1} |",
             bw.map_or_else(|| "K_r alone".to_owned(), |b| format!("{b}")),
             d.met,
             r.met,
