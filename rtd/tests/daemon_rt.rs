@@ -3,7 +3,7 @@
 //! and runs degraded; with `--rt-strictness fail` it refuses to start with exit 2.
 //!
 //! The tests drop the capabilities with util-linux `setpriv`; where it is missing they say so and pass
-//! vacuously only if `RTD_REQUIRE_SETPRIV` is unset.
+//! vacuously, unless `CI` or `RTD_REQUIRE_SETPRIV` is set (`rtd-test-support`): then they fail.
 
 mod daemon_support;
 
@@ -20,24 +20,24 @@ const NO_RT_RIGHTS: &[&str] = &[
     "-sys_nice,-ipc_lock",
 ];
 
-fn have_setpriv() -> bool {
+fn have_setpriv(test: &str) -> bool {
     let ok = std::process::Command::new("setpriv")
         .arg("--version")
         .output()
         .is_ok_and(|o| o.status.success());
     if !ok {
-        assert!(
-            std::env::var_os("RTD_REQUIRE_SETPRIV").is_none(),
-            "setpriv (util-linux) is required"
+        rtd_test_support::skip_unless_required(
+            &["RTD_REQUIRE_SETPRIV"],
+            test,
+            "setpriv (util-linux) not found",
         );
-        eprintln!("setpriv not found: skipping");
     }
     ok
 }
 
 #[test]
 fn without_rt_rights_sim_warns_names_the_fix_and_runs() {
-    if !have_setpriv() {
+    if !have_setpriv("without_rt_rights_sim_warns_names_the_fix_and_runs") {
         return;
     }
     let mut d = Daemon::spawn_wrapped("rt-warn", temp_dir("rt-warn"), NO_RT_RIGHTS, &["--sim"], &[]);
@@ -57,7 +57,7 @@ fn without_rt_rights_sim_warns_names_the_fix_and_runs() {
 
 #[test]
 fn without_rt_rights_strict_mode_refuses_with_exit_2() {
-    if !have_setpriv() {
+    if !have_setpriv("without_rt_rights_strict_mode_refuses_with_exit_2") {
         return;
     }
     let mut d = Daemon::spawn_wrapped(

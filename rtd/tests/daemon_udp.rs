@@ -6,9 +6,10 @@
 //! current, and still stop cleanly.
 //!
 //! The daemon's config key is `transport = { kind = "udp", bind = "IP:PORT", remote = "IP:PORT",
-//! batching = "per-frame" | "until-flush" }` (batching optional). Until `rtd --check-config` accepts
-//! that kind, the test prints why it is skipped and passes; the rest of its config is checked against
-//! the real parser with a SocketCAN transport in its place, so the skip cannot hide a broken file.
+//! batching = "per-frame" | "until-flush" }` (batching optional). The config is checked first with a
+//! SocketCAN transport in its place (so a broken file is told apart from a refused transport), then as it
+//! is: a daemon that refuses the UDP transport fails the tests (they once skipped then, from before the
+//! daemon knew the kind).
 //!
 //! The `joint-sim` binary is taken from next to `rtd` (same target dir and profile); if it is not
 //! there it is built with the same cargo (`cargo build -p rtd-joint-sim --bin joint-sim`).
@@ -100,8 +101,9 @@ fn free_addr() -> SocketAddr {
     UdpSocket::bind("127.0.0.1:0").unwrap().local_addr().unwrap()
 }
 
-/// Whether the daemon accepts the UDP transport yet; panics if the rest of the config is wrong.
-fn daemon_knows_udp(dir: &Path) -> bool {
+/// Panics unless `rtd --check-config` accepts the test's config, first with a SocketCAN transport (the
+/// rest of the file), then with its UDP transport.
+fn check_config_accepts_udp(dir: &Path) {
     let socketcan = dir.join("socketcan.toml");
     std::fs::write(
         &socketcan,
@@ -117,15 +119,11 @@ fn daemon_knows_udp(dir: &Path) -> bool {
     let udp = dir.join("udp.toml");
     std::fs::write(&udp, config_text(&udp_transport(free_addr(), free_addr()))).unwrap();
     let out = rtd(&["--check-config", udp.to_str().unwrap()]);
-    if out.status.success() {
-        return true;
-    }
-    eprintln!(
-        "SKIPPED daemon_udp: `rtd --check-config` rejects transport kind \"udp\" (the daemon's config does not \
-         know CAN over UDP yet):\n{}",
+    assert!(
+        out.status.success(),
+        "`rtd --check-config` rejects transport kind \"udp\":\n{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    false
 }
 
 /// The `joint-sim` binary of the same target dir and profile as `rtd`, built if missing.
@@ -250,12 +248,9 @@ struct Rig {
 }
 
 impl Rig {
-    /// `None` (after printing why) while the daemon does not know the UDP transport.
-    fn start(tag: &str) -> Option<Rig> {
+    fn start(tag: &str) -> Rig {
         let dir = temp_dir(tag);
-        if !daemon_knows_udp(&dir) {
-            return None;
-        }
+        check_config_accepts_udp(&dir);
         let daemon_addr = free_addr();
         let sim_addr = loop {
             // Both ports are released before use; make sure they are not the same one.
@@ -277,7 +272,7 @@ impl Rig {
         assert!(alive, "no healthy state over UDP: {last:?}\n{}", rig.logs());
         command_ok(&rig.client, JointCommand::set_zero(0.0));
         command_ok(&rig.client, JointCommand::enable());
-        Some(rig)
+        rig
     }
 
     fn logs(&self) -> String {
@@ -340,7 +335,7 @@ impl Rig {
 /// Completes a move, then sends `loss` to joint-sim and expects the daemon to latch the feedback fault
 /// with zero current, and to stop cleanly.
 fn move_then_lose_feedback(tag: &str, loss: &str) {
-    let Some(mut rig) = Rig::start(tag) else { return };
+    let mut rig = Rig::start(tag);
     let move_s = rig.move_to(TARGET_RAD);
     let before_loss = rig.sub.latest().unwrap().map_or(0, |s| s.t_ns);
     rig.sim.control(loss);
@@ -401,9 +396,7 @@ fn udp_move_completes_then_reply_delay_beyond_the_timeout_latches_feedback_lost(
 #[test]
 fn udp_partial_loss_and_corruption_are_counted_and_a_move_still_completes() {
     let _serial = serial();
-    let Some(mut rig) = Rig::start("udp-partial") else {
-        return;
-    };
+    let mut rig = Rig::start("udp-partial");
     rig.move_to(TARGET_RAD);
     let before = rig.stats().joints()[0];
     // Every 5th reply frame lost, every 7th with a broken CRC: never two cycles without a sample, far

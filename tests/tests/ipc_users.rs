@@ -27,9 +27,6 @@ const CHILD_INSTANCE: &str = "RTD_USERS_TEST_INSTANCE";
 
 /// Why these tests cannot run here, if they cannot.
 fn skip_reason() -> Option<String> {
-    if std::env::var_os(CHILD_ROLE).is_some() {
-        return Some("child process".into());
-    }
     let uid = std::fs::metadata("/proc/self").map(|m| std::os::unix::fs::MetadataExt::uid(&m));
     if uid.ok() != Some(0) {
         return Some("needs root to run a second user's daemon through setpriv (CI runs as root)".into());
@@ -45,10 +42,15 @@ fn skip_reason() -> Option<String> {
     None
 }
 
+/// Returns from the test in a child process (it is only the entry point there), and skips it where it
+/// cannot run (`rtd-test-support`: a failure under CI).
 macro_rules! skip_unless_root {
-    () => {
+    ($test:literal) => {
+        if std::env::var_os(CHILD_ROLE).is_some() {
+            return;
+        }
         if let Some(reason) = skip_reason() {
-            eprintln!("skipping: {reason}");
+            rtd_test_support::skip($test, &reason);
             return;
         }
     };
@@ -289,7 +291,7 @@ fn child_entry() {
 
 #[test]
 fn a_second_users_daemon_runs_beside_roots_and_each_client_finds_its_own() {
-    skip_unless_root!();
+    skip_unless_root!("a_second_users_daemon_runs_beside_roots_and_each_client_finds_its_own");
     let scratch = Scratch::new("two");
     let rtd = scratch.reachable(&rtd_binary());
     let test_exe = scratch.reachable(&std::env::current_exe().unwrap());
@@ -370,7 +372,7 @@ fn a_second_users_daemon_runs_beside_roots_and_each_client_finds_its_own() {
 
 #[test]
 fn a_service_style_root_is_reachable_by_its_user_and_root_only() {
-    skip_unless_root!();
+    skip_unless_root!("a_service_style_root_is_reachable_by_its_user_and_root_only");
     use std::os::unix::fs::PermissionsExt;
     let scratch = Scratch::new("svc");
     let rtd = scratch.reachable(&rtd_binary());
@@ -407,7 +409,7 @@ fn a_service_style_root_is_reachable_by_its_user_and_root_only() {
 
 #[test]
 fn a_user_root_planted_by_someone_else_is_not_looked_into() {
-    skip_unless_root!();
+    skip_unless_root!("a_user_root_planted_by_someone_else_is_not_looked_into");
     use std::os::unix::fs::PermissionsExt;
     let scratch = Scratch::new("plant");
     let rtd = scratch.reachable(&rtd_binary());

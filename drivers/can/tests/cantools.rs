@@ -1,6 +1,7 @@
 //! Runs `tests/cantools_check.py`: cantools (an independent DBC implementation) decodes the golden
 //! frames with `rtd_joint.dbc` and checks every signal. Skipped with a note when python3 or cantools
-//! is missing, unless `RTD_REQUIRE_CANTOOLS=1` (CI), which turns a missing cantools into a failure.
+//! is missing, unless `CI` is set or `RTD_REQUIRE_CANTOOLS=1`, which turn a missing cantools into a
+//! failure (`rtd-test-support`).
 use std::path::Path;
 use std::process::Command;
 
@@ -14,14 +15,13 @@ fn cantools_available() -> bool {
 
 #[test]
 fn cantools_decodes_the_golden_frames_with_the_dbc() {
-    let required = std::env::var("RTD_REQUIRE_CANTOOLS").is_ok_and(|v| v == "1");
     if !cantools_available() {
-        assert!(
-            !required,
-            "RTD_REQUIRE_CANTOOLS=1 but `python3 -c \"import cantools\"` fails: install it with \
-             `pip install cantools` (or `python3 -m pip install cantools`), or unset RTD_REQUIRE_CANTOOLS"
+        rtd_test_support::skip_unless_required(
+            &["RTD_REQUIRE_CANTOOLS"],
+            "cantools_decodes_the_golden_frames_with_the_dbc",
+            "`python3 -c \"import cantools\"` fails: install it with `pip install cantools` \
+             (or `python3 -m pip install cantools`)",
         );
-        eprintln!("skipping: python3 with cantools not available (set RTD_REQUIRE_CANTOOLS=1 to require it)");
         return;
     }
     let dir = Path::new(env!("CARGO_MANIFEST_DIR"));

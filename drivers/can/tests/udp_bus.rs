@@ -182,28 +182,38 @@ fn per_frame_batching_sends_one_datagram_per_frame() {
 
 #[test]
 fn a_peer_that_is_not_listening_yet_does_not_break_the_bus() {
-    // A port that was free a moment ago and is closed now: datagrams to it draw ICMP port unreachable.
-    let gone = UdpSocket::bind("127.0.0.1:0").unwrap();
-    let addr = gone.local_addr().unwrap();
-    drop(gone);
-    let cfg = UdpConfig::new("127.0.0.1:0".parse().unwrap(), addr);
-    let mut bus = UdpBus::open(&cfg).unwrap();
-    for i in 0..20u8 {
-        bus.send(&f(0x080, &[i])).unwrap();
-        assert_eq!(bus.try_recv().unwrap(), None);
-    }
-    assert!(!bus.wait_rx(Duration::from_millis(20)).unwrap());
-    assert!(bus.stats().peer_unreachable > 0, "{:?}", bus.stats());
-    // The peer comes up on that port: frames flow.
-    let Ok(peer) = UdpSocket::bind(addr) else {
-        eprintln!("port {addr} was taken meanwhile; skipping the second half");
+    // Another process may take the released port before the peer binds it: then the whole sequence runs
+    // again on a fresh port (it once skipped its second half instead).
+    const ATTEMPTS: usize = 10;
+    for attempt in 1..=ATTEMPTS {
+        // A port that was free a moment ago and is closed now: datagrams to it draw ICMP port unreachable.
+        let gone = UdpSocket::bind("127.0.0.1:0").unwrap();
+        let addr = gone.local_addr().unwrap();
+        drop(gone);
+        let cfg = UdpConfig::new("127.0.0.1:0".parse().unwrap(), addr);
+        let mut bus = UdpBus::open(&cfg).unwrap();
+        for i in 0..20u8 {
+            bus.send(&f(0x080, &[i])).unwrap();
+            assert_eq!(bus.try_recv().unwrap(), None);
+        }
+        assert!(!bus.wait_rx(Duration::from_millis(20)).unwrap());
+        assert!(bus.stats().peer_unreachable > 0, "{:?}", bus.stats());
+        // The peer comes up on that port: frames flow.
+        let peer = match UdpSocket::bind(addr) {
+            Ok(peer) => peer,
+            Err(e) if attempt < ATTEMPTS => {
+                eprintln!("port {addr} was taken meanwhile ({e}): again on a fresh port");
+                continue;
+            }
+            Err(e) => panic!("the released port was taken {ATTEMPTS} times in a row (last {addr}: {e})"),
+        };
+        peer.set_read_timeout(Some(WAIT)).unwrap();
+        bus.send(&f(0x081, &[7])).unwrap();
+        let mut buf = [0u8; 64];
+        let n = peer.recv(&mut buf).unwrap();
+        assert_eq!(&buf[..n], &[2, 0, 20, 0, 1, 0, 0, 0, 0x81, 1, 7]);
         return;
-    };
-    peer.set_read_timeout(Some(WAIT)).unwrap();
-    bus.send(&f(0x081, &[7])).unwrap();
-    let mut buf = [0u8; 64];
-    let n = peer.recv(&mut buf).unwrap();
-    assert_eq!(&buf[..n], &[2, 0, 20, 0, 1, 0, 0, 0, 0x81, 1, 7]);
+    }
 }
 
 proptest! {

@@ -8,8 +8,11 @@ use rtd_can::bus::socketcan::SocketCanBus;
 
 #[test]
 fn conformance_suite_passes_on_vcan() {
-    if std::env::var("RTD_TEST_VCAN").as_deref() != Ok("1") {
-        eprintln!("skipping: set RTD_TEST_VCAN=1 on a machine with a vcan interface");
+    if !rtd_test_support::opt_in(
+        "RTD_TEST_VCAN",
+        "conformance_suite_passes_on_vcan",
+        "needs a vcan interface; CI runs it inside the SocketCAN VM (tests/vm/run.sh)",
+    ) {
         return;
     }
     let iface = std::env::var("RTD_VCAN_IFACE").unwrap_or_else(|_| "vcan0".to_owned());

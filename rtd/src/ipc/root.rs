@@ -463,7 +463,10 @@ mod tests {
     #[test]
     fn a_private_root_of_another_user_is_refused() {
         if euid() != 0 {
-            eprintln!("skipping: needs root to chown a directory to another user");
+            rtd_test_support::skip(
+                "a_private_root_of_another_user_is_refused",
+                "needs root to chown a directory to another user",
+            );
             return;
         }
         let dir = scratch("foreign");

@@ -427,7 +427,10 @@ mod tests {
             }
             Err(RtSetupError::Scheduler { errno, .. }) => {
                 assert_eq!(errno, Errno::EPERM);
-                eprintln!("skipped: SCHED_FIFO refused here (not root)");
+                rtd_test_support::skip(
+                    "a thread spawned by the RT thread runs SCHED_OTHER",
+                    "SCHED_FIFO refused here (not root)",
+                );
             }
             Err(e) => panic!("unexpected {e:?}"),
         }

@@ -2,7 +2,7 @@
 //! measurement threads never inherit `SCHED_FIFO` from the thread that starts them.
 //!
 //! The privileged half needs root or `CAP_SYS_NICE` (CI runs as root); without it the test checks the
-//! unprivileged path only and says so.
+//! unprivileged path only and says so, which under `CI` is a failure (`rtd-test-support`).
 
 use std::process::Command;
 
@@ -34,9 +34,9 @@ fn a_child_started_from_a_fifo_thread_runs_sched_other() {
     .unwrap();
     let (policy, prio) = r.unwrap();
     if label.policy != "SCHED_FIFO" {
-        eprintln!(
-            "SKIPPED the FIFO half: SCHED_FIFO refused here ({:?})",
-            label.refused
+        rtd_test_support::skip(
+            "a_child_started_from_a_fifo_thread_runs_sched_other, the FIFO half",
+            &format!("SCHED_FIFO refused here ({:?})", label.refused),
         );
     }
     assert_eq!((policy, prio), (libc::SCHED_OTHER, 0));
@@ -50,9 +50,9 @@ fn a_sched_other_request_resets_an_inherited_fifo_policy() {
     })
     .unwrap();
     if outer.policy != "SCHED_FIFO" {
-        eprintln!(
-            "SKIPPED the FIFO half: SCHED_FIFO refused here ({:?})",
-            outer.refused
+        rtd_test_support::skip(
+            "a_sched_other_request_resets_an_inherited_fifo_policy, the FIFO half",
+            &format!("SCHED_FIFO refused here ({:?})", outer.refused),
         );
     }
     assert_eq!(

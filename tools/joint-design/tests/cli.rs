@@ -94,17 +94,15 @@ fn python_control_available() -> bool {
 /// The figures of `analyze` (poles, margins, step metrics of the nominal plant and 20 random
 /// plants, continuous and discrete; margins and load-step response with and without the disturbance
 /// observer on the nominal and corner plants) against python-control. Skipped without python-control unless
-/// `RTD_REQUIRE_PYCONTROL=1` (CI), which turns a missing install into a failure.
+/// `CI` is set or `RTD_REQUIRE_PYCONTROL=1`, which turn a missing install into a failure (`rtd-test-support`).
 #[test]
 fn analyze_agrees_with_python_control() {
     if !python_control_available() {
-        let required = std::env::var("RTD_REQUIRE_PYCONTROL").is_ok_and(|v| v == "1");
-        assert!(
-            !required,
-            "RTD_REQUIRE_PYCONTROL=1 but `python3 -c 'import control, scipy, numpy'` fails: \
-             install them with `pip install control scipy numpy`"
+        rtd_test_support::skip_unless_required(
+            &["RTD_REQUIRE_PYCONTROL"],
+            "analyze_agrees_with_python_control",
+            "`python3 -c 'import control, scipy, numpy'` fails: install them with `pip install control scipy numpy`",
         );
-        eprintln!("skipped: python-control not importable (pip install control scipy numpy)");
         return;
     }
     let dir = temp_dir("crosscheck");
