@@ -1,7 +1,9 @@
 //! The units in `systemd/` against what they start: `rtd.service`'s command lines, exit codes, RT
 //! rights and iceoryx2 root; and for **every** `systemd/*.service` (found at run time, so a new unit is
-//! covered without editing this file): `systemd-analyze verify` passes, and a unit that works with the
-//! daemon runs as its user (iceoryx2 0.10 makes the daemon's files readable by their owner only).
+//! covered without editing this file): `systemd-analyze verify` passes, `systemd-analyze security`'s
+//! exposure stays within the unit's bound in [`EXPOSURE_BOUNDS`] (a unit without one fails), and a unit
+//! that works with the daemon runs as its user (iceoryx2 0.10 makes the daemon's files readable by their
+//! owner only).
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -162,18 +164,14 @@ fn with_built_binaries(text: &str, unit: &Path) -> String {
     out
 }
 
-#[test]
-fn every_unit_passes_systemd_analyze_verify() {
-    if Command::new("systemd-analyze").arg("--version").output().is_err() {
-        eprintln!("skipping: systemd-analyze is not installed (apt-get install systemd); .ci/run runs it");
-        return;
-    }
-    let dir = std::env::temp_dir().join(format!("rtd-units-{}", std::process::id()));
+/// Every unit copied into a fresh directory, all under their own names (verify looks for a unit's
+/// dependencies, `Requires=rtd.service`, next to it), with this build's binaries in place of `/usr/bin/`
+/// ones: the directory and the originals.
+fn copies_with_built_binaries(tag: &str) -> (PathBuf, Vec<PathBuf>) {
+    let dir = std::env::temp_dir().join(format!("rtd-units-{tag}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     let units = unit_files();
-    // All copies first, under their own names: verify looks for a unit's dependencies
-    // (Requires=rtd.service) next to it.
     for unit in &units {
         let text = std::fs::read_to_string(unit).unwrap();
         std::fs::write(
@@ -182,6 +180,89 @@ fn every_unit_passes_systemd_analyze_verify() {
         )
         .unwrap();
     }
+    (dir, units)
+}
+
+/// True if `systemd-analyze` runs here; else the test is skipped (a failure under CI).
+fn have_systemd_analyze(test: &str) -> bool {
+    if Command::new("systemd-analyze").arg("--version").output().is_ok() {
+        return true;
+    }
+    rtd_test_support::skip(test, "systemd-analyze is not installed (apt-get install systemd)");
+    false
+}
+
+/// The highest overall exposure `systemd-analyze security --offline=yes` may give each unit (0.0 is the
+/// most locked down, 10.0 none at all). Measured (systemd 252, Debian 12): rtd.service 1.9, rtd-log.service
+/// 0.8; the bounds leave room for a small change and fail on a dropped group of protections (without
+/// `ProtectSystem=`, `ProtectHome=`, `PrivateTmp=` and `PrivateDevices=` rtd.service scores 2.7). A new unit
+/// needs its own line.
+const EXPOSURE_BOUNDS: &[(&str, f64)] = &[("rtd.service", 2.5), ("rtd-log.service", 1.5)];
+
+/// The figure of `→ Overall exposure level for <unit>: <N> <word> <emoji>`, the last line of
+/// `systemd-analyze security <unit>`.
+fn overall_exposure(stdout: &str) -> Option<f64> {
+    let line = stdout
+        .lines()
+        .rev()
+        .find(|l| l.contains("Overall exposure level for"))?;
+    line.rsplit_once(": ")?.1.split_whitespace().next()?.parse().ok()
+}
+
+#[test]
+fn the_exposure_line_is_parsed() {
+    let out = "NAME  DESCRIPTION  EXPOSURE\n\n→ Overall exposure level for rtd.service: 1.9 OK 🙂\n";
+    assert_eq!(overall_exposure(out), Some(1.9));
+    assert_eq!(
+        overall_exposure("→ Overall exposure level for a.service: 9.6 UNSAFE 😨"),
+        Some(9.6)
+    );
+    assert_eq!(overall_exposure("Failed to ..."), None);
+}
+
+#[test]
+fn every_units_security_exposure_stays_within_its_bound() {
+    let test = "every_units_security_exposure_stays_within_its_bound";
+    if !have_systemd_analyze(test) {
+        return;
+    }
+    let (dir, units) = copies_with_built_binaries("security");
+    for unit in &units {
+        let name = unit.file_name().unwrap().to_str().unwrap();
+        let bound = EXPOSURE_BOUNDS
+            .iter()
+            .find(|(u, _)| *u == name)
+            .map(|(_, b)| *b)
+            .unwrap_or_else(|| panic!("{name} has no exposure bound: add one to EXPOSURE_BOUNDS"));
+        let out = Command::new("systemd-analyze")
+            .args(["security", "--offline=yes", "--no-pager"])
+            .arg(dir.join(name))
+            .output()
+            .unwrap();
+        let stdout = String::from_utf8_lossy(&out.stdout);
+        assert!(
+            out.status.success(),
+            "systemd-analyze security {name} failed ({}):\n{stdout}{}",
+            out.status,
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let exposure = overall_exposure(&stdout)
+            .unwrap_or_else(|| panic!("no overall exposure in systemd-analyze security {name}:\n{stdout}"));
+        eprintln!("systemd-analyze security {name}: exposure {exposure} (bound {bound})");
+        assert!(
+            exposure <= bound,
+            "{name}: exposure {exposure} > its bound {bound}; what raised it:\n{stdout}"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn every_unit_passes_systemd_analyze_verify() {
+    if !have_systemd_analyze("every_unit_passes_systemd_analyze_verify") {
+        return;
+    }
+    let (dir, units) = copies_with_built_binaries("verify");
     // Then one at a time, so that a warning names its unit.
     for unit in &units {
         let copy = dir.join(unit.file_name().unwrap());
