@@ -19,10 +19,11 @@ use rtd::ipc::{Client, IpcConfig};
 
 #[test]
 fn socketcan_scenarios_pass_in_a_vm() {
-    if std::env::var("RTD_TEST_VM").as_deref() != Ok("1") {
-        eprintln!(
-            "skipping: set RTD_TEST_VM=1 to boot the SocketCAN VM (tests/vm/run.sh; needs qemu or root)"
-        );
+    if !rtd_test_support::opt_in(
+        "RTD_TEST_VM",
+        "socketcan_scenarios_pass_in_a_vm",
+        "boots the SocketCAN VM for minutes (needs qemu or root); CI runs `bash tests/vm/run.sh` itself",
+    ) {
         return;
     }
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("vm").join("run.sh");
@@ -67,4 +68,95 @@ fn guest_probe_prints_can_counters() {
             j.rx_frames, j.tx_frames, j.missed, j.late, j.crc_errors, j.counter_errors
         );
     }
+}
+
+/// The scenarios run.sh expects, as the guest reports them when all pass (its `EXPECTED`).
+const SCENARIOS: [&str; 9] = [
+    "vcan-up",
+    "conformance",
+    "candump-cansend",
+    "sim-capture",
+    "daemon-move",
+    "sim-silent",
+    "link-down-up",
+    "bad-frames",
+    "clean-stop",
+];
+
+/// run.sh's `check_results` (capture decoding and summary) on a made-up console log: exit status and output.
+fn check_results(tag: &str, console: &str) -> (bool, String) {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("vm-check-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("console.log"), console).unwrap();
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("vm").join("run.sh");
+    let out = Command::new("bash")
+        .arg("-c")
+        .arg(r#"source "$1"; CONSOLE="$RTD_VM_DIR/console.log"; KERNEL=/boot/vmlinuz-made-up; QEMU_RC=0; check_results"#)
+        .arg("check")
+        .arg(&script)
+        .env("RTD_VM_DIR", &dir)
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout).into_owned() + &String::from_utf8_lossy(&out.stderr);
+    let _ = std::fs::remove_dir_all(&dir);
+    (out.status.success(), text)
+}
+
+/// A console log in which every scenario passed and the guest finished, with `captures` in between.
+fn console(captures: &str) -> String {
+    let mut c = String::new();
+    for s in SCENARIOS {
+        c.push_str(&format!("RTD-VM-RESULT name={s} status=pass detail=ok\n"));
+    }
+    c.push_str(captures);
+    c.push_str("RTD-VM-DONE\n");
+    c
+}
+
+/// Regression: run.sh ran `decode_captures || true`, and the loop's failure status was set in a pipeline
+/// subshell and lost, so a VM run whose captures were missing (or did not decode) passed.
+#[test]
+fn a_vm_run_without_its_captures_fails() {
+    let (ok, out) = check_results("none", &console(""));
+    assert!(!ok, "passed without any capture:\n{out}");
+    assert!(
+        out.contains("name=decode-daemon-and-sim status=fail")
+            && out.contains("name=decode-daemon-move status=fail"),
+        "{out}"
+    );
+    assert!(
+        out.contains("capture missing") && out.contains("VM: FAILED"),
+        "{out}"
+    );
+}
+
+#[test]
+fn a_vm_run_with_an_empty_or_cut_off_capture_fails() {
+    let captures = "RTD-VM-CAPTURE-BEGIN name=daemon-and-sim\nRTD-VM-CAPTURE-END name=daemon-and-sim\n\
+                    RTD-VM-CAPTURE-BEGIN name=daemon-move\n(1.0) vcan0 080#\n";
+    let (ok, out) = check_results("empty", &console(captures));
+    assert!(!ok, "passed with an empty and a cut-off capture:\n{out}");
+    assert!(
+        out.contains("name=decode-daemon-and-sim status=fail detail=the capture holds no frames"),
+        "{out}"
+    );
+    assert!(
+        out.contains("name=decode-daemon-move status=fail detail=capture missing or cut off"),
+        "{out}"
+    );
+}
+
+#[test]
+fn a_vm_run_with_an_undecodable_capture_fails() {
+    // Not candump -L lines: decode_capture.py fails (or, without cantools, cannot run): either way a failure.
+    let captures = "RTD-VM-CAPTURE-BEGIN name=daemon-and-sim\nnot a frame\nRTD-VM-CAPTURE-END name=daemon-and-sim\n\
+                    RTD-VM-CAPTURE-BEGIN name=daemon-move\n(1.0) vcan0 7FF#00\nRTD-VM-CAPTURE-END name=daemon-move\n";
+    let (ok, out) = check_results("bad", &console(captures));
+    assert!(!ok, "passed with undecodable captures:\n{out}");
+    assert!(
+        out.contains("name=decode-daemon-and-sim status=fail detail=decode_capture.py failed")
+            && out.contains("name=decode-daemon-move status=fail detail=decode_capture.py failed"),
+        "{out}"
+    );
 }

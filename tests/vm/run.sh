@@ -26,6 +26,8 @@ TIMEOUT=${RTD_VM_TIMEOUT:-600}
 ACCEL=${RTD_VM_ACCEL:-tcg}
 # The scenarios the guest must report, in order; a missing one is a failure.
 EXPECTED=(vcan-up conformance candump-cansend sim-capture daemon-move sim-silent link-down-up bad-frames clean-stop)
+# The bus captures the guest must send back (tests/vm/init.sh); a missing or undecodable one is a failure.
+EXPECTED_CAPTURES=(daemon-and-sim daemon-move)
 
 log() { printf 'vm: %s\n' "$*" >&2; }
 die() {
@@ -191,26 +193,47 @@ boot() {
 }
 
 # --- 6. results -------------------------------------------------------------------------------------
-# Decodes every capture block of the console log with the DBC.
+# Decodes every expected capture block of the console log (and any other the guest sent) with the DBC;
+# one decode-<name> result line each in $WORK/decode.log. A capture that is missing, empty or does not
+# decode is a failure (status 1).
 decode_captures() {
-    local name status=0
-    for name in $(sed -n 's/^RTD-VM-CAPTURE-BEGIN name=\([a-z0-9-]*\).*/\1/p' "$CONSOLE"); do
-        sed -n "/^RTD-VM-CAPTURE-BEGIN name=$name\$/,/^RTD-VM-CAPTURE-END name=$name\$/p" "$CONSOLE" |
-            sed '1d;$d' >"$WORK/capture-$name.log"
-        log "decoding capture $name ($(wc -l <"$WORK/capture-$name.log") frames) with drivers/can/rtd_joint.dbc"
+    local name status=0 sent names=()
+    : >"$WORK/decode.log"
+    sent=$(sed -n 's/^RTD-VM-CAPTURE-BEGIN name=\([a-z0-9-]*\).*/\1/p' "$CONSOLE")
+    names=("${EXPECTED_CAPTURES[@]}")
+    for name in $sent; do
+        [[ " ${names[*]} " == *" $name "* ]] || names+=("$name")
+    done
+    for name in "${names[@]}"; do
+        decode_capture "$name" || status=1
+    done
+    return "$status"
+}
+
+# Decodes capture $1 and records its result line; status 1 if it is missing, empty or bad.
+decode_capture() {
+    local name=$1 file="$WORK/capture-$1.log" result
+    sed -n "/^RTD-VM-CAPTURE-BEGIN name=$name\$/,/^RTD-VM-CAPTURE-END name=$name\$/p" "$CONSOLE" >"$file.raw"
+    if ! grep -q "^RTD-VM-CAPTURE-BEGIN name=$name\$" "$file.raw" || ! grep -q "^RTD-VM-CAPTURE-END name=$name\$" "$file.raw"; then
+        result="status=fail detail=capture missing or cut off in the console log"
+    else
+        sed '1d;$d' "$file.raw" >"$file"
+        log "decoding capture $name ($(wc -l <"$file") frames) with drivers/can/rtd_joint.dbc"
         # Every MotorCommand must carry the watchdog the daemon was configured with; the move's capture
         # must show the drive enabled with current, and end (the sim frozen) with zero current.
         local checks=(--watchdog-ms "$(awk -F' *= *' '$1 == "watchdog_ms" { print $2; exit }' "$HERE/vcan.toml")")
         [ "$name" = daemon-move ] && checks+=(--expect-motion --final-zero-current 5)
-        if python3 "$HERE/decode_capture.py" "$REPO/drivers/can/rtd_joint.dbc" "$WORK/capture-$name.log" \
-            "${checks[@]}"; then
-            echo "RTD-VM-RESULT name=decode-$name status=pass detail=host decoded the capture with the DBC"
+        if [ ! -s "$file" ]; then
+            result="status=fail detail=the capture holds no frames"
+        elif python3 "$HERE/decode_capture.py" "$REPO/drivers/can/rtd_joint.dbc" "$file" "${checks[@]}" >&2; then
+            result="status=pass detail=host decoded the capture with the DBC"
         else
-            echo "RTD-VM-RESULT name=decode-$name status=fail detail=decode_capture.py failed"
-            status=1
+            result="status=fail detail=decode_capture.py failed (its output is above)"
         fi
-    done | tee "$WORK/decode.log"
-    return "$status"
+    fi
+    rm -f "$file.raw"
+    echo "RTD-VM-RESULT name=decode-$name $result" | tee -a "$WORK/decode.log"
+    [[ $result == status=pass* ]]
 }
 
 summarize() {
@@ -233,6 +256,13 @@ summarize() {
         printf '  %-20s %s\n' "$name" "${line#RTD-VM-RESULT name=$name }"
         [[ $line == *" status=pass "* ]] || failed=1
     done < <(grep '^RTD-VM-RESULT name=decode-' "$WORK/decode.log" || true)
+    for name in "${EXPECTED_CAPTURES[@]}"; do
+        if ! grep -q "^RTD-VM-RESULT name=decode-$name status=pass " "$WORK/decode.log"; then
+            grep -q "^RTD-VM-RESULT name=decode-$name " "$WORK/decode.log" ||
+                printf '  %-20s MISSING (capture %s was never decoded)\n' "decode-$name" "$name"
+            failed=1
+        fi
+    done
     if ! grep -q '^RTD-VM-DONE' "$CONSOLE"; then
         echo "  guest did not finish (qemu exit $QEMU_RC; 124 = killed by the ${TIMEOUT}s timeout)"
         tail -n 20 "$CONSOLE" | sed 's/^/  console: /'
@@ -250,9 +280,19 @@ main() {
     build_binaries
     build_initramfs
     boot
-    : >"$WORK/decode.log"
-    decode_captures || true
-    summarize
+    check_results
 }
 
-main "$@"
+# Decodes the captures, then prints the summary; status 1 if anything failed (a scenario, a capture, the
+# guest), which set -e turns into the script's exit status.
+check_results() {
+    local decoded=0
+    decode_captures || decoded=1
+    summarize || return 1
+    return "$decoded"
+}
+
+# Sourced (tests/tests/vm.rs checks check_results on made-up console logs): define, do not run.
+if [[ ${BASH_SOURCE[0]} == "$0" ]]; then
+    main "$@"
+fi
