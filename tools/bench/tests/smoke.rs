@@ -1,11 +1,13 @@
 //! Smoke tests of every subcommand of the `rtd-bench` binary: tiny durations, the JSON parses and has
-//! each measurement's keys, the summaries are consistent order statistics, and an unprivileged run is
+//! each measurement's keys, the summaries are consistent order statistics, a run as root is labelled
+//! `SCHED_FIFO` and has a cyclictest baseline from a real cyclictest run, and an unprivileged run is
 //! labelled `SCHED_OTHER`. No timing assertions (the machines are shared and noisy).
 //!
 //! Every child runs under a watchdog ([`CHILD_TIMEOUT`]) and is killed if it does not finish, so a
 //! regression that hangs the harness fails the test instead of hanging CI. Tests that need
-//! `cyclictest` (Debian `rt-tests`), `stress-ng` or `setpriv` skip with a printed reason when the tool
-//! is missing.
+//! root, `cyclictest` (Debian `rt-tests`), `stress-ng` or `setpriv` skip with a printed reason when not
+//! root or the tool is missing, and fail instead under `CI` (`rtd-test-support`; CI runs as root and
+//! installs them).
 
 use std::io::Read;
 use std::process::{Command, Output, Stdio};
@@ -90,8 +92,18 @@ fn have(program: &str) -> bool {
         .is_ok_and(|s| s.success())
 }
 
-fn skip(test: &str, why: &str) {
-    eprintln!("SKIPPED {test}: {why}");
+use rtd_test_support::skip;
+
+/// True if this process runs as root (effective uid 0), where every FIFO request must be granted.
+fn is_root() -> bool {
+    std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find_map(|l| l.strip_prefix("Uid:"))
+                .map(|l| l.split_whitespace().nth(1) == Some("0"))
+        })
+        .unwrap_or(false)
 }
 
 fn u(v: &Value, key: &str) -> u64 {
@@ -124,13 +136,32 @@ fn check_summary(s: &Value) -> u64 {
     count
 }
 
-fn check_label(l: &Value) {
-    let policy = l["policy"].as_str().expect("policy");
-    assert!(policy == "SCHED_FIFO" || policy == "SCHED_OTHER", "{l}");
-    if policy == "SCHED_OTHER" {
-        // Regression: a thread that inherited SCHED_FIFO was labelled SCHED_OTHER with priority 80.
-        assert_eq!(l["priority"], 0, "{l}");
+/// The label of a measurement that asked for SCHED_FIFO: granted as root (with a priority and nothing
+/// refused), else SCHED_OTHER, priority 0 (outside CI only: not being root is a skip).
+fn check_fifo_label(test: &str, l: &Value) {
+    if is_root() {
+        assert_eq!(l["policy"], "SCHED_FIFO", "root asked for SCHED_FIFO: {l}");
+        assert!(
+            l["priority"].as_u64().is_some_and(|p| (1..=99).contains(&p)),
+            "{l}"
+        );
+        return;
     }
+    skip(
+        test,
+        "not root: SCHED_FIFO is refused, so only the SCHED_OTHER label is checked",
+    );
+    check_other_label(l);
+}
+
+/// The label of a SCHED_OTHER measurement (or a refused FIFO request).
+fn check_other_label(l: &Value) {
+    // Regression: a thread that inherited SCHED_FIFO was labelled SCHED_OTHER with priority 80.
+    assert_eq!(
+        (l["policy"].as_str(), l["priority"].as_u64()),
+        (Some("SCHED_OTHER"), Some(0)),
+        "{l}"
+    );
 }
 
 #[test]
@@ -169,26 +200,34 @@ fn wakeup_reports_ours_and_cyclictest_or_why_not() {
     assert_eq!(w["period_ns"], 500_000);
     assert!(check_summary(&w["ours"]) > 0);
     assert_eq!(u(&w["ours"], "count"), u(&w["ours_us"], "count"));
-    check_label(&w["sched"]);
-    if have("cyclictest") {
-        if w["cyclictest"].is_object() {
-            assert!(check_summary(&w["cyclictest"]) > 0, "{w}");
-            let c = w["cyclictest_command"].as_str().expect("command");
-            assert!(c.contains("-i500"), "{c}");
-        } else {
-            // cyclictest refuses SCHED_FIFO without privileges: the reason is reported.
-            assert!(w["cyclictest_error"].as_str().is_some(), "{w}");
-        }
-    } else {
-        skip(
-            "wakeup baseline",
-            "cyclictest not installed (apt-get install rt-tests)",
-        );
+    let test = "wakeup_reports_ours_and_cyclictest_or_why_not";
+    check_fifo_label(test, &w["sched"]);
+    if !have("cyclictest") {
+        skip(test, "cyclictest not installed (apt-get install rt-tests)");
         let e = w["cyclictest_error"]
             .as_str()
             .expect("the missing baseline is reported");
         assert!(e.contains("rt-tests"), "{e}");
+        return;
     }
+    if !is_root() {
+        // cyclictest refuses SCHED_FIFO without privileges: its own complaint is reported.
+        let e = w["cyclictest_error"].as_str().expect("the refusal is reported");
+        assert!(e.starts_with("cyclictest ") && e.contains(" failed: "), "{e}");
+        return;
+    }
+    // As root: a real cyclictest run at the same period and FIFO priority, its histogram parsed.
+    assert!(w["cyclictest_error"].is_null(), "{w}");
+    let n = check_summary(&w["cyclictest"]);
+    // 0.2 s at 500 µs: ~400 loops (at least half, whatever the machine's load).
+    assert!(n >= 200, "{n} cyclictest samples: {w}");
+    assert!(u(&w["cyclictest"], "max_ns") > 0, "a real run waits > 0 ns: {w}");
+    let c = w["cyclictest_command"].as_str().expect("command");
+    let priority = w["sched"]["priority"].as_u64().unwrap();
+    assert!(
+        c.starts_with("cyclictest ") && c.contains("-i500") && c.contains(&format!("-p{priority}")),
+        "{c}"
+    );
 }
 
 #[test]
@@ -198,7 +237,10 @@ fn ipc_reports_five_transports_for_both_payloads() {
     let payloads: Vec<&str> = ipc.iter().map(|r| r["payload"].as_str().unwrap()).collect();
     assert_eq!(payloads, ["JointState", "StateSample"]);
     for r in ipc {
-        check_label(&r["publisher_sched"]);
+        check_fifo_label(
+            "ipc_reports_five_transports_for_both_payloads",
+            &r["publisher_sched"],
+        );
         let rows = r["rows"].as_array().unwrap();
         let names: Vec<&str> = rows.iter().map(|x| x["transport"].as_str().unwrap()).collect();
         assert_eq!(
@@ -228,7 +270,10 @@ fn reaction_reports_three_buses_times_three_joint_counts() {
     assert_eq!(joints, [1, 6, 32, 1, 6, 32, 1, 6, 32]);
     for r in rows {
         check_summary(&r["reaction"]);
-        check_label(&r["sched"]);
+        check_fifo_label(
+            "reaction_reports_three_buses_times_three_joint_counts",
+            &r["sched"],
+        );
         assert!(r["unmatched"].as_u64().is_some());
         assert!(r["board"]["stale_syncs"].as_u64().is_some() && r["board"]["tx_full"].as_u64().is_some());
     }
@@ -242,15 +287,18 @@ fn load_reports_both_policies_and_the_load_or_why_not() {
         check_summary(&l["other"]) > 0 && check_summary(&l["fifo"]) > 0,
         "{l}"
     );
-    assert_eq!(l["other_sched"]["policy"], "SCHED_OTHER");
-    check_label(&l["other_sched"]);
-    check_label(&l["fifo_sched"]);
+    check_other_label(&l["other_sched"]);
+    check_fifo_label(
+        "load_reports_both_policies_and_the_load_or_why_not",
+        &l["fifo_sched"],
+    );
     if have("stress-ng") {
         let c = l["stress_command"].as_str().expect("stress-ng ran");
         assert!(c.contains("--timeout"), "{c}");
+        assert!(l["stress_error"].is_null(), "{l}");
     } else {
         skip(
-            "load baseline",
+            "load_reports_both_policies_and_the_load_or_why_not",
             "stress-ng not installed (apt-get install stress-ng)",
         );
         assert!(
@@ -295,17 +343,9 @@ fn bad_arguments_are_refused() {
 
 #[test]
 fn an_unprivileged_run_is_labelled_sched_other() {
-    let euid_root = std::fs::read_to_string("/proc/self/status")
-        .ok()
-        .and_then(|s| {
-            s.lines()
-                .find_map(|l| l.strip_prefix("Uid:"))
-                .map(|l| l.split_whitespace().nth(1) == Some("0"))
-        })
-        .unwrap_or(false);
-    if !euid_root || !have("setpriv") {
+    if !is_root() || !have("setpriv") {
         skip(
-            "unprivileged run",
+            "an_unprivileged_run_is_labelled_sched_other",
             "needs root to drop to nobody with setpriv (util-linux)",
         );
         return;
@@ -328,7 +368,7 @@ fn an_unprivileged_run_is_labelled_sched_other() {
     let stderr = String::from_utf8_lossy(&out.stderr);
     if !out.status.success() && stderr.contains("Permission denied") {
         skip(
-            "unprivileged run",
+            "an_unprivileged_run_is_labelled_sched_other",
             &format!("nobody cannot execute the test binary: {stderr}"),
         );
         return;
@@ -355,7 +395,10 @@ fn plot_writes_a_png_per_measurement() {
     let font = std::env::var_os(rtd_bench::plot::FONT_ENV)
         .map_or_else(|| rtd_bench::plot::DEFAULT_FONT.into(), std::path::PathBuf::from);
     if !font.exists() {
-        skip("plot", "no font (apt-get install fonts-dejavu-core)");
+        skip(
+            "plot_writes_a_png_per_measurement",
+            "no font (apt-get install fonts-dejavu-core)",
+        );
         return;
     }
     let dir = std::env::temp_dir().join(format!("rtd-bench-plot-{}", std::process::id()));
@@ -390,6 +433,9 @@ fn all_runs_every_measurement_in_one_process() {
         assert!(v[k].is_object(), "{k} missing");
     }
     assert_eq!(v["ipc"].as_array().map(Vec::len), Some(2));
-    check_label(&v["load"]["other_sched"]);
-    assert_eq!(v["load"]["other_sched"]["policy"], "SCHED_OTHER");
+    check_other_label(&v["load"]["other_sched"]);
+    check_fifo_label(
+        "all_runs_every_measurement_in_one_process",
+        &v["load"]["fifo_sched"],
+    );
 }
