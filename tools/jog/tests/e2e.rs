@@ -1,5 +1,11 @@
 //! End to end: the real daemon (`rtd --sim`, the paper's wrist joint simulated in-process) driven by
-//! the `jog` binary and the two examples.
+//! the `jog` binary and the two examples. `jog move --wait`'s own figures of the paper's 3π/2 move must
+//! meet the paper's goal (overshoot ≤ 0.5 %, settling ±0.5 % ≤ 0.76 s).
+//!
+//! The machines are shared: the RT thread can stall for 10–25 ms. A move that misses its goal is made once
+//! more only if the daemon's own overrun log shows a stall *within that move's window* (the cycles between
+//! the command and the verdict) long enough to explain it, and the retry says so on stderr; it starts from
+//! the same position and is checked the same way.
 //!
 //! The `rtd` binary is taken from `RTD_BIN`, else from the same target directory as `jog` (a workspace
 //! `cargo test` builds it for rtd's own tests). `cargo test -p rtd-jog` alone does not build it: run
@@ -7,8 +13,9 @@
 
 mod support;
 
+use std::f64::consts::PI;
 use std::path::PathBuf;
-use std::process::{Child, Command, Stdio};
+use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
 use support::{JOG, example_path, jog, json, stderr, stdout, unique_instance};
@@ -79,19 +86,180 @@ impl Sim {
         jog(&self.instance, args)
     }
 
-    /// The longest wake-up lateness the daemon logged as an overrun (`late N ns`), ns; 0 if none.
-    fn longest_stall_ns(&self) -> u64 {
-        self.log()
-            .lines()
-            .filter(|l| l.contains("overrun"))
-            .filter_map(|l| l.split("late ").nth(1)?.split(' ').next()?.parse::<u64>().ok())
-            .max()
-            .unwrap_or(0)
+    /// The latest state's sequence number and the daemon's overrun count at it (`jog status --json`).
+    fn seq_and_overruns(&self) -> (u64, u64) {
+        let v = json(&self.jog(&["status", "--json"]));
+        (
+            v["seq"].as_u64().expect("seq"),
+            v["overruns"].as_u64().expect("overruns"),
+        )
+    }
+
+    /// Every overrun the daemon logged (`cycle N: overrun, B period(s) skipped (late L ns, busy D ns)`).
+    fn logged_overruns(&self) -> Vec<Overrun> {
+        self.log().lines().filter_map(Overrun::parse).collect()
+    }
+
+    /// `jog <args>` and the overruns the daemon logged in its window: after the state seen just before the
+    /// call, up to the state seen just after it.
+    fn windowed(&self, args: &[&str]) -> Windowed {
+        let (from_seq, _) = self.seq_and_overruns();
+        let out = self.jog(args);
+        let (to_seq, overruns) = self.seq_and_overruns();
+        // The daemon logs from a non-RT thread every 20 ms: wait until its log holds every overrun counted
+        // so far (bounded: a flooded log ring drops records, and then the window is what was logged).
+        let deadline = Instant::now() + Duration::from_secs(2);
+        let mut all = self.logged_overruns();
+        while (all.len() as u64) < overruns && Instant::now() < deadline {
+            std::thread::sleep(Duration::from_millis(20));
+            all = self.logged_overruns();
+        }
+        let in_window = all
+            .into_iter()
+            .filter(|o| o.cycle > from_seq && o.cycle <= to_seq)
+            .collect();
+        Windowed {
+            out,
+            from_seq,
+            to_seq,
+            overruns: in_window,
+        }
     }
 }
 
+/// One overrun of the RT thread, as the daemon logged it.
+#[derive(Clone, Copy, Debug)]
+struct Overrun {
+    cycle: u64,
+    skipped: u64,
+    late_ns: u64,
+    busy_ns: u64,
+}
+
+impl Overrun {
+    fn parse(line: &str) -> Option<Self> {
+        let rest = line.split("cycle ").nth(1)?;
+        let (cycle, rest) = rest.split_once(": overrun, ")?;
+        let (skipped, rest) = rest.split_once(" period(s) skipped (late ")?;
+        let (late, rest) = rest.split_once(" ns, busy ")?;
+        let busy = rest.split(' ').next()?;
+        Some(Self {
+            cycle: cycle.parse().ok()?,
+            skipped: skipped.parse().ok()?,
+            late_ns: late.parse().ok()?,
+            busy_ns: busy.parse().ok()?,
+        })
+    }
+
+    /// How long no cycle ran (no command went to the board, no control was applied): from this cycle's due
+    /// time to the next cycle that ran, ns.
+    fn away_ns(&self) -> u64 {
+        (self.skipped + 1) * PERIOD_NS
+    }
+}
+
+/// A `jog` call and the overruns in its window.
+struct Windowed {
+    out: Output,
+    from_seq: u64,
+    to_seq: u64,
+    overruns: Vec<Overrun>,
+}
+
+impl Windowed {
+    /// The longest time the RT thread was away in the window, ns (0: no overrun).
+    fn longest_away_ns(&self) -> u64 {
+        self.overruns.iter().map(Overrun::away_ns).max().unwrap_or(0)
+    }
+
+    /// What the stderr note of a retry says about the evidence.
+    fn evidence(&self) -> String {
+        let each: Vec<String> = self
+            .overruns
+            .iter()
+            .map(|o| {
+                format!(
+                    "cycle {}: {} skipped, late {:.1} ms, busy {:.1} ms",
+                    o.cycle,
+                    o.skipped,
+                    o.late_ns as f64 * 1e-6,
+                    o.busy_ns as f64 * 1e-6
+                )
+            })
+            .collect();
+        format!(
+            "cycles {}..={}: {} overrun(s), longest {:.1} ms away [{}]",
+            self.from_seq,
+            self.to_seq,
+            self.overruns.len(),
+            self.longest_away_ns() as f64 * 1e-6,
+            each.join("; ")
+        )
+    }
+}
+
+/// The loop period of `rtd --sim` (`period_us` in config/sim.toml), ns.
+const PERIOD_NS: u64 = 1_000_000;
 /// The simulated motor board's command watchdog (`watchdog_ms` in config/sim.toml), ns.
 const WATCHDOG_NS: u64 = 20_000_000;
+/// The paper's move, rad (3π/2).
+const PAPER_MOVE_RAD: f64 = 1.5 * PI;
+/// The paper's goal for it: overshoot, % of the step, and settling within ±0.5 %, s.
+const MAX_OVERSHOOT_PCT: f64 = 0.5;
+const MAX_SETTLING_S: f64 = 0.76;
+/// A cycle missed for longer than this lets the simulated plant (which runs on in real time) drift
+/// without control, which can cost the figures (as in `rtd/tests/daemon_move.rs`), ns.
+const STALL_NS: u64 = 2_000_000;
+
+/// Why the paper's move, reported by `jog move --wait --json` as `v`, misses the paper's goal.
+fn paper_goal(v: &serde_json::Value) -> Result<(), String> {
+    let overshoot = v["overshoot_pct"].as_f64();
+    let settling = v["settling_time_s"].as_f64();
+    match (v["status"].as_str(), overshoot, settling) {
+        (Some("settled"), Some(o), Some(t)) if o <= MAX_OVERSHOOT_PCT && t <= MAX_SETTLING_S => Ok(()),
+        _ => Err(format!(
+            "the paper's goal is overshoot ≤ {MAX_OVERSHOOT_PCT} % and settling ≤ {MAX_SETTLING_S} s, settled: {v}"
+        )),
+    }
+}
+
+/// The paper's move from 0 (the joint is homed and at rest there) as `jog move --wait --json` reports it;
+/// once more from 0 if it missed the goal and its window holds a stall longer than [`STALL_NS`].
+fn paper_move(sim: &Sim) -> serde_json::Value {
+    let target = PAPER_MOVE_RAD.to_string();
+    let attempt = || {
+        let w = sim.windowed(&["move", &target, "--wait", "--json"]);
+        let v = json(&w.out);
+        eprintln!("jog move {target} --wait --json on rtd --sim: {v}");
+        // Where it started: the setpoint at rest at 0 (homed there, or back there for a retry).
+        assert!(v["start_rad"].as_f64().is_some_and(|x| x.abs() < 1e-3), "{v}");
+        assert_eq!(v["target_rad"], PAPER_MOVE_RAD, "{v}");
+        (w, v)
+    };
+    let (w, v) = attempt();
+    let Err(why) = paper_goal(&v) else { return v };
+    assert!(
+        w.longest_away_ns() > STALL_NS,
+        "{why}\nno RT stall in the move's window to explain it ({})\n{}",
+        w.evidence(),
+        sim.log()
+    );
+    eprintln!(
+        "the paper's move missed its goal after an RT stall in its own window ({}): back to 0 and once more",
+        w.evidence()
+    );
+    if w.out.status.code() != Some(0) {
+        assert_eq!(sim.jog(&["clear"]).status.code(), Some(0));
+        assert_eq!(sim.jog(&["enable"]).status.code(), Some(0));
+    }
+    let o = sim.jog(&["move", "0", "--wait"]);
+    assert_eq!(o.status.code(), Some(0), "{o:?}");
+    let (w, v) = attempt();
+    if let Err(why) = paper_goal(&v) {
+        panic!("retry: {why}\n({})\n{}", w.evidence(), sim.log());
+    }
+    v
+}
 
 impl Drop for Sim {
     fn drop(&mut self) {
@@ -134,21 +302,16 @@ fn jog_and_the_examples_drive_rtd_sim() {
     let o = sim.jog(&["home"]);
     assert_eq!(o.status.code(), Some(0), "{o:?}");
 
-    let o = sim.jog(&["move", "1.0", "--wait", "--json"]);
-    assert_eq!(o.status.code(), Some(0), "{o:?}\n{}", sim.log());
-    let v = json(&o);
-    eprintln!("jog move 1.0 --wait --json on rtd --sim: {v}");
-    assert_eq!(v["status"], "settled", "{v}");
-    assert_eq!(v["target_rad"], 1.0);
+    // The paper's experiment through jog: its own figures of the move meet the paper's goal.
+    let v = paper_move(&sim);
     let duration = v["duration_s"].as_f64().unwrap();
     let settling = v["settling_time_s"].as_f64().unwrap();
+    assert!(duration > 0.0 && settling > 0.0, "{v}");
     assert!(
-        duration > 0.0 && settling > 0.0 && settling < duration + 2.0,
+        v["final_error_rad"].as_f64().unwrap().abs() <= 0.005 * PAPER_MOVE_RAD,
         "{v}"
     );
-    assert!(v["final_error_rad"].as_f64().unwrap().abs() <= 0.005, "{v}");
     assert!(v["peak_iq_a"].as_f64().unwrap() > 0.0, "{v}");
-    assert!(v["overshoot_rad"].as_f64().unwrap() >= 0.0);
 
     let o = sim.jog(&["status", "--json"]);
     let v = json(&o);
@@ -159,7 +322,7 @@ fn jog_and_the_examples_drive_rtd_sim() {
     );
     assert_eq!(wrist["homed"], true);
     assert!(
-        (wrist["position_rad"].as_f64().unwrap() - 1.0).abs() < 0.01,
+        (wrist["position_rad"].as_f64().unwrap() - PAPER_MOVE_RAD).abs() < 0.01,
         "{v}"
     );
     assert!(v["stats"]["cycles"].as_u64().unwrap() > 100, "{v}");
@@ -170,27 +333,37 @@ fn jog_and_the_examples_drive_rtd_sim() {
     assert_eq!(can["crc_errors"], 0, "{v}");
 
     // Human form of the same, back by a relative move.
-    let mut o = sim.jog(&["move", "-0.5", "--rel", "--wait"]);
-    let mut from = "1.0000";
-    let stall = sim.longest_stall_ns();
-    if o.status.code() == Some(1) && stderr(&o).contains("watchdog") && stall > WATCHDOG_NS {
-        // The RT thread did not run for longer than the board's command watchdog (a stall of this shared VM,
-        // seen in the daemon's own overrun log): the simulated board disabled itself, as a real one would. That
-        // says nothing about jog; clear, enable and make the move once more, absolute this time.
+    let start = PAPER_MOVE_RAD.to_string();
+    let back = format!("{:.4}", PAPER_MOVE_RAD - 0.5);
+    let relative = || sim.windowed(&["move", "-0.5", "--rel", "--wait"]);
+    let mut w = relative();
+    if w.out.status.code() == Some(1) && stderr(&w.out).contains("watchdog") {
+        // The board disables itself when no command arrives within its watchdog, as a real one would: only a
+        // stall of the RT thread in this move's own window, longer than the watchdog, explains that on the
+        // simulated joint, and it says nothing about jog. Clear, go back to the start, and make the same move.
+        assert!(
+            w.longest_away_ns() + PERIOD_NS > WATCHDOG_NS,
+            "the move faulted on the board's watchdog without an RT stall in its window ({}):\n{}\n{}",
+            w.evidence(),
+            stderr(&w.out),
+            sim.log()
+        );
         eprintln!(
-            "the move faulted on the board's watchdog after an RT stall of {} ms: clearing and moving once more",
-            stall / 1_000_000
+            "the relative move faulted on the board's watchdog after an RT stall in its own window ({}): \
+             clearing, back to {start} and once more",
+            w.evidence()
         );
         assert_eq!(sim.jog(&["clear"]).status.code(), Some(0));
         assert_eq!(sim.jog(&["enable"]).status.code(), Some(0));
-        o = sim.jog(&["move", "0.5", "--wait"]);
-        from = "";
+        let o = sim.jog(&["move", &start, "--wait"]);
+        assert_eq!(o.status.code(), Some(0), "{o:?}");
+        w = relative();
     }
+    let o = w.out;
     assert_eq!(o.status.code(), Some(0), "{o:?}");
     let out = stdout(&o);
     assert!(
-        out.contains(&format!("wrist (0): move {from}"))
-            && out.contains("-> 0.5000 rad")
+        out.contains(&format!("wrist (0): move {:.4} -> {back} rad", PAPER_MOVE_RAD))
             && out.contains("settling ±0.5%"),
         "{out}"
     );
