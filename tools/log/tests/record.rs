@@ -179,30 +179,100 @@ fn records_the_papers_move_with_zero_gaps_and_exports_and_plots_it() {
     );
 }
 
+/// The recorder's default `--flush-interval` (`rtd_log::cli`, the one source of the default).
+fn default_flush_interval() -> Duration {
+    use clap::Parser;
+    let cli = rtd_log::cli::Cli::try_parse_from(["rtd-log", "record"]).unwrap();
+    let rtd_log::cli::LogCommand::Record(r) = cli.command else {
+        panic!("not record")
+    };
+    r.flush_interval
+}
+
+/// Scheduling noise of this shared machine (threads stall 10–25 ms): twice the worst seen. A flush may be
+/// this late, and the recorder's pipeline (its 2 ms poll, the queue to the writer) this far behind.
+const SCHEDULING_ALLOWANCE: Duration = Duration::from_millis(50);
+
+/// "A killed recorder loses at most the last flush interval" at the default interval. The file grows only
+/// when the recorder flushes a chunk, so the test sees each flush; it checks they come every interval,
+/// then kills the recorder (SIGKILL) just before the next one is due, the worst moment, and counts what
+/// the file lacks against the daemon's sequence at the kill. (The kill never lands while a chunk is being
+/// written, which would lose that chunk too: the bound here is the interval, not the interval plus a
+/// chunk.)
 #[test]
-fn a_killed_recorder_leaves_a_file_that_reads_up_to_its_last_chunk() {
+fn a_killed_recorder_loses_at_most_the_last_flush_interval_under_the_default_flush() {
     let _one = lock();
+    let interval = default_flush_interval();
     let sim = Sim::start("kill", &[]);
+    let client = sim.client();
+    let period = Duration::from_nanos(client.info(Duration::from_secs(5)).unwrap().period_ns);
+    let sub = client.subscribe_state().unwrap();
     let dir = temp_dir("kill");
     let file = dir.join("killed.mcap");
-    let mut recorder = spawn_recorder(
-        &sim.instance,
-        &["--out", file.to_str().unwrap(), "--flush-interval", "0.2"],
-    );
+    let mut recorder = spawn_recorder(&sim.instance, &["--out", file.to_str().unwrap()]);
     wait_for_file(&file, &mut recorder);
-    std::thread::sleep(Duration::from_millis(1500));
+
+    let len = || std::fs::metadata(&file).map_or(0, |m| m.len());
+    let mut size = len();
+    let mut flushes = Vec::new();
+    let deadline = Instant::now() + 4 * interval + Duration::from_secs(2);
+    while flushes.len() < 3 {
+        assert!(
+            Instant::now() < deadline,
+            "{} flush(es) seen within {:?}",
+            flushes.len(),
+            4 * interval
+        );
+        if let Ok(Some(status)) = recorder.try_wait() {
+            panic!("rtd-log exited early with {status}");
+        }
+        // Keep this subscriber drained, so it holds the newest sample when the recorder is killed.
+        while sub.try_recv().unwrap().is_some() {}
+        let now = len();
+        if now > size {
+            flushes.push(Instant::now());
+            size = now;
+        }
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    let gaps: Vec<Duration> = flushes.windows(2).map(|w| w[1] - w[0]).collect();
+    eprintln!("flushes every {gaps:?} (default interval {interval:?})");
+    for g in &gaps {
+        assert!(
+            *g <= interval + SCHEDULING_ALLOWANCE,
+            "a flush came {g:?} after the previous one; the interval is {interval:?}"
+        );
+    }
+
+    // Just before the next flush is due: nearly a whole interval is unflushed.
+    let last_flush = *flushes.last().unwrap();
+    std::thread::sleep((last_flush + interval.mul_f64(0.9)).saturating_duration_since(Instant::now()));
+    let mut seq_at_kill = 0;
+    while let Some(s) = sub.try_recv().unwrap() {
+        seq_at_kill = s.seq;
+    }
     signal(&recorder, "KILL");
+    let killed_after = last_flush.elapsed();
     let _ = recorder.wait();
 
     let o = rtd_log(&["info", "--json", file.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(0), "{o:?}");
     let i = json(&o);
-    eprintln!("after kill -9: {i}");
+    eprintln!("after kill -9, {killed_after:?} after the last flush seen: {i}");
     assert_eq!(i["clean"], false, "{i}");
-    // 1.5 s at 1 kHz with a flush every 0.2 s: at least the first second is in the file.
-    assert!(i["samples"].as_u64().unwrap() >= 500, "{i}");
     assert_eq!(i["gaps"], 0, "{i}");
     assert_eq!(i["joints"], serde_json::json!(["wrist"]));
+    let last = i["last_seq"].as_u64().expect("last_seq");
+    assert!(
+        seq_at_kill > last,
+        "the daemon's seq {seq_at_kill} at the kill, the file's last {last}"
+    );
+    let lost = period * u32::try_from(seq_at_kill - last).unwrap();
+    eprintln!("lost the last {lost:?} ({} samples)", seq_at_kill - last);
+    assert!(
+        lost <= interval + SCHEDULING_ALLOWANCE,
+        "a kill {killed_after:?} after a flush lost {lost:?}: more than the flush interval {interval:?} (+ {SCHEDULING_ALLOWANCE:?})"
+    );
     let o = rtd_log(&["export", file.to_str().unwrap(), "--out", "-"]);
     assert_eq!(o.status.code(), Some(0), "{o:?}");
     assert_eq!(
