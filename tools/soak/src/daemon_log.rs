@@ -3,10 +3,10 @@
 //! ring lost. The texts are `rtd::logging::LogRecord`'s `Display`; the parser keys on them and
 //! ignores everything else. Also the attribution of a fault to a preceding RT stall.
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// One overrun as the daemon logged it.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub struct Overrun {
     /// The cycle (`seq`) that overran.
     pub cycle: u64,
@@ -27,7 +27,7 @@ impl Overrun {
 }
 
 /// One latched fault as the daemon logged it.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub struct Latched {
     /// The cycle.
     pub cycle: u64,
@@ -38,7 +38,7 @@ pub struct Latched {
 }
 
 /// What the log holds.
-#[derive(Clone, Debug, Default, Serialize)]
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
 pub struct DaemonLog {
     /// Every overrun, in order.
     pub overruns: Vec<Overrun>,
@@ -106,14 +106,26 @@ pub fn parse(text: &str) -> DaemonLog {
     log
 }
 
-/// The longest overrun whose stall exceeds `stall_min_ns` and that came at most `window` cycles
-/// before `cycle` (or in it): the RT stall a fault at `cycle` is attributed to, if any.
-pub fn stall_before(overruns: &[Overrun], cycle: u64, window: u64, stall_min_ns: u64) -> Option<Overrun> {
+/// The longest overrun at most `window` cycles before `cycle` (or in it), if any.
+pub fn longest_before(overruns: &[Overrun], cycle: u64, window: u64) -> Option<Overrun> {
     overruns
         .iter()
-        .filter(|o| o.cycle <= cycle && cycle - o.cycle <= window && o.stall_ns() > stall_min_ns)
+        .filter(|o| o.cycle <= cycle && cycle - o.cycle <= window)
         .max_by_key(|o| o.stall_ns())
         .copied()
+}
+
+/// The RT stall a fault at `cycle` is attributed to: the longest overrun at most `window` cycles
+/// before it whose gap between two motor commands, one period plus the stall
+/// ([`Overrun::stall_ns`]), exceeds the board's command watchdog `watchdog_ns`.
+pub fn stall_before(
+    overruns: &[Overrun],
+    cycle: u64,
+    window: u64,
+    watchdog_ns: u64,
+    period_ns: u64,
+) -> Option<Overrun> {
+    longest_before(overruns, cycle, window).filter(|o| o.stall_ns() + period_ns > watchdog_ns)
 }
 
 #[cfg(test)]
@@ -162,14 +174,29 @@ mod tests {
     #[test]
     fn a_fault_is_attributed_only_to_a_long_enough_stall_shortly_before_it() {
         let log = parse(LOG);
-        let watchdog = 20_000_000;
+        let (watchdog, period) = (20_000_000, 1_000_000);
         assert_eq!(
-            stall_before(&log.overruns, 31, 100, watchdog).map(|o| o.cycle),
+            stall_before(&log.overruns, 31, 100, watchdog, period).map(|o| o.cycle),
             Some(30)
         );
         // Too long after the stall, before it, or a stall shorter than the watchdog: not attributed.
-        assert_eq!(stall_before(&log.overruns, 200, 100, watchdog), None);
-        assert_eq!(stall_before(&log.overruns, 29, 100, watchdog), None);
-        assert_eq!(stall_before(&log.overruns, 8, 100, 1_000_000_000), None);
+        assert_eq!(stall_before(&log.overruns, 200, 100, watchdog, period), None);
+        assert_eq!(stall_before(&log.overruns, 29, 100, watchdog, period), None);
+        assert_eq!(stall_before(&log.overruns, 8, 100, watchdog, period), None);
+        assert_eq!(longest_before(&log.overruns, 8, 100).map(|o| o.cycle), Some(7));
+    }
+
+    #[test]
+    fn the_board_sees_one_period_more_than_the_stall() {
+        // A 19.56 ms stall at 1 kHz leaves 20.56 ms between two commands: past a 20 ms watchdog
+        // (seen in the soak: the boards' watchdog faults at the cycle of such an overrun).
+        let o = [Overrun {
+            cycle: 22920,
+            skipped: 19,
+            late_ns: 19_551_580,
+            busy_ns: 22_152,
+        }];
+        assert_eq!(stall_before(&o, 22920, 200, 20_000_000, 1_000_000), Some(o[0]));
+        assert_eq!(stall_before(&o, 22920, 200, 20_000_000, 0), None);
     }
 }

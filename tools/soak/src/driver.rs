@@ -20,7 +20,7 @@ use rtd_ipc_types::{
     CommandRequest, DaemonStats, FaultBits, JointCommand, JointMode, MoveTarget, StateSample,
 };
 use rtd_log::gap::SequenceTracker;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// What the driver does.
 #[derive(Clone, Debug)]
@@ -38,7 +38,7 @@ pub struct DriverConfig {
 }
 
 /// A fault as the subscriber saw it.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct FaultSeen {
     /// The first sample that showed it.
     pub seq: u64,
@@ -53,7 +53,7 @@ pub struct FaultSeen {
 }
 
 /// A gap in the subscriber's stream.
-#[derive(Clone, Copy, Debug, Serialize)]
+#[derive(Clone, Copy, Debug, Serialize, Deserialize)]
 pub struct GapSeen {
     /// The sample after the gap.
     pub seq: u64,
@@ -63,8 +63,44 @@ pub struct GapSeen {
     pub t_ns: u64,
 }
 
+/// The daemon's statistics between two snapshots of one run.
+#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize)]
+#[serde(default)]
+pub struct StatsDelta {
+    /// Cycles executed.
+    pub cycles: u64,
+    /// Overruns.
+    pub overruns: u64,
+    /// Periods skipped.
+    pub skipped_periods: u64,
+    /// State samples the daemon dropped before publishing.
+    pub state_drops: u64,
+    /// Wake-up lateness, ns: p50, p99, p99.9, max (the max since the daemon started).
+    pub lateness_ns: [u64; 4],
+}
+
+impl StatsDelta {
+    /// `last − first` (cumulative counters of one daemon run).
+    pub fn between(first: &DaemonStats, last: &DaemonStats) -> Self {
+        let (a, b) = (&first.lateness, &last.lateness);
+        let mut h = *b;
+        h.count = b.count.saturating_sub(a.count);
+        h.sum_ns = b.sum_ns.saturating_sub(a.sum_ns);
+        for (x, y) in h.buckets.iter_mut().zip(a.buckets.iter()) {
+            *x = x.saturating_sub(*y);
+        }
+        Self {
+            cycles: last.cycles.saturating_sub(first.cycles),
+            overruns: last.overruns.saturating_sub(first.overruns),
+            skipped_periods: last.skipped_periods.saturating_sub(first.skipped_periods),
+            state_drops: last.state_drops.saturating_sub(first.state_drops),
+            lateness_ns: [0.5, 0.99, 0.999, 1.0].map(|q| h.percentile(q).unwrap_or(0)),
+        }
+    }
+}
+
 /// A [`SequenceTracker`]'s figures.
-#[derive(Clone, Copy, Debug, Default, Serialize)]
+#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize)]
 pub struct Sequence {
     /// First and last `seq`.
     pub first: Option<u64>,
@@ -94,7 +130,7 @@ impl From<&SequenceTracker> for Sequence {
 }
 
 /// What the driver saw and did.
-#[derive(Clone, Debug, Default, Serialize)]
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
 pub struct DriverReport {
     /// The subscriber's sequence accounting (the subscription's history sample left out).
     #[serde(skip)]
@@ -117,6 +153,8 @@ pub struct DriverReport {
     pub max_poll_interval_ms: f64,
     /// The priority the thread got, or why not.
     pub priority: String,
+    /// The daemon's statistics over the load (last snapshot minus first).
+    pub stats: Option<StatsDelta>,
     /// The first statistics snapshot after the load started.
     #[serde(skip)]
     pub stats_first: Option<Box<DaemonStats>>,
@@ -323,5 +361,8 @@ pub fn run(
         d.observe(&s);
     }
     d.report.sequence = Sequence::from(&d.report.states);
+    if let (Some(a), Some(b)) = (&d.report.stats_first, &d.report.stats_last) {
+        d.report.stats = Some(StatsDelta::between(a, b));
+    }
     Ok(d.report)
 }

@@ -46,6 +46,12 @@ pub struct Cli {
 pub enum Command {
     /// Run the soak and check its goals (exit 0: all met; 1: a goal missed; 2: usage or setup).
     Run(RunArgs),
+    /// Judge a finished run's directory again (its soak.json and rtd.log) with this build's rules;
+    /// the first judgement is kept as soak-run.json / soak-run.md.
+    Analyze {
+        /// The run's --out directory.
+        dir: PathBuf,
+    },
 }
 
 /// `rtd-soak run`.
@@ -85,25 +91,77 @@ pub struct RunArgs {
 
 const DEFAULT_CONFIG: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../log/bench/six-joint-1khz.toml");
 
-/// The smallest `watchdog_ms` of the configuration's joints (the board's command watchdog).
+/// The configuration's timing: the smallest `watchdog_ms` of its joints (the board's command
+/// watchdog), ms, and `period_us` as ns.
 ///
 /// # Errors
-/// Unreadable or not TOML, or no joint with a `watchdog_ms`.
-pub fn watchdog_ms(config: &Path) -> anyhow::Result<f64> {
+/// Unreadable or not TOML, no `period_us`, or no joint with a `watchdog_ms`.
+pub fn timing(config: &Path) -> anyhow::Result<(f64, u64)> {
     let text =
         std::fs::read_to_string(config).with_context(|| format!("cannot read {}", config.display()))?;
     let v: toml::Value =
         toml::from_str(&text).with_context(|| format!("{} is not TOML", config.display()))?;
-    v.get("joint")
+    let number = |v: &toml::Value| v.as_float().or_else(|| v.as_integer().map(|i| i as f64));
+    let watchdog = v
+        .get("joint")
         .and_then(|j| j.as_array())
         .into_iter()
         .flatten()
-        .filter_map(|j| {
-            j.get("watchdog_ms")
-                .and_then(|w| w.as_float().or_else(|| w.as_integer().map(|i| i as f64)))
-        })
+        .filter_map(|j| j.get("watchdog_ms").and_then(number))
         .reduce(f64::min)
-        .with_context(|| format!("{}: no [[joint]] with watchdog_ms", config.display()))
+        .with_context(|| format!("{}: no [[joint]] with watchdog_ms", config.display()))?;
+    let period_us = v
+        .get("period_us")
+        .and_then(number)
+        .with_context(|| format!("{}: no period_us", config.display()))?;
+    Ok((watchdog, (period_us * 1e3) as u64))
+}
+
+/// Judge `obs` (the daemon's log is `out/rtd.log`), write the files, print the summary; exit 1 if a
+/// goal was missed.
+fn judge(out: &Path, obs: &soak::Observed) -> anyhow::Result<ExitCode> {
+    let (watchdog, period_ns) = timing(&obs.plan.config)?;
+    let log = std::fs::read_to_string(out.join("rtd.log")).unwrap_or_default();
+    let sum = report::summarize(obs, &log, watchdog, period_ns);
+    output::write(out, obs, &sum)?;
+    print!("{}", output::markdown(obs, &sum));
+    let missed: Vec<_> = sum.missed().collect();
+    if missed.is_empty() {
+        eprintln!(
+            "rtd-soak: all {} goals met ({})",
+            sum.goals.len(),
+            out.join("soak.md").display()
+        );
+        Ok(ExitCode::SUCCESS)
+    } else {
+        for g in &missed {
+            eprintln!(
+                "rtd-soak: MISSED {}: wanted {}, measured {}",
+                g.name, g.target, g.measured
+            );
+        }
+        Ok(ExitCode::FAILURE)
+    }
+}
+
+/// `rtd-soak analyze DIR`.
+fn analyze(dir: &Path) -> anyhow::Result<ExitCode> {
+    let path = dir.join("soak.json");
+    let text = std::fs::read_to_string(&path).with_context(|| format!("cannot read {}", path.display()))?;
+    let v: serde_json::Value =
+        serde_json::from_str(&text).with_context(|| format!("{} is not JSON", path.display()))?;
+    let mut obs: soak::Observed = serde_json::from_value(v["observed"].clone())
+        .with_context(|| format!("{}: no run's observations", path.display()))?;
+    if obs.driver.stats.is_none() {
+        // A run from before the statistics were kept with the observations: its summary has them.
+        obs.driver.stats = serde_json::from_value(v["summary"]["overruns"].clone()).ok();
+    }
+    for (from, to) in [("soak.json", "soak-run.json"), ("soak.md", "soak-run.md")] {
+        if !dir.join(to).exists() {
+            std::fs::copy(dir.join(from), dir.join(to))?;
+        }
+    }
+    judge(dir, &obs)
 }
 
 /// Run the command line.
@@ -111,7 +169,10 @@ pub fn watchdog_ms(config: &Path) -> anyhow::Result<f64> {
 /// # Errors
 /// Setup failures (exit 2 in `main`).
 pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
-    let Command::Run(a) = cli.command;
+    let a = match cli.command {
+        Command::Run(a) => a,
+        Command::Analyze { dir } => return analyze(&dir),
+    };
     let exe_dir = std::env::current_exe()?
         .parent()
         .map(Path::to_path_buf)
@@ -133,7 +194,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         instance: format!("soak{}", std::process::id()),
         flush_interval_s: a.flush_interval,
     };
-    let watchdog = watchdog_ms(&config)?;
+    timing(&config)?;
     let interrupted = Arc::new(AtomicBool::new(false));
     {
         let i = Arc::clone(&interrupted);
@@ -146,29 +207,10 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         plan.instance
     );
     let obs = soak::run(&plan, &interrupted)?;
-    let log = std::fs::read_to_string(out.join("rtd.log")).unwrap_or_default();
-    let sum = report::summarize(&obs, &log, watchdog);
-    output::write(&out, &obs, &sum)?;
-    print!("{}", output::markdown(&obs, &sum));
-    let missed: Vec<_> = sum.missed().collect();
     if interrupted.load(Ordering::SeqCst) {
+        let _ = judge(&out, &obs)?;
         eprintln!("rtd-soak: interrupted before the end");
         return Ok(ExitCode::FAILURE);
     }
-    if missed.is_empty() {
-        eprintln!(
-            "rtd-soak: all {} goals met ({})",
-            sum.goals.len(),
-            out.join("soak.md").display()
-        );
-        Ok(ExitCode::SUCCESS)
-    } else {
-        for g in &missed {
-            eprintln!(
-                "rtd-soak: MISSED {}: wanted {}, measured {}",
-                g.name, g.target, g.measured
-            );
-        }
-        Ok(ExitCode::FAILURE)
-    }
+    judge(&out, &obs)
 }

@@ -85,9 +85,14 @@ pub fn markdown(obs: &Observed, sum: &Summary) -> String {
     }
     let _ = writeln!(m, "\nFaults: {}.", sum.faults.len());
     for f in &sum.faults {
-        let stall = f.stall.map_or("no stall before it".into(), |s| {
+        let stall = f.preceding.map_or("no overrun before it".into(), |s| {
             format!(
-                "after a {:.1} ms stall at cycle {}",
+                "{} a {:.1} ms stall at cycle {}",
+                if f.attributed {
+                    "attributed to"
+                } else {
+                    "not attributed (shorter than the watchdog); after"
+                },
                 s.stall_ns() as f64 * 1e-6,
                 s.cycle
             )

@@ -5,10 +5,10 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// One sample of the daemon process.
-#[derive(Clone, Copy, Debug, Default, Serialize)]
+#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize)]
 pub struct ProcSample {
     /// Seconds since the soak's load started.
     pub t_s: f64,
@@ -109,7 +109,7 @@ pub fn tree(root: &Path) -> Vec<String> {
 }
 
 /// The instance's resources at one moment.
-#[derive(Clone, Debug, Default, Serialize)]
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
 pub struct Resources {
     /// `/dev/shm` files of the instance, name → bytes.
     pub shm: BTreeMap<String, u64>,

@@ -7,10 +7,10 @@
 use std::path::PathBuf;
 
 use rtd_log::reader::Recording;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// One recorder run, as the soak ran it.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct RecorderRun {
     /// Its file.
     pub path: PathBuf,
@@ -23,7 +23,7 @@ pub struct RecorderRun {
 }
 
 /// What one file holds and how its run ended.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct FileAccount {
     /// The file name.
     pub file: String,
@@ -50,7 +50,7 @@ pub struct FileAccount {
 }
 
 /// The samples between two consecutive files.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Boundary {
     /// The earlier file.
     pub after: String,
@@ -65,7 +65,7 @@ pub struct Boundary {
 }
 
 /// The whole account.
-#[derive(Clone, Debug, Default, Serialize)]
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
 pub struct RecorderAccount {
     /// One entry per run, in order.
     pub files: Vec<FileAccount>,

@@ -5,10 +5,11 @@
 
 use std::collections::BTreeMap;
 
-use rtd_ipc_types::{DaemonStats, FaultBits, LatencyHistogram};
+use rtd_ipc_types::FaultBits;
 use serde::Serialize;
 
 use crate::daemon_log::{self, DaemonLog, Overrun};
+use crate::driver::StatsDelta;
 use crate::probe;
 use crate::recordings::{self, RecorderAccount};
 use crate::soak::Observed;
@@ -48,8 +49,10 @@ pub struct FaultAccount {
     pub faults: String,
     /// The cycle.
     pub seq: u64,
-    /// The RT stall before it, if one longer than the board watchdog came within the window.
-    pub stall: Option<Overrun>,
+    /// The longest overrun within the window before it, if any.
+    pub preceding: Option<Overrun>,
+    /// That overrun left more than the board watchdog between two commands: the stall's fault.
+    pub attributed: bool,
 }
 
 /// The overruns during the load.
@@ -131,23 +134,12 @@ fn skipped_bucket(n: u64) -> &'static str {
     }
 }
 
-/// `b - a` bucket-wise (cumulative histograms of one daemon run); min and max from `b`.
-fn delta(a: &LatencyHistogram, b: &LatencyHistogram) -> LatencyHistogram {
-    let mut d = *b;
-    d.count = b.count.saturating_sub(a.count);
-    d.sum_ns = b.sum_ns.saturating_sub(a.sum_ns);
-    for (x, y) in d.buckets.iter_mut().zip(a.buckets.iter()) {
-        *x = x.saturating_sub(*y);
-    }
-    d
-}
-
 fn overruns(
     log: &DaemonLog,
-    first: Option<&DaemonStats>,
-    last: Option<&DaemonStats>,
+    stats: Option<StatsDelta>,
     span: (u64, u64),
     watchdog_ns: u64,
+    period_ns: u64,
 ) -> OverrunAccount {
     let (c0, c1) = span;
     let during: Vec<Overrun> = log
@@ -166,17 +158,16 @@ fn overruns(
         *acc.by_skipped
             .entry(skipped_bucket(o.skipped).into())
             .or_insert(0) += 1;
-        acc.beyond_watchdog += u64::from(o.stall_ns() > watchdog_ns);
+        acc.beyond_watchdog += u64::from(o.stall_ns() + period_ns > watchdog_ns);
     }
     let mut longest = during.clone();
     longest.sort_by_key(|o| std::cmp::Reverse(o.stall_ns()));
     longest.truncate(10);
     acc.longest = longest;
-    if let (Some(a), Some(b)) = (first, last) {
-        acc.cycles = b.cycles.saturating_sub(a.cycles);
-        acc.state_drops = b.state_drops.saturating_sub(a.state_drops);
-        let h = delta(&a.lateness, &b.lateness);
-        acc.lateness_ns = [0.5, 0.99, 0.999, 1.0].map(|q| h.percentile(q).unwrap_or(0));
+    if let Some(st) = stats {
+        acc.cycles = st.cycles;
+        acc.state_drops = st.state_drops;
+        acc.lateness_ns = st.lateness_ns;
     }
     acc
 }
@@ -209,16 +200,17 @@ fn diff_map(a: &BTreeMap<String, u64>, b: &BTreeMap<String, u64>) -> String {
     }
 }
 
-/// Judge the run. `log_text` is the daemon's stderr; `watchdog_ms` the joints' board watchdog.
+/// Judge the run. `log_text` is the daemon's stderr; `watchdog_ms` the joints' board watchdog,
+/// `period_ns` the control period.
 #[allow(clippy::too_many_lines)]
-pub fn summarize(obs: &Observed, log_text: &str, watchdog_ms: f64) -> Summary {
+pub fn summarize(obs: &Observed, log_text: &str, watchdog_ms: f64, period_ns: u64) -> Summary {
     let log = daemon_log::parse(log_text);
     let d = &obs.driver;
     let watchdog_ns = (watchdog_ms * 1e6) as u64;
     let load_t0 = obs.load_ns.0;
     let t_s = |t_ns: u64| (t_ns as f64 - load_t0 as f64) * 1e-9;
     // Seq span of the load: from the driver's first to last sample.
-    let span = (d.states.first.unwrap_or(0), d.states.last().unwrap_or(u64::MAX));
+    let span = (d.sequence.first.unwrap_or(0), d.sequence.last.unwrap_or(u64::MAX));
     let faults: Vec<FaultAccount> = d
         .faults
         .iter()
@@ -227,20 +219,21 @@ pub fn summarize(obs: &Observed, log_text: &str, watchdog_ms: f64) -> Summary {
             joint: f.joint,
             faults: FaultBits::from_bits_retain(f.bits).to_string(),
             seq: f.seq,
-            stall: daemon_log::stall_before(&log.overruns, f.seq, ATTRIBUTION_WINDOW_CYCLES, watchdog_ns),
+            preceding: daemon_log::longest_before(&log.overruns, f.seq, ATTRIBUTION_WINDOW_CYCLES),
+            attributed: daemon_log::stall_before(
+                &log.overruns,
+                f.seq,
+                ATTRIBUTION_WINDOW_CYCLES,
+                watchdog_ns,
+                period_ns,
+            )
+            .is_some(),
         })
         .collect();
-    let ov = overruns(
-        &log,
-        d.stats_first.as_deref(),
-        d.stats_last.as_deref(),
-        span,
-        watchdog_ns,
-    );
-    let mut ov = ov;
+    let mut ov = overruns(&log, d.stats, span, watchdog_ns, period_ns);
     let minutes = ((obs.load_ns.1.saturating_sub(load_t0)) as f64 / 60e9).ceil() as usize;
     ov.per_minute = vec![0; minutes.max(1)];
-    if let Some(first) = d.states.first {
+    if let Some(first) = d.sequence.first {
         // Cycle → time: the period is 1 ms of daemon time per executed cycle plus the skipped ones;
         // the per-minute split uses the cycle's position between the span's ends instead.
         let total = span.1.saturating_sub(first).max(1) as f64;
@@ -292,9 +285,9 @@ pub fn summarize(obs: &Observed, log_text: &str, watchdog_ms: f64) -> Summary {
         "0",
         format!(
             "{} gaps, {} samples missing, of {} samples",
-            d.states.gaps, d.states.missing, d.states.samples
+            d.sequence.gaps, d.sequence.missing, d.sequence.samples
         ),
-        d.states.missing == 0 && d.states.samples > 0,
+        d.sequence.missing == 0 && d.sequence.samples > 0,
     ));
     goals.push(goal(
         "sequence gaps inside the recorder's files",
@@ -327,11 +320,13 @@ pub fn summarize(obs: &Observed, log_text: &str, watchdog_ms: f64) -> Summary {
         ),
         unreadable == 0 && last_clean && unexplained == 0 && recorder.balanced,
     ));
-    let stall_faults = faults.iter().filter(|f| f.stall.is_some()).count();
+    let stall_faults = faults.iter().filter(|f| f.attributed).count();
     let other_faults = faults.len() - stall_faults;
     goals.push(goal(
         "faults",
-        format!("0 (a fault within {ATTRIBUTION_WINDOW_CYCLES} cycles after an RT stall longer than the {watchdog_ms} ms board watchdog is counted apart, as the stall's)"),
+        format!(
+            "0 (a fault within {ATTRIBUTION_WINDOW_CYCLES} cycles after an RT stall that left more than the {watchdog_ms} ms board watchdog between two commands is counted apart, as the stall's)"
+        ),
         format!("{} faults: {other_faults} not after such a stall, {stall_faults} after one", faults.len()),
         other_faults == 0,
     ));

@@ -19,7 +19,7 @@ use nix::sys::signal::Signal;
 use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg64;
 use rtd::ipc::{Client, IpcConfig};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::children::{Proc, command, describe, now_ns};
 use crate::driver::{self, DriverConfig, DriverReport};
@@ -27,7 +27,7 @@ use crate::probe::{self, ProcSample, Resources};
 use crate::recordings::RecorderRun;
 
 /// What to run.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Plan {
     /// Length of the loaded phase, s.
     pub duration_s: f64,
@@ -85,7 +85,7 @@ impl Plan {
 }
 
 /// A client that failed on its own (not killed by the soak).
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct ClientFailure {
     /// Which.
     pub who: String,
@@ -98,7 +98,7 @@ pub struct ClientFailure {
 }
 
 /// Counts of the client churn.
-#[derive(Clone, Debug, Default, Serialize)]
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
 pub struct Churn {
     /// Viewers attached.
     pub viewer_attaches: u64,
@@ -119,7 +119,7 @@ pub struct Churn {
 }
 
 /// Everything observed.
-#[derive(Debug, Serialize)]
+#[derive(Debug, Serialize, Deserialize)]
 pub struct Observed {
     /// The plan.
     pub plan: Plan,
