@@ -27,7 +27,7 @@ use crate::probe::{self, ProcSample, Resources};
 use crate::recordings::RecorderRun;
 
 /// What to run.
-#[derive(Clone, Debug, Serialize, Deserialize)]
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
 pub struct Plan {
     /// Length of the loaded phase, s.
     pub duration_s: f64,
@@ -119,7 +119,7 @@ pub struct Churn {
 }
 
 /// Everything observed.
-#[derive(Debug, Serialize, Deserialize)]
+#[derive(Debug, Default, Serialize, Deserialize)]
 pub struct Observed {
     /// The plan.
     pub plan: Plan,
