@@ -149,5 +149,22 @@ pub fn markdown(obs: &Observed, sum: &Summary) -> String {
         "\nRSS (KiB): start {}, after warm-up {}, max after {}, end {}.",
         sum.rss_kib[0], sum.rss_kib[1], sum.rss_kib[2], sum.rss_kib[3]
     );
+    // Over time: about ten evenly spaced samples (all of them are in proc.csv).
+    let step = (obs.samples.len() / 10).max(1);
+    let points: Vec<String> = obs
+        .samples
+        .iter()
+        .step_by(step)
+        .chain(obs.samples.last())
+        .map(|s| {
+            format!(
+                "{:.0} s: {} KiB, {} fds, load {:.1}",
+                s.t_s, s.rss_kib, s.fds, s.load1
+            )
+        })
+        .collect();
+    let _ = writeln!(m, "\nOver time: {}.", points.join("; "));
+    let per_minute: Vec<String> = sum.overruns.per_minute.iter().map(u64::to_string).collect();
+    let _ = writeln!(m, "\nOverruns per minute: {}.", per_minute.join(" "));
     m
 }
