@@ -284,8 +284,8 @@ pub fn summarize(obs: &Observed, log_text: &str, watchdog_ms: f64, period_ns: u6
         "sequence gaps seen by the subscriber",
         "0",
         format!(
-            "{} gaps, {} samples missing, of {} samples",
-            d.sequence.gaps, d.sequence.missing, d.sequence.samples
+            "{} gaps, {} samples missing, of {} samples (the daemon itself dropped {} before publishing)",
+            d.sequence.gaps, d.sequence.missing, d.sequence.samples, ov.state_drops
         ),
         d.sequence.missing == 0 && d.sequence.samples > 0,
     ));
