@@ -36,6 +36,7 @@
 // workspace `deny(unsafe_code)` holds here without an `allow`. No `unsafe` is written by hand.
 mod bits;
 mod command;
+pub mod counters;
 mod fixed_str;
 mod info;
 mod joint;
@@ -47,13 +48,14 @@ pub mod stats;
 
 pub use bits::{FaultBits, WarningBits};
 pub use command::{Command, CommandRequest, JointCommand, MAX_DEADMAN_MS, MAX_STREAM_TIMEOUT_MS, MoveTarget};
+pub use counters::Counter;
 pub use fixed_str::{FixedStr, FixedStrError};
 pub use info::{BUS_NAME_LEN, DaemonInfo, JOINT_NAME_LEN, JointInfo};
 pub use joint::{JointMode, JointState, MotionKind};
 pub use kind::{CommandField, CommandKind};
 pub use reply::{CommandReply, RejectReason};
 pub use state::StateSample;
-pub use stats::{BusCounters, DaemonStats, JointCanCounters, LatencyHistogram};
+pub use stats::{BusCounters, DaemonStats, HistogramField, JointCanCounters, LatencyHistogram};
 
 /// Schema generation of every message in this crate. Bump it (and the `.vN` suffix of the changed
 /// type names) whenever any layout or meaning changes; `tests/layout.rs` pins the current one.

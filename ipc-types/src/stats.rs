@@ -4,10 +4,15 @@
 //! integer operations on a fixed array: no allocation, no floating point, no branches that depend on
 //! history. All counters and histograms in [`DaemonStats`] are cumulative since the daemon started;
 //! tools take differences between snapshots for rates.
+//!
+//! The counter records and the loop counters are each listed once ([`BusCounters::FIELDS`],
+//! [`JointCanCounters::FIELDS`], [`DaemonStats::COUNTERS`], [`DaemonStats::HISTOGRAMS`]); the tools' views
+//! derive from these lists (see [`crate::counters`]).
 
 use iceoryx2::prelude::ZeroCopySend;
 
-use crate::{MAX_BUSES, MAX_JOINTS};
+use crate::counters::Counter;
+use crate::{MAX_BUSES, MAX_JOINTS, counter, counter_record};
 
 /// Values below `2^MIN_EXP` ns share bucket 0.
 const MIN_EXP: u32 = 8;
@@ -154,69 +159,42 @@ impl Default for LatencyHistogram {
     }
 }
 
-/// CAN counters of one bus, cumulative since start.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, ZeroCopySend)]
-#[type_name("rtd.BusCounters.v1")]
-#[repr(C)]
-pub struct BusCounters {
-    /// Data frames received.
-    pub rx_frames: u64,
-    /// Frames sent.
-    pub tx_frames: u64,
-    /// Error frames received (any kind).
-    pub error_frames: u64,
-    /// Transitions into bus-off.
-    pub bus_off_events: u64,
-    /// Transitions into error-passive.
-    pub error_passive_events: u64,
-    /// Sends refused because the transmit queue was full.
-    pub tx_full: u64,
-    /// Received frames that no configured joint claims (foreign ids, undecodable).
-    pub rx_unclaimed: u64,
+counter_record! {
+    /// CAN counters of one bus, cumulative since start.
+    BusCounters, "rtd.BusCounters.v1" {
+        rx_frames: "rx", "Data frames received.", always;
+        tx_frames: "tx", "Frames sent.", always;
+        error_frames: "error frames", "Error frames received (any kind).", always;
+        bus_off_events: "bus-off", "Transitions into bus-off.", always;
+        error_passive_events: "error-passive", "Transitions into error-passive.", always;
+        tx_full: "tx full", "Sends refused because the transmit queue was full.", always;
+        rx_unclaimed: "unclaimed", "Received frames that no configured joint claims (foreign ids, undecodable).", always;
+    }
 }
 
-impl BusCounters {
-    /// All zero.
-    pub const ZERO: Self = Self {
-        rx_frames: 0,
-        tx_frames: 0,
-        error_frames: 0,
-        bus_off_events: 0,
-        error_passive_events: 0,
-        tx_full: 0,
-        rx_unclaimed: 0,
-    };
+counter_record! {
+    /// CAN counters of one joint's two boards together, cumulative since start.
+    JointCanCounters, "rtd.JointCanCounters.v1" {
+        rx_frames: "rx", "Valid frames received from the joint's boards.", always;
+        tx_frames: "tx", "Command frames sent to the joint's motor board.", always;
+        missed: "missed", "Expected frames that did not arrive in their cycle.", always;
+        late: "late", "Frames that arrived after their cycle's deadline.", always;
+        crc_errors: "crc errors", "Frames with a bad CRC.", always;
+        counter_errors: "counter errors", "Frames whose rolling counter skipped or repeated.", always;
+    }
 }
 
-/// CAN counters of one joint's two boards together, cumulative since start.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, ZeroCopySend)]
-#[type_name("rtd.JointCanCounters.v1")]
-#[repr(C)]
-pub struct JointCanCounters {
-    /// Valid frames received from the joint's boards.
-    pub rx_frames: u64,
-    /// Command frames sent to the joint's motor board.
-    pub tx_frames: u64,
-    /// Expected frames that did not arrive in their cycle.
-    pub missed: u64,
-    /// Frames that arrived after their cycle's deadline.
-    pub late: u64,
-    /// Frames with a bad CRC.
-    pub crc_errors: u64,
-    /// Frames whose rolling counter skipped or repeated.
-    pub counter_errors: u64,
-}
-
-impl JointCanCounters {
-    /// All zero.
-    pub const ZERO: Self = Self {
-        rx_frames: 0,
-        tx_frames: 0,
-        missed: 0,
-        late: 0,
-        crc_errors: 0,
-        counter_errors: 0,
-    };
+/// One of the [`DaemonStats`] histograms, by name (the key in every view) and accessor.
+#[derive(Clone, Copy, Debug)]
+pub struct HistogramField {
+    /// The field's name.
+    pub name: &'static str,
+    /// Its meaning in one line.
+    pub doc: &'static str,
+    /// Reads it.
+    pub get: fn(&DaemonStats) -> &LatencyHistogram,
+    /// Writes it.
+    pub get_mut: fn(&mut DaemonStats) -> &mut LatencyHistogram,
 }
 
 /// Snapshot of the daemon's statistics, published a few times a second.
@@ -258,10 +236,91 @@ pub struct DaemonStats {
 
 const _: () = assert!(
     core::mem::size_of::<DaemonStats>()
-        == 64 + 3 * core::mem::size_of::<LatencyHistogram>() + 56 * MAX_BUSES + 48 * MAX_JOINTS
+        == 8 * DaemonStats::COUNTERS.len()
+            + 8
+            + DaemonStats::HISTOGRAMS.len() * core::mem::size_of::<LatencyHistogram>()
+            + core::mem::size_of::<BusCounters>() * MAX_BUSES
+            + core::mem::size_of::<JointCanCounters>() * MAX_JOINTS
+);
+// Every `u64` before `joint_count` is in `COUNTERS` (and `joint_count`, `bus_count`, `reserved` fill 8 bytes).
+const _: () = assert!(core::mem::offset_of!(DaemonStats, joint_count) == 8 * DaemonStats::COUNTERS.len());
+const _: () = assert!(
+    core::mem::offset_of!(DaemonStats, buses)
+        == core::mem::offset_of!(DaemonStats, period)
+            + DaemonStats::HISTOGRAMS.len() * core::mem::size_of::<LatencyHistogram>()
 );
 
 impl DaemonStats {
+    /// The loop counters at the head of the snapshot, in field (wire and recording) order: the one list every
+    /// view (rtd-log's schema, encoder and decoder, `jog status`) derives from.
+    pub const COUNTERS: &'static [Counter<Self>] = &[
+        counter!(
+            DaemonStats,
+            seq,
+            "snapshot",
+            "Snapshot counter, +1 per snapshot.",
+            always
+        ),
+        counter!(
+            DaemonStats,
+            t_ns,
+            "t ns",
+            "Time of the snapshot, ns on CLOCK_MONOTONIC.",
+            always
+        ),
+        counter!(DaemonStats, cycles, "cycles", "Control cycles executed.", always),
+        counter!(
+            DaemonStats,
+            overruns,
+            "overruns",
+            "Cycles that overran their period.",
+            always
+        ),
+        counter!(
+            DaemonStats,
+            skipped_periods,
+            "skipped periods",
+            "Whole periods skipped after overruns.",
+            always
+        ),
+        counter!(
+            DaemonStats,
+            state_drops,
+            "state drops",
+            "State samples dropped because the ring to the publisher thread was full.",
+            always
+        ),
+        counter!(
+            DaemonStats,
+            commands,
+            "commands",
+            "Commands handled by the RT thread.",
+            always
+        ),
+    ];
+
+    /// The histograms, in field (wire and recording) order.
+    pub const HISTOGRAMS: &'static [HistogramField] = &[
+        HistogramField {
+            name: "period",
+            doc: "Time between consecutive wake-ups, ns (the realised period).",
+            get: |s| &s.period,
+            get_mut: |s| &mut s.period,
+        },
+        HistogramField {
+            name: "lateness",
+            doc: "Wake-up lateness after the deadline, ns.",
+            get: |s| &s.lateness,
+            get_mut: |s| &mut s.lateness,
+        },
+        HistogramField {
+            name: "busy",
+            doc: "Busy time from wake-up to the end of the cycle's work, ns.",
+            get: |s| &s.busy,
+            get_mut: |s| &mut s.busy,
+        },
+    ];
+
     /// Nothing counted yet.
     pub const ZERO: Self = Self {
         seq: 0,
@@ -303,6 +362,40 @@ impl Default for DaemonStats {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Each entry reads and writes its own field: set one, every other reads zero; names are unique.
+    fn check_table<T: Copy + Default + PartialEq + core::fmt::Debug>(table: &[Counter<T>]) {
+        for (i, c) in table.iter().enumerate() {
+            let mut r = T::default();
+            (c.set)(&mut r, 7);
+            assert_ne!(r, T::default(), "{} writes nothing", c.name);
+            for (k, other) in table.iter().enumerate() {
+                assert_eq!(
+                    (other.get)(&r),
+                    if k == i { 7 } else { 0 },
+                    "{} vs {}",
+                    c.name,
+                    other.name
+                );
+                assert!(k == i || other.name != c.name, "{} twice", c.name);
+            }
+        }
+    }
+
+    #[test]
+    fn every_counter_table_entry_is_its_own_field() {
+        check_table(BusCounters::FIELDS);
+        check_table(JointCanCounters::FIELDS);
+        check_table(DaemonStats::COUNTERS);
+        let mut s = DaemonStats::ZERO;
+        for (i, h) in DaemonStats::HISTOGRAMS.iter().enumerate() {
+            (h.get_mut)(&mut s).record(1000 + i as u64);
+        }
+        assert_eq!(
+            (s.period.min_ns, s.lateness.min_ns, s.busy.min_ns),
+            (1000, 1001, 1002)
+        );
+    }
 
     #[test]
     fn buckets_tile_the_range_without_gaps() {

@@ -7,8 +7,8 @@
 use core::fmt::Write as _;
 
 use rtd_ipc_types::{
-    CommandKind, DaemonInfo, DaemonStats, FaultBits, JointState, LatencyHistogram, RejectReason, StateSample,
-    WarningBits,
+    BusCounters, CommandKind, Counter, DaemonInfo, DaemonStats, FaultBits, JointCanCounters, JointState,
+    LatencyHistogram, RejectReason, StateSample, WarningBits,
 };
 use serde_json::{Value, json};
 
@@ -87,49 +87,53 @@ fn histogram_json(h: &LatencyHistogram) -> Value {
     })
 }
 
-/// The loop statistics as a JSON object.
+/// The counters of `table` as a JSON object, every counter by its name (the order of the table).
+pub fn counters_json<T>(table: &[Counter<T>], record: &T) -> Value {
+    Value::Object(
+        table
+            .iter()
+            .map(|c| (c.name.to_owned(), Value::from((c.get)(record))))
+            .collect(),
+    )
+}
+
+/// `label value` for each counter of `table`, separated by spaces; counters of one transport only when non-zero.
+pub fn counters_text<T>(table: &[Counter<T>], record: &T) -> String {
+    let mut out = String::new();
+    for c in table {
+        let v = (c.get)(record);
+        if c.always || v != 0 {
+            if !out.is_empty() {
+                out.push(' ');
+            }
+            let _ = write!(out, "{} {v}", c.label);
+        }
+    }
+    out
+}
+
+/// The loop statistics as a JSON object: every counter of `rtd_ipc_types`' tables by its name (`seq` and `t_ns`
+/// included), each histogram's summary, the buses' and the joints' counters.
 pub fn stats_json(s: &DaemonStats) -> Value {
-    let buses: Vec<Value> = s
-        .buses()
-        .iter()
-        .map(|b| {
-            json!({
-                "rx_frames": b.rx_frames,
-                "tx_frames": b.tx_frames,
-                "error_frames": b.error_frames,
-                "bus_off_events": b.bus_off_events,
-                "error_passive_events": b.error_passive_events,
-                "tx_full": b.tx_full,
-                "rx_unclaimed": b.rx_unclaimed,
-            })
-        })
-        .collect();
-    let joints: Vec<Value> = s
-        .joints()
-        .iter()
-        .map(|j| {
-            json!({
-                "rx_frames": j.rx_frames,
-                "tx_frames": j.tx_frames,
-                "missed": j.missed,
-                "late": j.late,
-                "crc_errors": j.crc_errors,
-                "counter_errors": j.counter_errors,
-            })
-        })
-        .collect();
-    json!({
-        "cycles": s.cycles,
-        "overruns": s.overruns,
-        "skipped_periods": s.skipped_periods,
-        "state_drops": s.state_drops,
-        "commands": s.commands,
-        "period": histogram_json(&s.period),
-        "lateness": histogram_json(&s.lateness),
-        "busy": histogram_json(&s.busy),
-        "buses": buses,
-        "joints": joints,
-    })
+    let mut v = counters_json(DaemonStats::COUNTERS, s);
+    if let Some(obj) = v.as_object_mut() {
+        for h in DaemonStats::HISTOGRAMS {
+            obj.insert(h.name.to_owned(), histogram_json((h.get)(s)));
+        }
+        let buses = s
+            .buses()
+            .iter()
+            .map(|b| counters_json(BusCounters::FIELDS, b))
+            .collect();
+        obj.insert("buses".to_owned(), Value::Array(buses));
+        let joints = s
+            .joints()
+            .iter()
+            .map(|j| counters_json(JointCanCounters::FIELDS, j))
+            .collect();
+        obj.insert("joints".to_owned(), Value::Array(joints));
+    }
+    v
 }
 
 /// `jog status --json`: daemon, joints and loop statistics (`null` if no snapshot arrived yet).
@@ -206,29 +210,14 @@ pub fn status_text(info: &DaemonInfo, state: &StateSample, stats: Option<&Daemon
                     .bus_names()
                     .get(usize::from(i))
                     .map_or_else(|| i.to_string(), ToString::to_string);
-                let _ = write!(
-                    out,
-                    "\nbus {name}: rx {} tx {} error frames {} bus-off {} error-passive {} tx full {} unclaimed {}",
-                    b.rx_frames,
-                    b.tx_frames,
-                    b.error_frames,
-                    b.bus_off_events,
-                    b.error_passive_events,
-                    b.tx_full,
-                    b.rx_unclaimed,
-                );
+                let _ = write!(out, "\nbus {name}: {}", counters_text(BusCounters::FIELDS, b));
             }
             for (j, i) in s.joints().iter().zip(0u16..) {
                 let _ = write!(
                     out,
-                    "\ncan {}: rx {} tx {} missed {} late {} crc errors {} counter errors {}",
+                    "\ncan {}: {}",
                     joint_name(info, i),
-                    j.rx_frames,
-                    j.tx_frames,
-                    j.missed,
-                    j.late,
-                    j.crc_errors,
-                    j.counter_errors,
+                    counters_text(JointCanCounters::FIELDS, j)
                 );
             }
         }
@@ -347,6 +336,56 @@ mod tests {
         assert_eq!(v["joints"][0]["faults"][0], "watchdog");
         assert_eq!(v["joints"][1]["position_rad"], 1.25);
         assert!(v["stats"].is_null());
+    }
+
+    #[test]
+    fn every_counter_of_the_tables_is_in_the_text_and_the_json() {
+        // Each counter a distinct value, so a view that drops or swaps one fails.
+        let mut stats = DaemonStats::ZERO;
+        let mut v = 1000u64;
+        for c in DaemonStats::COUNTERS {
+            (c.set)(&mut stats, v);
+            v += 1;
+        }
+        stats.bus_count = 1;
+        stats.joint_count = 1;
+        for c in BusCounters::FIELDS {
+            (c.set)(&mut stats.buses[0], v);
+            v += 1;
+        }
+        for c in JointCanCounters::FIELDS {
+            (c.set)(&mut stats.joints[0], v);
+            v += 1;
+        }
+        let json = stats_json(&stats);
+        for c in DaemonStats::COUNTERS {
+            assert_eq!(json[c.name], (c.get)(&stats), "{}", c.name);
+        }
+        for h in DaemonStats::HISTOGRAMS {
+            assert!(json[h.name].is_object(), "{}", h.name);
+        }
+        let mut s = StateSample::ZERO;
+        s.joint_count = 1;
+        let text = status_text(&info(), &s, Some(&stats));
+        let bus = text.lines().find(|l| l.starts_with("bus ")).unwrap();
+        for c in BusCounters::FIELDS {
+            assert_eq!(json["buses"][0][c.name], (c.get)(&stats.buses[0]), "{}", c.name);
+            let want = format!("{} {}", c.label, (c.get)(&stats.buses[0]));
+            assert!(bus.contains(&want), "{want:?} not in {bus:?}");
+        }
+        let can = text.lines().find(|l| l.starts_with("can ")).unwrap();
+        for c in JointCanCounters::FIELDS {
+            assert_eq!(json["joints"][0][c.name], (c.get)(&stats.joints[0]), "{}", c.name);
+            let want = format!("{} {}", c.label, (c.get)(&stats.joints[0]));
+            assert!(can.contains(&want), "{want:?} not in {can:?}");
+        }
+        // A counter of one transport only is left out of the text while zero, never out of the JSON.
+        if let Some(c) = BusCounters::FIELDS.iter().find(|c| !c.always) {
+            (c.set)(&mut stats.buses[0], 0);
+            let text = status_text(&info(), &s, Some(&stats));
+            assert!(!text.contains(&format!(" {} 0", c.label)), "{text}");
+            assert_eq!(stats_json(&stats)["buses"][0][c.name], 0);
+        }
     }
 
     #[test]

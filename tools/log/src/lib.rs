@@ -31,6 +31,7 @@ pub mod plot;
 pub mod reader;
 pub mod record;
 pub mod schema;
+pub mod stats_schema;
 pub mod writer;
 
 use std::path::{Path, PathBuf};

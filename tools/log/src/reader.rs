@@ -17,7 +17,9 @@ use mcap::read::{ChunkFlattener, Options};
 use mcap::records::Record;
 
 use crate::gap::SequenceTracker;
-use crate::schema::{self, DecodeError, StateRecord, StatsRecord};
+use rtd_ipc_types::DaemonStats;
+
+use crate::schema::{self, DecodeError, StateRecord, StatsLayout};
 use crate::writer::{INFO_METADATA, RECORDING_METADATA};
 
 /// Why a recording could not be read.
@@ -98,7 +100,7 @@ pub struct FileInfo {
     /// Statistics messages.
     pub stats: u64,
     /// The last statistics snapshot.
-    pub last_stats: Option<StatsRecord>,
+    pub last_stats: Option<DaemonStats>,
 }
 
 impl FileInfo {
@@ -160,7 +162,7 @@ impl Recording {
     fn walk(
         &self,
         mut on_meta: impl FnMut(&str, &BTreeMap<String, String>),
-        mut on_msg: impl FnMut(Topic, u64, &[u8]) -> Result<(), ReadError>,
+        mut on_msg: impl FnMut(Topic, u64, &[u8], Option<&StatsLayout>) -> Result<(), ReadError>,
     ) -> Result<(bool, Option<McapError>, bool), ReadError> {
         let records = ChunkFlattener::new_with_options(&self.bytes, Options::IgnoreEndMagic.into()).map_err(
             |source| ReadError::Damaged {
@@ -168,8 +170,10 @@ impl Recording {
                 source,
             },
         )?;
-        let mut schemas: BTreeMap<u16, String> = BTreeMap::new();
+        let mut schemas: BTreeMap<u16, (String, Vec<u8>)> = BTreeMap::new();
         let mut channels: BTreeMap<u16, Topic> = BTreeMap::new();
+        // The statistics channels' layouts, read from the schema text each file carries.
+        let mut layouts: BTreeMap<u16, StatsLayout> = BTreeMap::new();
         let mut has_state_channel = false;
         let mut footer = false;
         for record in records {
@@ -178,11 +182,11 @@ impl Recording {
                 Err(e) => return Ok((false, Some(e), has_state_channel)),
             };
             match record {
-                Record::Schema { header, .. } if header.encoding == schema::SCHEMA_ENCODING => {
-                    schemas.insert(header.id, header.name);
+                Record::Schema { header, data } if header.encoding == schema::SCHEMA_ENCODING => {
+                    schemas.insert(header.id, (header.name, data.into_owned()));
                 }
                 Record::Channel(c) => {
-                    let schema_name = schemas.get(&c.schema_id).map(String::as_str);
+                    let schema_name = schemas.get(&c.schema_id).map(|s| s.0.as_str());
                     let cdr = c.message_encoding == schema::MESSAGE_ENCODING;
                     let topic = match (c.topic.as_str(), schema_name) {
                         (schema::STATE_TOPIC, Some(schema::STATE_SCHEMA_NAME)) if cdr => Topic::State,
@@ -190,12 +194,18 @@ impl Recording {
                         _ => Topic::Other,
                     };
                     has_state_channel |= topic == Topic::State;
+                    if topic == Topic::Stats {
+                        let text = schemas.get(&c.schema_id).map_or(&[][..], |s| s.1.as_slice());
+                        let layout = StatsLayout::parse(&String::from_utf8_lossy(text))
+                            .map_err(|e| self.decode_error(schema::STATS_TOPIC, 0, e))?;
+                        layouts.insert(c.id, layout);
+                    }
                     channels.insert(c.id, topic);
                 }
                 Record::Metadata(m) => on_meta(&m.name, &m.metadata),
                 Record::Message { header, data } => {
                     let topic = channels.get(&header.channel_id).copied().unwrap_or(Topic::Other);
-                    on_msg(topic, header.log_time, &data)?;
+                    on_msg(topic, header.log_time, &data, layouts.get(&header.channel_id))?;
                 }
                 Record::Footer(_) => footer = true,
                 _ => {}
@@ -240,7 +250,7 @@ impl Recording {
                 RECORDING_METADATA => recording = m.clone(),
                 _ => {}
             },
-            |topic, _log_time, data| {
+            |topic, _log_time, data, layout| {
                 match topic {
                     Topic::State => {
                         let s = schema::decode_state(data)
@@ -250,7 +260,8 @@ impl Recording {
                         joints.get_or_insert_with(|| s.joints.iter().map(|j| j.name.clone()).collect());
                     }
                     Topic::Stats => {
-                        let s = schema::decode_stats(data)
+                        let s = layout
+                            .map_or_else(|| schema::decode_stats(data), |l| l.decode(data))
                             .map_err(|e| self.decode_error(schema::STATS_TOPIC, stats, e))?;
                         stats += 1;
                         last_stats = Some(s);
@@ -302,7 +313,7 @@ impl Recording {
         let mut index = 0u64;
         let (_, tail, has_state) = self.walk(
             |_, _| {},
-            |topic, _, data| {
+            |topic, _, data, _| {
                 if topic != Topic::State {
                     return Ok(());
                 }

@@ -13,15 +13,16 @@
 //! metadata is an MCAP metadata record (see [`crate::writer`]).
 //!
 //! What it deliberately does not do: write the file (that is [`crate::writer`]) or decide what is
-//! recorded (the recorder copies every field of `StateSample`).
+//! recorded (the recorder copies every field of `StateSample`). The statistics message is generated from
+//! `rtd_ipc_types`' counter tables in [`crate::stats_schema`].
 
-use rtd_ipc_types::stats::HISTOGRAM_BUCKETS;
 use rtd_ipc_types::{
-    DaemonStats, FaultBits, JointMode, JointState, LatencyHistogram, MAX_BUSES, MAX_JOINTS, MotionKind,
-    StateSample, UnknownValue, WarningBits,
+    FaultBits, JointMode, JointState, MAX_JOINTS, MotionKind, StateSample, UnknownValue, WarningBits,
 };
 
 use crate::cdr::{CdrError, CdrReader, CdrWriter};
+
+pub use crate::stats_schema::{STATS_SCHEMA_NAME, StatsLayout, decode_stats, encode_stats, stats_schema};
 
 /// MCAP message encoding of every channel.
 pub const MESSAGE_ENCODING: &str = "cdr";
@@ -35,8 +36,6 @@ pub const STATS_TOPIC: &str = "/rtd/stats";
 
 /// Schema name of [`STATE_SCHEMA`].
 pub const STATE_SCHEMA_NAME: &str = "rtd_msgs/msg/StateSample";
-/// Schema name of [`STATS_SCHEMA`].
-pub const STATS_SCHEMA_NAME: &str = "rtd_msgs/msg/DaemonStats";
 
 /// The state message: one per control cycle, all joints of that cycle.
 pub const STATE_SCHEMA: &str = "\
@@ -63,51 +62,6 @@ uint8 mode                       # 0 disabled, 1 enabled, 2 quick-stop, 3 fault
 uint8 motion                     # 0 idle, 1 move, 2 jog, 3 stream, 4 stopping
 bool homed
 string name                      # joint name from the daemon's configuration
-";
-
-/// The statistics message: a few per second, cumulative since the daemon started.
-pub const STATS_SCHEMA: &str = "\
-# A statistics snapshot of the rtd daemon (rtd_ipc_types::DaemonStats); counters are cumulative.
-uint64 seq
-uint64 t_ns              # CLOCK_MONOTONIC, ns
-uint64 cycles
-uint64 overruns
-uint64 skipped_periods
-uint64 state_drops       # samples the daemon dropped before publishing (ring full)
-uint64 commands
-rtd_msgs/Histogram period      # realised period, ns
-rtd_msgs/Histogram lateness    # wake-up lateness, ns
-rtd_msgs/Histogram busy        # cycle busy time, ns
-rtd_msgs/BusCounters[] buses
-rtd_msgs/JointCanCounters[] joints
-================================================================================
-MSG: rtd_msgs/Histogram
-# rtd_ipc_types::LatencyHistogram: bucket 0 < 256 ns, then 8 log-spaced buckets per octave up to 2^32 ns, then overflow.
-uint64 count
-uint64 sum_ns
-uint64 min_ns
-uint64 max_ns
-uint64 p50_ns            # upper bucket edge, clamped to [min, max]; 0 when empty
-uint64 p99_ns
-uint64 p999_ns
-uint64[] buckets
-================================================================================
-MSG: rtd_msgs/BusCounters
-uint64 rx_frames
-uint64 tx_frames
-uint64 error_frames
-uint64 bus_off_events
-uint64 error_passive_events
-uint64 tx_full
-uint64 rx_unclaimed
-================================================================================
-MSG: rtd_msgs/JointCanCounters
-uint64 rx_frames
-uint64 tx_frames
-uint64 missed
-uint64 late
-uint64 crc_errors
-uint64 counter_errors
 ";
 
 /// Encode one state sample. `names[i]` is joint `i`'s name (missing names are written empty).
@@ -138,66 +92,6 @@ pub fn encode_state(sample: &StateSample, names: &[String], buf: &mut Vec<u8>) {
     }
 }
 
-fn encode_histogram(w: &mut CdrWriter<'_>, h: &LatencyHistogram) {
-    w.u64(h.count);
-    w.u64(h.sum_ns);
-    w.u64(h.min_ns);
-    w.u64(h.max_ns);
-    for q in [0.5, 0.99, 0.999] {
-        w.u64(h.percentile(q).unwrap_or(0));
-    }
-    w.len(h.buckets.len());
-    for b in &h.buckets {
-        w.u64(*b);
-    }
-}
-
-/// Encode one statistics snapshot.
-pub fn encode_stats(stats: &DaemonStats, buf: &mut Vec<u8>) {
-    let mut w = CdrWriter::new(buf);
-    for v in [
-        stats.seq,
-        stats.t_ns,
-        stats.cycles,
-        stats.overruns,
-        stats.skipped_periods,
-        stats.state_drops,
-        stats.commands,
-    ] {
-        w.u64(v);
-    }
-    for h in [&stats.period, &stats.lateness, &stats.busy] {
-        encode_histogram(&mut w, h);
-    }
-    w.len(stats.buses().len());
-    for b in stats.buses() {
-        for v in [
-            b.rx_frames,
-            b.tx_frames,
-            b.error_frames,
-            b.bus_off_events,
-            b.error_passive_events,
-            b.tx_full,
-            b.rx_unclaimed,
-        ] {
-            w.u64(v);
-        }
-    }
-    w.len(stats.joints().len());
-    for j in stats.joints() {
-        for v in [
-            j.rx_frames,
-            j.tx_frames,
-            j.missed,
-            j.late,
-            j.crc_errors,
-            j.counter_errors,
-        ] {
-            w.u64(v);
-        }
-    }
-}
-
 /// Why a recorded message could not be decoded.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
 #[non_exhaustive]
@@ -205,6 +99,12 @@ pub enum DecodeError {
     /// The CDR bytes are malformed.
     #[error(transparent)]
     Cdr(#[from] CdrError),
+    /// A recorded statistics schema that is not one rtd-log writes (the line, from 0, of the schema text).
+    #[error("the statistics schema is not rtd-log's (line {line})")]
+    Schema {
+        /// The offending line of the schema text, from 0.
+        line: usize,
+    },
     /// A mode or motion byte that this build does not know.
     #[error("joint {joint}: {field} has {value}")]
     Unknown {
@@ -291,58 +191,6 @@ pub fn decode_state(data: &[u8]) -> Result<StateRecord, DecodeError> {
     })
 }
 
-/// The leading counters of a decoded statistics message (what `rtd-log info` reports).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct StatsRecord {
-    /// Snapshot counter.
-    pub seq: u64,
-    /// Snapshot time, ns.
-    pub t_ns: u64,
-    /// Control cycles executed.
-    pub cycles: u64,
-    /// Cycles that overran.
-    pub overruns: u64,
-    /// Periods skipped after overruns.
-    pub skipped_periods: u64,
-    /// Samples dropped by the daemon before publishing.
-    pub state_drops: u64,
-    /// Commands handled.
-    pub commands: u64,
-}
-
-/// Decode the leading counters of a statistics message written by [`encode_stats`], and check
-/// that the rest has the expected shape.
-///
-/// # Errors
-/// [`DecodeError::Cdr`] for malformed bytes.
-pub fn decode_stats(data: &[u8]) -> Result<StatsRecord, DecodeError> {
-    let mut r = CdrReader::new(data)?;
-    let record = StatsRecord {
-        seq: r.u64()?,
-        t_ns: r.u64()?,
-        cycles: r.u64()?,
-        overruns: r.u64()?,
-        skipped_periods: r.u64()?,
-        state_drops: r.u64()?,
-        commands: r.u64()?,
-    };
-    for _ in 0..3 {
-        for _ in 0..7 {
-            r.u64()?;
-        }
-        for _ in 0..r.len(HISTOGRAM_BUCKETS)? {
-            r.u64()?;
-        }
-    }
-    for _ in 0..r.len(MAX_BUSES)? * 7 {
-        r.u64()?;
-    }
-    for _ in 0..r.len(MAX_JOINTS)? * 6 {
-        r.u64()?;
-    }
-    Ok(record)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -420,39 +268,5 @@ mod tests {
                 value: UnknownValue(9)
             })
         );
-    }
-
-    #[test]
-    fn stats_round_trip_their_counters() {
-        let mut s = DaemonStats::ZERO;
-        (
-            s.seq,
-            s.t_ns,
-            s.cycles,
-            s.overruns,
-            s.skipped_periods,
-            s.state_drops,
-            s.commands,
-        ) = (1, 2, 3, 4, 5, 6, 7);
-        s.lateness.record(20_000);
-        s.bus_count = 1;
-        s.joint_count = 3;
-        s.joints[2].missed = 9;
-        let mut buf = Vec::new();
-        encode_stats(&s, &mut buf);
-        let r = decode_stats(&buf).unwrap();
-        assert_eq!(
-            r,
-            StatsRecord {
-                seq: 1,
-                t_ns: 2,
-                cycles: 3,
-                overruns: 4,
-                skipped_periods: 5,
-                state_drops: 6,
-                commands: 7
-            }
-        );
-        assert!(decode_stats(&buf[..buf.len() - 8]).is_err());
     }
 }

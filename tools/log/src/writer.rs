@@ -174,7 +174,7 @@ impl OpenFile {
             .add_schema(
                 schema::STATS_SCHEMA_NAME,
                 schema::SCHEMA_ENCODING,
-                schema::STATS_SCHEMA.as_bytes(),
+                schema::stats_schema().as_bytes(),
             )
             .map_err(mc)?;
         let state_channel = writer

@@ -333,3 +333,78 @@ fn foreign_files_are_refused_with_a_reason() {
     assert!(matches!(e, ReadError::Foreign { .. }), "{e}");
     assert!(e.to_string().contains("not an rtd-log recording"), "{e}");
 }
+
+/// `tests/data/stats-before-counter-table.mcap` was written by the recorder before the counters were derived
+/// from `rtd_ipc_types`' tables (main at 1269be0): three state samples and one statistics snapshot whose
+/// every counter has its own value. It must keep decoding, field for field.
+#[test]
+fn a_recording_from_before_the_counter_table_still_decodes_every_counter() {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/stats-before-counter-table.mcap");
+    let info = Recording::open(&path).unwrap().info().unwrap();
+    assert!(info.clean);
+    assert_eq!((info.states.samples, info.stats), (3, 1));
+    let s = info.last_stats.unwrap();
+    assert_eq!(
+        (
+            s.seq,
+            s.t_ns,
+            s.cycles,
+            s.overruns,
+            s.skipped_periods,
+            s.state_drops,
+            s.commands
+        ),
+        (1, 2, 3, 4, 5, 6, 7)
+    );
+    assert_eq!(
+        (s.period.count, s.period.min_ns, s.period.max_ns),
+        (2, 1_000_000, 1_000_100)
+    );
+    assert_eq!((s.lateness.count, s.lateness.sum_ns), (1, 20_000));
+    assert_eq!((s.busy.count, s.busy.max_ns), (3, 400_000));
+    assert_eq!(s.busy.percentile(0.5), Some(11_263));
+    assert_eq!((s.bus_count, s.joint_count), (2, 3));
+    for (b, c) in s.buses().iter().enumerate() {
+        let k = 100 * (b as u64 + 1);
+        assert_eq!(
+            (
+                c.rx_frames,
+                c.tx_frames,
+                c.error_frames,
+                c.bus_off_events,
+                c.error_passive_events,
+                c.tx_full,
+                c.rx_unclaimed
+            ),
+            (k + 1, k + 2, k + 3, k + 4, k + 5, k + 6, k + 7),
+            "bus {b}"
+        );
+    }
+    for (j, c) in s.joints().iter().enumerate() {
+        let k = 1000 * (j as u64 + 1);
+        assert_eq!(
+            (
+                c.rx_frames,
+                c.tx_frames,
+                c.missed,
+                c.late,
+                c.crc_errors,
+                c.counter_errors
+            ),
+            (k + 1, k + 2, k + 3, k + 4, k + 5, k + 6),
+            "joint {j}"
+        );
+    }
+    // The counters added since then read zero, not a neighbour's value.
+    let mut known = rtd_ipc_types::BusCounters::ZERO;
+    (
+        known.rx_frames,
+        known.tx_frames,
+        known.error_frames,
+        known.bus_off_events,
+        known.error_passive_events,
+        known.tx_full,
+        known.rx_unclaimed,
+    ) = (101, 102, 103, 104, 105, 106, 107);
+    assert_eq!(s.buses()[0], known);
+}
