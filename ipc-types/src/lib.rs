@@ -60,7 +60,7 @@ pub use stats::{BusCounters, DaemonStats, HistogramField, JointCanCounters, Late
 /// Schema generation of every message in this crate. Bump it (and the `.vN` suffix of the changed
 /// type names) whenever any layout or meaning changes; `tests/layout.rs` pins the current one.
 /// Carried in [`CommandRequest::schema_version`] and [`DaemonInfo::schema_version`].
-pub const SCHEMA_VERSION: u32 = 1;
+pub const SCHEMA_VERSION: u32 = 2;
 
 /// Most joints one daemon controls (array capacity of [`StateSample`], [`DaemonInfo`], [`DaemonStats`]).
 pub const MAX_JOINTS: usize = 64;

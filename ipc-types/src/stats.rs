@@ -161,7 +161,9 @@ impl Default for LatencyHistogram {
 
 counter_record! {
     /// CAN counters of one bus, cumulative since start.
-    BusCounters, "rtd.BusCounters.v1" {
+    /// The `udp_*` counters are the CAN-over-UDP transport's (`rtd_can::bus::udp::UdpStats`), zero on other
+    /// transports.
+    BusCounters, "rtd.BusCounters.v2" {
         rx_frames: "rx", "Data frames received.", always;
         tx_frames: "tx", "Frames sent.", always;
         error_frames: "error frames", "Error frames received (any kind).", always;
@@ -169,6 +171,13 @@ counter_record! {
         error_passive_events: "error-passive", "Transitions into error-passive.", always;
         tx_full: "tx full", "Sends refused because the transmit queue was full.", always;
         rx_unclaimed: "unclaimed", "Received frames that no configured joint claims (foreign ids, undecodable).", always;
+        udp_malformed: "udp malformed", "CAN over UDP: malformed datagrams received and ignored.", when_nonzero;
+        udp_lost: "udp lost", "CAN over UDP: datagrams missing by sequence number (skipped, not arrived late).", when_nonzero;
+        udp_late: "udp late", "CAN over UDP: datagrams that arrived after later ones (reordered).", when_nonzero;
+        udp_duplicates: "udp duplicates", "CAN over UDP: datagrams received twice (dropped).", when_nonzero;
+        udp_resyncs: "udp resyncs", "CAN over UDP: restarts of the peer detected by its sequence numbers.", when_nonzero;
+        udp_skipped_frames: "udp skipped frames", "CAN over UDP: extended, remote and CAN FD frames received and skipped.", when_nonzero;
+        udp_tx_dropped: "udp tx dropped", "CAN over UDP: datagrams dropped on a send error other than a full queue.", when_nonzero;
     }
 }
 
@@ -199,7 +208,7 @@ pub struct HistogramField {
 
 /// Snapshot of the daemon's statistics, published a few times a second.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ZeroCopySend)]
-#[type_name("rtd.DaemonStats.v1")]
+#[type_name("rtd.DaemonStats.v2")]
 #[repr(C)]
 pub struct DaemonStats {
     /// Snapshot counter, +1 per snapshot.

@@ -16,7 +16,7 @@ fn type_name<T: ZeroCopySend>() -> &'static str {
 
 #[test]
 fn schema_version_and_capacities() {
-    assert_eq!(SCHEMA_VERSION, 1);
+    assert_eq!(SCHEMA_VERSION, 2);
     assert_eq!(MAX_JOINTS, 64);
     assert_eq!(MAX_BUSES, 8);
     assert_eq!(stats::HISTOGRAM_BUCKETS, 194);
@@ -31,9 +31,9 @@ fn type_names_are_versioned_and_stable() {
     assert_eq!(type_name::<CommandReply>(), "rtd.CommandReply.v1");
     assert_eq!(type_name::<DaemonInfo>(), "rtd.DaemonInfo.v1");
     assert_eq!(type_name::<JointInfo>(), "rtd.JointInfo.v1");
-    assert_eq!(type_name::<DaemonStats>(), "rtd.DaemonStats.v1");
+    assert_eq!(type_name::<DaemonStats>(), "rtd.DaemonStats.v2");
     assert_eq!(type_name::<LatencyHistogram>(), "rtd.LatencyHistogram.v1");
-    assert_eq!(type_name::<BusCounters>(), "rtd.BusCounters.v1");
+    assert_eq!(type_name::<BusCounters>(), "rtd.BusCounters.v2");
     assert_eq!(type_name::<JointCanCounters>(), "rtd.JointCanCounters.v1");
     assert_eq!(type_name::<FaultBits>(), "rtd.FaultBits.v1");
     assert_eq!(type_name::<WarningBits>(), "rtd.WarningBits.v1");
@@ -150,9 +150,12 @@ fn stats_layout() {
     assert_eq!(offset_of!(LatencyHistogram, min_ns), 16);
     assert_eq!(offset_of!(LatencyHistogram, max_ns), 24);
     assert_eq!(offset_of!(LatencyHistogram, buckets), 32);
-    assert_eq!(size_of::<BusCounters>(), 56);
+    assert_eq!(size_of::<BusCounters>(), 112);
     assert_eq!(size_of::<JointCanCounters>(), 48);
-    assert_eq!((size_of::<DaemonStats>(), align_of::<DaemonStats>()), (8336, 8));
+    assert_eq!(
+        (size_of::<DaemonStats>(), align_of::<DaemonStats>()),
+        (8336 + 8 * 56, 8)
+    );
     assert_eq!(offset_of!(DaemonStats, seq), 0);
     assert_eq!(offset_of!(DaemonStats, t_ns), 8);
     assert_eq!(offset_of!(DaemonStats, cycles), 16);
@@ -166,5 +169,5 @@ fn stats_layout() {
     assert_eq!(offset_of!(DaemonStats, lateness), 64 + 1584);
     assert_eq!(offset_of!(DaemonStats, busy), 64 + 2 * 1584);
     assert_eq!(offset_of!(DaemonStats, buses), 64 + 3 * 1584);
-    assert_eq!(offset_of!(DaemonStats, joints), 64 + 3 * 1584 + 8 * 56);
+    assert_eq!(offset_of!(DaemonStats, joints), 64 + 3 * 1584 + 8 * 112);
 }

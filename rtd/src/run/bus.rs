@@ -1,7 +1,8 @@
 //! Opening the configured buses: SocketCAN through rtd-can, or simulated joints through rtd-joint-sim.
 //!
 //! The engine takes one homogeneous `&mut [B: CanBus]`, so the transports are wrapped in [`AnyBus`], an
-//! enum that forwards every call (a `match`, no allocation, no dynamic dispatch in the cycle).
+//! enum that forwards every call (a `match`, no allocation, no dynamic dispatch in the cycle), and hands
+//! the statistics the transport's own counters ([`AnyBus::transport_counters`]).
 
 use core::time::Duration;
 use std::sync::Arc;
@@ -11,6 +12,7 @@ use rtd_can::bus::udp::{OpenUdpError, UdpBus};
 use rtd_can::bus::{BusError, BusEvent, CanBus};
 use rtd_can::frame::CanFrame;
 use rtd_can::time::Clock;
+use rtd_ipc_types::BusCounters;
 use rtd_joint_sim::{SimBus, SimConfigError, SimJoint, SimJointConfig};
 use rtd_model::JointParams;
 use rtd_model::resolver::ResolverConfig;
@@ -66,6 +68,24 @@ impl CanBus for AnyBus {
             Self::SocketCan(b) => b.name(),
             Self::Udp(b) => b.name(),
             Self::Sim(b) => b.name(),
+        }
+    }
+}
+
+impl AnyBus {
+    /// Write the transport's own counters into `into` (CAN over UDP: malformed datagrams, sequence findings,
+    /// skipped frames, dropped sends); the other transports have none and leave it alone. Allocation-free (the
+    /// RT thread calls it for each statistics snapshot).
+    pub fn transport_counters(&self, into: &mut BusCounters) {
+        if let Self::Udp(b) = self {
+            let s = b.stats();
+            into.udp_malformed = s.malformed;
+            into.udp_lost = s.sequence.lost();
+            into.udp_late = s.sequence.late;
+            into.udp_duplicates = s.sequence.duplicates;
+            into.udp_resyncs = s.sequence.resyncs;
+            into.udp_skipped_frames = s.foreign_frames;
+            into.udp_tx_dropped = s.tx_dropped_datagrams;
         }
     }
 }

@@ -243,12 +243,15 @@ impl RtCycle {
 
         self.stats.record_cycle(wake.now_ns, wake.lateness_ns, s.busy_ns);
         let drops = self.ipc.counters().state_drops;
-        let engine = &self.engine;
+        let (engine, buses) = (&self.engine, &self.buses);
         if let Some(snapshot) = self.stats.snapshot(wake.now_ns, |st| {
             st.state_drops = drops;
             for (b, slot) in st.buses.iter_mut().enumerate() {
                 if let Some(c) = engine.bus_counters(b) {
                     *slot = c;
+                }
+                if let Some(bus) = buses.get(b) {
+                    bus.transport_counters(slot);
                 }
             }
             for (j, slot) in st.joints.iter_mut().enumerate() {

@@ -1,0 +1,176 @@
+//! The CAN-over-UDP transport's own counters reach the operator: a real daemon (`rtd --config`, one joint on a
+//! UDP bus) receives malformed datagrams, a sequence gap and an extended-id frame from its peer (this test
+//! plays the peer: nobody answers the SYNCs, so the joint faults on lost feedback, which does not matter
+//! here), and `jog status --json` and `jog status` show exactly those counts.
+//!
+//! The `rtd` binary is found as in `tests/e2e.rs` (`RTD_BIN`, else next to `jog`).
+
+mod support;
+
+use std::net::{SocketAddr, UdpSocket};
+use std::path::PathBuf;
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use support::{JOG, jog, json, stdout, unique_instance};
+
+fn rtd_binary() -> PathBuf {
+    if let Some(p) = std::env::var_os("RTD_BIN") {
+        return PathBuf::from(p);
+    }
+    let sibling = PathBuf::from(JOG).with_file_name("rtd");
+    assert!(
+        sibling.exists(),
+        "{} not found: build the daemon first (`cargo build -p rtd --bin rtd`) or set RTD_BIN",
+        sibling.display()
+    );
+    sibling
+}
+
+/// The shipped `config/sim.toml` with its bus moved to UDP (and without the simulated plant).
+fn udp_config(bind: SocketAddr, remote: SocketAddr) -> String {
+    let sim = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../config/sim.toml")).unwrap();
+    let sim = sim.split("[joint.sim]").next().unwrap();
+    let transport = sim
+        .lines()
+        .find(|l| l.starts_with("transport = "))
+        .expect("config/sim.toml has a transport line");
+    sim.replace(
+        transport,
+        &format!(r#"transport = {{ kind = "udp", bind = "{bind}", remote = "{remote}" }}"#),
+    )
+    .replace("lock_memory = true", "lock_memory = false")
+}
+
+/// A cannelloni datagram: version 2, op DATA, `seq`, then `records` (already encoded).
+fn datagram(seq: u8, count: u16, records: &[u8]) -> Vec<u8> {
+    let mut d = vec![2, 0, seq];
+    d.extend_from_slice(&count.to_be_bytes());
+    d.extend_from_slice(records);
+    d
+}
+
+struct Daemon {
+    child: Child,
+    instance: String,
+    dir: PathBuf,
+}
+
+impl Daemon {
+    fn log(&self) -> String {
+        std::fs::read_to_string(self.dir.join("rtd.log")).unwrap_or_default()
+    }
+}
+
+impl Drop for Daemon {
+    fn drop(&mut self) {
+        let _ = Command::new("kill")
+            .args(["-TERM", &self.child.id().to_string()])
+            .status();
+        let deadline = Instant::now() + Duration::from_secs(5);
+        while Instant::now() < deadline {
+            if let Ok(Some(_)) = self.child.try_wait() {
+                let _ = std::fs::remove_dir_all(&self.dir);
+                return;
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+#[test]
+fn malformed_datagrams_a_sequence_gap_and_skipped_frames_show_in_jog_status() {
+    let peer = UdpSocket::bind("127.0.0.1:0").unwrap();
+    let daemon_addr = loop {
+        let a = UdpSocket::bind("127.0.0.1:0").unwrap().local_addr().unwrap();
+        if a != peer.local_addr().unwrap() {
+            break a;
+        }
+    };
+    let instance = unique_instance("udp-status");
+    let dir = std::env::temp_dir().join(format!("jog-udp-status-{instance}"));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let config = dir.join("rtd.toml");
+    std::fs::write(&config, udp_config(daemon_addr, peer.local_addr().unwrap())).unwrap();
+    let child = Command::new(rtd_binary())
+        .arg("--config")
+        .arg(&config)
+        .args([
+            "--rt-strictness",
+            "warn",
+            "--duration",
+            "60",
+            "--instance",
+            &instance,
+        ])
+        .arg("--state-file")
+        .arg(dir.join("state.toml"))
+        .env("RUST_LOG", "warn")
+        .stdout(Stdio::null())
+        .stderr(Stdio::from(std::fs::File::create(dir.join("rtd.log")).unwrap()))
+        .spawn()
+        .expect("rtd starts");
+    let mut d = Daemon { child, instance, dir };
+    let deadline = Instant::now() + Duration::from_secs(20);
+    while !jog(&d.instance, &["status"]).status.success() {
+        if let Ok(Some(status)) = d.child.try_wait() {
+            panic!("rtd exited early with {status}:\n{}", d.log());
+        }
+        assert!(Instant::now() < deadline, "rtd did not come up:\n{}", d.log());
+        std::thread::sleep(Duration::from_millis(100));
+    }
+
+    peer.connect(daemon_addr).unwrap();
+    // In order, then 2, 3 and 4 never sent: 3 lost.
+    for seq in [0u8, 1, 5] {
+        peer.send(&datagram(seq, 0, &[])).unwrap();
+    }
+    // One extended-id frame (CAN_EFF_FLAG | 0x123, 2 bytes): skipped, not delivered.
+    let mut eff = 0x8000_0123u32.to_be_bytes().to_vec();
+    eff.extend_from_slice(&[2, 0xAA, 0xBB]);
+    peer.send(&datagram(6, 1, &eff)).unwrap();
+    // Four malformed datagrams: too short, wrong version, a record missing, a trailing byte.
+    let mut bad_version = datagram(7, 0, &[]);
+    bad_version[0] = 9;
+    let mut trailing = datagram(7, 0, &[]);
+    trailing.push(0);
+    for bad in [vec![2, 0, 7], bad_version, datagram(7, 1, &[]), trailing] {
+        peer.send(&bad).unwrap();
+    }
+
+    let want = [
+        ("udp_malformed", 4u64),
+        ("udp_lost", 3),
+        ("udp_skipped_frames", 1),
+        ("udp_late", 0),
+        ("udp_duplicates", 0),
+        ("udp_resyncs", 0),
+    ];
+    let deadline = Instant::now() + Duration::from_secs(10);
+    let bus = loop {
+        let v = json(&jog(&d.instance, &["status", "--json"]));
+        let bus = v["stats"]["buses"][0].clone();
+        if want.iter().all(|(k, n)| bus[*k].as_u64() == Some(*n)) {
+            break bus;
+        }
+        assert!(
+            Instant::now() < deadline,
+            "jog status --json never showed {want:?}: {bus}\n{}",
+            d.log()
+        );
+        std::thread::sleep(Duration::from_millis(100));
+    };
+    eprintln!("jog status --json, UDP bus: {bus}");
+    let text = stdout(&jog(&d.instance, &["status"]));
+    for label in ["udp malformed 4", "udp lost 3", "udp skipped frames 1"] {
+        assert!(text.contains(label), "{label:?} not in `jog status`:\n{text}");
+    }
+    // Counters that stayed zero are left out of the text line (they are in the JSON).
+    assert!(!text.contains("udp duplicates"), "{text}");
+    if let Ok(Some(status)) = d.child.try_wait() {
+        panic!("rtd exited with {status}:\n{}", d.log());
+    }
+}
