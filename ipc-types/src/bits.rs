@@ -115,6 +115,9 @@ bit_set! {
         MOTOR_STATE_MISMATCH = 12, "motor-state-mismatch";
         /// The bus could not accept the joint's command frames (transmit queue full) for too long.
         TX_FAILED = 13, "tx-failed";
+        /// Another master drives the joint's bus: a SYNC or a command to its motor board that this daemon
+        /// did not send.
+        FOREIGN_MASTER = 15, "foreign-master";
     }
 }
 

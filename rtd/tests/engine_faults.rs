@@ -490,3 +490,90 @@ fn a_bus_voltage_outside_its_range_warns_without_a_fault() {
     ok.run(20);
     assert!(!ok.state(0).warnings.contains(WarningBits::BUS_VOLTAGE));
 }
+
+/// Two engines on one bus: every frame engine B sends (its SYNC and its commands to the same motor node) is
+/// delivered to engine A's bus, as a shared CAN bus would. A latches `foreign-master` with zero current in the
+/// detecting cycle; the clear is refused while B keeps sending and accepted once B has been quiet for the hold.
+#[test]
+fn a_second_master_on_the_bus_latches_foreign_master_until_it_is_gone() {
+    use rtd_can::CanFrame;
+    use rtd_can::bus::{BusError, BusEvent, CanBus};
+    use rtd_can::time::{Clock, ManualClock};
+    use std::sync::Arc;
+
+    /// B's bus: keeps what B sends, receives nothing.
+    #[derive(Default)]
+    struct Capture(Vec<CanFrame>);
+    impl CanBus for Capture {
+        fn send(&mut self, frame: &CanFrame) -> Result<(), BusError> {
+            self.0.push(*frame);
+            Ok(())
+        }
+        fn try_recv(&mut self) -> Result<Option<BusEvent>, BusError> {
+            Ok(None)
+        }
+        fn wait_rx(&mut self, _: Duration) -> Result<bool, BusError> {
+            Ok(false)
+        }
+        fn name(&self) -> &str {
+            "capture"
+        }
+    }
+
+    let mut a = rig();
+    // A alone: its own frames never come back, nothing foreign after many cycles.
+    a.run(200);
+    assert!(a.state(0).faults.is_empty(), "{}", a.state(0).faults);
+    let b_settings = rtd::engine::EngineSettings {
+        period: Duration::from_millis(1),
+        rx_window: Duration::from_micros(500),
+        joints: vec![JointSettings::paper_wrist("j")],
+    };
+    let clock = Arc::new(ManualClock::new(a.now()));
+    let mut b = rtd::engine::Engine::new(&b_settings, clock.clone() as Arc<dyn Clock>).unwrap();
+    let mut b_bus = [Capture::default()];
+    let mut b_states = [rtd_ipc_types::JointState::ZERO];
+    let mut b_cycle = |a: &mut Rig| {
+        clock.set(a.now());
+        b.cycle(a.now(), &mut b_bus, &mut b_states);
+        a.buses[0].inject_rx.extend(b_bus[0].0.drain(..));
+    };
+    b_cycle(&mut a);
+    assert!(
+        a.buses[0].inject_rx.iter().any(|f| f.id() == 0x080),
+        "B sends SYNC"
+    );
+    expect_fault(&mut a, FaultBits::FOREIGN_MASTER, 2);
+    assert!(matches!(
+        a.engine.first_fault(0),
+        Some(Fault::ForeignMaster { id: 0x080 })
+    ));
+    // B keeps running: the clear is refused with the reason.
+    for _ in 0..50 {
+        b_cycle(&mut a);
+        a.step();
+    }
+    assert!(matches!(
+        a.command(0, Command::ClearFaults),
+        Err(RejectReason::Faulted { faults }) if faults.contains(FaultBits::FOREIGN_MASTER)
+    ));
+    // Only B's command to A's motor node, no SYNC: the fault latches again, named by the command's id.
+    a.run(300);
+    a.command(0, Command::ClearFaults).unwrap();
+    a.run(3);
+    assert!(a.state(0).faults.is_empty());
+    b_cycle(&mut a);
+    a.buses[0].inject_rx.retain(|f| f.id() != 0x080);
+    assert!(!a.buses[0].inject_rx.is_empty(), "B commands its motor board");
+    a.step();
+    assert!(a.state(0).faults.contains(FaultBits::FOREIGN_MASTER));
+    assert_eq!(a.state(0).iq_command_a, 0.0);
+    assert!(matches!(
+        a.engine.first_fault(0),
+        Some(Fault::ForeignMaster { id }) if id == 0x200 + u16::from(MOTOR_NODE)
+    ));
+    // B stops: after the hold the clear is accepted and the joint is usable again.
+    let hold_cycles = (rtd::engine::FOREIGN_MASTER_HOLD.0 / 1_000_000) as usize;
+    a.run(hold_cycles + 2);
+    expect_clear(&mut a);
+}

@@ -10,6 +10,9 @@ use rtd_can::bus::{BusError, BusErrorEvent, CanBus};
 use rtd_can::protocol::{MessageKind, NodeId};
 use rtd_ipc_types::BusCounters;
 
+use super::foreign::ForeignMaster;
+use rtd_can::time::Nanos;
+
 /// Node ids are 7 bits.
 const NODES: usize = 128;
 
@@ -22,6 +25,8 @@ pub struct BusCondition {
     pub error_passive: bool,
     /// The controller is at the error-warning level.
     pub warning: bool,
+    /// Another master's frame concerning this joint was seen recently (its identifier; see [`super::foreign`]).
+    pub foreign_master: Option<u16>,
 }
 
 /// One bus as the engine sees it.
@@ -38,6 +43,8 @@ pub(super) struct BusSlot {
     condition: BusCondition,
     /// Cumulative counters.
     pub counters: BusCounters,
+    /// Frames of another master seen on this bus.
+    pub foreign: ForeignMaster,
 }
 
 impl BusSlot {
@@ -49,6 +56,7 @@ impl BusSlot {
             sync_counter: 0,
             condition: BusCondition::default(),
             counters: BusCounters::ZERO,
+            foreign: ForeignMaster::new(),
         }
     }
 
@@ -94,8 +102,18 @@ impl BusSlot {
     }
 
     /// The controller condition.
+    #[cfg(test)]
     pub(super) fn condition(&self) -> BusCondition {
         self.condition
+    }
+
+    /// The condition as the joint with motor board `motor` sees it at `now`: the controller's, and whether
+    /// another master is driving it.
+    pub(super) fn condition_for(&self, motor: NodeId, now: Nanos) -> BusCondition {
+        BusCondition {
+            foreign_master: self.foreign.seen_for(motor, now),
+            ..self.condition
+        }
     }
 
     /// Record a controller error report.
@@ -193,7 +211,8 @@ mod tests {
             BusCondition {
                 bus_off: false,
                 error_passive: false,
-                warning: true
+                warning: true,
+                foreign_master: None,
             }
         );
         b.on_error(BusErrorEvent::BusOff);

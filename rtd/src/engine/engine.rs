@@ -343,7 +343,7 @@ impl Engine {
         let bus_state = self
             .buses
             .get(slot.settings.bus)
-            .map(BusSlot::condition)
+            .map(|b| b.condition_for(slot.motor_node, now))
             .unwrap_or_default();
         slot.apply(now, self.started.unwrap_or(now), command, bus_state)
     }
@@ -394,7 +394,7 @@ impl Engine {
             let condition = self
                 .buses
                 .get(bus_index)
-                .map(BusSlot::condition)
+                .map(|b| b.condition_for(slot.motor_node, now))
                 .unwrap_or_default();
             let outcome = slot.control(now, started, condition, &self.policy);
             report.new_faults = report.new_faults.saturating_add(outcome.new_faults);
@@ -503,8 +503,14 @@ impl Engine {
                     None => bus.counters.rx_unclaimed = bus.counters.rx_unclaimed.wrapping_add(1),
                 }
             }
-            // Our own kinds from another master, SYNCs, foreign ids, bad lengths or states.
-            Ok(Message::Sync(_) | Message::MotorCommand(..)) | Err(_) => {
+            // Another master's SYNC or command (no transport hands us our own): the joints it concerns see it
+            // in their bus condition.
+            Ok(Message::Sync(_) | Message::MotorCommand(..)) => {
+                bus.foreign.observe(frame.id(), now);
+                bus.counters.rx_unclaimed = bus.counters.rx_unclaimed.wrapping_add(1);
+            }
+            // Foreign ids, bad lengths or states.
+            Err(_) => {
                 bus.counters.rx_unclaimed = bus.counters.rx_unclaimed.wrapping_add(1);
             }
         }

@@ -51,6 +51,8 @@ pub struct TapBus {
     pub sim: SimBus,
     /// While true, every send fails with [`BusError::TxFull`].
     pub refuse_tx: bool,
+    /// Frames delivered before the simulator's, as if another node (another master) had sent them.
+    pub inject_rx: std::collections::VecDeque<CanFrame>,
     last_command: [Option<MotorCommand>; 128],
 }
 
@@ -61,6 +63,7 @@ impl TapBus {
         Self {
             sim,
             refuse_tx: false,
+            inject_rx: std::collections::VecDeque::new(),
             last_command: [None; 128],
         }
     }
@@ -87,6 +90,9 @@ impl CanBus for TapBus {
     }
 
     fn try_recv(&mut self) -> Result<Option<BusEvent>, BusError> {
+        if let Some(frame) = self.inject_rx.pop_front() {
+            return Ok(Some(BusEvent::Frame(frame)));
+        }
         self.sim.try_recv()
     }
 

@@ -23,6 +23,7 @@ mod command;
 #[allow(clippy::module_inception)]
 mod engine;
 pub mod experiment;
+mod foreign;
 pub mod joint;
 pub mod motion;
 pub mod profile;
@@ -34,6 +35,7 @@ pub mod unwrap;
 
 pub use bus::BusCondition;
 pub use engine::{CycleReport, Engine, EngineError};
+pub use foreign::FOREIGN_MASTER_HOLD;
 pub use settings::{
     ControllerSettings, EngineSettings, FeedforwardSettings, FollowingErrorSettings, JointLimits,
     JointSettings, ProfileShape,

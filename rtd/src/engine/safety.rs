@@ -81,6 +81,11 @@ pub enum Fault {
     },
     /// The motor board reports its command watchdog expired (the daemon's commands stopped reaching it).
     Watchdog,
+    /// Another master's SYNC, or its command to this joint's motor board, was seen on the joint's bus.
+    ForeignMaster {
+        /// The identifier of the last such frame (0x080 for SYNC, 0x200 + node for a command).
+        id: u16,
+    },
     /// The motor board's reported state did not follow the commanded enable/disable for longer than the
     /// feedback timeout.
     MotorStateMismatch {
@@ -112,6 +117,7 @@ impl Fault {
             Self::FrameErrors { .. } => FaultBits::FRAME_ERRORS,
             Self::Watchdog => FaultBits::WATCHDOG,
             Self::MotorStateMismatch { .. } => FaultBits::MOTOR_STATE_MISMATCH,
+            Self::ForeignMaster { .. } => FaultBits::FOREIGN_MASTER,
         }
     }
 }
@@ -148,7 +154,8 @@ impl FaultPolicy {
             | Fault::TxFailed
             | Fault::FrameErrors { .. }
             | Fault::Watchdog
-            | Fault::MotorStateMismatch { .. } => Reaction::Disable,
+            | Fault::MotorStateMismatch { .. }
+            | Fault::ForeignMaster { .. } => Reaction::Disable,
         }
     }
 }

@@ -250,6 +250,9 @@ impl JointSlot {
         if bus.error_passive {
             bits.insert(rtd_ipc_types::FaultBits::ERROR_PASSIVE);
         }
+        if bus.foreign_master.is_some() {
+            bits.insert(rtd_ipc_types::FaultBits::FOREIGN_MASTER);
+        }
         if self.frame_errors.tripped() {
             bits.insert(rtd_ipc_types::FaultBits::FRAME_ERRORS);
         }
@@ -341,6 +344,9 @@ impl JointSlot {
         }
         if bus.error_passive {
             out.new_faults += self.raise(Fault::ErrorPassive, policy);
+        }
+        if let Some(id) = bus.foreign_master {
+            out.new_faults += self.raise(Fault::ForeignMaster { id }, policy);
         }
 
         // The loop.

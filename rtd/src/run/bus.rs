@@ -11,6 +11,7 @@ use rtd_can::bus::socketcan::{OpenBusError, SocketCanBus};
 use rtd_can::bus::udp::{OpenUdpError, UdpBus};
 use rtd_can::bus::{BusError, BusEvent, CanBus};
 use rtd_can::frame::CanFrame;
+use rtd_can::protocol::{self, Message};
 use rtd_can::time::Clock;
 use rtd_ipc_types::BusCounters;
 use rtd_joint_sim::{SimBus, SimConfigError, SimJoint, SimJointConfig};
@@ -109,6 +110,23 @@ pub enum OpenError {
         /// rtd-can's error.
         source: OpenUdpError,
     },
+    /// Another master's SYNC, or its command to one of this daemon's motor boards, arrived while the daemon
+    /// listened before its first SYNC ([`listen_for_other_master`]).
+    #[error(
+        "bus {bus}: another master is driving it: a {what} (CAN id {id:#05x}) arrived in the {listen_ms} ms this \
+         daemon listened before its first SYNC. Stop the other rtd instance or controller on this bus, or give \
+         this daemon a bus of its own"
+    )]
+    ForeignMaster {
+        /// The bus name from the config.
+        bus: String,
+        /// The frame's identifier.
+        id: u16,
+        /// `SYNC` or `motor command to node N`.
+        what: String,
+        /// How long the daemon listened, ms.
+        listen_ms: u64,
+    },
     /// A simulated joint's configuration was refused by the simulator.
     #[error("bus {bus}, joint {joint}: simulated joint refused: {source}")]
     Sim {
@@ -119,6 +137,67 @@ pub enum OpenError {
         /// rtd-joint-sim's error.
         source: SimConfigError,
     },
+}
+
+/// How long the daemon listens on its buses for another master before its first SYNC (all buses together):
+/// several periods of any master running at 100 Hz or faster.
+pub const FOREIGN_MASTER_LISTEN: Duration = Duration::from_millis(50);
+
+/// Listen on every bus for `listen` before the first SYNC and refuse to start if another master is there: a
+/// SYNC, or a motor command to one of the motor nodes `cfg` puts on that bus. Frames received meanwhile are
+/// dropped (nobody asked for them). At startup only: not for the RT thread (it allocates the error message).
+///
+/// # Errors
+/// [`OpenError::ForeignMaster`] for the first such frame.
+pub fn listen_for_other_master(
+    cfg: &Config,
+    buses: &mut [AnyBus],
+    listen: Duration,
+) -> Result<(), OpenError> {
+    let ours = |bus: usize, node: u8| {
+        cfg.joints()
+            .iter()
+            .any(|j| j.settings.bus == bus && j.settings.motor_node == node)
+    };
+    let deadline = std::time::Instant::now() + listen;
+    loop {
+        for (index, bus) in buses.iter_mut().enumerate() {
+            while let Ok(Some(event)) = bus.try_recv() {
+                let BusEvent::Frame(frame) = event else { continue };
+                // What the boards would obey: frames that decode (length, CRC), as the engine detects them.
+                let what = match protocol::decode(&frame) {
+                    Ok(Message::Sync(_)) => "SYNC".to_owned(),
+                    Ok(Message::MotorCommand(node, _)) if ours(index, node.get()) => {
+                        format!("motor command to node {node}")
+                    }
+                    _ => continue,
+                };
+                return Err(OpenError::ForeignMaster {
+                    bus: cfg
+                        .buses()
+                        .get(index)
+                        .map_or_else(|| index.to_string(), |b| b.name.clone()),
+                    id: frame.id(),
+                    what,
+                    listen_ms: u64::try_from(listen.as_millis()).unwrap_or(u64::MAX),
+                });
+            }
+        }
+        let left = deadline.saturating_duration_since(std::time::Instant::now());
+        if left.is_zero() {
+            return Ok(());
+        }
+        // Wait on each bus in turn for at most a millisecond, so no bus waits long for another.
+        let step = left.min(Duration::from_millis(1));
+        let each = step / u32::try_from(buses.len().max(1)).unwrap_or(1);
+        let mut ready = false;
+        for bus in buses.iter_mut() {
+            ready |= bus.wait_rx(each).unwrap_or(false);
+        }
+        if !ready {
+            std::thread::sleep(step / 4);
+        }
+    }
 }
 
 /// Opens every bus of `cfg` in order; simulated buses step their physics on `clock`.

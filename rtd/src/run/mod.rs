@@ -91,12 +91,17 @@ pub enum RunError {
 impl RunError {
     /// Whether this is a configuration/deployment problem a restart will not fix (exit code 2).
     #[must_use]
+    /// Another master on a bus is one too (a restart would only meet it again).
     /// An unusable iceoryx2 root (`RTD_IPC_ROOT` relative or too long, a directory owned by someone else, no
     /// permission) is one: under systemd a restart would only loop.
     pub fn is_config(&self) -> bool {
         matches!(
             self,
-            Self::Engine(_) | Self::RtSetup(_) | Self::Instance(_) | Self::Ipc(ipc::IpcError::Root(_))
+            Self::Engine(_)
+                | Self::RtSetup(_)
+                | Self::Instance(_)
+                | Self::Ipc(ipc::IpcError::Root(_))
+                | Self::Bus(bus::OpenError::ForeignMaster { .. })
         )
     }
 }
@@ -153,7 +158,8 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<(), RunError> {
     signal::spawn_waiter(Arc::clone(&stop), Arc::clone(&last_signal)).map_err(startup("signal thread"))?;
 
     let clock: Arc<dyn Clock> = Arc::new(MonotonicClock);
-    let buses = bus::open_buses(cfg, &clock)?;
+    let mut buses = bus::open_buses(cfg, &clock)?;
+    bus::listen_for_other_master(cfg, &mut buses, bus::FOREIGN_MASTER_LISTEN)?;
     let settings = cfg.engine_settings();
     let mut engine = Engine::new(&settings, Arc::clone(&clock))?;
     let stored = load_homing(cfg, &settings, &mut engine);
