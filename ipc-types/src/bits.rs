@@ -118,6 +118,9 @@ bit_set! {
         /// The control loop overran more often than its budget allows (`[rt]` `overrun_budget` overruns within
         /// `overrun_window_ms`): the loop did not run when it should have.
         TIMING = 14, "timing";
+        /// Another master drives the joint's bus: a SYNC or a command to its motor board that this daemon
+        /// did not send.
+        FOREIGN_MASTER = 15, "foreign-master";
     }
 }
 

@@ -26,6 +26,7 @@ mod command;
 #[allow(clippy::module_inception)]
 mod engine;
 pub mod experiment;
+mod foreign;
 pub mod joint;
 pub mod motion;
 pub mod profile;
@@ -38,6 +39,7 @@ pub mod unwrap;
 
 pub use bus::BusCondition;
 pub use engine::{CycleReport, Engine, EngineError};
+pub use foreign::FOREIGN_MASTER_HOLD;
 pub use settings::{
     ControllerSettings, EngineSettings, FeedforwardSettings, FollowingErrorSettings, JointLimits,
     JointSettings, OverrunBudget, ProfileShape,
