@@ -13,7 +13,9 @@
 //! a root without a daemon (a missing directory is skipped, not made), and it skips a user root that
 //! another user owns or others may write ([`IpcRoot::check`]: a planted `/tmp/rtd-<uid>` could serve
 //! a fake daemon). When none has a daemon, the error lists every root and what was found there
-//! ([`Looked`]).
+//! ([`Looked`]). Before it creates its node it checks the instance's node counter (`ipc::counter`) and
+//! refuses one that would make iceoryx2 wait; the node creation itself is bounded by
+//! [`IpcConfig::node_timeout`], so `connect` returns within it.
 
 use core::time::Duration;
 use std::time::Instant;
@@ -23,107 +25,25 @@ use iceoryx2::port::ReceiveError;
 use iceoryx2::port::client::RequestSendError;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::port::subscriber::SubscriberCreateError;
-use iceoryx2::prelude::{MessagingPattern, NodeBuilder, NodeName, SignalHandlingMode};
+use iceoryx2::prelude::MessagingPattern;
+use iceoryx2::service::Service;
 use iceoryx2::service::builder::publish_subscribe::PublishSubscribeOpenError;
 use iceoryx2::service::builder::request_response::RequestResponseOpenError;
 use iceoryx2::service::port_factory::client::ClientCreateError;
-use iceoryx2::service::{Service, ServiceDetailsError};
 use rtd_ipc_types::service::{COMMAND, INFO, STATE, STATS};
 use rtd_ipc_types::{CommandReply, CommandRequest, DaemonInfo, DaemonStats, StateSample};
 
-use super::config::{InstanceNameError, IpcConfig};
+use super::config::{self, InstanceNameError, IpcConfig};
+use super::counter::{self, CounterError};
+use super::found::details_found;
+pub use super::found::{Found, Looked, LookedIn};
 use super::root::{IpcRoot, RootError, RootKind};
-use super::services::{self, Svc, TopicPayload};
+use super::services::{self, NodeWait, Svc, TopicPayload};
 
 /// Node name of clients (labels only; need not be unique).
 const CLIENT_NODE_NAME: &str = "rtd-client";
 /// Sleep between polls while waiting for a reply or a sample.
 const POLL: Duration = Duration::from_micros(100);
-
-/// What a client found in one root it looked in.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-#[non_exhaustive]
-pub enum Found {
-    /// The directory does not exist: no daemon ever ran there.
-    NoDirectory,
-    /// The directory exists but holds no command service of this instance.
-    NoService,
-    /// The instance's command service exists but no daemon serves it (stopped or crashed; the next
-    /// daemon on this instance cleans it up).
-    NotServed,
-    /// A daemon serves commands but has not created all its topics yet (it is starting: try again).
-    Starting,
-    /// This user may not read the directory or the service's files. iceoryx2 0.10 creates them
-    /// readable by their owner only, so a daemon can be reached by its own user and by root.
-    PermissionDenied,
-    /// The path cannot be an iceoryx2 root (relative, too long, refused characters, not a directory).
-    Unusable,
-    /// A private root (`/tmp/rtd-<uid>`, `$XDG_RUNTIME_DIR/rtd`) that belongs to another user: not
-    /// looked into, since whoever planted it could serve a fake daemon.
-    Foreign {
-        /// Its owner's uid.
-        owner: u32,
-    },
-    /// A private root that group or others may write: not looked into (`chmod 700` it).
-    Insecure {
-        /// Its permission bits.
-        mode: u32,
-    },
-    /// The daemon was reached here and has gone away since.
-    Stopped,
-    /// iceoryx2 failed otherwise (its error's name).
-    Failed(&'static str),
-}
-
-impl core::fmt::Display for Found {
-    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        match self {
-            Self::NoDirectory => f.write_str("no such directory"),
-            Self::NoService => f.write_str("no daemon of this instance"),
-            Self::NotServed => f.write_str("services left by a daemon that is not running"),
-            Self::Starting => f.write_str("a daemon is starting (not all its services are up yet)"),
-            Self::PermissionDenied => {
-                f.write_str("permission denied (a daemon is reachable by its own user and root only)")
-            }
-            Self::Unusable => f.write_str("not a usable iceoryx2 root"),
-            Self::Foreign { owner } => write!(f, "belongs to uid {owner}, not to you: ignored"),
-            Self::Insecure { mode } => write!(f, "mode {mode:04o} lets others write it: ignored"),
-            Self::Stopped => f.write_str("the daemon stopped"),
-            Self::Failed(detail) => write!(f, "iceoryx2 error {detail}"),
-        }
-    }
-}
-
-/// One root a client looked in, and what it found there.
-#[derive(Clone, Debug, PartialEq, Eq)]
-pub struct Looked {
-    /// The root (as configured, not resolved).
-    pub root: IpcRoot,
-    /// What was there.
-    pub found: Found,
-}
-
-impl core::fmt::Display for Looked {
-    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        write!(f, "{}: {}", self.root, self.found)
-    }
-}
-
-/// The `looked` list of [`ClientError::NotRunning`], displayed as `a; b; c`.
-#[derive(Clone, Debug, PartialEq, Eq, Default)]
-pub struct LookedIn(pub Vec<Looked>);
-
-impl core::fmt::Display for LookedIn {
-    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        for (i, l) in self.0.iter().enumerate() {
-            if i > 0 {
-                f.write_str("; ")?;
-            }
-            write!(f, "{l}")?;
-        }
-        Ok(())
-    }
-}
 
 /// Why a client call failed.
 #[derive(Debug, thiserror::Error)]
@@ -165,6 +85,23 @@ pub enum ClientError {
     /// The iceoryx2 node could not be created.
     #[error("cannot create the iceoryx2 node: {0:?}")]
     Node(NodeCreationFailure),
+    /// The instance's node counter would make node creation wait or fail (see `ipc::counter`).
+    #[error(transparent)]
+    Counter(#[from] CounterError),
+    /// iceoryx2 did not create the node within `IpcConfig::node_timeout`.
+    #[error(
+        "no iceoryx2 node within {waited:?}: iceoryx2 is waiting on the node counter {} ({facts}); \
+         restart the daemon (it checks the counter and makes a new one)",
+        counter.display()
+    )]
+    NodeTimeout {
+        /// The bound.
+        waited: Duration,
+        /// The counter file.
+        counter: std::path::PathBuf,
+        /// Its owner, mode and size when the bound expired.
+        facts: String,
+    },
     /// A service exists but could not be opened.
     #[error("cannot open service {service}: {detail}")]
     Open {
@@ -217,17 +154,6 @@ fn pubsub_detail(e: PublishSubscribeOpenError) -> &'static str {
         PublishSubscribeOpenError::ServiceInCorruptedState => "ServiceInCorruptedState",
         PublishSubscribeOpenError::ExceedsMaxNumberOfNodes => "ExceedsMaxNumberOfNodes",
         _ => "incompatible or unavailable service",
-    }
-}
-
-fn details_found(e: ServiceDetailsError) -> Found {
-    match e {
-        ServiceDetailsError::InsufficientPermissions => Found::PermissionDenied,
-        ServiceDetailsError::VersionMismatch => Found::Failed("VersionMismatch (another iceoryx2 version)"),
-        ServiceDetailsError::FailedToDeserializeStaticServiceInfo => {
-            Found::Failed("FailedToDeserializeStaticServiceInfo")
-        }
-        _ => Found::Failed("ServiceDetailsError"),
     }
 }
 
@@ -316,25 +242,36 @@ impl Client {
             Err(e) => return Ok(Probe::Absent(details_found(e))),
         }
         let instance = config.instance().to_owned();
-        let node_name = NodeName::new(CLIENT_NODE_NAME)
-            .map_err(|_| ClientError::Node(NodeCreationFailure::InternalError))?;
-        let node = match NodeBuilder::new()
-            .name(&node_name)
-            .config(&ice)
-            // A tool keeps its own Ctrl-C behaviour; iceoryx2's handler would swallow it.
-            .signal_handling_mode(SignalHandlingMode::Disabled)
-            .create::<Svc>()
-        {
+        // The counter is checked before iceoryx2 opens it: a bad one would make it wait forever.
+        let counter = match counter::check_client(&resolved.path, &instance, &config.prefix_at(&resolved)) {
+            Ok(counter) => counter,
+            Err(CounterError::Io { error, .. }) if error.kind() == std::io::ErrorKind::PermissionDenied => {
+                return Ok(Probe::Absent(Found::PermissionDenied));
+            }
+            Err(e) => return Err(e.into()),
+        };
+        let mut ice = ice;
+        config::use_counter(&mut ice, &counter)?;
+        // A tool keeps its own Ctrl-C behaviour (iceoryx2's handler is off).
+        let node = match services::create_node_within(CLIENT_NODE_NAME, &ice, config.node_timeout) {
             Ok(node) => node,
-            Err(NodeCreationFailure::InsufficientPermissions) => {
+            Err(NodeWait::Failed(NodeCreationFailure::InsufficientPermissions)) => {
                 return Ok(Probe::Absent(Found::PermissionDenied));
             }
             // iceoryx2 0.10 reports a node directory it may not write (0750, another owner: e.g. a
             // group member next to the system service) as a bare InternalError.
-            Err(NodeCreationFailure::InternalError) if !owned_by_us(&resolved) => {
+            Err(NodeWait::Failed(NodeCreationFailure::InternalError)) if !owned_by_us(&resolved) => {
                 return Ok(Probe::Absent(Found::PermissionDenied));
             }
-            Err(e) => return Err(ClientError::Node(e)),
+            Err(NodeWait::Failed(e)) => return Err(ClientError::Node(e)),
+            Err(NodeWait::TimedOut) => {
+                return Err(ClientError::NodeTimeout {
+                    waited: config.node_timeout,
+                    facts: counter::describe(&counter.path),
+                    counter: counter.path,
+                });
+            }
+            Err(NodeWait::Spawn(_)) => return Err(ClientError::Node(NodeCreationFailure::InternalError)),
         };
         let service = match services::command_builder(&node, &name).open() {
             Ok(service) => service,

@@ -18,6 +18,7 @@ use iceoryx2::config::Config;
 use iceoryx2::prelude::{FileName, Path as IoxPath, SemanticString};
 use rtd_ipc_types::service::{self, MAX_INSTANCE_LEN};
 
+use super::counter::{self, CounterError, NodeCounter};
 use super::root::{IpcRoot, RootError, RootKind};
 
 /// An instance name that is not `1..=MAX_INSTANCE_LEN` of `[A-Za-z0-9_-]`.
@@ -42,6 +43,10 @@ pub struct IpcConfig {
     /// How long a command may wait for the RT thread's reply before it is rejected with
     /// `RejectReason::Timeout`. Default 100 ms.
     pub command_timeout: Duration,
+    /// How long creating the iceoryx2 node may take, in the daemon ([`crate::ipc::start`]) and in
+    /// [`crate::ipc::Client::connect`], before either gives up naming the node counter (see
+    /// `ipc::counter`). Default 5 s; `jog` sets its `--timeout`.
+    pub node_timeout: Duration,
 }
 
 impl IpcConfig {
@@ -49,6 +54,8 @@ impl IpcConfig {
     pub const DEFAULT_POLL_INTERVAL: Duration = Duration::from_micros(200);
     /// Default [`IpcConfig::command_timeout`].
     pub const DEFAULT_COMMAND_TIMEOUT: Duration = Duration::from_millis(100);
+    /// Default [`IpcConfig::node_timeout`].
+    pub const DEFAULT_NODE_TIMEOUT: Duration = Duration::from_secs(5);
 
     /// Settings for `instance` with the default intervals and no explicit root.
     ///
@@ -63,6 +70,7 @@ impl IpcConfig {
             root: None,
             poll_interval: Self::DEFAULT_POLL_INTERVAL,
             command_timeout: Self::DEFAULT_COMMAND_TIMEOUT,
+            node_timeout: Self::DEFAULT_NODE_TIMEOUT,
         })
     }
 
@@ -125,9 +133,10 @@ impl IpcConfig {
         root.prefix(&self.instance)
     }
 
-    /// Prepare the daemon's root ([`IpcRoot::prepare`]: create, check ownership) and return it,
-    /// resolved, with the iceoryx2 configuration for it.
-    pub(crate) fn daemon_iceoryx_config(&self) -> Result<(Config, IpcRoot), RootError> {
+    /// Prepare the daemon's root ([`IpcRoot::prepare`]: create, check ownership) and its node counter
+    /// (`ipc::counter`: the daemon's own file under a secret name), and return the iceoryx2
+    /// configuration that uses both, the resolved root and the counter.
+    pub(crate) fn daemon_iceoryx_config(&self) -> Result<(Config, IpcRoot, NodeCounter), DaemonSetupError> {
         let root = self.daemon_root();
         root.prepare()?;
         let resolved = root.resolve().map_err(|e| RootError::Io {
@@ -135,7 +144,10 @@ impl IpcConfig {
             kind: root.kind,
             error: e.kind(),
         })?;
-        Ok((self.iceoryx_config_at(&resolved)?, resolved))
+        let mut config = self.iceoryx_config_at(&resolved)?;
+        let counter = counter::prepare_daemon(&resolved.path, &self.instance, &self.prefix_at(&resolved))?;
+        use_counter(&mut config, &counter)?;
+        Ok((config, resolved, counter))
     }
 
     /// The iceoryx2 configuration of this instance under `root` (which should be resolved):
@@ -153,6 +165,25 @@ impl IpcConfig {
         config.global.prefix = FileName::new(prefix.as_bytes()).map_err(|_| RootError::Prefix { prefix })?;
         Ok(config)
     }
+}
+
+/// Why the daemon's iceoryx2 configuration could not be made.
+#[derive(Debug, thiserror::Error)]
+pub enum DaemonSetupError {
+    /// The root directory.
+    #[error(transparent)]
+    Root(#[from] RootError),
+    /// The node counter.
+    #[error(transparent)]
+    Counter(#[from] CounterError),
+}
+
+/// Make `config` use `counter` as its node counter (its `global_mgmt_suffix`).
+pub(crate) fn use_counter(config: &mut Config, counter: &NodeCounter) -> Result<(), RootError> {
+    let suffix = counter.suffix();
+    config.global.node.global_mgmt_suffix =
+        FileName::new(suffix.as_bytes()).map_err(|_| RootError::Prefix { prefix: suffix })?;
+    Ok(())
 }
 
 #[cfg(test)]

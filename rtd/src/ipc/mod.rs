@@ -6,6 +6,8 @@
 //! - [`IpcConfig`]: instance name → iceoryx2 config; [`IpcRoot`]: the per-daemon root directory
 //!   (`/run/rtd`, `$XDG_RUNTIME_DIR/rtd`, `/tmp/rtd-<uid>`, `RTD_IPC_ROOT`) and the prefix
 //!   `rtd_<instance>_<root hash>_` (isolation between instances and users).
+//! - [`counter`]: the instance's iceoryx2 node counter in `/dev/shm`, made by the daemon under a
+//!   secret name and checked by clients, so that no other user's file can stall node creation.
 //! - [`rings`]: creates the rings; [`RtIpc`] is the RT thread's end (wait-free, allocation-free).
 //! - [`start`]: spawns the IPC thread that owns node and ports: publishes state (history 1, safe
 //!   overflow: the daemon never waits for a subscriber), stats and info; serves commands by
@@ -49,14 +51,17 @@
 
 mod client;
 mod config;
+pub mod counter;
 mod forward;
+mod found;
 mod ring;
 mod root;
 mod server;
 mod services;
 
 pub use client::{Client, ClientError, Found, Looked, LookedIn, Subscription};
-pub use config::{InstanceNameError, IpcConfig};
+pub use config::{DaemonSetupError, InstanceNameError, IpcConfig};
+pub use counter::{CounterError, NodeCounter};
 pub use forward::{CommandForwarder, ForwarderCounters, Submitted};
 pub use ring::{
     CommandTicket, IpcRings, ReplyTicket, RingCapacities, RingError, RingKind, RtIpc, RtIpcCounters, rings,

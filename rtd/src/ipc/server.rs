@@ -1,7 +1,8 @@
 //! The daemon's IPC thread: owns the iceoryx2 node and ports, drains the rings, serves commands.
 //!
-//! Startup (in [`start`], may allocate): validate the instance, remove stale resources of dead nodes
-//! of this instance (a crashed daemon), spawn the thread, which creates node, services and ports
+//! Startup (in [`start`], may allocate): validate the instance, prepare the root and the node counter
+//! (`ipc::counter`), remove stale resources of dead nodes of this instance (a crashed daemon), spawn the
+//! thread, which creates node (bounded: `IpcConfig::node_timeout`), services and ports
 //! (`ipc::Service` ports are `!Send`, so they are born in the thread that uses them) and reports back;
 //! `start` returns only once the services exist, or with the error.
 //!
@@ -19,7 +20,7 @@ use iceoryx2::active_request::ActiveRequest;
 use iceoryx2::node::{Node, NodeCreationFailure, NodeListFailure};
 use iceoryx2::port::publisher::{Publisher, PublisherCreateError};
 use iceoryx2::port::update_connections::UpdateConnections;
-use iceoryx2::prelude::{CallbackProgression, NodeBuilder, NodeName, NodeState, SignalHandlingMode};
+use iceoryx2::prelude::{CallbackProgression, NodeState};
 use iceoryx2::service::builder::publish_subscribe::PublishSubscribeOpenOrCreateError;
 use iceoryx2::service::builder::request_response::RequestResponseOpenOrCreateError;
 use iceoryx2::service::port_factory::server::ServerCreateError;
@@ -29,10 +30,12 @@ use rtd_ipc_types::service::{DAEMON_NODE_NAME, qos};
 use rtd_ipc_types::{CommandReply, CommandRequest, DaemonInfo, MAX_JOINTS};
 use tracing::{debug, info, warn};
 
-use super::config::{InstanceNameError, IpcConfig};
+use super::config::{DaemonSetupError, InstanceNameError, IpcConfig};
+use super::counter::{self, CounterError, NodeCounter};
 use super::forward::{CommandForwarder, ForwarderCounters, Submitted};
 use super::ring::IpcRings;
-use super::services::{self, Svc, TopicPayload};
+use super::root::IpcRoot;
+use super::services::{self, NodeWait, Svc, TopicPayload};
 
 type Responder = ActiveRequest<Svc, CommandRequest, (), CommandReply, ()>;
 
@@ -49,6 +52,37 @@ pub enum IpcError {
     /// The instance's iceoryx2 root directory cannot be used (see `ipc::IpcRoot`).
     #[error(transparent)]
     Root(#[from] super::root::RootError),
+    /// The instance's node counter cannot be made safe (see `ipc::counter`).
+    #[error(transparent)]
+    Counter(#[from] CounterError),
+    /// iceoryx2 did not create the node within `IpcConfig::node_timeout`.
+    #[error(
+        "the iceoryx2 node was not created within {waited:?}: iceoryx2 waits on its node counter {} ({facts}). \
+         Stop every process of this instance and start the daemon again: it checks the counter and makes a new one",
+        counter.display()
+    )]
+    NodeTimeout {
+        /// The bound.
+        waited: core::time::Duration,
+        /// The counter file.
+        counter: std::path::PathBuf,
+        /// Its owner, mode and size when the bound expired.
+        facts: String,
+    },
+    /// The services were not up within three times `IpcConfig::node_timeout`.
+    #[error(
+        "the iceoryx2 services were not up within {waited:?} (node counter {}: {facts}); stop every process of \
+         this instance and start again",
+        counter.display()
+    )]
+    StartupTimeout {
+        /// The bound.
+        waited: core::time::Duration,
+        /// The counter file.
+        counter: std::path::PathBuf,
+        /// Its owner, mode and size when the bound expired.
+        facts: String,
+    },
     /// The iceoryx2 node could not be created (permissions of the root directory or /dev/shm).
     #[error(
         "cannot create the iceoryx2 node: {0:?} (check permissions of the instance's root directory and /dev/shm)"
@@ -168,13 +202,19 @@ impl Drop for IpcHandle {
 /// # Errors
 /// Any [`IpcError`] of the startup; [`IpcError::AlreadyRunning`] if a live daemon owns the instance.
 pub fn start(config: &IpcConfig, info: &DaemonInfo, rings: IpcRings) -> Result<IpcHandle, IpcError> {
+    let (ice, root, counter) = config.daemon_iceoryx_config().map_err(|e| match e {
+        DaemonSetupError::Root(e) => IpcError::Root(e),
+        DaemonSetupError::Counter(e) => IpcError::Counter(e),
+    })?;
     let stop = Arc::new(AtomicBool::new(false));
     let (ready_tx, ready_rx) = std::sync::mpsc::sync_channel::<Result<(), IpcError>>(1);
+    let bound = config.node_timeout.saturating_mul(3);
     let (config, info, thread_stop) = (config.clone(), *info, Arc::clone(&stop));
+    let counter_path = counter.path.clone();
     let thread = std::thread::Builder::new()
         .name("rtd-ipc".into())
         .spawn(move || {
-            let mut ports = match Ports::create(&config, &info) {
+            let mut ports = match Ports::create(&config, &info, &ice, &root, &counter) {
                 Ok(p) => p,
                 Err(e) => {
                     let _ = ready_tx.send(Err(e));
@@ -185,7 +225,9 @@ pub fn start(config: &IpcConfig, info: &DaemonInfo, rings: IpcRings) -> Result<I
             ports.run(&config, &info, rings, &thread_stop)
         })
         .map_err(IpcError::Spawn)?;
-    match ready_rx.recv() {
+    // Node creation is bounded on its own (`NodeTimeout`); this bounds the services after it too. A thread
+    // still stuck in iceoryx2 is left behind and ends with the process.
+    match ready_rx.recv_timeout(bound) {
         Ok(Ok(())) => Ok(IpcHandle {
             stop,
             thread: Some(thread),
@@ -194,7 +236,12 @@ pub fn start(config: &IpcConfig, info: &DaemonInfo, rings: IpcRings) -> Result<I
             let _ = thread.join();
             Err(e)
         }
-        Err(_) => {
+        Err(std::sync::mpsc::RecvTimeoutError::Timeout) => Err(IpcError::StartupTimeout {
+            waited: bound,
+            facts: counter::describe(&counter_path),
+            counter: counter_path,
+        }),
+        Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => {
             let _ = thread.join();
             Err(IpcError::ThreadExited)
         }
@@ -247,18 +294,27 @@ fn publisher<T: TopicPayload>(node: &Node<Svc>, instance: &str) -> Result<Publis
 }
 
 impl Ports {
-    fn create(config: &IpcConfig, info: &DaemonInfo) -> Result<Self, IpcError> {
-        let (ice, root) = config.daemon_iceoryx_config()?;
-        let stale_nodes_removed = remove_stale_nodes(&ice)?;
-        let node_name = NodeName::new(DAEMON_NODE_NAME)
-            .map_err(|_| IpcError::Node(NodeCreationFailure::InternalError))?;
-        let node = NodeBuilder::new()
-            .name(&node_name)
-            .config(&ice)
-            // The daemon's shell owns SIGINT/SIGTERM (disable joints, then exit).
-            .signal_handling_mode(SignalHandlingMode::Disabled)
-            .create::<Svc>()
-            .map_err(IpcError::Node)?;
+    fn create(
+        config: &IpcConfig,
+        info: &DaemonInfo,
+        ice: &iceoryx2::config::Config,
+        root: &IpcRoot,
+        counter: &NodeCounter,
+    ) -> Result<Self, IpcError> {
+        let stale_nodes_removed = remove_stale_nodes(ice)?;
+        // The daemon's shell owns SIGINT/SIGTERM (disable joints, then exit).
+        let node =
+            services::create_node_within(DAEMON_NODE_NAME, ice, config.node_timeout).map_err(
+                |e| match e {
+                    NodeWait::Failed(e) => IpcError::Node(e),
+                    NodeWait::TimedOut => IpcError::NodeTimeout {
+                        waited: config.node_timeout,
+                        counter: counter.path.clone(),
+                        facts: counter::describe(&counter.path),
+                    },
+                    NodeWait::Spawn(e) => IpcError::Spawn(e),
+                },
+            )?;
         let instance = config.instance();
         let service = rtd_ipc_types::service::COMMAND;
         let name = services::name(service).map_err(|source| IpcError::ServiceName { service, source })?;
@@ -288,9 +344,10 @@ impl Ports {
             instance,
             stale_nodes_removed,
             joints = info.joint_count,
-            "iceoryx2 services up (root {}, prefix {})",
+            "iceoryx2 services up (root {}, prefix {}, node counter {})",
             root.path.display(),
-            config.prefix_at(&root)
+            config.prefix_at(root),
+            counter.path.display()
         );
         Ok(ports)
     }

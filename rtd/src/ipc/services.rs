@@ -1,10 +1,13 @@
 //! The four rtd services with their QoS from `rtd_ipc_types::service::qos`, built the same way by the
-//! daemon (`open_or_create`) and by clients (`open`, whose QoS are minimum requirements).
+//! daemon (`open_or_create`) and by clients (`open`, whose QoS are minimum requirements), and the
+//! node creation both bound in time.
 
 use core::fmt::Debug;
+use core::time::Duration;
 
-use iceoryx2::node::Node;
-use iceoryx2::prelude::{ServiceName, ZeroCopySend, ipc};
+use iceoryx2::config::Config;
+use iceoryx2::node::{Node, NodeCreationFailure};
+use iceoryx2::prelude::{NodeBuilder, NodeName, ServiceName, SignalHandlingMode, ZeroCopySend, ipc};
 use iceoryx2::service::builder::publish_subscribe::Builder as PubSubBuilder;
 use iceoryx2::service::builder::request_response::Builder as ReqRespBuilder;
 use iceoryx2::service::service_name::ServiceNameError;
@@ -84,6 +87,47 @@ pub(crate) fn command_builder(
         .max_nodes(qos::MAX_NODES)
         .max_active_requests_per_client(qos::COMMAND_MAX_ACTIVE_REQUESTS_PER_CLIENT)
         .max_response_buffer_size(qos::COMMAND_MAX_RESPONSE_BUFFER_SIZE)
+}
+
+/// Why [`create_node_within`] returned no node.
+#[derive(Debug)]
+pub(crate) enum NodeWait {
+    /// iceoryx2 refused.
+    Failed(NodeCreationFailure),
+    /// No answer within the bound: iceoryx2 is stuck (e.g. on a node counter of size 0, see
+    /// `ipc::counter`). The helper thread is left behind; it ends with the process.
+    TimedOut,
+    /// The helper thread could not be spawned.
+    Spawn(std::io::Error),
+}
+
+/// Create a node named `name` with `config` (iceoryx2's signal handling off: the caller owns SIGINT and
+/// SIGTERM) on a helper thread, waiting at most `timeout` for it. iceoryx2 0.10 has waits without a
+/// timeout in node creation, so neither a client call nor a daemon start may call it directly.
+pub(crate) fn create_node_within(
+    name: &'static str,
+    config: &Config,
+    timeout: Duration,
+) -> Result<Node<Svc>, NodeWait> {
+    let node_name = NodeName::new(name).map_err(|_| NodeWait::Failed(NodeCreationFailure::InternalError))?;
+    let config = config.clone();
+    let (tx, rx) = std::sync::mpsc::sync_channel(1);
+    std::thread::Builder::new()
+        .name("rtd-iox-node".into())
+        .spawn(move || {
+            let node = NodeBuilder::new()
+                .name(&node_name)
+                .config(&config)
+                .signal_handling_mode(SignalHandlingMode::Disabled)
+                .create::<Svc>();
+            // A caller that gave up has dropped the receiver: the node is dropped here, and with it its files.
+            let _ = tx.send(node);
+        })
+        .map_err(NodeWait::Spawn)?;
+    match rx.recv_timeout(timeout) {
+        Ok(node) => node.map_err(NodeWait::Failed),
+        Err(_) => Err(NodeWait::TimedOut),
+    }
 }
 
 #[cfg(test)]

@@ -99,7 +99,9 @@ impl Session {
     /// # Errors
     /// The client's error (a daemon that is not running is reported at once, with how to start one).
     pub fn connect(instance: &str, timeout: Duration) -> anyhow::Result<Self> {
-        let config = IpcConfig::new(instance)?;
+        let mut config = IpcConfig::new(instance)?;
+        // Connecting (the iceoryx2 node) honours --timeout too.
+        config.node_timeout = timeout;
         let client = Client::connect(&config)?;
         let info = client.info(timeout)?;
         Ok(Self {
