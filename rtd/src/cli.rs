@@ -114,6 +114,10 @@ impl Cli {
             cfg.set_strictness(s);
         }
         if let Some(p) = self.state_file {
+            if let Err(message) = crate::config::check_state_file(&p) {
+                eprintln!("rtd: --state-file {:?}: {message}", p);
+                return ExitCode::from(EXIT_CONFIG);
+            }
             cfg.set_state_file(p);
         }
         let opts = RunOptions {

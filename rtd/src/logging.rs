@@ -32,6 +32,9 @@ pub enum LogCode {
     StateDropped,
     /// A joint's homing changed and was handed to the state-file writer: `[cycle, joint index, turns, 0]`.
     HomingChanged,
+    /// A joint's stored homing was discarded because the live motor angle disagrees with the stored one:
+    /// `[cycle, joint index, difference in resolver counts, tolerance in counts]`.
+    HomingDiscarded,
     /// `clock_nanosleep` failed: `[cycle, errno, 0, 0]`.
     SleepFailed,
     /// Records were lost because this ring was full: `[records dropped since the last report, 0, 0, 0]`
@@ -63,6 +66,12 @@ impl fmt::Display for LogRecord {
             }
             LogCode::StateDropped => write!(f, "cycle {a}: state ring full, {b} sample(s) dropped in total"),
             LogCode::HomingChanged => write!(f, "cycle {a}: joint {b} homing changed (turns {c}), saving"),
+            LogCode::HomingDiscarded => write!(
+                f,
+                "cycle {a}: joint {b}: stored homing discarded: the live motor angle is {c} counts (of 65536 per \
+                 motor turn) from the stored one, more than the tolerance of {d}: the motor turned while the \
+                 daemon was down; the joint starts unhomed, home it again"
+            ),
             LogCode::SleepFailed => write!(f, "cycle {a}: clock_nanosleep failed with errno {b}"),
             LogCode::Dropped => write!(f, "RT log ring full: {a} record(s) lost"),
         }

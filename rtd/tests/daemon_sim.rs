@@ -155,7 +155,7 @@ fn homing_is_persisted_and_restored_on_restart() {
     // Same state file, same (simulated, resting) motor angle: the joint comes back homed.
     let dir = d.dir.clone();
     drop(d);
-    let mut d = Daemon::spawn_in("homing2", dir, &["--sim"], &[]);
+    let mut d = Daemon::spawn_in("homing", dir, &["--sim"], &[]);
     let client = d.client(START);
     let sub = client.subscribe_state().unwrap();
     let j = collect(&sub, Duration::from_millis(300)).last().unwrap().joints()[0];

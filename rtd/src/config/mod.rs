@@ -11,8 +11,12 @@
 //! internals either: [`Config::engine_settings`] hands the engine its plain settings.
 
 pub mod raw;
+mod state_file;
 mod validate;
+pub use state_file::check_state_file;
 
+#[cfg(test)]
+mod state_file_tests;
 #[cfg(test)]
 mod tests;
 
@@ -32,10 +36,9 @@ pub const SIM_DEFAULT_TOML: &str = include_str!("../../../config/sim.toml");
 /// Where a configuration is used: decides the defaults that differ between simulation and hardware.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Mode {
-    /// `--config FILE` / `--check-config FILE`: `rt.strictness` defaults to `fail`, the state file to
-    /// `/var/lib/rtd/state.toml`.
+    /// `--config FILE` / `--check-config FILE`: `rt.strictness` defaults to `fail`.
     Hardware,
-    /// `--sim`: `rt.strictness` defaults to `warn`, the state file to `rtd-state.toml` in the working dir.
+    /// `--sim`: `rt.strictness` defaults to `warn`.
     Sim,
 }
 
@@ -44,7 +47,8 @@ pub enum Mode {
 pub struct Config {
     period: Duration,
     rx_window: Duration,
-    state_file: PathBuf,
+    /// `None`: the per-instance default (`persist::file::default_path`).
+    state_file: Option<PathBuf>,
     rt: RtConfig,
     buses: Vec<BusConfig>,
     joints: Vec<JointConfig>,
@@ -211,10 +215,11 @@ impl Config {
         self.rx_window
     }
 
-    /// The homing state file.
+    /// The homing state file set by `state_file` (or `--state-file`); `None` for the default, one file per
+    /// instance in the user's or the service's state directory (`persist::file::default_path`).
     #[must_use]
-    pub fn state_file(&self) -> &Path {
-        &self.state_file
+    pub fn state_file(&self) -> Option<&Path> {
+        self.state_file.as_deref()
     }
 
     /// RT settings and strictness.
@@ -228,9 +233,10 @@ impl Config {
         self.rt.strictness = strictness;
     }
 
-    /// Overrides the state file path (tests put it in a temp dir).
+    /// Overrides the state file path (`--state-file`; tests put it in a temp dir). The caller checks it
+    /// with [`check_state_file`] first.
     pub fn set_state_file(&mut self, path: PathBuf) {
-        self.state_file = path;
+        self.state_file = Some(path);
     }
 
     /// The buses, in file order (joint `bus` indices point here).
@@ -269,7 +275,19 @@ impl fmt::Display for Config {
             self.period.as_micros(),
             1.0 / self.period.as_secs_f64(),
             self.rx_window.as_micros(),
-            self.state_file.display()
+            match &self.state_file {
+                Some(p) => p.display().to_string(),
+                None => format!(
+                    "{}/<instance>{} (the default)",
+                    crate::persist::file::default_dir_from(
+                        std::env::var_os("STATE_DIRECTORY"),
+                        std::env::var_os("XDG_STATE_HOME"),
+                        std::env::var_os("HOME")
+                    )
+                    .map_or_else(|| "<no state directory>".to_owned(), |d| d.display().to_string()),
+                    crate::persist::file::STATE_FILE_SUFFIX
+                ),
+            }
         )?;
         writeln!(
             f,

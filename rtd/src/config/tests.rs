@@ -61,7 +61,11 @@ fn the_shipped_sim_config_validates() {
         crate::engine::ControllerSettings::paper_kr()
     );
     assert_eq!(j.sim.unwrap().oil_loss, OilLoss::None);
-    assert_eq!(c.state_file(), Path::new("rtd-state.toml"));
+    assert_eq!(
+        c.state_file(),
+        None,
+        "the per-instance default, not a file in the working directory"
+    );
 }
 
 #[test]
@@ -119,7 +123,7 @@ fn defaults_fill_optional_keys() {
     assert_eq!(c.period(), Duration::from_millis(1));
     assert_eq!(c.rx_window(), Duration::from_micros(500));
     assert_eq!(c.rt().thread.priority, 80);
-    assert_eq!(c.state_file(), Path::new("/var/lib/rtd/state.toml"));
+    assert_eq!(c.state_file(), None);
     let s = &c.joints()[0].settings;
     assert_eq!(s.watchdog_ms, 20);
     assert_eq!(s.feedback_timeout, Duration::from_millis(10));

@@ -8,7 +8,7 @@ use core::ops::RangeInclusive;
 use core::time::Duration;
 use std::collections::HashMap;
 use std::net::SocketAddr;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use rtd_can::bus::udp::{Batching, MIN_MAX_DATAGRAM, UdpConfig, UdpOptions, wire::MAX_UDP_PAYLOAD};
@@ -20,6 +20,7 @@ use super::raw::{
     RawBus, RawConfig, RawController, RawFeedforward, RawJoint, RawObserver, RawOilLoss, RawProfile,
     RawSimJoint, RawStrictness, RawTransport,
 };
+use super::state_file::check_state_file;
 use super::{BusConfig, Config, JointConfig, Mode, OilLoss, RtConfig, SimJointConfig, Transport, Violation};
 use crate::engine::settings::ObserverSettings;
 use crate::engine::{
@@ -148,21 +149,16 @@ pub(super) fn validate(raw: &RawConfig, mode: Mode) -> Result<Config, Vec<Violat
     let rx_window = Duration::from_micros(rx_window_us.clamp(1, period_us.saturating_sub(1).max(1)));
     let timing_valid = c.violations.is_empty();
 
-    let state_file = match &raw.state_file {
-        Some(p) if p.is_empty() => {
-            c.report(
-                "state_file",
-                "\"\"",
-                "must be a file path (or leave the key out for the default)",
-            );
-            PathBuf::new()
-        }
-        Some(p) => PathBuf::from(p),
-        None => match mode {
-            Mode::Hardware => PathBuf::from("/var/lib/rtd/state.toml"),
-            Mode::Sim => PathBuf::from("rtd-state.toml"),
-        },
-    };
+    let state_file = raw
+        .state_file
+        .as_ref()
+        .and_then(|p| match check_state_file(Path::new(p)) {
+            Ok(()) => Some(PathBuf::from(p)),
+            Err(message) => {
+                c.report("state_file", format!("{p:?}"), message);
+                None
+            }
+        });
 
     let rt = rt_config(&mut c, raw, mode);
     let buses = buses(&mut c, &raw.buses);

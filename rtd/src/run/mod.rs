@@ -69,6 +69,12 @@ pub enum RunError {
     /// The IPC thread could not start (another daemon owns the instance, shared memory, ...).
     #[error("ipc: {0}")]
     Ipc(#[from] ipc::IpcError),
+    /// The state file's location is not trusted or not known (see `persist::file`).
+    #[error(transparent)]
+    StateLocation(#[from] persist::file::LocationError),
+    /// The state file cannot be used (another instance's).
+    #[error(transparent)]
+    State(#[from] persist::PersistError),
     /// An RT setting was refused under `strictness = "fail"`.
     #[error("real-time setup refused: {0} (or run with --rt-strictness warn to continue degraded)")]
     RtSetup(#[from] RtSetupError),
@@ -92,11 +98,18 @@ impl RunError {
     /// Whether this is a configuration/deployment problem a restart will not fix (exit code 2).
     #[must_use]
     /// An unusable iceoryx2 root (`RTD_IPC_ROOT` relative or too long, a directory owned by someone else, no
-    /// permission) is one: under systemd a restart would only loop.
+    /// permission), a node counter that cannot be made safe, and a state file another user could write or
+    /// another instance wrote are: under systemd a restart would only loop. A node creation that timed out
+    /// is not (exit 1): the next start checks the counter and makes a new one.
     pub fn is_config(&self) -> bool {
         matches!(
             self,
-            Self::Engine(_) | Self::RtSetup(_) | Self::Instance(_) | Self::Ipc(ipc::IpcError::Root(_))
+            Self::Engine(_)
+                | Self::RtSetup(_)
+                | Self::Instance(_)
+                | Self::StateLocation(_)
+                | Self::State(_)
+                | Self::Ipc(ipc::IpcError::Root(_) | ipc::IpcError::Counter(_))
         )
     }
 }
@@ -156,7 +169,9 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<(), RunError> {
     let buses = bus::open_buses(cfg, &clock)?;
     let settings = cfg.engine_settings();
     let mut engine = Engine::new(&settings, Arc::clone(&clock))?;
-    let stored = load_homing(cfg, &settings, &mut engine);
+    let state = state_target(cfg, &opts.instance)?;
+    let identities = joint_identities(cfg);
+    let stored = load_homing(&state, &identities, &mut engine)?;
 
     let start_ns = rt::monotonic_now();
     let ipc_config = IpcConfig::new(&opts.instance)?;
@@ -169,14 +184,9 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<(), RunError> {
     let log_thread = drain
         .spawn(Duration::from_millis(20), Arc::clone(&helpers_stop))
         .map_err(startup("log thread"))?;
-    let names = settings.joints.iter().map(|j| j.name.clone()).collect();
-    let (homing_sink, persist_thread) = persist::spawn_writer(
-        cfg.state_file().to_owned(),
-        names,
-        stored,
-        Arc::clone(&helpers_stop),
-    )
-    .map_err(startup("state-file thread"))?;
+    let (homing_sink, persist_thread) =
+        persist::spawn_writer(state, identities, stored, Arc::clone(&helpers_stop))
+            .map_err(startup("state-file thread"))?;
 
     let heartbeat = Arc::new(AtomicU64::new(0));
     let cycle = rt_loop::RtCycle::new(
@@ -262,23 +272,75 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<(), RunError> {
     }
 }
 
-/// Loads the state file and offers each joint its stored homing (the engine checks it against the first
-/// live reading). A missing file is a first start; an unreadable one is logged and ignored.
+/// The state file of this daemon: the configured one, else the per-instance default (its directory made
+/// if missing), after checking that no one else can write it or its directory.
+fn state_target(cfg: &Config, instance: &str) -> Result<persist::Target, RunError> {
+    let path = match cfg.state_file() {
+        Some(p) => p.to_owned(),
+        None => {
+            let p = persist::file::default_path(instance).ok_or(persist::file::LocationError::NoDefault)?;
+            persist::file::create_default_dir(&p)?;
+            p
+        }
+    };
+    persist::file::check_location(&path)?;
+    tracing::info!("homing state file {}", path.display());
+    Ok(persist::Target {
+        path,
+        instance: instance.to_owned(),
+    })
+}
+
+/// Each joint's name, bus name and node ids: what its stored homing is keyed by.
+fn joint_identities(cfg: &Config) -> Vec<persist::JointIdentity> {
+    cfg.joints()
+        .iter()
+        .map(|j| persist::JointIdentity {
+            name: j.settings.name.clone(),
+            bus: cfg
+                .buses()
+                .get(j.settings.bus)
+                .map(|b| b.name.clone())
+                .unwrap_or_default(),
+            resolver_node: j.settings.resolver_node,
+            motor_node: j.settings.motor_node,
+        })
+        .collect()
+}
+
+/// Loads the state file and offers each joint the record stored for it (same name, bus and nodes; the
+/// engine checks it against the first live reading, and the RT log says if it disagrees). A missing file
+/// is a first start; an unreadable one is logged and ignored; one of another instance stops the start.
 fn load_homing(
-    cfg: &Config,
-    settings: &crate::engine::EngineSettings,
+    state: &persist::Target,
+    identities: &[persist::JointIdentity],
     engine: &mut Engine,
-) -> std::collections::BTreeMap<String, crate::engine::HomingRecord> {
-    let stored = persist::load(cfg.state_file()).unwrap_or_else(|e| {
-        tracing::warn!("{e}; all joints start unhomed");
-        Default::default()
-    });
-    for (index, j) in settings.joints.iter().enumerate() {
-        if let Some(record) = stored.get(&j.name) {
+) -> Result<persist::Records, RunError> {
+    let stored = match persist::load(&state.path, &state.instance) {
+        Ok(stored) => stored,
+        Err(e @ persist::PersistError::OtherInstance { .. }) => return Err(e.into()),
+        Err(e) => {
+            tracing::warn!("{e}; all joints start unhomed (stored homing discarded)");
+            Default::default()
+        }
+    };
+    let (offered, discarded) = persist::match_joints(&stored, identities);
+    for why in &discarded {
+        tracing::warn!("{why}");
+    }
+    for (index, record) in offered.iter().enumerate() {
+        if let (Some(record), Some(j)) = (record, identities.get(index)) {
+            tracing::info!(
+                "joint {}: stored homing offered (motor angle {} counts, turn {}); restored if the live angle \
+                 agrees within {HOMING_TOLERANCE_COUNTS} counts",
+                j.name,
+                record.motor_angle_raw,
+                record.turns
+            );
             engine.restore_homing(index, *record, HOMING_TOLERANCE_COUNTS);
         }
     }
-    stored
+    Ok(stored)
 }
 
 /// Logs what the RT setup achieved and tells systemd the daemon is ready.

@@ -21,7 +21,7 @@ use rtd_ipc_types::{JointState, MAX_JOINTS, StateSample};
 
 use super::bus::AnyBus;
 use super::stats::StatsAccumulator;
-use crate::engine::Engine;
+use crate::engine::{Engine, RestoreOutcome};
 use crate::ipc::RtIpc;
 use crate::logging::{LogCode, RtLog};
 use crate::persist::HomingSink;
@@ -223,6 +223,14 @@ impl RtCycle {
                 self.homing.push(j, record);
                 self.log
                     .push(LogCode::HomingChanged, [seq, j as i64, record.turns, 0]);
+            } else if let Some(RestoreOutcome::Mismatch { difference_counts }) =
+                self.engine.restore_outcome(j)
+            {
+                let tolerance = i64::from(super::HOMING_TOLERANCE_COUNTS);
+                self.log.push(
+                    LogCode::HomingDiscarded,
+                    [seq, j as i64, i64::from(difference_counts), tolerance],
+                );
             }
         }
 
@@ -370,13 +378,18 @@ mod tests {
         let dir = std::env::temp_dir().join(format!("rtd-noalloc-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let stop = Arc::new(AtomicBool::new(false));
-        let (homing, writer) = persist::spawn_writer(
-            dir.join("state.toml"),
-            vec!["wrist".into()],
-            Default::default(),
-            Arc::clone(&stop),
-        )
-        .unwrap();
+        let target = persist::Target {
+            path: dir.join("state.toml"),
+            instance: "noalloc".into(),
+        };
+        let wrist = persist::JointIdentity {
+            name: "wrist".into(),
+            bus: "sim0".into(),
+            resolver_node: 1,
+            motor_node: 2,
+        };
+        let (homing, writer) =
+            persist::spawn_writer(target, vec![wrist], Default::default(), Arc::clone(&stop)).unwrap();
         let heartbeat = Arc::new(AtomicU64::new(0));
         let mut cycle = RtCycle::new(
             engine,
