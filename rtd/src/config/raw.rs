@@ -14,8 +14,8 @@ pub struct RawConfig {
     pub period_us: Option<u64>,
     /// Receive window after SYNC, µs. Default: half the period.
     pub rx_window_us: Option<u64>,
-    /// Homing state file. Default `/var/lib/rtd/state.toml`, or `rtd-state.toml` in the working directory
-    /// under `--sim`.
+    /// Homing state file, an absolute path (`config::check_state_file`). Default: one file per instance in
+    /// the user's or the service's state directory (`persist::file::default_path`).
     pub state_file: Option<String>,
     /// Real-time settings.
     #[serde(default)]
