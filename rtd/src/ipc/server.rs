@@ -12,6 +12,7 @@
 //! the [`CommandForwarder`] and send the replies it hands back. On shutdown pending commands get
 //! `ShuttingDown` (after a last drain of the rings and replies) and the node is dropped, which removes the services if no one else holds them.
 
+use core::time::Duration;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::thread::JoinHandle;
@@ -69,7 +70,7 @@ pub enum IpcError {
         /// Its owner, mode and size when the bound expired.
         facts: String,
     },
-    /// The services were not up within three times `IpcConfig::node_timeout`.
+    /// The services were not up within three times `IpcConfig::node_timeout` and a second.
     #[error(
         "the iceoryx2 services were not up within {waited:?} (node counter {}: {facts}); stop every process of \
          this instance and start again",
@@ -208,7 +209,10 @@ pub fn start(config: &IpcConfig, info: &DaemonInfo, rings: IpcRings) -> Result<I
     })?;
     let stop = Arc::new(AtomicBool::new(false));
     let (ready_tx, ready_rx) = std::sync::mpsc::sync_channel::<Result<(), IpcError>>(1);
-    let bound = config.node_timeout.saturating_mul(3);
+    let bound = config
+        .node_timeout
+        .saturating_mul(3)
+        .saturating_add(Duration::from_secs(1));
     let (config, info, thread_stop) = (config.clone(), *info, Arc::clone(&stop));
     let counter_path = counter.path.clone();
     let thread = std::thread::Builder::new()
