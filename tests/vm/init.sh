@@ -20,6 +20,8 @@ mkdir -p /dev/shm /tmp
 # iceoryx2 keeps its shared memory in /dev/shm and its service files under /tmp.
 mount -t tmpfs -o mode=1777 tmpfs /dev/shm
 mount -t tmpfs -o mode=1777 tmpfs /tmp
+# The homing state file's directory (vcan.toml): rtd refuses one that others may write, such as /tmp.
+mkdir -p -m 0700 /var/lib/rtd
 ip link set lo up
 
 # The guest reports and powers off even if a scenario wedges: the host's `timeout` is the last resort.
