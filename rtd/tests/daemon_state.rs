@@ -92,6 +92,7 @@ fn two_instances_started_in_one_directory_keep_their_own_homing() {
     assert!((at - 3.0).abs() < 1e-3, "{at}");
     a.signal(Signal::SIGTERM);
     a.wait(Duration::from_secs(5));
+    let _ = std::fs::remove_dir_all(&dir);
 }
 
 fn root_or_skip() -> bool {
@@ -201,6 +202,7 @@ fn a_link_planted_at_the_temporary_name_is_not_followed() {
         text.contains("[joint.wrist]") && text.contains("offset_rad"),
         "{text}"
     );
+    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
@@ -250,6 +252,7 @@ fn a_restart_says_why_it_discarded_a_stored_homing() {
         ),
         "{log}"
     );
+    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
@@ -272,4 +275,5 @@ fn check_config_refuses_a_state_file_that_cannot_be_one() {
     let out = rtd(&["--sim", "--state-file", "/", "--duration", "1"]);
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("names a directory"));
+    let _ = std::fs::remove_dir_all(&dir);
 }
