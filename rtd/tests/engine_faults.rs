@@ -525,9 +525,8 @@ fn a_second_master_on_the_bus_latches_foreign_master_until_it_is_gone() {
     a.run(200);
     assert!(a.state(0).faults.is_empty(), "{}", a.state(0).faults);
     let b_settings = rtd::engine::EngineSettings {
-        period: Duration::from_millis(1),
-        rx_window: Duration::from_micros(500),
         joints: vec![JointSettings::paper_wrist("j")],
+        ..rtd::engine::EngineSettings::paper_sim()
     };
     let clock = Arc::new(ManualClock::new(a.now()));
     let mut b = rtd::engine::Engine::new(&b_settings, clock.clone() as Arc<dyn Clock>).unwrap();
