@@ -11,6 +11,7 @@ use std::process::ExitCode;
 use std::time::Duration;
 
 use clap::{ArgGroup, Parser};
+use rtd_cli_support::{CLOSED_STDOUT_EXIT, StdoutError, escape_lines, escape_path, out, outln};
 use rtd_ipc_types::service::{DEFAULT_INSTANCE, INSTANCE_ENV, MAX_INSTANCE_LEN, is_valid_instance};
 
 use crate::config::{Config, ConfigError, Mode, SIM_DEFAULT_TOML};
@@ -87,17 +88,16 @@ impl Cli {
     #[must_use]
     pub fn execute(self) -> ExitCode {
         if self.print_default_config {
-            print!("{SIM_DEFAULT_TOML}");
-            return ExitCode::from(EXIT_OK);
+            return printed(out!("{SIM_DEFAULT_TOML}"));
         }
         if let Some(path) = &self.check_config {
             return match Config::from_file(path, Mode::Hardware) {
-                Ok(cfg) => {
-                    println!("{}: OK\n{cfg}", path.display());
-                    ExitCode::from(EXIT_OK)
-                }
+                Ok(cfg) => printed(outln!(
+                    "{}",
+                    escape_lines(&format!("{}: OK\n{cfg}", escape_path(path)))
+                )),
                 Err(e) => {
-                    eprintln!("{}: {e}", path.display());
+                    eprintln!("{}", escape_lines(&format!("{}: {e}", escape_path(path))));
                     ExitCode::from(EXIT_CONFIG)
                 }
             };
@@ -123,16 +123,30 @@ impl Cli {
         match crate::run::run(&cfg, &opts) {
             Ok(()) => ExitCode::from(EXIT_OK),
             Err(e) => {
-                tracing::error!("{e}");
-                eprintln!("rtd: {e}");
+                let message = e.to_string();
+                tracing::error!("{}", escape_lines(&message));
+                eprintln!("rtd: {}", escape_lines(&message));
                 ExitCode::from(exit_code(&e))
             }
         }
     }
 }
 
+/// The exit code after printing to standard output: 0, also when the reader closed the pipe
+/// (rtd-cli-support's `stdout` module says why); 1 for another write error, said on stderr.
+fn printed(result: Result<(), StdoutError>) -> ExitCode {
+    match result {
+        Ok(()) => ExitCode::from(EXIT_OK),
+        Err(e) if e.is_closed() => ExitCode::from(CLOSED_STDOUT_EXIT),
+        Err(e) => {
+            eprintln!("rtd: {e}");
+            ExitCode::from(EXIT_FAULT)
+        }
+    }
+}
+
 fn config_error(e: &ConfigError) -> ExitCode {
-    eprintln!("rtd: {e}");
+    eprintln!("rtd: {}", escape_lines(&e.to_string()));
     ExitCode::from(EXIT_CONFIG)
 }
 

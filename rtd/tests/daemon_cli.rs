@@ -121,3 +121,199 @@ fn a_missing_socketcan_interface_is_a_runtime_fault_naming_the_way_out() {
     assert!(err.contains("rtdtest0"), "{err}");
     assert!(err.contains("--sim"), "{err}");
 }
+
+/// Runs `rtd args` with standard output a pipe whose read end is already closed (`rtd ... | head -0`):
+/// every write fails with `EPIPE`. Exit code and stderr.
+fn rtd_into_closed_pipe(args: &[&str]) -> (Option<i32>, String) {
+    let (reader, writer) = std::io::pipe().unwrap();
+    drop(reader);
+    let out = std::process::Command::new(daemon_support::RTD)
+        .args(args)
+        .env("RUST_LOG", "warn")
+        .stdout(writer)
+        .output()
+        .unwrap();
+    (
+        out.status.code(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn a_closed_stdout_ends_quietly_with_status_0() {
+    let sim = format!("{}/../config/sim.toml", env!("CARGO_MANIFEST_DIR"));
+    for args in [
+        &["--check-config", sim.as_str()][..],
+        &["--print-default-config"],
+        &["--help"],
+        &["--version"],
+    ] {
+        let (code, stderr) = rtd_into_closed_pipe(args);
+        assert_eq!(code, Some(0), "{args:?}: {stderr}");
+        assert!(stderr.is_empty(), "{args:?}: nothing on stderr, got:\n{stderr}");
+    }
+}
+
+/// The bytes of `out` that would act on a terminal: C0 controls other than the line break, DEL, and C1
+/// controls (U+0080..=U+009F, UTF-8 `C2 80`..`C2 9F`).
+fn terminal_controls(out: &[u8]) -> Vec<String> {
+    let text = String::from_utf8_lossy(out);
+    text.chars()
+        .filter(|&c| c != '\n' && c.is_control())
+        .map(|c| format!("{c:?}"))
+        .collect()
+}
+
+/// Runs `rtd --check-config path`; stdout and stderr together.
+fn check_config_output(path: &std::path::Path) -> (Option<i32>, Vec<u8>) {
+    let out = std::process::Command::new(daemon_support::RTD)
+        .arg("--check-config")
+        .arg(path)
+        .env("RUST_LOG", "warn")
+        .output()
+        .unwrap();
+    let mut all = out.stdout;
+    all.extend_from_slice(&out.stderr);
+    (out.status.code(), all)
+}
+
+#[test]
+fn messages_escape_the_control_characters_of_the_file_its_keys_values_and_name() {
+    let dir = temp_dir("cli-escape");
+    let sim = include_str!("../../config/sim.toml");
+    let cases: Vec<(&str, String, Option<i32>)> = vec![
+        // Raw ESC and NUL in a string: a TOML error that quotes the line.
+        (
+            "raw.toml",
+            format!("state_file = \"/tmp/\x1b[31mred\0x\"\n{sim}"),
+            Some(2),
+        ),
+        // Raw ESC in a key.
+        ("raw-key.toml", format!("\x1b]0;pwned\x07 = 1\n{sim}"), Some(2)),
+        // TOML escapes: an unknown key and a bad bus name that hold ESC, NUL, CR and C1 CSI.
+        (
+            "unknown-key.toml",
+            format!("\"k\\u001b[2J\\u0000\\r\" = 1\n{sim}"),
+            Some(2),
+        ),
+        (
+            "bad-name.toml",
+            sim.replace("name = \"wrist\"", "name = \"w\\u001b[2J\\u009b31m\\u0000\""),
+            Some(2),
+        ),
+        // Accepted: the summary on stdout quotes the interface name, which held a title-setting OSC.
+        (
+            "summary.toml",
+            format!(
+                "{}\n[[bus]]\nname = \"spare\"\ntransport = {{ kind = \"socketcan\", interface = \"x\\u001b]0;t\\u0007\" }}\n",
+                sim
+            ),
+            Some(0),
+        ),
+    ];
+    for (name, text, code) in cases {
+        let path = dir.join(name);
+        std::fs::write(&path, text).unwrap();
+        let (got, out) = check_config_output(&path);
+        let shown = String::from_utf8_lossy(&out);
+        assert_eq!(got, code, "{name}: {shown}");
+        assert_eq!(terminal_controls(&out), Vec::<String>::new(), "{name}: {shown:?}");
+        assert!(
+            shown.contains(r"\u{1b}") || shown.contains(r"\u001b"),
+            "{name}: the escape is shown, not dropped: {shown}"
+        );
+    }
+    // A file name with ESC in it: missing, then present but invalid.
+    let path = dir.join("\x1b[31mevil\x07.toml");
+    for exists in [false, true] {
+        if exists {
+            std::fs::write(&path, "period_us = 1\n").unwrap();
+        }
+        let (got, out) = check_config_output(&path);
+        let shown = String::from_utf8_lossy(&out);
+        assert_eq!(got, Some(2), "{shown}");
+        assert_eq!(terminal_controls(&out), Vec::<String>::new(), "{shown:?}");
+        assert!(shown.contains(r"\u{1b}[31mevil\u{7}.toml"), "{shown}");
+    }
+}
+
+#[test]
+fn a_config_file_over_1_mib_is_refused_before_parsing_naming_its_size() {
+    let dir = temp_dir("cli-huge");
+    let path = dir.join("huge.toml");
+    // 2 MiB of one array: what took seconds and gigabytes to parse before the bound.
+    let mut text = String::from("[rt]\ncpu_affinity = [0");
+    while text.len() < 2 << 20 {
+        text.push_str(", 0");
+    }
+    text.push_str("]\n");
+    std::fs::write(&path, &text).unwrap();
+    let (code, out) = check_config_output(&path);
+    let shown = String::from_utf8_lossy(&out);
+    assert_eq!(code, Some(2), "{shown}");
+    assert!(
+        shown.contains(&format!(
+            "config file {} is {} bytes, more than the limit of 1048576 bytes",
+            path.display(),
+            text.len()
+        )),
+        "{shown}"
+    );
+    // A device that never ends is bounded the same way.
+    let (code, out) = check_config_output(std::path::Path::new("/dev/zero"));
+    let shown = String::from_utf8_lossy(&out);
+    assert_eq!(code, Some(2), "{shown}");
+    assert!(
+        shown.contains("/dev/zero is at least 1048577 bytes, more than the limit"),
+        "{shown}"
+    );
+}
+
+#[test]
+fn an_array_longer_than_any_valid_config_is_refused_while_parsing() {
+    let dir = temp_dir("cli-long-array");
+    let sim = include_str!("../../config/sim.toml");
+    let long = |n: usize, v: &str| vec![v; n].join(", ");
+    for (name, text, key, expect) in [
+        (
+            "numerator.toml",
+            sim.replace(
+                "numerator = [173.7, 362.6, 95.88]",
+                &format!("numerator = [{}]", long(100_000, "1.0")),
+            ),
+            "numerator = [1.0, 1.0",
+            "more than 9 elements, at most 9 are allowed here: shorten the list",
+        ),
+        (
+            "denominator.toml",
+            sim.replace(
+                "denominator = [1.0, 61.22, 2430.0, 2.414]",
+                &format!("denominator = [{}]", long(10, "1.0")),
+            ),
+            "denominator = [1.0",
+            "more than 9 elements, at most 9 are allowed here: shorten the list",
+        ),
+        (
+            "cpus.toml",
+            sim.replace(
+                "cpu_affinity = []",
+                &format!("cpu_affinity = [{}]", long(2000, "0")),
+            ),
+            "cpu_affinity = [0",
+            "more than 1024 elements, at most 1024 are allowed here",
+        ),
+    ] {
+        assert_ne!(text, sim, "{name}: the replacement must apply");
+        let path = dir.join(name);
+        std::fs::write(&path, &text).unwrap();
+        let (code, out) = check_config_output(&path);
+        let shown = String::from_utf8_lossy(&out);
+        assert_eq!(code, Some(2), "{name}: {shown:.2000}");
+        assert!(
+            shown.contains(expect) && shown.contains(key),
+            "{name}: {shown:.2000}"
+        );
+        // The message names the key and stays readable (not the whole array echoed back).
+        assert!(shown.len() < 4096, "{name}: {} bytes of message", shown.len());
+    }
+}

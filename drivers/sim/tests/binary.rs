@@ -51,3 +51,21 @@ fn bad_usage_and_bad_files_exit_2() {
     // clap's own usage errors are 2 as well.
     assert_eq!(run(&[]).0, Some(2));
 }
+
+/// `joint-sim` writes to standard output only for `--help`/`--version` (clap's, which ignores a write
+/// error): a closed stdout still ends it quietly with status 0, never a panic.
+#[test]
+fn a_closed_stdout_ends_help_and_version_quietly_with_status_0() {
+    for args in [["--help"], ["--version"]] {
+        let (reader, writer) = std::io::pipe().unwrap();
+        drop(reader);
+        let out = Command::new(env!("CARGO_BIN_EXE_joint-sim"))
+            .args(args)
+            .stdout(writer)
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(0), "{args:?}: {stderr}");
+        assert!(stderr.is_empty(), "{args:?}: {stderr}");
+    }
+}

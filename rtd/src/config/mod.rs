@@ -6,6 +6,10 @@
 //! rate (bit math from rtd-can), and that each controller is a proper transfer function that discretizes
 //! at the period (rtd-control). Each [`Violation`] names its key path, the offending value and the fix.
 //!
+//! Before parsing, the file's size is bounded ([`MAX_FILE_BYTES`], far above any real configuration), so
+//! a huge or endless file (`/dev/zero`) is refused at once instead of being read and parsed into memory;
+//! the parser bounds each array's length ([`raw`]).
+//!
 //! A [`Config`] only comes out of validation, so the rest of the daemon never re-checks it. This module
 //! does no I/O beyond reading the file it is given and opens no bus; it does not know the engine's
 //! internals either: [`Config::engine_settings`] hands the engine its plain settings.
@@ -18,9 +22,11 @@ mod tests;
 
 use core::fmt;
 use core::time::Duration;
+use std::io::Read as _;
 use std::path::{Path, PathBuf};
 
 use rtd_can::bus::udp::UdpConfig;
+use rtd_cli_support::escape;
 
 use crate::engine::{EngineSettings, JointSettings};
 use crate::rt::{RtThreadSettings, Strictness};
@@ -28,6 +34,10 @@ use crate::rt::{RtThreadSettings, Strictness};
 /// The embedded default configuration used by `rtd --sim` and printed by `--print-default-config`:
 /// the paper's wrist joint simulated in-process.
 pub const SIM_DEFAULT_TOML: &str = include_str!("../../../config/sim.toml");
+
+/// Largest configuration file read, bytes (1 MiB). The shipped six-joint arm is 6 kB; anything near this
+/// is the wrong file, and parsing it would cost time and memory out of all proportion.
+pub const MAX_FILE_BYTES: u64 = 1 << 20;
 
 /// Where a configuration is used: decides the defaults that differ between simulation and hardware.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -130,9 +140,17 @@ pub struct Violation {
     pub message: String,
 }
 
+/// `key = value: message`, each part with its control characters escaped (rtd-cli-support's
+/// `escape`): the key and the value come from the file, the message may quote either.
 impl fmt::Display for Violation {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "{} = {}: {}", self.key, self.value, self.message)
+        write!(
+            f,
+            "{} = {}: {}",
+            escape(&self.key),
+            escape(&self.value),
+            escape(&self.message)
+        )
     }
 }
 
@@ -147,12 +165,58 @@ pub enum ConfigError {
         /// The I/O error.
         source: std::io::Error,
     },
+    /// The file is larger than [`MAX_FILE_BYTES`]; nothing of it was parsed.
+    #[error(
+        "config file {path} is {} bytes, more than the limit of {limit} bytes (1 MiB; a configuration is a few kB): \
+         check that it is the right file",
+        size_text(*.bytes, *.limit)
+    )]
+    TooLarge {
+        /// The file.
+        path: PathBuf,
+        /// Its size, if the file system says (`None`: a device or pipe that gave more than the limit).
+        bytes: Option<u64>,
+        /// [`MAX_FILE_BYTES`].
+        limit: u64,
+    },
     /// Not valid TOML, an unknown key, or a value of the wrong type (serde stops at the first).
     #[error("{0}")]
     Parse(String),
     /// Parsed, but one or more rules are broken; all of them are listed.
     #[error("{} configuration error(s):\n{}", .0.len(), ViolationList(.0))]
     Invalid(Vec<Violation>),
+}
+
+/// Longest excerpt of the offending line quoted in a parse error, characters.
+const EXCERPT_CHARS: usize = 100;
+
+/// toml's error as `TOML parse error at line L, column C: MESSAGE` and the line, cut to
+/// [`EXCERPT_CHARS`]: toml's own rendering repeats the whole line and underlines the whole span, which
+/// for a long array is megabytes and seconds.
+fn parse_error(text: &str, e: &toml::de::Error) -> String {
+    let message = e.message().trim_end();
+    let Some(start) = e.span().map(|s| s.start).filter(|&s| s <= text.len()) else {
+        return format!("TOML parse error: {message}");
+    };
+    let before = text.get(..start).unwrap_or_default();
+    let line_start = before.rfind('\n').map_or(0, |i| i + 1);
+    let line_no = before.matches('\n').count() + 1;
+    let column = before.get(line_start..).map_or(0, |l| l.chars().count()) + 1;
+    let line = text
+        .get(line_start..)
+        .and_then(|rest| rest.lines().next())
+        .unwrap_or_default();
+    let mut excerpt: String = line.chars().take(EXCERPT_CHARS).collect();
+    if line.chars().nth(EXCERPT_CHARS).is_some() {
+        excerpt.push_str(" …");
+    }
+    format!("TOML parse error at line {line_no}, column {column}: {message}\n  {line_no} | {excerpt}")
+}
+
+/// A file's size for [`ConfigError::TooLarge`]: the number, or "at least" one past the limit when only
+/// reading found out.
+fn size_text(bytes: Option<u64>, limit: u64) -> String {
+    bytes.map_or_else(|| format!("at least {}", limit + 1), |b| b.to_string())
 }
 
 struct ViolationList<'a>(&'a [Violation]);
@@ -175,19 +239,39 @@ impl Config {
     /// # Errors
     /// [`ConfigError::Parse`] or [`ConfigError::Invalid`] with every violation.
     pub fn from_toml_str(text: &str, mode: Mode) -> Result<Self, ConfigError> {
-        let raw: raw::RawConfig = toml::from_str(text).map_err(|e| ConfigError::Parse(e.to_string()))?;
+        let raw: raw::RawConfig =
+            toml::from_str(text).map_err(|e| ConfigError::Parse(parse_error(text, &e)))?;
         validate::validate(&raw, mode).map_err(ConfigError::Invalid)
     }
 
     /// Reads, parses and validates a file.
     ///
     /// # Errors
-    /// As [`Config::from_toml_str`], plus [`ConfigError::Read`].
+    /// As [`Config::from_toml_str`], plus [`ConfigError::Read`] and [`ConfigError::TooLarge`] (checked
+    /// before anything is parsed).
     pub fn from_file(path: &Path, mode: Mode) -> Result<Self, ConfigError> {
-        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Read {
+        let read_error = |source| ConfigError::Read {
             path: path.to_owned(),
             source,
-        })?;
+        };
+        let too_large = |bytes| ConfigError::TooLarge {
+            path: path.to_owned(),
+            bytes,
+            limit: MAX_FILE_BYTES,
+        };
+        let file = std::fs::File::open(path).map_err(read_error)?;
+        let bytes = file.metadata().map_err(read_error)?.len();
+        if bytes > MAX_FILE_BYTES {
+            return Err(too_large(Some(bytes)));
+        }
+        // The size said nothing for a device or a pipe, or the file grew: read one byte past the limit.
+        let mut text = String::new();
+        file.take(MAX_FILE_BYTES + 1)
+            .read_to_string(&mut text)
+            .map_err(read_error)?;
+        if text.len() as u64 > MAX_FILE_BYTES {
+            return Err(too_large(None));
+        }
         Self::from_toml_str(&text, mode)
     }
 

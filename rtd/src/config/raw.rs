@@ -3,8 +3,21 @@
 //! Nothing here is checked beyond TOML types; `validate` turns a [`RawConfig`] into a `Config` and reports
 //! every violation. Optional keys are `Option`s here and get their defaults during validation, so the
 //! defaults live in one place (`validate`) and `--print-default-config` shows a file that spells them out.
+//!
+//! Arrays are bounded while they are read ([`bounded`]): a list longer than any valid configuration can
+//! hold (controller coefficients beyond rtd-control's `MAX_ORDER`, more CPUs than a CPU set holds) is
+//! refused before anything iterates over it. The file's size is bounded before parsing (`super::MAX_FILE_BYTES`).
+
+use core::fmt;
+use core::marker::PhantomData;
 
 use serde::Deserialize;
+use serde::de::{Deserializer, SeqAccess, Visitor};
+
+/// Most coefficients of a controller polynomial: rtd-control's `MAX_ORDER` + 1.
+pub const MAX_TF_COEFFICIENTS: usize = rtd_control::MAX_ORDER + 1;
+/// Most entries of `rt.cpu_affinity`: the size of the kernel's CPU set (`CPU_SETSIZE`).
+pub const MAX_CPU_AFFINITY: usize = 1024;
 
 /// The whole file.
 #[derive(Clone, Debug, Deserialize)]
@@ -34,7 +47,8 @@ pub struct RawConfig {
 pub struct RawRt {
     /// SCHED_FIFO priority 1..=99. Default 80.
     pub priority: Option<i64>,
-    /// CPUs the RT thread is pinned to. Default: none (no pinning).
+    /// CPUs the RT thread is pinned to (at most [`MAX_CPU_AFFINITY`]). Default: none (no pinning).
+    #[serde(default, deserialize_with = "bounded_option::<_, MAX_CPU_AFFINITY, _>")]
     pub cpu_affinity: Option<Vec<i64>>,
     /// `fail` or `warn` when SCHED_FIFO or mlockall is refused. Default `fail`, `warn` under `--sim`.
     pub strictness: Option<RawStrictness>,
@@ -169,9 +183,11 @@ pub struct RawFollowingError {
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RawController {
-    /// Numerator coefficients, descending powers of s.
+    /// Numerator coefficients, descending powers of s (at most [`MAX_TF_COEFFICIENTS`]).
+    #[serde(deserialize_with = "bounded::<_, MAX_TF_COEFFICIENTS, _>")]
     pub numerator: Vec<f64>,
-    /// Denominator coefficients, descending powers of s.
+    /// Denominator coefficients, descending powers of s (at most [`MAX_TF_COEFFICIENTS`]).
+    #[serde(deserialize_with = "bounded::<_, MAX_TF_COEFFICIENTS, _>")]
     pub denominator: Vec<f64>,
 }
 
@@ -238,4 +254,57 @@ pub enum RawOilLoss {
     None,
     /// The model's oil-stirring loss at the rated depth.
     RatedDepth,
+}
+
+/// A list of at most `MAX` elements: refused with its length and the bound as soon as element `MAX + 1`
+/// is seen, so no later code iterates over an oversized list.
+///
+/// # Errors
+/// The deserializer's, or `more than MAX elements, at most MAX are allowed here: shorten the list` (the
+/// config's parse error adds the key's line).
+pub fn bounded<'de, T, const MAX: usize, D>(deserializer: D) -> Result<Vec<T>, D::Error>
+where
+    T: Deserialize<'de>,
+    D: Deserializer<'de>,
+{
+    deserializer.deserialize_seq(BoundedVisitor::<T, MAX>(PhantomData))
+}
+
+/// [`bounded`] for an optional key (with `#[serde(default)]`).
+///
+/// # Errors
+/// As [`bounded`].
+pub fn bounded_option<'de, T, const MAX: usize, D>(deserializer: D) -> Result<Option<Vec<T>>, D::Error>
+where
+    T: Deserialize<'de>,
+    D: Deserializer<'de>,
+{
+    bounded::<T, MAX, D>(deserializer).map(Some)
+}
+
+struct BoundedVisitor<T, const MAX: usize>(PhantomData<T>);
+
+impl<'de, T: Deserialize<'de>, const MAX: usize> Visitor<'de> for BoundedVisitor<T, MAX> {
+    type Value = Vec<T>;
+
+    fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "at most {MAX} elements (shorten the list)")
+    }
+
+    fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<Self::Value, A::Error> {
+        let mut out = Vec::with_capacity(seq.size_hint().unwrap_or(0).min(MAX));
+        while let Some(value) = seq.next_element()? {
+            if out.len() == MAX {
+                // The whole length when the format knows it (toml does not say), else "more than MAX".
+                let len = seq
+                    .size_hint()
+                    .map_or_else(|| format!("more than {MAX}"), |rest| (MAX + 1 + rest).to_string());
+                return Err(serde::de::Error::custom(format_args!(
+                    "{len} elements, at most {MAX} are allowed here: shorten the list"
+                )));
+            }
+            out.push(value);
+        }
+        Ok(out)
+    }
 }

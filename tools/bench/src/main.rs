@@ -5,6 +5,7 @@
 //! markdown report (or JSON with `--json`) on stdout, writes the markdown to `--report FILE` and the
 //! histograms as PNG to `--plot DIR` if given.
 
+use std::process::ExitCode;
 use std::time::Duration;
 
 use clap::{Parser, ValueEnum};
@@ -59,8 +60,22 @@ struct Cli {
     plot: Option<std::path::PathBuf>,
 }
 
-fn main() -> anyhow::Result<()> {
+fn main() -> ExitCode {
     let cli = Cli::parse();
+    match run(&cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) if rtd_cli_support::closed_stdout(e.as_ref()) => {
+            ExitCode::from(rtd_cli_support::CLOSED_STDOUT_EXIT)
+        }
+        Err(e) => {
+            eprintln!("rtd-bench: {}", rtd_cli_support::escape_lines(&format!("{e:#}")));
+            ExitCode::FAILURE
+        }
+    }
+}
+
+/// Runs the measurements `cli` asks for and prints the report.
+fn run(cli: &Cli) -> anyhow::Result<()> {
     if !(cli.duration.is_finite() && cli.duration > 0.0) || cli.period == 0 {
         anyhow::bail!("--duration and --period must be positive");
     }
@@ -163,9 +178,9 @@ fn main() -> anyhow::Result<()> {
         std::fs::write(path, &md)?;
     }
     if cli.json {
-        println!("{}", serde_json::to_string_pretty(&report)?);
+        rtd_cli_support::outln!("{}", serde_json::to_string_pretty(&report)?)?;
     } else {
-        print!("{md}");
+        rtd_cli_support::out!("{md}")?;
     }
     if report.errors.is_empty() {
         Ok(())

@@ -393,3 +393,21 @@ fn all_runs_every_measurement_in_one_process() {
     check_label(&v["load"]["other_sched"]);
     assert_eq!(v["load"]["other_sched"]["policy"], "SCHED_OTHER");
 }
+
+/// A reader that closes the pipe (`rtd-bench cost | head -1`) ends the run quietly with status 0 (the
+/// progress lines on stderr still come), never a panic.
+#[test]
+fn a_closed_stdout_ends_quietly_with_status_0() {
+    for json in [false, true] {
+        let (reader, writer) = std::io::pipe().unwrap();
+        drop(reader);
+        let mut cmd = bench(&["cost", "--duration", "0.05"]);
+        if json {
+            cmd.arg("--json");
+        }
+        let out = cmd.stdout(writer).stderr(Stdio::piped()).output().unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(0), "json {json}: {stderr}");
+        assert!(!stderr.contains("panicked"), "json {json}: {stderr}");
+    }
+}

@@ -4,6 +4,7 @@
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
+use rtd_cli_support::{StdoutError, outln};
 use rtd_ipc_types::{Command, CommandKind, JointCommand, MoveTarget, RejectReason, StateSample};
 use serde_json::json;
 
@@ -38,9 +39,9 @@ pub fn status(g: &GlobalArgs) -> anyhow::Result<ExitCode> {
         .recv_timeout(Duration::from_millis(500).min(g.timeout))
         .ok();
     if g.json {
-        println!("{}", render::status_json(&session.info, &state, stats.as_ref()));
+        outln!("{}", render::status_json(&session.info, &state, stats.as_ref()))?;
     } else {
-        println!("{}", render::status_text(&session.info, &state, stats.as_ref()));
+        outln!("{}", render::status_text(&session.info, &state, stats.as_ref()))?;
     }
     Ok(ExitCode::from(EXIT_OK))
 }
@@ -51,14 +52,15 @@ fn print_outcome(
     index: u16,
     kind: CommandKind,
     outcome: Result<(), RejectReason>,
-) {
+) -> Result<(), StdoutError> {
     if g.json {
-        println!("{}", render::reply_json(&session.info, index, kind, outcome));
+        outln!("{}", render::reply_json(&session.info, index, kind, outcome))?;
     } else if outcome.is_ok() {
-        println!("{}", render::reply_text(&session.info, index, kind, outcome));
+        outln!("{}", render::reply_text(&session.info, index, kind, outcome))?;
     } else {
         eprintln!("{}", render::reply_text(&session.info, index, kind, outcome));
     }
+    Ok(())
 }
 
 /// `jog enable|disable|stop|clear [JOINT]`: one argument-less command (enable, disable, quick-stop,
@@ -77,14 +79,14 @@ pub fn simple(g: &GlobalArgs, joint: &JointArg, cmd: Command) -> anyhow::Result<
         if g.json {
             results.push(render::reply_json(&session.info, index, kind, outcome));
         } else {
-            print_outcome(&session, g, index, kind, outcome);
+            print_outcome(&session, g, index, kind, outcome)?;
         }
     }
     if g.json {
-        println!(
+        outln!(
             "{}",
             json!({ "command": kind.as_str(), "accepted": all_ok, "results": results })
-        );
+        )?;
     }
     Ok(exit(all_ok))
 }
@@ -94,7 +96,7 @@ pub fn home(g: &GlobalArgs, at: f64) -> anyhow::Result<ExitCode> {
     let session = Session::connect(&g.instance, g.timeout)?;
     let index = resolve_single(&session.info, g.joint.as_deref())?;
     let outcome = session.command(index, JointCommand::set_zero(at))?;
-    print_outcome(&session, g, index, CommandKind::SetZero, outcome);
+    print_outcome(&session, g, index, CommandKind::SetZero, outcome)?;
     Ok(exit(outcome.is_ok()))
 }
 
@@ -112,7 +114,7 @@ pub fn move_to(g: &GlobalArgs, m: &MoveArgs) -> anyhow::Result<ExitCode> {
         return wait::move_and_wait(&session, g, index, cmd, m.wait_timeout);
     }
     let outcome = session.command(index, cmd)?;
-    print_outcome(&session, g, index, CommandKind::MoveTo, outcome);
+    print_outcome(&session, g, index, CommandKind::MoveTo, outcome)?;
     Ok(exit(outcome.is_ok()))
 }
 
@@ -131,7 +133,7 @@ pub fn jog(g: &GlobalArgs, a: &JogArgs) -> anyhow::Result<ExitCode> {
     let mut renewals = 0u64;
     let mut rejected = None;
     if !g.json {
-        println!("jogging {name} ({index}) at {} rad/s; Ctrl-C stops", a.velocity);
+        outln!("jogging {name} ({index}) at {} rad/s; Ctrl-C stops", a.velocity)?;
     }
     loop {
         if interrupt::interrupted() || a.for_.is_some_and(|d| start.elapsed() >= d) {
@@ -152,7 +154,7 @@ pub fn jog(g: &GlobalArgs, a: &JogArgs) -> anyhow::Result<ExitCode> {
         std::thread::sleep(JOG_RENEW);
     }
     if let Some(r) = rejected {
-        print_outcome(&session, g, index, CommandKind::Jog, Err(r));
+        print_outcome(&session, g, index, CommandKind::Jog, Err(r))?;
         return Ok(exit(false));
     }
     let stop = session.command(index, JointCommand::jog(0.0, acc, JOG_DEADMAN_MS))?;
@@ -167,14 +169,14 @@ pub fn jog(g: &GlobalArgs, a: &JogArgs) -> anyhow::Result<ExitCode> {
             obj.insert("jogged_s".into(), start.elapsed().as_secs_f64().into());
             obj.insert("position_rad".into(), position.into());
         }
-        println!("{v}");
+        outln!("{v}")?;
     } else {
         match stop {
-            Ok(()) => println!(
+            Ok(()) => outln!(
                 "stopped {name} ({index}) after {:.2} s{}",
                 start.elapsed().as_secs_f64(),
                 position.map_or_else(String::new, |p| format!(", position {p:.5} rad"))
-            ),
+            )?,
             Err(r) => eprintln!("{name} ({index}): stop rejected: {r} (the deadman stops the joint)"),
         }
     }

@@ -47,11 +47,11 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
     let g = &cli.global;
     match &cli.command {
         JogCommand::Completions { shell } => {
-            completions(*shell, &mut std::io::stdout().lock())?;
+            rtd_cli_support::with_stdout(|out| completions(*shell, out))?;
             Ok(ExitCode::from(EXIT_OK))
         }
         JogCommand::Man => {
-            man(&mut std::io::stdout().lock())?;
+            rtd_cli_support::with_stdout(|out| man(out))?;
             Ok(ExitCode::from(EXIT_OK))
         }
         JogCommand::Status => commands::status(g),
@@ -77,11 +77,15 @@ pub fn exit_code(e: &anyhow::Error) -> ExitCode {
 }
 
 /// Print an error returned by [`run`]: `jog: <message>` on stderr, and with `json` also
-/// `{"error": "<message>"}` on stdout so that scripts reading stdout always get an object.
+/// `{"error": "<message>"}` on stdout so that scripts reading stdout always get an object. The message's
+/// control characters (a joint name or argument that carried them) are escaped. A closed standard
+/// output is not reported: the caller ends quietly ([`rtd_cli_support::closed_stdout`]).
 pub fn report_error(e: &anyhow::Error, json: bool) {
-    eprintln!("jog: {e:#}");
+    let message = rtd_cli_support::escape_lines(&format!("{e:#}")).to_string();
+    eprintln!("jog: {message}");
     if json {
-        println!("{}", serde_json::json!({ "error": format!("{e:#}") }));
+        // Nothing more can be said if stdout fails too: stderr has the message.
+        let _ = rtd_cli_support::outln!("{}", serde_json::json!({ "error": message }));
     }
 }
 

@@ -9,6 +9,9 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let json = cli.global.json;
     rtd_jog::run(cli).unwrap_or_else(|e| {
+        if rtd_cli_support::closed_stdout(e.as_ref()) {
+            return ExitCode::from(rtd_cli_support::CLOSED_STDOUT_EXIT);
+        }
         rtd_jog::report_error(&e, json);
         rtd_jog::exit_code(&e)
     })

@@ -13,6 +13,7 @@
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
+use rtd_cli_support::outln;
 use rtd_ipc_types::{CommandKind, JointCommand, JointMode, MotionKind, StateSample};
 use serde_json::json;
 
@@ -117,10 +118,10 @@ pub fn move_and_wait(
     let outcome = session.command(index, cmd)?;
     if let Err(r) = outcome {
         if g.json {
-            println!(
+            outln!(
                 "{}",
                 render::reply_json(&session.info, index, CommandKind::MoveTo, outcome)
-            );
+            )?;
         } else {
             eprintln!(
                 "{}",
@@ -192,20 +193,20 @@ pub fn move_and_wait(
                 obj.insert("faults".into(), render::fault_names(f).into());
             }
         }
-        println!("{v}");
+        outln!("{v}")?;
     } else {
         if let Some(m) = &metrics {
-            println!("{name} ({index}): {m}");
+            outln!("{name} ({index}): {m}")?;
         }
         match end {
             End::Settled => {}
-            End::NotSettled => println!("  (not settled within {SETTLE_CAP} s after the profile)"),
+            End::NotSettled => outln!("  (not settled within {SETTLE_CAP} s after the profile)")?,
             End::Faulted(f) => eprintln!("{name} ({index}): faulted during the move: {f}"),
             End::Interrupted => eprintln!("{name} ({index}): interrupted: quick-stop sent"),
             End::TimedOut => eprintln!("{name} ({index}): the move did not end within {wait_timeout:?}"),
         }
         if rec.lost > 0 {
-            println!("  ({} state samples lost while recording)", rec.lost);
+            outln!("  ({} state samples lost while recording)", rec.lost)?;
         }
     }
     Ok(ExitCode::from(if ok { EXIT_OK } else { EXIT_FAILED }))

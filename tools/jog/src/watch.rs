@@ -9,6 +9,7 @@ use std::io::{IsTerminal as _, Write as _};
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
+use rtd_cli_support::{StdoutError, outln};
 use rtd_ipc_types::{DaemonInfo, FaultBits, StateSample};
 use serde_json::json;
 
@@ -95,29 +96,30 @@ impl Screen {
     fn enter(active: bool) -> Self {
         if active {
             // Alternate screen, cursor hidden.
-            print!("\x1b[?1049h\x1b[?25l");
-            let _ = std::io::stdout().flush();
+            // A terminal that cannot take these will not take the frames either: draw says so.
+            let _ = rtd_cli_support::with_stdout(|out| write!(out, "\x1b[?1049h\x1b[?25l"));
         }
         Self { active }
     }
-    fn draw(&self, frame: &str) {
-        let mut out = std::io::stdout().lock();
-        if self.active {
-            // Home, each line cleared to its end, the rest of the screen cleared.
-            let body = frame.replace('\n', "\x1b[K\n");
-            let _ = write!(out, "\x1b[H{body}\x1b[K\n\x1b[J");
-        } else {
-            let _ = writeln!(out, "{frame}\n");
-        }
-        let _ = out.flush();
+    /// Draws one frame; a closed standard output ends `watch` (the error says so).
+    fn draw(&self, frame: &str) -> Result<(), StdoutError> {
+        rtd_cli_support::with_stdout(|out| {
+            if self.active {
+                // Home, each line cleared to its end, the rest of the screen cleared.
+                let body = frame.replace('\n', "\x1b[K\n");
+                write!(out, "\x1b[H{body}\x1b[K\n\x1b[J")
+            } else {
+                writeln!(out, "{frame}\n")
+            }
+        })
     }
 }
 
 impl Drop for Screen {
     fn drop(&mut self) {
         if self.active {
-            print!("\x1b[?25h\x1b[?1049l");
-            let _ = std::io::stdout().flush();
+            // Best effort while unwinding or ending: never a panic in drop.
+            let _ = rtd_cli_support::with_stdout(|out| write!(out, "\x1b[?25h\x1b[?1049l"));
         }
     }
 }
@@ -166,7 +168,7 @@ pub fn watch(g: &GlobalArgs, for_: Option<Duration>) -> anyhow::Result<ExitCode>
                     .collect();
                 obj.insert("fault_history".into(), events.into());
             }
-            println!("{v}");
+            outln!("{v}")?;
         } else {
             let frame = format!(
                 "jog watch: instance {} (Ctrl-C ends)\n\n{}\n\n{}",
@@ -174,12 +176,12 @@ pub fn watch(g: &GlobalArgs, for_: Option<Duration>) -> anyhow::Result<ExitCode>
                 render::status_text(&session.info, &state, stats.as_ref()),
                 history_text(&session.info, &history, start_ns)
             );
-            screen.draw(&frame);
+            screen.draw(&frame)?;
         }
     }
     drop(screen);
     if !g.json {
-        println!("jog watch: {frames} frames");
+        outln!("jog watch: {frames} frames")?;
     }
     Ok(ExitCode::from(EXIT_OK))
 }

@@ -29,6 +29,7 @@ pub mod seal;
 pub mod selection;
 pub mod table;
 
+use rtd_cli_support::{out, outln};
 use std::process::ExitCode;
 
 use anyhow::Context as _;
@@ -142,7 +143,7 @@ fn params<T: DeserializeOwned + Default + Serialize>(cli: &Cli) -> anyhow::Resul
     let common = cli.command.common();
     let p: T = cmd::load_params(common.params.as_deref())?;
     if common.print_params {
-        print!("{}", cmd::params_toml(&p)?);
+        out!("{}", cmd::params_toml(&p)?)?;
         return Ok(None);
     }
     Ok(Some(p))
@@ -150,12 +151,12 @@ fn params<T: DeserializeOwned + Default + Serialize>(cli: &Cli) -> anyhow::Resul
 
 fn emit<R: Report>(cli: &Cli, report: &R) -> anyhow::Result<()> {
     if cli.json {
-        println!(
+        outln!(
             "{}",
             serde_json::to_string_pretty(report).context("serialize report")?
-        );
+        )?;
     } else {
-        print!("{}", report.text());
+        out!("{}", report.text())?;
     }
     if let Some(path) = &cli.command.common().plot {
         let panels = report
@@ -163,7 +164,7 @@ fn emit<R: Report>(cli: &Cli, report: &R) -> anyhow::Result<()> {
             .ok_or_else(|| anyhow::anyhow!("this command has nothing to plot"))?;
         plot::write_png(path, &panels, 1000, 330).with_context(|| format!("plot {}", path.display()))?;
         if !cli.json {
-            println!("plot written to {}", path.display());
+            outln!("plot written to {}", path.display())?;
         }
     }
     Ok(())

@@ -8,8 +8,14 @@ fn main() -> ExitCode {
     let cli = joint_design::cli::Cli::parse();
     match joint_design::run(&cli) {
         Ok(code) => code,
+        Err(e) if rtd_cli_support::closed_stdout(e.as_ref()) => {
+            ExitCode::from(rtd_cli_support::CLOSED_STDOUT_EXIT)
+        }
         Err(e) => {
-            eprintln!("joint-design: {e:#}");
+            eprintln!(
+                "joint-design: {}",
+                rtd_cli_support::escape_lines(&format!("{e:#}"))
+            );
             ExitCode::from(2)
         }
     }

@@ -139,3 +139,32 @@ fn analyze_agrees_with_python_control() {
     assert!(text.contains("checked 18 observer loops: 0 mismatches"), "{text}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// `joint-design ARGS` with standard output a pipe whose read end is already closed (every write fails
+/// with `EPIPE`): exit code and stderr.
+fn into_closed_pipe(args: &[&str]) -> (Option<i32>, String) {
+    let (reader, writer) = std::io::pipe().unwrap();
+    drop(reader);
+    let out = bin().args(args).stdout(writer).output().unwrap();
+    (
+        out.status.code(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn a_closed_stdout_ends_quietly_with_status_0() {
+    for args in [
+        &["viscosity"][..],
+        &["--json", "viscosity"],
+        &["viscosity", "--print-params"],
+        &["--help"],
+    ] {
+        let (code, stderr) = into_closed_pipe(args);
+        assert_eq!(code, Some(0), "joint-design {args:?}: {stderr}");
+        assert!(
+            stderr.is_empty(),
+            "joint-design {args:?}: nothing on stderr, got:\n{stderr}"
+        );
+    }
+}

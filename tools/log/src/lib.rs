@@ -33,12 +33,14 @@ pub mod record;
 pub mod schema;
 pub mod writer;
 
+use std::io::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use anyhow::Context;
 use rtd::ipc::IpcConfig;
+use rtd_cli_support::{StdoutError, escape, escape_lines, outln};
 use serde_json::json;
 
 use crate::cli::{Cli, LogCommand, RecordArgs};
@@ -82,11 +84,15 @@ pub fn exit_code(e: &anyhow::Error) -> ExitCode {
     }
 }
 
-/// Print an error: `rtd-log: <message>` on stderr, and with `json` also `{"error": …}` on stdout.
+/// Print an error: `rtd-log: <message>` on stderr, and with `json` also `{"error": …}` on stdout; the
+/// message's control characters (from a file name or a recording's strings) escaped. A closed standard
+/// output is not reported: the caller ends quietly ([`rtd_cli_support::closed_stdout`]).
 pub fn report_error(e: &anyhow::Error, json: bool) {
-    eprintln!("rtd-log: {e:#}");
+    let message = escape_lines(&format!("{e:#}")).to_string();
+    eprintln!("rtd-log: {message}");
     if json {
-        println!("{}", json!({ "error": format!("{e:#}") }));
+        // Nothing more can be said if stdout fails too: stderr has the message.
+        let _ = outln!("{}", json!({ "error": message }));
     }
 }
 
@@ -119,7 +125,12 @@ fn record_command(args: &RecordArgs, json_out: bool) -> anyhow::Result<ExitCode>
             args.priority
         );
     }
-    print_record_report(&report, json_out);
+    // The recording is on disk either way: a closed stdout does not change the outcome.
+    if let Err(e) = print_record_report(&report, json_out)
+        && !e.is_closed()
+    {
+        return Err(e.into());
+    }
     if report.reason == StopReason::DaemonSilent {
         eprintln!(
             "rtd-log: no state sample within the idle timeout: the daemon stopped or hangs (the file is closed)"
@@ -132,14 +143,14 @@ fn record_command(args: &RecordArgs, json_out: bool) -> anyhow::Result<ExitCode>
     }))
 }
 
-fn print_record_report(r: &RecordReport, json_out: bool) {
+fn print_record_report(r: &RecordReport, json_out: bool) -> Result<(), StdoutError> {
     if json_out {
         let files: Vec<_> = r
             .files
             .iter()
             .map(|f| json!({ "path": f.path, "bytes": f.bytes, "samples": f.states.samples, "stats_samples": f.stats }))
             .collect();
-        println!(
+        outln!(
             "{}",
             json!({
                 "files": files,
@@ -158,18 +169,18 @@ fn print_record_report(r: &RecordReport, json_out: bool) {
                 "priority": r.priority,
                 "priority_error": r.priority_error,
             })
-        );
-        return;
+        )?;
+        return Ok(());
     }
     for f in &r.files {
-        println!(
+        outln!(
             "{}: {} samples, {} bytes",
             f.path.display(),
             f.states.samples,
             f.bytes
-        );
+        )?;
     }
-    println!(
+    outln!(
         "recorded {} samples and {} statistics in {:.1} s ({} file(s), {:.2} MB, {:.2} MB/min); \
          gaps: {} ({} samples missing); stopped by {}",
         r.states.samples,
@@ -181,7 +192,8 @@ fn print_record_report(r: &RecordReport, json_out: bool) {
         r.states.gaps,
         r.states.missing,
         r.reason.as_str()
-    );
+    )?;
+    Ok(())
 }
 
 fn open(file: &Path) -> anyhow::Result<(Recording, FileInfo)> {
@@ -215,11 +227,11 @@ fn info_json(i: &FileInfo) -> serde_json::Value {
 fn info_command(file: &Path, json_out: bool) -> anyhow::Result<ExitCode> {
     let (_, i) = open(file)?;
     if json_out {
-        println!("{}", info_json(&i));
+        outln!("{}", info_json(&i))?;
         return Ok(ExitCode::from(EXIT_OK));
     }
-    println!("file:      {} ({} bytes)", i.path.display(), i.bytes);
-    println!(
+    outln!("file:      {} ({} bytes)", i.path.display(), i.bytes)?;
+    outln!(
         "closed:    {}",
         if i.clean {
             "cleanly".to_owned()
@@ -229,24 +241,24 @@ fn info_command(file: &Path, json_out: bool) -> anyhow::Result<ExitCode> {
                 i.tail_error.as_ref().map_or(String::new(), |e| format!(": {e}"))
             )
         }
-    );
-    println!(
+    )?;
+    outln!(
         "instance:  {}  schema {}  period {}",
-        i.info.get("instance").map_or("?", String::as_str),
+        escape(i.info.get("instance").map_or("?", String::as_str)),
         i.info.get("schema_version").map_or("?", String::as_str),
         i.period_ns()
             .map_or("?".into(), |p| format!("{} µs", p as f64 / 1e3)),
-    );
-    println!("joints:    {}", i.joints.join(", "));
-    println!("duration:  {:.3} s", i.duration_s());
-    println!(
+    )?;
+    outln!("joints:    {}", escape(&i.joints.join(", ")))?;
+    outln!("duration:  {:.3} s", i.duration_s())?;
+    outln!(
         "samples:   {} state (seq {}..{}), {} statistics",
         i.states.samples,
         i.states.first.map_or("-".into(), |s| s.to_string()),
         i.states.last().map_or("-".into(), |s| s.to_string()),
         i.stats
-    );
-    println!(
+    )?;
+    outln!(
         "gaps:      {} ({} samples missing){}",
         i.states.gaps,
         i.states.missing,
@@ -255,7 +267,7 @@ fn info_command(file: &Path, json_out: bool) -> anyhow::Result<ExitCode> {
         } else {
             String::new()
         }
-    );
+    )?;
     Ok(ExitCode::from(EXIT_OK))
 }
 
@@ -266,9 +278,15 @@ fn default_out(file: &Path, ext: &str) -> PathBuf {
 fn export_command(file: &Path, out: Option<&Path>, json_out: bool) -> anyhow::Result<ExitCode> {
     let rec = Recording::open(file)?;
     let (rows, dest) = if out == Some(Path::new("-")) {
-        let stdout = std::io::stdout();
-        let mut w = std::io::BufWriter::new(stdout.lock());
-        (export::export_csv(&rec, &mut w)?, PathBuf::from("-"))
+        // Write errors here are standard output's: a reader that closed the pipe ends the run quietly.
+        let stdout_error = |e| match e {
+            export::ExportError::Write(e) => anyhow::Error::from(StdoutError::new(e)),
+            other => other.into(),
+        };
+        let mut w = std::io::BufWriter::new(std::io::stdout().lock());
+        let rows = export::export_csv(&rec, &mut w).map_err(stdout_error)?;
+        w.flush().map_err(StdoutError::new)?;
+        (rows, PathBuf::from("-"))
     } else {
         let dest = out.map_or_else(|| default_out(file, "csv"), Path::to_owned);
         let f = std::fs::File::create(&dest).with_context(|| format!("cannot create {}", dest.display()))?;
@@ -277,9 +295,9 @@ fn export_command(file: &Path, out: Option<&Path>, json_out: bool) -> anyhow::Re
     };
     if dest != Path::new("-") {
         if json_out {
-            println!("{}", json!({ "out": dest, "rows": rows }));
+            outln!("{}", json!({ "out": dest, "rows": rows }))?;
         } else {
-            println!("{}: {rows} rows", dest.display());
+            outln!("{}: {rows} rows", dest.display())?;
         }
     }
     Ok(ExitCode::from(EXIT_OK))
@@ -336,12 +354,12 @@ fn plot_command(
     let dest = out.map_or_else(|| default_out(file, "png"), Path::to_owned);
     plot::write_png(&dest, &s)?;
     if json_out {
-        println!(
+        outln!(
             "{}",
             json!({ "out": dest, "joint": s.name, "points": s.t_s.len(), "width": plot::WIDTH, "height": 3 * plot::PANEL_HEIGHT })
-        );
+        )?;
     } else {
-        println!("{}: joint {} ({} points)", dest.display(), s.name, s.t_s.len());
+        outln!("{}: joint {} ({} points)", dest.display(), s.name, s.t_s.len())?;
     }
     Ok(ExitCode::from(EXIT_OK))
 }

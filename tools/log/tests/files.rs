@@ -333,3 +333,42 @@ fn foreign_files_are_refused_with_a_reason() {
     assert!(matches!(e, ReadError::Foreign { .. }), "{e}");
     assert!(e.to_string().contains("not an rtd-log recording"), "{e}");
 }
+
+/// `rtd-log ARGS` with standard output a pipe whose read end is already closed (every write fails with
+/// `EPIPE`): exit code and stderr.
+fn rtd_log_into_closed_pipe(args: &[&str]) -> (Option<i32>, String) {
+    let (reader, writer) = std::io::pipe().unwrap();
+    drop(reader);
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_rtd-log"))
+        .args(args)
+        .stdout(writer)
+        .output()
+        .unwrap();
+    (
+        out.status.code(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn a_closed_stdout_ends_info_and_export_quietly_with_status_0() {
+    let dir = temp_dir("closed-stdout");
+    let path = dir.join("r.mcap");
+    write(&path, Rotation::default(), 1..=3000);
+    let file = path.to_str().unwrap();
+    let png = dir.join("r.png");
+    for args in [
+        &["info", file][..],
+        &["--json", "info", file],
+        &["export", file, "--out", "-"],
+        &["plot", file, "--out", png.to_str().unwrap()],
+        &["--help"],
+    ] {
+        let (code, stderr) = rtd_log_into_closed_pipe(args);
+        assert_eq!(code, Some(0), "rtd-log {args:?}: {stderr}");
+        assert!(
+            stderr.is_empty(),
+            "rtd-log {args:?}: nothing on stderr, got:\n{stderr}"
+        );
+    }
+}

@@ -1,0 +1,28 @@
+//! What every rtd binary (`rtd`, `jog`, `rtd-log`, `joint-design`, `rtd-bench`, `joint-sim`) does the same
+//! way where it meets the terminal, defined once:
+//!
+//! - [`stdout`]: writing to standard output returns an error instead of panicking, and a closed
+//!   standard output (`jog watch | head -1`) ends the program quietly with [`CLOSED_STDOUT_EXIT`];
+//! - [`escape`]: user input quoted in a message (config keys and values, file paths, command-line
+//!   arguments, names received over IPC) has its control and non-printable characters escaped, so a file
+//!   cannot move the cursor, retitle the terminal or hide text in an error message.
+//!
+//! It has no dependencies, so the daemon, the drivers' binaries and the tools can all use it without
+//! bending the one-way dependency graph. What it does not do: parse command lines, format output, or
+//! choose exit codes other than the one for a closed standard output.
+
+#![cfg_attr(
+    not(test),
+    deny(
+        clippy::unwrap_used,
+        clippy::expect_used,
+        clippy::panic,
+        clippy::indexing_slicing
+    )
+)]
+
+pub mod escape;
+pub mod stdout;
+
+pub use escape::{escape, escape_lines, escape_path};
+pub use stdout::{CLOSED_STDOUT_EXIT, StdoutError, closed_stdout, with_stdout, write_stdout};
