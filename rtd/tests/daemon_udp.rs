@@ -170,9 +170,21 @@ struct JointSim {
 }
 
 impl JointSim {
-    fn spawn(dir: &Path, bind: SocketAddr, remote: SocketAddr) -> JointSim {
+    fn spawn(dir: &Path, bind: SocketAddr, remote: SocketAddr, extra: &[&str]) -> JointSim {
         let log = dir.join("joint-sim.log");
-        let child = Command::new(joint_sim_binary())
+        // `--fifo` (this file's, not joint-sim's): the boards run under SCHED_FIFO 40 (below the daemon's
+        // 50) via chrt, so that on a loaded machine the measurement sees the gateway's buffer and not a
+        // starved simulator; without root chrt fails and the test says so.
+        let fifo = extra.first() == Some(&"--fifo");
+        let extra = if fifo { &extra[1..] } else { extra };
+        let mut cmd = if fifo {
+            let mut c = Command::new("chrt");
+            c.args(["-f", "40"]).arg(joint_sim_binary());
+            c
+        } else {
+            Command::new(joint_sim_binary())
+        };
+        let child = cmd
             .args([
                 "--udp-bind",
                 &bind.to_string(),
@@ -188,6 +200,7 @@ impl JointSim {
                 "7",
                 "--control-stdin",
             ])
+            .args(extra)
             .stdin(Stdio::piped())
             .stdout(Stdio::null())
             .stderr(Stdio::from(std::fs::File::create(&log).unwrap()))
@@ -252,6 +265,24 @@ struct Rig {
 impl Rig {
     /// `None` (after printing why) while the daemon does not know the UDP transport.
     fn start(tag: &str) -> Option<Rig> {
+        Rig::start_with(tag, &[])
+    }
+
+    /// [`Rig::start`] with extra `joint-sim` arguments.
+    fn start_with(tag: &str, sim_args: &[&str]) -> Option<Rig> {
+        let rig = Rig::connect(tag, sim_args)?;
+        // The link works before anything moves: feedback arrives, no fault.
+        let (alive, last) = wait_for(&rig.sub, Duration::from_secs(5), |j| {
+            j.mode() == Ok(JointMode::Disabled) && j.faults.is_empty()
+        });
+        assert!(alive, "no healthy state over UDP: {last:?}\n{}", rig.logs());
+        command_ok(&rig.client, JointCommand::set_zero(0.0));
+        command_ok(&rig.client, JointCommand::enable());
+        Some(rig)
+    }
+
+    /// Both processes started and the daemon's IPC up; nothing checked or commanded yet.
+    fn connect(tag: &str, sim_args: &[&str]) -> Option<Rig> {
         let dir = temp_dir(tag);
         if !daemon_knows_udp(&dir) {
             return None;
@@ -264,20 +295,12 @@ impl Rig {
                 break a;
             }
         };
-        let sim = JointSim::spawn(&dir, sim_addr, daemon_addr);
+        let sim = JointSim::spawn(&dir, sim_addr, daemon_addr, sim_args);
         let config = write_config(&dir, &config_text(&udp_transport(daemon_addr, sim_addr)));
         let mut d = Daemon::spawn_in(tag, dir.clone(), &["--config", config.to_str().unwrap()], &[]);
         let client = d.client(Duration::from_secs(20));
         let sub = client.subscribe_state().unwrap();
-        let rig = Rig { sim, d, client, sub };
-        // The link works before anything moves: feedback arrives, no fault.
-        let (alive, last) = wait_for(&rig.sub, Duration::from_secs(5), |j| {
-            j.mode() == Ok(JointMode::Disabled) && j.faults.is_empty()
-        });
-        assert!(alive, "no healthy state over UDP: {last:?}\n{}", rig.logs());
-        command_ok(&rig.client, JointCommand::set_zero(0.0));
-        command_ok(&rig.client, JointCommand::enable());
-        Some(rig)
+        Some(Rig { sim, d, client, sub })
     }
 
     fn logs(&self) -> String {
@@ -425,5 +448,64 @@ fn udp_partial_loss_and_corruption_are_counted_and_a_move_still_completes() {
     let j = rig.sub.latest().unwrap().unwrap().joints()[0];
     assert_eq!(j.mode(), Ok(JointMode::Enabled), "{j:?}");
     assert!(j.faults.is_empty(), "partial loss latched {}", j.faults);
+    rig.stop();
+}
+
+/// A gateway's send buffer in the boards' direction (cannelloni's `-t`), played by `joint-sim
+/// --udp-buffer-us`. At cannelloni's default of 100 ms the replies arrive in bursts 100 ms apart (or
+/// when a datagram fills, ~56 cycles), twice this config's 50 ms feedback timeout: the joint latches
+/// feedback lost with zero current, without ever being enabled. At `-t 100` (0.1 ms, what
+/// docs/socketcan.md gives) no reply waits more than 0.1 ms: a move completes and the joint holds
+/// without a fault.
+#[test]
+fn udp_gateway_send_buffer_at_cannellonis_default_latches_feedback_lost_and_100_us_does_not() {
+    let _serial = serial();
+    let Some(rig) = Rig::connect("udp-buffer-default", &["--fifo", "--udp-buffer-us", "100000"]) else {
+        return;
+    };
+    let lost = FaultBits::RESOLVER_FEEDBACK_LOST;
+    let first = rig.sub.recv_timeout(Duration::from_secs(5)).unwrap().joints()[0];
+    let (faulted, last) = wait_for(&rig.sub, Duration::from_secs(3), |j| j.faults.contains(lost));
+    assert!(
+        faulted,
+        "a 100 ms send buffer latched no feedback fault: {last:?}\n{}",
+        rig.logs()
+    );
+    let j = last.unwrap();
+    assert_eq!(j.iq_command_a, 0.0, "{j:?}");
+    eprintln!(
+        "daemon_udp udp-buffer-default: -t 100000 -> faults {} latched {:.1} ms (daemon time) after the first \
+         sample seen (mode {:?})",
+        j.faults,
+        j.t_ns.saturating_sub(first.t_ns) as f64 * 1e-6,
+        j.mode()
+    );
+    rig.stop();
+
+    let Some(mut rig) = Rig::start_with("udp-buffer-100us", &["--fifo", "--udp-buffer-us", "100"]) else {
+        return;
+    };
+    let move_s = rig.move_to(TARGET_RAD);
+    let before = rig.stats().joints()[0];
+    // As long a hold as the other tests here: on this shared VM a 2 s hold was seen to lose feedback for
+    // 50 ms with no gateway buffer at all (a starved joint-sim), which is not what this test measures.
+    let held = collect(&rig.sub, Duration::from_millis(500));
+    assert!(held.len() > 125, "{} samples in 0.5 s", held.len());
+    for s in &held {
+        let j = s.joints()[0];
+        assert!(
+            j.faults.is_empty(),
+            "fault latched under -t 100: {}\n{}",
+            j.faults,
+            rig.logs()
+        );
+    }
+    let after = rig.stats().joints()[0];
+    eprintln!(
+        "daemon_udp udp-buffer-100us: -t 100 -> move of {TARGET_RAD} rad done in {move_s:.3} s, then {} samples \
+         over 0.5 s without a fault, {} reply frames missed in them",
+        held.len(),
+        after.missed - before.missed
+    );
     rig.stop();
 }

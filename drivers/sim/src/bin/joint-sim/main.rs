@@ -15,7 +15,9 @@
 //! `--iface` or `--udp-bind`/`--udp-remote` override it.
 //!
 //! Replies to a SYNC are sent as soon as they are due; over UDP with `until-flush` batching they leave
-//! together in one datagram (flushed after each round of replies).
+//! together in one datagram (flushed after each round of replies). `--udp-buffer-us T` instead holds them
+//! as a cannelloni gateway with `-t T` would ([`gateway`]), to measure what its send buffer does to the
+//! loop.
 //!
 //! A SocketCAN link that goes down (`ip link set can0 down`, an unplugged adapter) is waited for, as
 //! powered boards on an unplugged bus would: the joints keep their state (and their command watchdogs
@@ -25,14 +27,17 @@
 //! in use), 2 usage or configuration error (bad file, bad or unusable UDP addresses).
 
 mod control;
+mod gateway;
 mod transport;
 
 use anyhow::Context;
 use clap::Parser;
 use control::ControlCommand;
+use gateway::SendBuffer;
 use rtd_can::bus::udp::Batching;
 use rtd_can::bus::{BusError, BusEvent};
 use rtd_can::time::{Clock, MonotonicClock};
+use rtd_cli_support::escape_lines;
 use rtd_joint_sim::{FaultKnobs, SimFileConfig, SimJoint, SimTransport};
 use std::net::SocketAddr;
 use std::process::ExitCode;
@@ -51,7 +56,7 @@ const IDLE_POLL: Duration = Duration::from_millis(1);
 )]
 struct Args {
     /// SocketCAN interface to serve (e.g. vcan0, can0).
-    #[arg(long, conflicts_with_all = ["udp_bind", "udp_remote", "udp_batching"])]
+    #[arg(long, conflicts_with_all = ["udp_bind", "udp_remote", "udp_batching", "udp_buffer_us"])]
     iface: Option<String>,
     /// CAN over UDP: local address to bind, IP:PORT (e.g. 127.0.0.1:20001).
     #[arg(long, value_name = "ADDR", requires = "udp_remote")]
@@ -62,6 +67,10 @@ struct Args {
     /// CAN over UDP: one datagram per frame, or one per round of replies (default per-frame).
     #[arg(long, value_name = "MODE", requires = "udp_bind", value_parser = transport::parse_batching)]
     udp_batching: Option<Batching>,
+    /// CAN over UDP: hold replies as cannelloni's send buffer does with `-t US` (its default is
+    /// 100000): sent when its periodic timer of US µs fires or the datagram is full (docs/socketcan.md).
+    #[arg(long, value_name = "US", requires = "udp_bind", value_parser = clap::value_parser!(u64).range(1..=10_000_000))]
+    udp_buffer_us: Option<u64>,
     /// TOML configuration file (format: drivers/sim/joint-sim.example.toml).
     #[arg(long)]
     config: Option<std::path::PathBuf>,
@@ -154,11 +163,13 @@ fn build(args: &Args) -> anyhow::Result<(Vec<SimJoint>, TransportSpec)> {
     Ok((joints, args.transport(file.transport.as_ref())?))
 }
 
-/// Serves the joints until a bus error (a link that goes down is waited for, not an error); `control` delivers run-time fault commands.
+/// Serves the joints until a bus error (a link that goes down is waited for, not an error); `control`
+/// delivers run-time fault commands; `buffer` holds the replies as a cannelloni gateway would.
 fn serve(
     transport: &mut Transport,
     joints: &mut [SimJoint],
     control: Option<&Receiver<ControlCommand>>,
+    mut buffer: Option<SendBuffer>,
 ) -> anyhow::Result<()> {
     let clock = MonotonicClock;
     let start: Vec<FaultKnobs> = joints.iter().map(|j| j.config().faults).collect();
@@ -172,7 +183,11 @@ fn serve(
                 }
             }
         }
-        match transport.bus().wait_rx(IDLE_POLL) {
+        let wait = buffer
+            .as_ref()
+            .and_then(|b| b.until_due(clock.now()))
+            .map_or(IDLE_POLL, |d| d.min(IDLE_POLL));
+        match transport.bus().wait_rx(wait) {
             Ok(_) => {}
             Err(BusError::InterfaceDown) => {
                 // Like powered boards on an unplugged bus: keep the joints' state, wait for the link.
@@ -200,7 +215,7 @@ fn serve(
                 BusEvent::Frame(frame) => joints.iter_mut().for_each(|j| j.handle_frame(now, &frame)),
                 BusEvent::Error(e) => eprintln!("joint-sim: bus reports {e}"),
             }
-            transmit(transport, joints)?;
+            transmit(transport, joints, buffer.as_mut(), now)?;
         }
         let now = clock.now();
         for j in joints.iter_mut() {
@@ -208,7 +223,7 @@ fn serve(
                 j.advance_to(now);
             }
         }
-        transmit(transport, joints)?;
+        transmit(transport, joints, buffer.as_mut(), now)?;
     }
 }
 
@@ -234,16 +249,35 @@ impl LinkNotice {
     }
 }
 
-/// Sends every due reply, then flushes (one datagram per round under `until-flush`).
-fn transmit(transport: &mut Transport, joints: &mut [SimJoint]) -> anyhow::Result<()> {
+/// Sends every due reply, then flushes (one datagram per round under `until-flush`); with a `buffer`,
+/// the replies wait there and only what its timer releases is sent.
+fn transmit(
+    transport: &mut Transport,
+    joints: &mut [SimJoint],
+    mut buffer: Option<&mut SendBuffer>,
+    now: rtd_can::time::Nanos,
+) -> anyhow::Result<()> {
     let mut sent = false;
+    let mut send =
+        |transport: &mut Transport, frame: &rtd_can::frame::CanFrame| match transport.bus().send(frame) {
+            Ok(()) => {
+                sent = true;
+                Ok(())
+            }
+            Err(e) if transport.loses_only_the_frame(e) => Ok(()),
+            Err(e) => Err(e).context("send"),
+        };
     for j in joints.iter_mut() {
         while let Some(frame) = j.poll_transmit() {
-            match transport.bus().send(&frame) {
-                Ok(()) => sent = true,
-                Err(e) if transport.loses_only_the_frame(e) => {}
-                Err(e) => return Err(e).context("send"),
+            match buffer.as_deref_mut() {
+                Some(b) => b.push(now, frame),
+                None => send(transport, &frame)?,
             }
+        }
+    }
+    if let Some(frames) = buffer.and_then(|b| b.due(now)) {
+        for frame in frames {
+            send(transport, &frame)?;
         }
     }
     if sent {
@@ -261,7 +295,7 @@ fn main() -> ExitCode {
     let (mut joints, spec) = match build(&args) {
         Ok(built) => built,
         Err(e) => {
-            eprintln!("joint-sim: {e:#}");
+            eprintln!("joint-sim: {}", escape_lines(&format!("{e:#}")));
             return ExitCode::from(2);
         }
     };
@@ -269,8 +303,8 @@ fn main() -> ExitCode {
         Ok(t) => t,
         Err(e) => {
             match e.os_reason() {
-                Some(reason) => eprintln!("joint-sim: {e} ({reason})"),
-                None => eprintln!("joint-sim: {e}"),
+                Some(reason) => eprintln!("joint-sim: {} ({reason})", escape_lines(&e.to_string())),
+                None => eprintln!("joint-sim: {}", escape_lines(&e.to_string())),
             }
             return ExitCode::from(e.exit_code());
         }
@@ -291,14 +325,20 @@ fn main() -> ExitCode {
         joints.len(),
         transport.bus().name()
     );
-    let result = serve(&mut transport, &mut joints, control.as_ref());
+    let buffer = args.udp_buffer_us.map(|us| {
+        SendBuffer::new(
+            Duration::from_micros(us),
+            rtd_can::bus::udp::wire::CANNELLONI_PAYLOAD,
+        )
+    });
+    let result = serve(&mut transport, &mut joints, control.as_ref(), buffer);
     if let Some(summary) = transport.summary() {
         eprintln!("joint-sim: {summary}");
     }
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("joint-sim: {e:#}");
+            eprintln!("joint-sim: {}", escape_lines(&format!("{e:#}")));
             ExitCode::from(1)
         }
     }
