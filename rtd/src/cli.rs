@@ -91,10 +91,14 @@ impl Cli {
             return printed(out!("{SIM_DEFAULT_TOML}"));
         }
         if let Some(path) = &self.check_config {
-            return match Config::from_file(path, Mode::Hardware) {
+            return match Config::from_file_in_time(path, Mode::Hardware) {
                 Ok(cfg) => printed(outln!(
                     "{}",
-                    escape_lines(&format!("{}: OK\n{cfg}", escape_path(path)))
+                    escape_lines(&format!(
+                        "{}: OK
+{cfg}",
+                        escape_path(path)
+                    ))
                 )),
                 Err(e) => {
                     eprintln!("{}", escape_lines(&format!("{}: {e}", escape_path(path))));
@@ -103,7 +107,7 @@ impl Cli {
             };
         }
         let loaded = match &self.config {
-            Some(path) => Config::from_file(path, Mode::Hardware),
+            Some(path) => Config::from_file_in_time(path, Mode::Hardware),
             None => Config::sim_default(),
         };
         let mut cfg = match loaded {

@@ -14,8 +14,11 @@
 //! does no I/O beyond reading the file it is given and opens no bus; it does not know the engine's
 //! internals either: [`Config::engine_settings`] hands the engine its plain settings.
 
+mod deadline;
 pub mod raw;
 mod validate;
+
+pub use deadline::VALIDATION_TIME_LIMIT;
 
 #[cfg(test)]
 mod tests;
@@ -28,7 +31,7 @@ use std::path::{Path, PathBuf};
 use rtd_can::bus::udp::UdpConfig;
 use rtd_cli_support::escape;
 
-use crate::engine::{EngineSettings, JointSettings};
+use crate::engine::{EngineSettings, JointSettings, OverrunBudget};
 use crate::rt::{RtThreadSettings, Strictness};
 
 /// The embedded default configuration used by `rtd --sim` and printed by `--print-default-config`:
@@ -67,6 +70,8 @@ pub struct RtConfig {
     pub thread: RtThreadSettings,
     /// What to do when it is refused.
     pub strictness: Strictness,
+    /// Overruns tolerated within a window before the joints latch the `timing` fault.
+    pub overrun_budget: OverrunBudget,
 }
 
 /// A validated bus.
@@ -182,6 +187,19 @@ pub enum ConfigError {
     /// Not valid TOML, an unknown key, or a value of the wrong type (serde stops at the first).
     #[error("{0}")]
     Parse(String),
+    /// Loading and validation did not finish within [`VALIDATION_TIME_LIMIT`] (a bug, never a property
+    /// of a real file).
+    #[error(
+        "validating {path} did not finish within {} s: this is a bug in rtd (please report it with the file); \
+         nothing was started",
+        limit.as_secs()
+    )]
+    TimedOut {
+        /// The file.
+        path: PathBuf,
+        /// The bound that passed.
+        limit: Duration,
+    },
     /// Parsed, but one or more rules are broken; all of them are listed.
     #[error("{} configuration error(s):\n{}", .0.len(), ViolationList(.0))]
     Invalid(Vec<Violation>),
@@ -275,6 +293,21 @@ impl Config {
         Self::from_toml_str(&text, mode)
     }
 
+    /// [`Config::from_file`] within [`VALIDATION_TIME_LIMIT`]: what the command line uses, so that a file
+    /// can never hang `--check-config` or the daemon's start.
+    ///
+    /// # Errors
+    /// As [`Config::from_file`], plus [`ConfigError::TimedOut`].
+    pub fn from_file_in_time(path: &Path, mode: Mode) -> Result<Self, ConfigError> {
+        let owned = path.to_owned();
+        deadline::within(VALIDATION_TIME_LIMIT, move || Self::from_file(&owned, mode)).unwrap_or_else(|| {
+            Err(ConfigError::TimedOut {
+                path: path.to_owned(),
+                limit: VALIDATION_TIME_LIMIT,
+            })
+        })
+    }
+
     /// The embedded `--sim` default ([`SIM_DEFAULT_TOML`]) in [`Mode::Sim`].
     ///
     /// # Errors
@@ -336,6 +369,7 @@ impl Config {
             period: self.period,
             rx_window: self.rx_window,
             joints: self.joints.iter().map(|j| j.settings.clone()).collect(),
+            overrun_budget: self.rt.overrun_budget,
         }
     }
 }
@@ -357,8 +391,13 @@ impl fmt::Display for Config {
         )?;
         writeln!(
             f,
-            "rt: SCHED_FIFO {}, cpus {:?}, lock memory {}, strictness {strict}",
-            self.rt.thread.priority, self.rt.thread.cpus, self.rt.thread.lock_memory
+            "rt: SCHED_FIFO {}, cpus {:?}, lock memory {}, strictness {strict}, timing fault past {} overrun(s) \
+             in {} ms",
+            self.rt.thread.priority,
+            self.rt.thread.cpus,
+            self.rt.thread.lock_memory,
+            self.rt.overrun_budget.max_overruns,
+            self.rt.overrun_budget.window.as_secs_f64() * 1e3
         )?;
         for (i, b) in self.buses.iter().enumerate() {
             let n = self.joints.iter().filter(|j| j.settings.bus == i).count();
