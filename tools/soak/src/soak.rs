@@ -225,6 +225,15 @@ impl Ctx<'_> {
         Proc::spawn("planner", &mut c, false)
     }
 
+    /// `jog move 0 --wait` on the planner's joint before each sweep: a sweep starts at the joint's
+    /// setpoint, so sweeps cut short by faults would otherwise creep towards the soft limit (the
+    /// first one-hour run's did, and the planner refused to start after 20 minutes).
+    fn planner_return(&mut self) -> anyhow::Result<Proc> {
+        let mut c = self.cmd(&self.plan.bin.join("jog"), Stdio::null(), Stdio::null());
+        c.args(["--joint", "0", "move", "0", "--wait", "--wait-timeout", "10"]);
+        Proc::spawn("planner return", &mut c, false)
+    }
+
     /// Read a finished planner's report line: `streamed N setpoints in W s (H Hz)`.
     fn planner_done(&mut self, p: &mut Proc) {
         let out = p.stdout_text();
@@ -355,7 +364,7 @@ pub fn run(plan: &Plan, interrupted: &Arc<AtomicBool>) -> anyhow::Result<Observe
     let (mut rec, mut rec_path) = cx.recorder(&runs)?;
     let mut rec_restart: Option<Instant> = None;
     let mut planner = Some(cx.planner()?);
-    let mut planner_restart: Option<Instant> = None;
+    let mut returning: Option<Proc> = None;
     let mut viewers: Vec<Viewer> = (0..plan.viewers)
         .map(|_| Viewer::Detached(load_start + Duration::from_secs_f64(rng.random_range(0.0..3.0))))
         .collect();
@@ -405,16 +414,16 @@ pub fn run(plan: &Plan, interrupted: &Arc<AtomicBool>) -> anyhow::Result<Observe
             cx.failure(&name, &mut rec);
             rec_restart = Some(now + Duration::from_millis(500));
         }
-        // The planner: one sweep after the other.
+        // The planner: one sweep after the other, each after a move back to 0.
         if let Some(p) = planner.as_mut() {
             if p.poll().is_some() {
                 cx.planner_done(p);
                 planner = None;
-                planner_restart = Some(now + Duration::from_millis(300));
+                returning = Some(cx.planner_return()?);
             }
-        } else if planner_restart.is_some_and(|t| now >= t) {
+        } else if returning.as_mut().is_none_or(|r| r.poll().is_some()) {
+            returning = None;
             planner = Some(cx.planner()?);
-            planner_restart = None;
         }
         // The viewers: attach for 2–40 s, detach (SIGINT) for 0.2–5 s; one killed on schedule.
         let kill_one = now >= next_viewer_kill;
@@ -465,6 +474,9 @@ pub fn run(plan: &Plan, interrupted: &Arc<AtomicBool>) -> anyhow::Result<Observe
                 cx.failure(&format!("viewer {slot} (detach)"), p);
             }
         }
+    }
+    if let Some(mut r) = returning.take() {
+        let _ = r.stop(Signal::SIGTERM, Duration::from_secs(5));
     }
     if let Some(mut p) = planner.take() {
         let _ = p.stop(Signal::SIGTERM, Duration::from_secs(5));
