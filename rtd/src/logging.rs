@@ -22,7 +22,8 @@ use ringbuf::{HeapCons, HeapProd, HeapRb};
 pub enum LogCode {
     /// The cycle overran: `[cycle, periods skipped, wake-up lateness ns, busy ns]`.
     Overrun,
-    /// A joint latched a fault: `[cycle, joint index, fault bits (rtd-ipc-types FaultBits), 0]`.
+    /// A joint latched a fault: `[cycle, joint index, fault bits (rtd-ipc-types FaultBits), overruns of the
+    /// loop within the overrun window when the first of them latched]`.
     FaultLatched,
     /// A joint changed mode: `[cycle, joint index, old mode, new mode]` (rtd-ipc-types JointMode as u8).
     ModeChanged,
@@ -32,6 +33,9 @@ pub enum LogCode {
     StateDropped,
     /// A joint's homing changed and was handed to the state-file writer: `[cycle, joint index, turns, 0]`.
     HomingChanged,
+    /// A joint's stored homing was discarded because the live motor angle disagrees with the stored one:
+    /// `[cycle, joint index, difference in resolver counts, tolerance in counts]`.
+    HomingDiscarded,
     /// `clock_nanosleep` failed: `[cycle, errno, 0, 0]`.
     SleepFailed,
     /// Records were lost because this ring was full: `[records dropped since the last report, 0, 0, 0]`
@@ -56,6 +60,10 @@ impl fmt::Display for LogRecord {
                 f,
                 "cycle {a}: overrun, {b} period(s) skipped (late {c} ns, busy {d} ns)"
             ),
+            LogCode::FaultLatched if d > 0 => write!(
+                f,
+                "cycle {a}: joint {b} latched fault bits {c:#x} ({d} loop overrun(s) within the window before)"
+            ),
             LogCode::FaultLatched => write!(f, "cycle {a}: joint {b} latched fault bits {c:#x}"),
             LogCode::ModeChanged => write!(f, "cycle {a}: joint {b} mode {c} -> {d}"),
             LogCode::CommandRejected => {
@@ -63,6 +71,12 @@ impl fmt::Display for LogRecord {
             }
             LogCode::StateDropped => write!(f, "cycle {a}: state ring full, {b} sample(s) dropped in total"),
             LogCode::HomingChanged => write!(f, "cycle {a}: joint {b} homing changed (turns {c}), saving"),
+            LogCode::HomingDiscarded => write!(
+                f,
+                "cycle {a}: joint {b}: stored homing discarded: the live motor angle is {c} counts (of 65536 per \
+                 motor turn) from the stored one, more than the tolerance of {d}: the motor turned while the \
+                 daemon was down; the joint starts unhomed, home it again"
+            ),
             LogCode::SleepFailed => write!(f, "cycle {a}: clock_nanosleep failed with errno {b}"),
             LogCode::Dropped => write!(f, "RT log ring full: {a} record(s) lost"),
         }

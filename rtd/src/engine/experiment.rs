@@ -51,6 +51,8 @@ pub struct TapBus {
     pub sim: SimBus,
     /// While true, every send fails with [`BusError::TxFull`].
     pub refuse_tx: bool,
+    /// Frames delivered before the simulator's, as if another node (another master) had sent them.
+    pub inject_rx: std::collections::VecDeque<CanFrame>,
     last_command: [Option<MotorCommand>; 128],
 }
 
@@ -61,6 +63,7 @@ impl TapBus {
         Self {
             sim,
             refuse_tx: false,
+            inject_rx: std::collections::VecDeque::new(),
             last_command: [None; 128],
         }
     }
@@ -87,6 +90,9 @@ impl CanBus for TapBus {
     }
 
     fn try_recv(&mut self) -> Result<Option<BusEvent>, BusError> {
+        if let Some(frame) = self.inject_rx.pop_front() {
+            return Ok(Some(BusEvent::Frame(frame)));
+        }
         self.sim.try_recv()
     }
 
@@ -155,6 +161,7 @@ impl Rig {
             period,
             rx_window,
             joints: vec![joint],
+            overrun_budget: super::settings::OverrunBudget::DEFAULT,
         };
         Self::new(&settings, vec![vec![sim]])
     }
@@ -169,6 +176,20 @@ impl Rig {
     pub fn step(&mut self) -> CycleReport {
         let now = self.clock.now();
         let report = self.engine.cycle(now, &mut self.buses, &mut self.states);
+        self.clock.advance_by(self.period);
+        report
+    }
+
+    /// A late wake-up, as the daemon's cycle timer reports it: the thread wakes `periods` periods after the
+    /// current cycle's due time, runs that cycle, finds its next due times passed and reports the overrun; the
+    /// `periods` cycles in between never run (the clock ends on the next due time after the stall).
+    pub fn stall(&mut self, periods: u32) -> CycleReport {
+        let late = self.period * periods;
+        self.clock.advance_by(late);
+        let woke = self.clock.now();
+        let report = self.engine.cycle(woke, &mut self.buses, &mut self.states);
+        let late_ns = u64::try_from(late.as_nanos()).unwrap_or(u64::MAX);
+        self.engine.record_overrun(woke, late_ns, u64::from(periods));
         self.clock.advance_by(self.period);
         report
     }

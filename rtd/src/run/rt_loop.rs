@@ -5,7 +5,8 @@
 //! control, command frames, joint states) → timing fields → the state sample into the IPC ring → homing
 //! changes to the state-file writer, mode/fault changes to the log ring → statistics (a snapshot a few
 //! times a second) → heartbeat for the watchdog feeder. [`run`] wraps it in the absolute-deadline timer
-//! and the overrun bookkeeping.
+//! and the overrun bookkeeping ([`RtCycle::end`]: each overrun goes to the statistics, the log and the
+//! engine, which judges them against the `[rt]` overrun budget).
 //!
 //! Nothing in a cycle allocates, locks, formats or logs: the `StateSample` and the statistics are
 //! preallocated, the rings are SPSC, and events are fixed-size log records. A unit test below runs
@@ -21,7 +22,7 @@ use rtd_ipc_types::{JointState, MAX_JOINTS, StateSample};
 
 use super::bus::AnyBus;
 use super::stats::StatsAccumulator;
-use crate::engine::Engine;
+use crate::engine::{Engine, RestoreOutcome};
 use crate::ipc::RtIpc;
 use crate::logging::{LogCode, RtLog};
 use crate::persist::HomingSink;
@@ -214,7 +215,8 @@ impl RtCycle {
         let n = self.joint_count;
         let joints = self.sample.joints.get_mut(..n).unwrap_or(&mut []);
         let report = self.engine.cycle(now, &mut self.buses, joints);
-        self.events.log_changes(self.seq, joints, &mut self.log);
+        self.events
+            .log_changes(self.seq, joints, &self.engine, &mut self.log);
         let mut changed = report.homing_changed;
         while changed != 0 {
             let j = changed.trailing_zeros() as usize;
@@ -223,6 +225,14 @@ impl RtCycle {
                 self.homing.push(j, record);
                 self.log
                     .push(LogCode::HomingChanged, [seq, j as i64, record.turns, 0]);
+            } else if let Some(RestoreOutcome::Mismatch { difference_counts }) =
+                self.engine.restore_outcome(j)
+            {
+                let tolerance = i64::from(super::HOMING_TOLERANCE_COUNTS);
+                self.log.push(
+                    LogCode::HomingDiscarded,
+                    [seq, j as i64, i64::from(difference_counts), tolerance],
+                );
             }
         }
 
@@ -243,12 +253,15 @@ impl RtCycle {
 
         self.stats.record_cycle(wake.now_ns, wake.lateness_ns, s.busy_ns);
         let drops = self.ipc.counters().state_drops;
-        let engine = &self.engine;
+        let (engine, buses) = (&self.engine, &self.buses);
         if let Some(snapshot) = self.stats.snapshot(wake.now_ns, |st| {
             st.state_drops = drops;
             for (b, slot) in st.buses.iter_mut().enumerate() {
                 if let Some(c) = engine.bus_counters(b) {
                     *slot = c;
+                }
+                if let Some(bus) = buses.get(b) {
+                    bus.transport_counters(slot);
                 }
             }
             for (j, slot) in st.joints.iter_mut().enumerate() {
@@ -262,10 +275,16 @@ impl RtCycle {
         self.heartbeat.store(self.seq, Ordering::Release);
     }
 
-    /// Bookkeeping after the timer closed the cycle: counts and logs an overrun.
+    /// Bookkeeping after the timer closed the cycle: counts and logs an overrun and hands it to the engine
+    /// (at the wake-up, finished `lateness + busy` after its due time).
     pub fn end(&mut self, wake: &Wake, end: CycleEnd) {
         if end.skipped > 0 {
             self.stats.record_overrun(end.skipped);
+            self.engine.record_overrun(
+                Nanos(wake.now_ns),
+                wake.lateness_ns.saturating_add(end.busy_ns),
+                end.skipped,
+            );
             self.log.push(
                 LogCode::Overrun,
                 [
@@ -309,7 +328,7 @@ impl Default for EventTracker {
 }
 
 impl EventTracker {
-    fn log_changes(&mut self, seq: u64, joints: &[JointState], log: &mut RtLog) {
+    fn log_changes(&mut self, seq: u64, joints: &[JointState], engine: &Engine, log: &mut RtLog) {
         for (j, ((state, mode), faults)) in joints
             .iter()
             .zip(&mut self.mode)
@@ -326,7 +345,11 @@ impl EventTracker {
             }
             let f = state.faults.bits();
             if f & !*faults != 0 {
-                log.push(LogCode::FaultLatched, [seq as i64, j as i64, i64::from(f), 0]);
+                let overruns = engine.first_fault_overruns(j).map_or(0, |w| w.overruns);
+                log.push(
+                    LogCode::FaultLatched,
+                    [seq as i64, j as i64, i64::from(f), i64::from(overruns)],
+                );
             }
             *faults = f;
         }
@@ -370,13 +393,18 @@ mod tests {
         let dir = std::env::temp_dir().join(format!("rtd-noalloc-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let stop = Arc::new(AtomicBool::new(false));
-        let (homing, writer) = persist::spawn_writer(
-            dir.join("state.toml"),
-            vec!["wrist".into()],
-            Default::default(),
-            Arc::clone(&stop),
-        )
-        .unwrap();
+        let target = persist::Target {
+            path: dir.join("state.toml"),
+            instance: "noalloc".into(),
+        };
+        let wrist = persist::JointIdentity {
+            name: "wrist".into(),
+            bus: "sim0".into(),
+            resolver_node: 1,
+            motor_node: 2,
+        };
+        let (homing, writer) =
+            persist::spawn_writer(target, vec![wrist], Default::default(), Arc::clone(&stop)).unwrap();
         let heartbeat = Arc::new(AtomicU64::new(0));
         let mut cycle = RtCycle::new(
             engine,
@@ -432,14 +460,25 @@ mod tests {
             }
             manual.advance(1_000_000);
             let now = manual.now().0;
-            cycle.step(
-                Wake {
-                    deadline_ns: now,
-                    now_ns: now,
-                    lateness_ns: 0,
+            let wake = Wake {
+                deadline_ns: now,
+                now_ns: now,
+                lateness_ns: 0,
+            };
+            cycle.step(wake, 0);
+            // Three overruns (within the budget): counted, logged and judged by the engine, allocation-free.
+            let skipped = u64::from((8_000..8_003).contains(&k));
+            cycle.end(
+                &wake,
+                CycleEnd {
+                    busy_ns: 100_000 + skipped * 1_000_000,
+                    skipped,
                 },
-                0,
             );
+            if k == 8_003 {
+                let w = cycle.engine.overruns(Nanos(now));
+                assert_eq!((w.overruns, w.skipped_periods, w.over_budget), (3, 3, false));
+            }
             // The IPC side: consume what the cycle produced (no allocation either).
             while let Some(s) = rings.state_rx.try_pop() {
                 samples += 1;
@@ -460,6 +499,7 @@ mod tests {
         assert_eq!(samples, total);
         assert_eq!(heartbeat.load(Ordering::Acquire), total);
         assert!(saw_fault, "the silenced resolver must latch a fault");
+        assert_eq!(cycle.stats.current().overruns, 3);
         assert_eq!(last_mode, JointMode::Enabled, "cleared and re-enabled");
     }
 }
