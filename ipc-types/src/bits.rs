@@ -115,6 +115,12 @@ bit_set! {
         MOTOR_STATE_MISMATCH = 12, "motor-state-mismatch";
         /// The bus could not accept the joint's command frames (transmit queue full) for too long.
         TX_FAILED = 13, "tx-failed";
+        /// The control loop overran more often than its budget allows (`[rt]` `overrun_budget` overruns within
+        /// `overrun_window_ms`): the loop did not run when it should have.
+        TIMING = 14, "timing";
+        /// Another master drives the joint's bus: a SYNC or a command to its motor board that this daemon
+        /// did not send.
+        FOREIGN_MASTER = 15, "foreign-master";
     }
 }
 
@@ -144,6 +150,8 @@ bit_set! {
         BUS_VOLTAGE = 9, "bus-voltage";
         /// The joint is not homed (absolute moves are rejected).
         NOT_HOMED = 10, "not-homed";
+        /// The control loop overran (skipped at least one period) within the last overrun window.
+        OVERRUN = 11, "overrun";
     }
 }
 

@@ -91,7 +91,7 @@ impl Cli {
             return ExitCode::from(EXIT_OK);
         }
         if let Some(path) = &self.check_config {
-            return match Config::from_file(path, Mode::Hardware) {
+            return match Config::from_file_in_time(path, Mode::Hardware) {
                 Ok(cfg) => {
                     println!("{}: OK\n{cfg}", path.display());
                     ExitCode::from(EXIT_OK)
@@ -103,7 +103,7 @@ impl Cli {
             };
         }
         let loaded = match &self.config {
-            Some(path) => Config::from_file(path, Mode::Hardware),
+            Some(path) => Config::from_file_in_time(path, Mode::Hardware),
             None => Config::sim_default(),
         };
         let mut cfg = match loaded {
@@ -114,6 +114,10 @@ impl Cli {
             cfg.set_strictness(s);
         }
         if let Some(p) = self.state_file {
+            if let Err(message) = crate::config::check_state_file(&p) {
+                eprintln!("rtd: --state-file {:?}: {message}", p);
+                return ExitCode::from(EXIT_CONFIG);
+            }
             cfg.set_state_file(p);
         }
         let opts = RunOptions {

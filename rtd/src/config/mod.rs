@@ -10,9 +10,16 @@
 //! does no I/O beyond reading the file it is given and opens no bus; it does not know the engine's
 //! internals either: [`Config::engine_settings`] hands the engine its plain settings.
 
+mod deadline;
 pub mod raw;
+mod state_file;
 mod validate;
+pub use state_file::check_state_file;
 
+pub use deadline::VALIDATION_TIME_LIMIT;
+
+#[cfg(test)]
+mod state_file_tests;
 #[cfg(test)]
 mod tests;
 
@@ -22,7 +29,7 @@ use std::path::{Path, PathBuf};
 
 use rtd_can::bus::udp::UdpConfig;
 
-use crate::engine::{EngineSettings, JointSettings};
+use crate::engine::{EngineSettings, JointSettings, OverrunBudget};
 use crate::rt::{RtThreadSettings, Strictness};
 
 /// The embedded default configuration used by `rtd --sim` and printed by `--print-default-config`:
@@ -32,10 +39,9 @@ pub const SIM_DEFAULT_TOML: &str = include_str!("../../../config/sim.toml");
 /// Where a configuration is used: decides the defaults that differ between simulation and hardware.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Mode {
-    /// `--config FILE` / `--check-config FILE`: `rt.strictness` defaults to `fail`, the state file to
-    /// `/var/lib/rtd/state.toml`.
+    /// `--config FILE` / `--check-config FILE`: `rt.strictness` defaults to `fail`.
     Hardware,
-    /// `--sim`: `rt.strictness` defaults to `warn`, the state file to `rtd-state.toml` in the working dir.
+    /// `--sim`: `rt.strictness` defaults to `warn`.
     Sim,
 }
 
@@ -44,7 +50,8 @@ pub enum Mode {
 pub struct Config {
     period: Duration,
     rx_window: Duration,
-    state_file: PathBuf,
+    /// `None`: the per-instance default (`persist::file::default_path`).
+    state_file: Option<PathBuf>,
     rt: RtConfig,
     buses: Vec<BusConfig>,
     joints: Vec<JointConfig>,
@@ -57,6 +64,8 @@ pub struct RtConfig {
     pub thread: RtThreadSettings,
     /// What to do when it is refused.
     pub strictness: Strictness,
+    /// Overruns tolerated within a window before the joints latch the `timing` fault.
+    pub overrun_budget: OverrunBudget,
 }
 
 /// A validated bus.
@@ -150,6 +159,19 @@ pub enum ConfigError {
     /// Not valid TOML, an unknown key, or a value of the wrong type (serde stops at the first).
     #[error("{0}")]
     Parse(String),
+    /// Loading and validation did not finish within [`VALIDATION_TIME_LIMIT`] (a bug, never a property
+    /// of a real file).
+    #[error(
+        "validating {path} did not finish within {} s: this is a bug in rtd (please report it with the file); \
+         nothing was started",
+        limit.as_secs()
+    )]
+    TimedOut {
+        /// The file.
+        path: PathBuf,
+        /// The bound that passed.
+        limit: Duration,
+    },
     /// Parsed, but one or more rules are broken; all of them are listed.
     #[error("{} configuration error(s):\n{}", .0.len(), ViolationList(.0))]
     Invalid(Vec<Violation>),
@@ -191,6 +213,21 @@ impl Config {
         Self::from_toml_str(&text, mode)
     }
 
+    /// [`Config::from_file`] within [`VALIDATION_TIME_LIMIT`]: what the command line uses, so that a file
+    /// can never hang `--check-config` or the daemon's start.
+    ///
+    /// # Errors
+    /// As [`Config::from_file`], plus [`ConfigError::TimedOut`].
+    pub fn from_file_in_time(path: &Path, mode: Mode) -> Result<Self, ConfigError> {
+        let owned = path.to_owned();
+        deadline::within(VALIDATION_TIME_LIMIT, move || Self::from_file(&owned, mode)).unwrap_or_else(|| {
+            Err(ConfigError::TimedOut {
+                path: path.to_owned(),
+                limit: VALIDATION_TIME_LIMIT,
+            })
+        })
+    }
+
     /// The embedded `--sim` default ([`SIM_DEFAULT_TOML`]) in [`Mode::Sim`].
     ///
     /// # Errors
@@ -211,10 +248,11 @@ impl Config {
         self.rx_window
     }
 
-    /// The homing state file.
+    /// The homing state file set by `state_file` (or `--state-file`); `None` for the default, one file per
+    /// instance in the user's or the service's state directory (`persist::file::default_path`).
     #[must_use]
-    pub fn state_file(&self) -> &Path {
-        &self.state_file
+    pub fn state_file(&self) -> Option<&Path> {
+        self.state_file.as_deref()
     }
 
     /// RT settings and strictness.
@@ -228,9 +266,10 @@ impl Config {
         self.rt.strictness = strictness;
     }
 
-    /// Overrides the state file path (tests put it in a temp dir).
+    /// Overrides the state file path (`--state-file`; tests put it in a temp dir). The caller checks it
+    /// with [`check_state_file`] first.
     pub fn set_state_file(&mut self, path: PathBuf) {
-        self.state_file = path;
+        self.state_file = Some(path);
     }
 
     /// The buses, in file order (joint `bus` indices point here).
@@ -252,6 +291,7 @@ impl Config {
             period: self.period,
             rx_window: self.rx_window,
             joints: self.joints.iter().map(|j| j.settings.clone()).collect(),
+            overrun_budget: self.rt.overrun_budget,
         }
     }
 }
@@ -269,12 +309,29 @@ impl fmt::Display for Config {
             self.period.as_micros(),
             1.0 / self.period.as_secs_f64(),
             self.rx_window.as_micros(),
-            self.state_file.display()
+            match &self.state_file {
+                Some(p) => p.display().to_string(),
+                None => format!(
+                    "{}/<instance>{} (the default)",
+                    crate::persist::file::default_dir_from(
+                        std::env::var_os("STATE_DIRECTORY"),
+                        std::env::var_os("XDG_STATE_HOME"),
+                        std::env::var_os("HOME")
+                    )
+                    .map_or_else(|| "<no state directory>".to_owned(), |d| d.display().to_string()),
+                    crate::persist::file::STATE_FILE_SUFFIX
+                ),
+            }
         )?;
         writeln!(
             f,
-            "rt: SCHED_FIFO {}, cpus {:?}, lock memory {}, strictness {strict}",
-            self.rt.thread.priority, self.rt.thread.cpus, self.rt.thread.lock_memory
+            "rt: SCHED_FIFO {}, cpus {:?}, lock memory {}, strictness {strict}, timing fault past {} overrun(s) \
+             in {} ms",
+            self.rt.thread.priority,
+            self.rt.thread.cpus,
+            self.rt.thread.lock_memory,
+            self.rt.overrun_budget.max_overruns,
+            self.rt.overrun_budget.window.as_secs_f64() * 1e3
         )?;
         for (i, b) in self.buses.iter().enumerate() {
             let n = self.joints.iter().filter(|j| j.settings.bus == i).count();
