@@ -138,6 +138,14 @@ impl Recording {
             path: path.to_owned(),
             source,
         })?;
+        Self::from_bytes(path, bytes)
+    }
+
+    /// A recording already in memory; `path` names it in errors.
+    ///
+    /// # Errors
+    /// [`ReadError::NotMcap`].
+    pub fn from_bytes(path: &Path, bytes: Vec<u8>) -> Result<Self, ReadError> {
         if !bytes.starts_with(mcap::MAGIC) {
             return Err(ReadError::NotMcap {
                 path: path.to_owned(),

@@ -1,0 +1,4 @@
+//! cargo-fuzz target `can_frame`: the body and its invariants are `rtd_fuzz_targets::can::can_frame`.
+#![no_main]
+
+libfuzzer_sys::fuzz_target!(|data: &[u8]| rtd_fuzz_targets::can::can_frame(data));
