@@ -17,7 +17,7 @@ use crate::input::Input;
 /// The fuzz target `can_frame`.
 pub fn can_frame(data: &[u8]) {
     let mut input = Input::new(data);
-    if input.u8() % 2 == 0 {
+    if input.u8().is_multiple_of(2) {
         decode_frame(&mut input);
     } else {
         encode_message(&mut input);

@@ -17,7 +17,7 @@ use crate::input::Input;
 pub fn request_from_bytes(input: &mut Input<'_>) -> CommandRequest {
     // Half the inputs keep the schema right, so that most reach the command's own checks.
     let schema_version = match input.u32() {
-        v if v % 2 == 0 => SCHEMA_VERSION,
+        v if v.is_multiple_of(2) => SCHEMA_VERSION,
         v => v >> 1,
     };
     CommandRequest {

@@ -29,8 +29,11 @@ pub mod mcap;
 pub mod state_file;
 pub mod udp;
 
+/// A target's body: one input, panics when an invariant breaks.
+pub type Target = fn(&[u8]);
+
 /// Every target by name (the name of its `fuzz/fuzz_targets/<name>.rs` and of its corpus directory).
-pub const TARGETS: [(&str, fn(&[u8])); 8] = [
+pub const TARGETS: [(&str, Target); 8] = [
     ("can_frame", can::can_frame),
     ("udp_datagram", udp::udp_datagram),
     ("udp_sequence", udp::udp_sequence),
@@ -43,6 +46,6 @@ pub const TARGETS: [(&str, fn(&[u8])); 8] = [
 
 /// The target called `name`.
 #[must_use]
-pub fn target(name: &str) -> Option<fn(&[u8])> {
+pub fn target(name: &str) -> Option<Target> {
     TARGETS.iter().find(|(n, _)| *n == name).map(|&(_, f)| f)
 }

@@ -102,7 +102,7 @@ pub fn reference() -> &'static Reference {
 /// The fuzz target `mcap_reader`.
 pub fn mcap_reader(data: &[u8]) {
     let mut input = Input::new(data);
-    if input.u8() % 2 == 0 {
+    if input.u8().is_multiple_of(2) {
         let states = read(input.rest().to_vec());
         drop(states);
         return;
