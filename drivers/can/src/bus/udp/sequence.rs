@@ -7,7 +7,8 @@
 //! - the expected number: in order;
 //! - 1..=127 ahead: the numbers in between are a *gap* (counted as lost until they turn up);
 //! - up to 64 behind: *late* (reordered) if not seen yet — it fills a gap, so lost = gaps − late — or a
-//!   *duplicate* if seen;
+//!   *duplicate* if seen (numbers before the first datagram, or before a resynchronisation, count as
+//!   seen: they fill no gap);
 //! - further behind: the sender most likely restarted (its counter began again at 0), so the tracker
 //!   *resynchronises* on it. A sender that restarts after fewer than 64 datagrams looks like duplicates
 //!   at first; two duplicates in a row with consecutive numbers (which a network does not make, a
@@ -131,9 +132,12 @@ impl SequenceTracker {
         }
     }
 
+    /// Track from `seq` on. The numbers before it were never waited for, so the window counts them as
+    /// seen: one that turns up is a duplicate (dropped), not a late arrival filling a gap that was never
+    /// counted (which would hide a later loss from [`SequenceCounters::lost`]).
     fn restart_at(&mut self, seq: u8) {
         self.expected = Some(seq.wrapping_add(1));
-        self.seen = 1;
+        self.seen = u64::MAX;
     }
 
     /// The counts so far.
@@ -222,6 +226,19 @@ mod tests {
         assert_eq!(&a[5..8], &[Arrival::Duplicate, Arrival::Resync, Arrival::InOrder]);
         assert!(a[8..].iter().all(|&x| x == Arrival::InOrder));
         assert_eq!((c.duplicates, c.resyncs, c.lost()), (1, 1, 0));
+    }
+
+    #[test]
+    fn a_datagram_from_before_tracking_began_hides_no_loss() {
+        // 3 was sent before the first datagram seen (5): it fills no gap, so it cannot cancel the loss
+        // of 6 (found by the fuzz target `udp_sequence`: late exceeded gaps, lost read 0).
+        let (a, c) = run(&[5, 3, 7]);
+        assert_eq!(a[1], Arrival::Duplicate);
+        assert_eq!((c.gaps, c.late, c.lost()), (1, 0, 1));
+        // The same after a restart.
+        let (a, c) = run(&[100, 101, 0, 250, 2]);
+        assert_eq!(a[2..4], [Arrival::Resync, Arrival::Duplicate]);
+        assert_eq!((c.gaps, c.late, c.lost()), (1, 0, 1));
     }
 
     #[test]
