@@ -40,7 +40,8 @@ pub fn config(data: &[u8]) {
                     check_violation(v, doc);
                 }
             }
-            Err(e @ ConfigError::Read { .. }) => panic!("from_toml_str reads no file, yet: {e}"),
+            // Read and TimedOut come from from_file / from_file_in_time, which this target does not call.
+            Err(e) => panic!("from_toml_str gave an error it cannot give: {e}"),
         }
     }
 }
