@@ -185,24 +185,40 @@ fn state_file_seeds(dir: &Path) {
     let tmp = std::env::temp_dir().join(format!("rtd-fuzz-seeds-{}", std::process::id()));
     std::fs::create_dir_all(&tmp).expect("temp dir");
     let path = tmp.join("state.toml");
-    let mut m = BTreeMap::new();
-    m.insert(
-        "wrist".to_owned(),
-        HomingRecord {
-            offset_rad: 0.25,
-            turns: 3,
-            motor_angle_raw: 12345,
-        },
-    );
-    m.insert(
-        "elbow, left".to_owned(),
-        HomingRecord {
-            offset_rad: -1e-17,
-            turns: -2,
-            motor_angle_raw: 65535,
-        },
-    );
-    rtd::persist::save(&path, &m).expect("save");
+    let stored = |name: &str, bus: &str, nodes: (u8, u8), record: HomingRecord| {
+        let identity = rtd::persist::JointIdentity {
+            name: name.to_owned(),
+            bus: bus.to_owned(),
+            resolver_node: nodes.0,
+            motor_node: nodes.1,
+        };
+        (name.to_owned(), rtd::persist::StoredJoint { identity, record })
+    };
+    let m: BTreeMap<_, _> = [
+        stored(
+            "wrist",
+            "can0",
+            (1, 2),
+            HomingRecord {
+                offset_rad: 0.25,
+                turns: 3,
+                motor_angle_raw: 12345,
+            },
+        ),
+        stored(
+            "elbow, left",
+            "can1",
+            (3, 4),
+            HomingRecord {
+                offset_rad: -1e-17,
+                turns: -2,
+                motor_angle_raw: 65535,
+            },
+        ),
+    ]
+    .into_iter()
+    .collect();
+    rtd::persist::save(&path, "default", &m).expect("save");
     write(
         dir,
         "state_file",

@@ -20,14 +20,25 @@ fn dir() -> &'static PathBuf {
     })
 }
 
+/// The instance the loader is asked for (a file of another instance is refused with its name).
+const INSTANCE: &str = "default";
+
 /// The fuzz target `state_file`.
 pub fn state_file(data: &[u8]) {
     let path = dir().join("state.toml");
     std::fs::write(&path, data).expect("write the input");
-    let records = match persist::load(&path) {
+    let records = match persist::load(&path, INSTANCE) {
         Ok(r) => r,
         Err(PersistError::Format { message, .. }) => {
             assert!(!message.is_empty(), "a format error without a reason");
+            return;
+        }
+        Err(PersistError::OtherInstance { stored, instance, .. }) => {
+            assert_eq!(instance, INSTANCE);
+            assert_ne!(
+                stored, INSTANCE,
+                "refused as another instance's although it names this one"
+            );
             return;
         }
         Err(PersistError::Io { source, .. }) => {
@@ -41,10 +52,15 @@ pub fn state_file(data: &[u8]) {
         }
     };
     let again = dir().join("again.toml");
-    persist::save(&again, &records).unwrap_or_else(|e| panic!("loaded records do not save: {e}"));
-    let back = persist::load(&again).unwrap_or_else(|e| panic!("saved records do not load: {e}"));
+    persist::save(&again, INSTANCE, &records).unwrap_or_else(|e| panic!("loaded records do not save: {e}"));
+    let back = persist::load(&again, INSTANCE).unwrap_or_else(|e| panic!("saved records do not load: {e}"));
     assert_eq!(back, records, "save then load changed the records");
-    for (name, record) in &records {
+    for (name, stored) in &records {
+        let record = &stored.record;
+        assert_eq!(
+            &stored.identity.name, name,
+            "a record keyed by another joint's name"
+        );
         assert!(
             record.offset_rad.is_finite(),
             "joint {name}: non-finite offset loaded"

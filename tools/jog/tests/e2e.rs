@@ -337,19 +337,30 @@ fn jog_and_the_examples_drive_rtd_sim() {
     let back = format!("{:.4}", PAPER_MOVE_RAD - 0.5);
     let relative = || sim.windowed(&["move", "-0.5", "--rel", "--wait"]);
     let mut w = relative();
-    if w.out.status.code() == Some(1) && stderr(&w.out).contains("watchdog") {
+    let stalled = |w: &Windowed| {
+        // The board's watchdog after a stall longer than it, or the daemon's own `timing` fault (a burst of
+        // overruns beyond `[rt] overrun_budget`), with the overruns in this move's window as the evidence.
+        let e = stderr(&w.out);
+        (e.contains("watchdog") && w.longest_away_ns() + PERIOD_NS > WATCHDOG_NS)
+            || (e.contains("timing") && w.longest_away_ns() > 0)
+    };
+    if w.out.status.code() == Some(1)
+        && (stderr(&w.out).contains("watchdog") || stderr(&w.out).contains("timing"))
+    {
         // The board disables itself when no command arrives within its watchdog, as a real one would: only a
         // stall of the RT thread in this move's own window, longer than the watchdog, explains that on the
         // simulated joint, and it says nothing about jog. Clear, go back to the start, and make the same move.
         assert!(
-            w.longest_away_ns() + PERIOD_NS > WATCHDOG_NS,
-            "the move faulted on the board's watchdog without an RT stall in its window ({}):\n{}\n{}",
+            stalled(&w),
+            "the move faulted on the board's watchdog or the timing fault without an RT stall in its window \
+             ({}):\n{}\n{}",
             w.evidence(),
             stderr(&w.out),
             sim.log()
         );
         eprintln!(
-            "the relative move faulted on the board's watchdog after an RT stall in its own window ({}): \
+            "the relative move faulted on the board's watchdog or the timing fault after an RT stall in its own \
+             window ({}): \
              clearing, back to {start} and once more",
             w.evidence()
         );

@@ -220,6 +220,9 @@ pub fn summarize(obs: &Observed, log_text: &str, watchdog_ms: f64, period_ns: u6
             faults: FaultBits::from_bits_retain(f.bits).to_string(),
             seq: f.seq,
             preceding: daemon_log::longest_before(&log.overruns, f.seq, ATTRIBUTION_WINDOW_CYCLES),
+            // The stall's: a stall that left the board more than its watchdog between two commands, or the
+            // daemon's own `timing` verdict (more overruns than `[rt] overrun_budget` in its window) with
+            // those overruns in the log before it.
             attributed: daemon_log::stall_before(
                 &log.overruns,
                 f.seq,
@@ -227,7 +230,9 @@ pub fn summarize(obs: &Observed, log_text: &str, watchdog_ms: f64, period_ns: u6
                 watchdog_ns,
                 period_ns,
             )
-            .is_some(),
+            .is_some()
+                || (FaultBits::from_bits_retain(f.bits).contains(FaultBits::TIMING)
+                    && daemon_log::longest_before(&log.overruns, f.seq, ATTRIBUTION_WINDOW_CYCLES).is_some()),
         })
         .collect();
     let mut ov = overruns(&log, d.stats, span, watchdog_ns, period_ns);
