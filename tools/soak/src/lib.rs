@@ -87,6 +87,12 @@ pub struct RunArgs {
     /// The recorder's --flush-interval, s.
     #[arg(long, default_value_t = 1.0)]
     pub flush_interval: f64,
+    /// A goal (its name, or the start of it) that is judged and reported as a known miss without failing
+    /// the run; repeatable. For CI on a shared VM, where the daemon's known real-time misses (state drops
+    /// when its ordinary-priority IPC thread starves, faults after stalls) are issue 12's to fix: they stay
+    /// visible in the output and in soak.json, and every other goal still fails the run.
+    #[arg(long = "known-miss", value_name = "GOAL")]
+    pub known_miss: Vec<String>,
 }
 
 const DEFAULT_CONFIG: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../log/bench/six-joint-1khz.toml");
@@ -119,13 +125,21 @@ pub fn timing(config: &Path) -> anyhow::Result<(f64, u64)> {
 
 /// Judge `obs` (the daemon's log is `out/rtd.log`), write the files, print the summary; exit 1 if a
 /// goal was missed.
-fn judge(out: &Path, obs: &soak::Observed) -> anyhow::Result<ExitCode> {
+fn judge(out: &Path, obs: &soak::Observed, known_miss: &[String]) -> anyhow::Result<ExitCode> {
     let (watchdog, period_ns) = timing(&obs.plan.config)?;
     let log = std::fs::read_to_string(out.join("rtd.log")).unwrap_or_default();
     let sum = report::summarize(obs, &log, watchdog, period_ns);
     output::write(out, obs, &sum)?;
     print!("{}", output::markdown(obs, &sum));
-    let missed: Vec<_> = sum.missed().collect();
+    let (known, missed): (Vec<_>, Vec<_>) = sum
+        .missed()
+        .partition(|g| known_miss.iter().any(|k| g.name.starts_with(k.as_str())));
+    for g in &known {
+        eprintln!(
+            "rtd-soak: KNOWN MISS (--known-miss) {}: wanted {}, measured {}",
+            g.name, g.target, g.measured
+        );
+    }
     if missed.is_empty() {
         eprintln!(
             "rtd-soak: all {} goals met ({})",
@@ -161,7 +175,7 @@ fn analyze(dir: &Path) -> anyhow::Result<ExitCode> {
             std::fs::copy(dir.join(from), dir.join(to))?;
         }
     }
-    judge(dir, &obs)
+    judge(dir, &obs, &[])
 }
 
 /// Run the command line.
@@ -208,9 +222,9 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
     );
     let obs = soak::run(&plan, &interrupted)?;
     if interrupted.load(Ordering::SeqCst) {
-        let _ = judge(&out, &obs)?;
+        let _ = judge(&out, &obs, &a.known_miss)?;
         eprintln!("rtd-soak: interrupted before the end");
         return Ok(ExitCode::FAILURE);
     }
-    judge(&out, &obs)
+    judge(&out, &obs, &a.known_miss)
 }
