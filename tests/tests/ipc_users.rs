@@ -79,7 +79,11 @@ impl Scratch {
         {
             return path.to_path_buf();
         }
-        let copy = self.0.join(path.file_name().unwrap());
+        // In a directory of its own: the tests use the scratch root's own names (a planted `rtd` root).
+        let bin = self.0.join("bin");
+        std::fs::create_dir_all(&bin).unwrap();
+        std::fs::set_permissions(&bin, std::os::unix::fs::PermissionsExt::from_mode(0o755)).unwrap();
+        let copy = bin.join(path.file_name().unwrap());
         std::fs::copy(path, &copy).unwrap();
         copy
     }
