@@ -26,6 +26,9 @@ use crate::driver::{self, DriverConfig, DriverReport};
 use crate::probe::{self, ProcSample, Resources};
 use crate::recordings::RecorderRun;
 
+/// No recorder SIGKILL this close to the end of the load: its restart (at most 2 s later) and a few
+/// seconds of recording come before the final SIGINT, which the last file's clean close is judged on.
+const LAST_KILL_BEFORE_END: Duration = Duration::from_secs(5);
 /// What to run.
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
 pub struct Plan {
@@ -391,7 +394,9 @@ pub fn run(plan: &Plan, interrupted: &Arc<AtomicBool>) -> anyhow::Result<Observe
                 (rec, rec_path) = cx.recorder(&runs)?;
                 rec_restart = None;
             }
-        } else if now >= next_rec_kill {
+        } else if now >= next_rec_kill && now + LAST_KILL_BEFORE_END < end {
+            // Not in the run's last seconds: the restarted recorder (within 2 s) must still be there to be
+            // stopped with SIGINT at the end, so that the last file is the cleanly closed one.
             rec.signal(Signal::SIGKILL);
             let _ = rec.stop(Signal::SIGKILL, Duration::from_secs(2));
             runs.push(RecorderRun {
