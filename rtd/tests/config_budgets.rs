@@ -127,3 +127,19 @@ fn a_window_too_short_to_ever_exceed_the_budget_is_refused_with_the_fix() {
     rt(&mut t).insert("overrun_window_ms".into(), Value::Float(12.0));
     validate(&t).unwrap();
 }
+
+/// A slow loop without the keys: the default window lengthens to the shortest that can trip (the VM's
+/// 20 ms configuration was refused with "must be at least 280 ms" for a key it never set).
+#[test]
+fn a_slow_loop_without_the_keys_gets_a_window_long_enough_to_trip() {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../tests/vm/vcan.toml");
+    let text = std::fs::read_to_string(path).unwrap();
+    assert!(
+        text.contains("period_us = 20000") && !text.contains("overrun_window_ms"),
+        "{path} changed"
+    );
+    let cfg = Config::from_toml_str(&text, Mode::Hardware).unwrap_or_else(|e| panic!("{path}: {e}"));
+    let budget = cfg.engine_settings().overrun_budget;
+    assert_eq!(budget.max_overruns, OverrunBudget::DEFAULT.max_overruns);
+    assert_eq!(budget.window, Duration::from_millis(280));
+}

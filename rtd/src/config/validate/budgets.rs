@@ -60,7 +60,15 @@ pub(super) fn overrun_budget(c: &mut Checker, raw: &RawRt, period: Duration) -> 
         u32::try_from(n).ok().filter(|_| ok)
     });
     let default_ms = default.window.as_secs_f64() * 1e3;
-    let window_ms = raw.overrun_window_ms.unwrap_or(default_ms);
+    // Each overrun takes at least two periods (the late cycle and one skipped), so a window shorter than
+    // this can never hold budget + 1 of them and the fault could never trip.
+    let period_ms = period.as_secs_f64() * 1e3;
+    let shortest_ms = |budget: u32| f64::from(budget + 1) * 2.0 * period_ms;
+    // Left out, the window is the default, lengthened for slow loops to the shortest that can trip (280 ms
+    // at a 20 ms period with the default budget).
+    let window_ms = raw
+        .overrun_window_ms
+        .unwrap_or_else(|| default_ms.max(shortest_ms(budget.unwrap_or(default.max_overruns))));
     let window_ms = if window_ms > 0.0 && window_ms <= MAX_WINDOW_MS {
         Some(window_ms)
     } else {
@@ -74,10 +82,7 @@ pub(super) fn overrun_budget(c: &mut Checker, raw: &RawRt, period: Duration) -> 
     let (Some(max_overruns), Some(window_ms)) = (budget, window_ms) else {
         return default;
     };
-    // Each overrun takes at least two periods (the late cycle and one skipped), so a shorter window can never
-    // hold budget + 1 of them and the fault could never trip.
-    let period_ms = period.as_secs_f64() * 1e3;
-    let shortest_ms = f64::from(max_overruns + 1) * 2.0 * period_ms;
+    let shortest_ms = shortest_ms(max_overruns);
     if window_ms < shortest_ms {
         c.report(
             "rt.overrun_window_ms",
