@@ -73,6 +73,13 @@ pub enum Command {
         /// Stream timeout, ms, `1..=MAX_STREAM_TIMEOUT_MS`; `None` = the joint's configured timeout.
         timeout_ms: Option<u32>,
     },
+    /// See [`CommandKind::StreamClaim`].
+    StreamClaim {
+        /// Take the stream over from the client that holds it (an explicit take-over).
+        take_over: bool,
+    },
+    /// See [`CommandKind::StreamRelease`].
+    StreamRelease,
 }
 
 impl Command {
@@ -87,6 +94,8 @@ impl Command {
             Self::Jog { .. } => CommandKind::Jog,
             Self::SetZero { .. } => CommandKind::SetZero,
             Self::Stream { .. } => CommandKind::Stream,
+            Self::StreamClaim { .. } => CommandKind::StreamClaim,
+            Self::StreamRelease => CommandKind::StreamRelease,
         }
     }
 }
@@ -101,6 +110,8 @@ impl Command {
 /// | jog           | ignored               | velocity (finite)         | limit; 0 or NaN = joint's | deadman, 1..=10000 ms   | 0            |
 /// | set-zero      | new value of the current position | ignored       | ignored                   | ignored                 | 0            |
 /// | stream        | setpoint              | setpoint (finite)         | setpoint; NaN = none (0)  | 0 = joint's, else 1..=10000 ms | 0     |
+/// | stream-claim  | ignored               | ignored                   | ignored                   | ignored                 | [`JointCommand::FLAG_TAKE_OVER`] |
+/// | stream-release | ignored              | ignored                   | ignored                   | ignored                 | 0            |
 ///
 /// "Ignored" fields should be zero; they are not checked so that a client may reuse a buffer.
 #[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
@@ -129,6 +140,8 @@ const _: () = assert!(core::mem::align_of::<JointCommand>() == 8);
 impl JointCommand {
     /// Move-to flag: `position_rad` is an offset from the current position setpoint.
     pub const FLAG_RELATIVE: u8 = 1 << 0;
+    /// Stream-claim flag: take the stream over from the client that holds it.
+    pub const FLAG_TAKE_OVER: u8 = 1 << 0;
 
     const fn bare(kind: CommandKind) -> Self {
         Self {
@@ -204,6 +217,18 @@ impl JointCommand {
         }
     }
 
+    /// Hold the joint's setpoint stream (for the request's `client_id`); `take_over` takes it from its holder.
+    pub const fn stream_claim(take_over: bool) -> Self {
+        Self {
+            flags: if take_over { Self::FLAG_TAKE_OVER } else { 0 },
+            ..Self::bare(CommandKind::StreamClaim)
+        }
+    }
+    /// Give the joint's setpoint stream up.
+    pub const fn stream_release() -> Self {
+        Self::bare(CommandKind::StreamRelease)
+    }
+
     /// Check the wire form and turn it into a [`Command`]. Pure: no joint state is consulted.
     ///
     /// # Errors
@@ -218,10 +243,10 @@ impl JointCommand {
                 f64::from(self.reserved[0] | self.reserved[1]),
             ));
         }
-        let allowed_flags = if kind == CommandKind::MoveTo {
-            Self::FLAG_RELATIVE
-        } else {
-            0
+        let allowed_flags = match kind {
+            CommandKind::MoveTo => Self::FLAG_RELATIVE,
+            CommandKind::StreamClaim => Self::FLAG_TAKE_OVER,
+            _ => 0,
         };
         if self.flags & !allowed_flags != 0 {
             return Err(invalid(CommandField::Flags, f64::from(self.flags)));
@@ -270,6 +295,10 @@ impl JointCommand {
                     t => Some(timeout(t, MAX_STREAM_TIMEOUT_MS)?),
                 },
             },
+            CommandKind::StreamClaim => Command::StreamClaim {
+                take_over: self.flags & Self::FLAG_TAKE_OVER != 0,
+            },
+            CommandKind::StreamRelease => Command::StreamRelease,
         })
     }
 }
@@ -307,6 +336,8 @@ impl From<Command> for JointCommand {
                 acceleration_rad_s2,
                 timeout_ms.unwrap_or(0),
             ),
+            Command::StreamClaim { take_over } => Self::stream_claim(take_over),
+            Command::StreamRelease => Self::stream_release(),
         }
     }
 }
@@ -342,9 +373,9 @@ fn timeout(ms: u32, max: u32) -> Result<u32, RejectReason> {
     }
 }
 
-/// Request payload of [`crate::service::COMMAND`]: a command for one joint (40 bytes).
+/// Request payload of [`crate::service::COMMAND`]: a command for one joint (48 bytes).
 #[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
-#[type_name("rtd.CommandRequest.v1")]
+#[type_name("rtd.CommandRequest.v2")]
 #[repr(C)]
 pub struct CommandRequest {
     /// The client's [`SCHEMA_VERSION`]; the daemon rejects others with [`RejectReason::SchemaMismatch`].
@@ -353,21 +384,30 @@ pub struct CommandRequest {
     pub joint: u16,
     /// Must be zero.
     pub reserved: [u8; 2],
+    /// The sending client's id, random per connection (`rtd_ipc::Client` draws it); 0 = anonymous. A stream claim
+    /// is held by it, and the setpoint service's samples carry it ([`crate::SetpointSample::client_id`]).
+    pub client_id: u64,
     /// The command.
     pub command: JointCommand,
 }
 
-const _: () = assert!(core::mem::size_of::<CommandRequest>() == 40);
+const _: () = assert!(core::mem::size_of::<CommandRequest>() == 48);
 
 impl CommandRequest {
-    /// A request for joint index `joint` with this crate's schema version.
+    /// A request for joint index `joint` with this crate's schema version, from an anonymous client (id 0).
     pub const fn new(joint: u16, command: JointCommand) -> Self {
         Self {
             schema_version: SCHEMA_VERSION,
             joint,
             reserved: [0; 2],
+            client_id: 0,
             command,
         }
+    }
+
+    /// The same request from client `client_id`.
+    pub const fn from_client(self, client_id: u64) -> Self {
+        Self { client_id, ..self }
     }
 
     /// Everything that can be checked without the joint's live state: schema, joint index against
@@ -394,7 +434,11 @@ impl CommandRequest {
                 f64::from(self.reserved[0] | self.reserved[1]),
             ));
         }
-        Ok((self.joint, self.command.validate()?))
+        let command = self.command.validate()?;
+        if matches!(command, Command::StreamClaim { .. } | Command::StreamRelease) && self.client_id == 0 {
+            return Err(invalid(CommandField::ClientId, 0.0));
+        }
+        Ok((self.joint, command))
     }
 }
 

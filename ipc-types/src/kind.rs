@@ -23,6 +23,12 @@ pub enum CommandKind {
     SetZero = 7,
     /// One streamed setpoint from a planner.
     Stream = 8,
+    /// Hold the joint's setpoint stream for the request's `client_id` (the setpoint service's samples of other
+    /// clients are then refused for this joint). Refused while another client holds it, unless the take-over flag
+    /// is set (an explicit take-over). Needs a non-zero `client_id`.
+    StreamClaim = 9,
+    /// Give the joint's setpoint stream up (only its holder may); a stream in progress decelerates to rest.
+    StreamRelease = 10,
 }
 
 impl TryFrom<u8> for CommandKind {
@@ -37,6 +43,8 @@ impl TryFrom<u8> for CommandKind {
             6 => Self::Jog,
             7 => Self::SetZero,
             8 => Self::Stream,
+            9 => Self::StreamClaim,
+            10 => Self::StreamRelease,
             _ => return Err(UnknownValue(v)),
         })
     }
@@ -54,6 +62,8 @@ impl CommandKind {
             Self::Jog => "jog",
             Self::SetZero => "set-zero",
             Self::Stream => "stream",
+            Self::StreamClaim => "stream-claim",
+            Self::StreamRelease => "stream-release",
         }
     }
 }
@@ -80,6 +90,8 @@ pub enum CommandField {
     Acceleration = 5,
     /// [`JointCommand::timeout_ms`](crate::JointCommand::timeout_ms).
     Timeout = 6,
+    /// [`CommandRequest::client_id`](crate::CommandRequest::client_id) (0 where a stream claim needs an id).
+    ClientId = 7,
 }
 
 impl TryFrom<u8> for CommandField {
@@ -92,6 +104,7 @@ impl TryFrom<u8> for CommandField {
             4 => Self::Velocity,
             5 => Self::Acceleration,
             6 => Self::Timeout,
+            7 => Self::ClientId,
             _ => return Err(UnknownValue(v)),
         })
     }
@@ -107,6 +120,7 @@ impl CommandField {
             Self::Velocity => "velocity_rad_s",
             Self::Acceleration => "acceleration_rad_s2",
             Self::Timeout => "timeout_ms",
+            Self::ClientId => "client_id",
         }
     }
 }

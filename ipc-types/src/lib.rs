@@ -11,6 +11,8 @@
 //! | [`service::STATS`]   | [`DaemonStats`] (a few Hz)      | pub/sub, history 1            |
 //! | [`service::INFO`]    | [`DaemonInfo`] (once at start)  | pub/sub, history 1            |
 //! | [`service::COMMAND`] | [`CommandRequest`] → [`CommandReply`] | request-response        |
+//! | [`service::SETPOINT`] | [`SetpointSample`] (planners, every cycle) | pub/sub, many publishers |
+//! | [`service::STOP`]    | [`StopEvent`] in the event id   | event (no reply; always reachable) |
 //!
 //! # Robustness against the other process
 //! A subscriber maps memory written by another process, possibly another build. Nothing here is a Rust
@@ -43,8 +45,10 @@ mod joint;
 mod kind;
 mod reply;
 pub mod service;
+mod setpoint;
 mod state;
 pub mod stats;
+mod stop;
 
 pub use bits::{FaultBits, WarningBits};
 pub use command::{Command, CommandRequest, JointCommand, MAX_DEADMAN_MS, MAX_STREAM_TIMEOUT_MS, MoveTarget};
@@ -54,13 +58,15 @@ pub use info::{BUS_NAME_LEN, DaemonInfo, JOINT_NAME_LEN, JointInfo};
 pub use joint::{JointMode, JointState, MotionKind};
 pub use kind::{CommandField, CommandKind};
 pub use reply::{CommandReply, RejectReason};
+pub use setpoint::{JointSetpoint, SetpointSample};
 pub use state::StateSample;
 pub use stats::{BusCounters, DaemonStats, HistogramField, JointCanCounters, LatencyHistogram};
+pub use stop::{StopAction, StopEvent, StopTarget};
 
 /// Schema generation of every message in this crate. Bump it (and the `.vN` suffix of the changed
 /// type names) whenever any layout or meaning changes; `tests/layout.rs` pins the current one.
 /// Carried in [`CommandRequest::schema_version`] and [`DaemonInfo::schema_version`].
-pub const SCHEMA_VERSION: u32 = 2;
+pub const SCHEMA_VERSION: u32 = 3;
 
 /// Most joints one daemon controls (array capacity of [`StateSample`], [`DaemonInfo`], [`DaemonStats`]).
 pub const MAX_JOINTS: usize = 64;

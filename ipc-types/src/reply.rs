@@ -102,6 +102,16 @@ pub enum RejectReason {
     Timeout,
     /// The daemon is shutting down.
     ShuttingDown,
+    /// Another client holds the joint's setpoint stream (claim with the take-over flag to take it).
+    StreamHeld {
+        /// The holder's [`crate::CommandRequest::client_id`].
+        holder: u64,
+    },
+    /// A stream release, or a streamed setpoint, from a client that does not hold the joint's stream.
+    NotStreamHolder {
+        /// The holder's client id, 0 if nobody holds it.
+        holder: u64,
+    },
     /// The reply's bytes do not form a known reason (a newer daemon, or corruption).
     Malformed {
         /// The reply's status byte.
@@ -153,6 +163,19 @@ impl core::fmt::Display for RejectReason {
             Self::QueueFull => f.write_str("daemon command queue full"),
             Self::Timeout => f.write_str("the control thread did not answer in time"),
             Self::ShuttingDown => f.write_str("daemon shutting down"),
+            Self::StreamHeld { holder } => write!(
+                f,
+                "client {holder:#x} holds the joint's setpoint stream (claim with take-over to take it)"
+            ),
+            Self::NotStreamHolder { holder: 0 } => {
+                f.write_str("nobody holds the joint's setpoint stream (claim it first)")
+            }
+            Self::NotStreamHolder { holder } => {
+                write!(
+                    f,
+                    "client {holder:#x} holds the joint's setpoint stream, not this client"
+                )
+            }
             Self::Malformed { status, code } => write!(f, "malformed reply (status {status}, reason {code})"),
         }
     }
@@ -199,6 +222,8 @@ const R_SHUTTING_DOWN: u8 = 13;
 const R_HOMING_OUTSIDE_LIMITS: u8 = 14;
 const R_OUTSIDE_TRAVEL: u8 = 15;
 const R_PROFILE_TOO_LONG: u8 = 16;
+const R_STREAM_HELD: u8 = 17;
+const R_NOT_STREAM_HOLDER: u8 = 18;
 
 impl CommandReply {
     const EMPTY: Self = Self {
@@ -284,6 +309,14 @@ impl CommandReply {
             RejectReason::QueueFull => r.reason = R_QUEUE_FULL,
             RejectReason::Timeout => r.reason = R_TIMEOUT,
             RejectReason::ShuttingDown => r.reason = R_SHUTTING_DOWN,
+            RejectReason::StreamHeld { holder } => {
+                r.reason = R_STREAM_HELD;
+                r.arg_u32 = split(holder);
+            }
+            RejectReason::NotStreamHolder { holder } => {
+                r.reason = R_NOT_STREAM_HOLDER;
+                r.arg_u32 = split(holder);
+            }
             RejectReason::Malformed { status, code } => {
                 // Passing a decoded Malformed on keeps its bytes; it decodes to itself again.
                 r.status = status;
@@ -373,9 +406,24 @@ impl CommandReply {
             R_QUEUE_FULL => RejectReason::QueueFull,
             R_TIMEOUT => RejectReason::Timeout,
             R_SHUTTING_DOWN => RejectReason::ShuttingDown,
+            R_STREAM_HELD => RejectReason::StreamHeld {
+                holder: join(self.arg_u32),
+            },
+            R_NOT_STREAM_HOLDER => RejectReason::NotStreamHolder {
+                holder: join(self.arg_u32),
+            },
             _ => malformed,
         })
     }
+}
+
+/// A client id in the two `u32` slots, low word first.
+const fn split(id: u64) -> [u32; 2] {
+    [id as u32, (id >> 32) as u32]
+}
+
+const fn join(words: [u32; 2]) -> u64 {
+    words[0] as u64 | (words[1] as u64) << 32
 }
 
 /// `joint N: accepted` or `joint N: rejected: <reason>`.
@@ -444,6 +492,10 @@ mod tests {
             RejectReason::QueueFull,
             RejectReason::Timeout,
             RejectReason::ShuttingDown,
+            RejectReason::StreamHeld {
+                holder: 0xDEAD_BEEF_0000_0001,
+            },
+            RejectReason::NotStreamHolder { holder: 0 },
             RejectReason::HomingOutsideLimits {
                 position: 50.0,
                 min: -10.0,

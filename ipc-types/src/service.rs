@@ -17,6 +17,10 @@ pub const STATS: &str = "rtd/stats";
 pub const INFO: &str = "rtd/info";
 /// Commands, request [`crate::CommandRequest`], response [`crate::CommandReply`].
 pub const COMMAND: &str = "rtd/command";
+/// Planners' setpoint streams, payload [`crate::SetpointSample`] (many publishers, the daemon subscribes).
+pub const SETPOINT: &str = "rtd/setpoint";
+/// Quick-stop and disable that no client limit can close: an event service, ids [`crate::StopEvent`].
+pub const STOP: &str = "rtd/stop";
 
 /// iceoryx2 node name of the daemon.
 pub const DAEMON_NODE_NAME: &str = "rtd";
@@ -54,12 +58,14 @@ pub fn is_valid_instance(name: &str) -> bool {
 
 /// Quality-of-service figures. Sizes are sample counts.
 pub mod qos {
-    /// Publishers per pub/sub service: the daemon only, so a second daemon on the same instance fails.
+    /// Publishers per daemon pub/sub service (state, stats, info): the daemon only, so a second daemon on the same
+    /// instance fails.
     pub const MAX_PUBLISHERS: usize = 1;
-    /// Subscribers per pub/sub service (tools, loggers, tests).
-    pub const MAX_SUBSCRIBERS: usize = 8;
-    /// Nodes that may open one service.
-    pub const MAX_NODES: usize = 16;
+    /// Subscribers per daemon pub/sub service: 64 viewers (`jog watch`, planners) and 8 more for recorders and
+    /// bridges. Each costs the state service's shared memory `STATE_SUBSCRIBER_MAX_BUFFER_SIZE + 2` samples.
+    pub const MAX_SUBSCRIBERS: usize = 72;
+    /// Nodes that may open one service: every viewer and command client is a node of its own.
+    pub const MAX_NODES: usize = 128;
     /// Samples the daemon's publisher may hold loaned at once.
     pub const PUBLISHER_MAX_LOANED_SAMPLES: usize = 2;
     /// Samples a subscriber may hold borrowed at once.
@@ -77,6 +83,8 @@ pub mod qos {
     /// `MAX_SUBSCRIBERS × (this + SUBSCRIBER_MAX_BORROWED_SAMPLES) + history + loans` samples, about
     /// 11.8 MB of `/dev/shm` per daemon (it was 3.0 MB).
     pub const STATE_SUBSCRIBER_MAX_BUFFER_SIZE: usize = 256;
+    // (The figures above were measured with the publisher in a SCHED_OTHER thread; issue 12 moves it into the RT
+    // cycle, after which a burst no longer happens; see `rtd_ipc`'s docs for the figure now.)
     /// Stats: a late joiner gets the latest snapshot.
     pub const STATS_HISTORY_SIZE: usize = 1;
     /// Stats: a subscriber's queue.
@@ -88,12 +96,26 @@ pub mod qos {
 
     /// Command servers: the daemon only.
     pub const COMMAND_MAX_SERVERS: usize = 1;
-    /// Command clients at once.
-    pub const COMMAND_MAX_CLIENTS: usize = 8;
+    /// Command clients at once (viewers open none). When all are taken, stops still travel on [`super::STOP`].
+    pub const COMMAND_MAX_CLIENTS: usize = 32;
     /// Requests one client may have in flight.
     pub const COMMAND_MAX_ACTIVE_REQUESTS_PER_CLIENT: usize = 4;
     /// Responses buffered per request.
     pub const COMMAND_MAX_RESPONSE_BUFFER_SIZE: usize = 2;
+
+    /// Setpoint publishers at once (planners; one holds a joint's stream at a time).
+    pub const SETPOINT_MAX_PUBLISHERS: usize = 8;
+    /// Setpoint subscribers: the daemon, and recorders.
+    pub const SETPOINT_MAX_SUBSCRIBERS: usize = 8;
+    /// Setpoint: no history (a setpoint is for its cycle only).
+    pub const SETPOINT_HISTORY_SIZE: usize = 0;
+    /// Setpoint: the daemon's queue; it takes the newest each cycle and counts the ones it passed over.
+    pub const SETPOINT_SUBSCRIBER_MAX_BUFFER_SIZE: usize = 8;
+
+    /// Stop notifiers at once: opened only for the moment of a stop.
+    pub const STOP_MAX_NOTIFIERS: usize = 128;
+    /// Stop listeners: the daemon only.
+    pub const STOP_MAX_LISTENERS: usize = 1;
 }
 
 #[cfg(test)]

@@ -182,14 +182,18 @@ counter_record! {
 }
 
 counter_record! {
-    /// CAN counters of one joint's two boards together, cumulative since start.
-    JointCanCounters, "rtd.JointCanCounters.v1" {
+    /// Counters of one joint, cumulative since start: its two boards' CAN traffic, and its setpoint stream.
+    JointCanCounters, "rtd.JointCanCounters.v2" {
         rx_frames: "rx", "Valid frames received from the joint's boards.", always;
         tx_frames: "tx", "Command frames sent to the joint's motor board.", always;
         missed: "missed", "Expected frames that did not arrive in their cycle.", always;
         late: "late", "Frames that arrived after their cycle's deadline.", always;
         crc_errors: "crc errors", "Frames with a bad CRC.", always;
         counter_errors: "counter errors", "Frames whose rolling counter skipped or repeated.", always;
+        setpoints_applied: "setpoints", "Streamed setpoints applied (setpoint service and stream commands).", when_nonzero;
+        setpoints_late: "setpoints late", "Streamed setpoints applied more than one cycle after the state they answer.", when_nonzero;
+        setpoints_superseded: "setpoints passed over", "Streamed setpoints never applied: a newer one came in the same cycle.", when_nonzero;
+        setpoints_refused: "setpoints refused", "Streamed setpoints refused: from a client that does not hold the stream, another schema, or not finite.", when_nonzero;
     }
 }
 
@@ -208,7 +212,7 @@ pub struct HistogramField {
 
 /// Snapshot of the daemon's statistics, published a few times a second.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ZeroCopySend)]
-#[type_name("rtd.DaemonStats.v2")]
+#[type_name("rtd.DaemonStats.v3")]
 #[repr(C)]
 pub struct DaemonStats {
     /// Snapshot counter, +1 per snapshot.
@@ -225,6 +229,12 @@ pub struct DaemonStats {
     pub state_drops: u64,
     /// Commands handled by the RT thread.
     pub commands: u64,
+    /// Stop events (the stop service) handled by the RT thread.
+    pub stop_events: u64,
+    /// Calls into the system allocator made on the RT thread after its setup (past its pool): should stay 0.
+    pub rt_heap_allocations: u64,
+    /// Most blocks of the RT thread's allocation pool in use at once.
+    pub rt_pool_high_water: u64,
     /// Valid entries of `joints`.
     pub joint_count: u16,
     /// Valid entries of `buses`.
@@ -306,6 +316,27 @@ impl DaemonStats {
             "Commands handled by the RT thread.",
             always
         ),
+        counter!(
+            DaemonStats,
+            stop_events,
+            "stop events",
+            "Stop events (the stop service) handled by the RT thread.",
+            always
+        ),
+        counter!(
+            DaemonStats,
+            rt_heap_allocations,
+            "rt heap allocations",
+            "Calls into the system allocator made on the RT thread after its setup (past its pool): should stay 0.",
+            always
+        ),
+        counter!(
+            DaemonStats,
+            rt_pool_high_water,
+            "rt pool high water",
+            "Most blocks of the RT thread's allocation pool in use at once.",
+            always
+        ),
     ];
 
     /// The histograms, in field (wire and recording) order.
@@ -339,6 +370,9 @@ impl DaemonStats {
         skipped_periods: 0,
         state_drops: 0,
         commands: 0,
+        stop_events: 0,
+        rt_heap_allocations: 0,
+        rt_pool_high_water: 0,
         joint_count: 0,
         bus_count: 0,
         reserved: [0; 4],

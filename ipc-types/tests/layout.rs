@@ -16,7 +16,7 @@ fn type_name<T: ZeroCopySend>() -> &'static str {
 
 #[test]
 fn schema_version_and_capacities() {
-    assert_eq!(SCHEMA_VERSION, 2);
+    assert_eq!(SCHEMA_VERSION, 3);
     assert_eq!(MAX_JOINTS, 64);
     assert_eq!(MAX_BUSES, 8);
     assert_eq!(stats::HISTOGRAM_BUCKETS, 194);
@@ -27,14 +27,16 @@ fn type_names_are_versioned_and_stable() {
     assert_eq!(type_name::<JointState>(), "rtd.JointState.v1");
     assert_eq!(type_name::<StateSample>(), "rtd.StateSample.v1");
     assert_eq!(type_name::<JointCommand>(), "rtd.JointCommand.v1");
-    assert_eq!(type_name::<CommandRequest>(), "rtd.CommandRequest.v1");
+    assert_eq!(type_name::<CommandRequest>(), "rtd.CommandRequest.v2");
     assert_eq!(type_name::<CommandReply>(), "rtd.CommandReply.v1");
     assert_eq!(type_name::<DaemonInfo>(), "rtd.DaemonInfo.v1");
     assert_eq!(type_name::<JointInfo>(), "rtd.JointInfo.v1");
-    assert_eq!(type_name::<DaemonStats>(), "rtd.DaemonStats.v2");
+    assert_eq!(type_name::<DaemonStats>(), "rtd.DaemonStats.v3");
     assert_eq!(type_name::<LatencyHistogram>(), "rtd.LatencyHistogram.v1");
     assert_eq!(type_name::<BusCounters>(), "rtd.BusCounters.v2");
-    assert_eq!(type_name::<JointCanCounters>(), "rtd.JointCanCounters.v1");
+    assert_eq!(type_name::<JointCanCounters>(), "rtd.JointCanCounters.v2");
+    assert_eq!(type_name::<SetpointSample>(), "rtd.SetpointSample.v1");
+    assert_eq!(type_name::<JointSetpoint>(), "rtd.JointSetpoint.v1");
     assert_eq!(type_name::<FaultBits>(), "rtd.FaultBits.v1");
     assert_eq!(type_name::<WarningBits>(), "rtd.WarningBits.v1");
 }
@@ -80,12 +82,13 @@ fn command_layout() {
     assert_eq!(offset_of!(JointCommand, acceleration_rad_s2), 24);
     assert_eq!(
         (size_of::<CommandRequest>(), align_of::<CommandRequest>()),
-        (40, 8)
+        (48, 8)
     );
     assert_eq!(offset_of!(CommandRequest, schema_version), 0);
     assert_eq!(offset_of!(CommandRequest, joint), 4);
     assert_eq!(offset_of!(CommandRequest, reserved), 6);
-    assert_eq!(offset_of!(CommandRequest, command), 8);
+    assert_eq!(offset_of!(CommandRequest, client_id), 8);
+    assert_eq!(offset_of!(CommandRequest, command), 16);
     assert_eq!((size_of::<CommandReply>(), align_of::<CommandReply>()), (40, 8));
     // Kind codes are wire values.
     let kinds = [
@@ -97,6 +100,8 @@ fn command_layout() {
         (CommandKind::Jog, 6),
         (CommandKind::SetZero, 7),
         (CommandKind::Stream, 8),
+        (CommandKind::StreamClaim, 9),
+        (CommandKind::StreamRelease, 10),
     ];
     for (k, v) in kinds {
         assert_eq!(k as u8, v);
@@ -151,10 +156,10 @@ fn stats_layout() {
     assert_eq!(offset_of!(LatencyHistogram, max_ns), 24);
     assert_eq!(offset_of!(LatencyHistogram, buckets), 32);
     assert_eq!(size_of::<BusCounters>(), 112);
-    assert_eq!(size_of::<JointCanCounters>(), 48);
+    assert_eq!(size_of::<JointCanCounters>(), 80);
     assert_eq!(
         (size_of::<DaemonStats>(), align_of::<DaemonStats>()),
-        (8336 + 8 * 56, 8)
+        (8336 + 3 * 8 + 8 * 56 + 64 * 32, 8)
     );
     assert_eq!(offset_of!(DaemonStats, seq), 0);
     assert_eq!(offset_of!(DaemonStats, t_ns), 8);
@@ -163,11 +168,39 @@ fn stats_layout() {
     assert_eq!(offset_of!(DaemonStats, skipped_periods), 32);
     assert_eq!(offset_of!(DaemonStats, state_drops), 40);
     assert_eq!(offset_of!(DaemonStats, commands), 48);
-    assert_eq!(offset_of!(DaemonStats, joint_count), 56);
-    assert_eq!(offset_of!(DaemonStats, bus_count), 58);
-    assert_eq!(offset_of!(DaemonStats, period), 64);
-    assert_eq!(offset_of!(DaemonStats, lateness), 64 + 1584);
-    assert_eq!(offset_of!(DaemonStats, busy), 64 + 2 * 1584);
-    assert_eq!(offset_of!(DaemonStats, buses), 64 + 3 * 1584);
-    assert_eq!(offset_of!(DaemonStats, joints), 64 + 3 * 1584 + 8 * 112);
+    assert_eq!(offset_of!(DaemonStats, stop_events), 56);
+    assert_eq!(offset_of!(DaemonStats, rt_heap_allocations), 64);
+    assert_eq!(offset_of!(DaemonStats, rt_pool_high_water), 72);
+    assert_eq!(offset_of!(DaemonStats, joint_count), 80);
+    assert_eq!(offset_of!(DaemonStats, bus_count), 82);
+    assert_eq!(offset_of!(DaemonStats, period), 88);
+    assert_eq!(offset_of!(DaemonStats, lateness), 88 + 1584);
+    assert_eq!(offset_of!(DaemonStats, busy), 88 + 2 * 1584);
+    assert_eq!(offset_of!(DaemonStats, buses), 88 + 3 * 1584);
+    assert_eq!(offset_of!(DaemonStats, joints), 88 + 3 * 1584 + 8 * 112);
+}
+
+#[test]
+fn setpoint_layout() {
+    assert_eq!((size_of::<JointSetpoint>(), align_of::<JointSetpoint>()), (32, 8));
+    assert_eq!(offset_of!(JointSetpoint, position_rad), 0);
+    assert_eq!(offset_of!(JointSetpoint, velocity_rad_s), 8);
+    assert_eq!(offset_of!(JointSetpoint, acceleration_rad_s2), 16);
+    assert_eq!(offset_of!(JointSetpoint, torque_ff_nm), 24);
+    assert_eq!(
+        (size_of::<SetpointSample>(), align_of::<SetpointSample>()),
+        (2088, 8)
+    );
+    assert_eq!(offset_of!(SetpointSample, schema_version), 0);
+    assert_eq!(offset_of!(SetpointSample, timeout_ms), 4);
+    assert_eq!(offset_of!(SetpointSample, client_id), 8);
+    assert_eq!(offset_of!(SetpointSample, answers_seq), 16);
+    assert_eq!(offset_of!(SetpointSample, planner_seq), 24);
+    assert_eq!(offset_of!(SetpointSample, joint_mask), 32);
+    assert_eq!(offset_of!(SetpointSample, joints), 40);
+    let quick = StopEvent {
+        target: StopTarget::All,
+        action: StopAction::QuickStop,
+    };
+    assert_eq!(quick.to_event_id(), 0x01FF);
 }

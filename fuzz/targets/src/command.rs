@@ -2,7 +2,7 @@
 //! exists, zero reserved bytes, a known kind and finite, in-range arguments; an accepted command survives
 //! the wire form unchanged; a rejection names the field that is actually wrong.
 //!
-//! Input: the 40-byte `#[repr(C)]` request, field by field, little-endian (as a client writes it), then
+//! Input: the 48-byte `#[repr(C)]` request, field by field, little-endian (as a client writes it), then
 //! one byte of the daemon's joint count.
 
 use rtd_ipc_types::{
@@ -24,6 +24,7 @@ pub fn request_from_bytes(input: &mut Input<'_>) -> CommandRequest {
         schema_version,
         joint: input.u16(),
         reserved: input.bytes(),
+        client_id: input.u64(),
         command: joint_command_from_bytes(input),
     }
 }
@@ -81,6 +82,8 @@ fn check_accepted(request: &CommandRequest, joint_count: u16, joint: u16, comman
     );
     let finite = match *command {
         Command::Enable | Command::Disable | Command::QuickStop | Command::ClearFaults => true,
+        // A claim or release names its holder: only a client with an id may send one.
+        Command::StreamClaim { .. } | Command::StreamRelease => request.client_id != 0,
         Command::MoveTo {
             target: MoveTarget::Absolute(p) | MoveTarget::Relative(p),
             max_velocity_rad_s,
@@ -154,6 +157,10 @@ fn check_rejected(request: &CommandRequest, joint_count: u16, reason: &RejectRea
                 wrong && value.to_bits() == a.to_bits()
             }
             CommandField::Timeout => value == f64::from(c.timeout_ms),
+            CommandField::ClientId => {
+                request.client_id == 0
+                    && [CommandKind::StreamClaim as u8, CommandKind::StreamRelease as u8].contains(&c.kind)
+            }
         },
         _ => false,
     };

@@ -44,6 +44,11 @@ impl<'a> Input<'a> {
         u32::from_le_bytes(self.bytes())
     }
 
+    /// A little-endian `u64`.
+    pub fn u64(&mut self) -> u64 {
+        u64::from_le_bytes(self.bytes())
+    }
+
     /// A little-endian `f32` from its bits (any value: NaN, infinities, subnormals).
     pub fn f32(&mut self) -> f32 {
         f32::from_bits(self.u32())

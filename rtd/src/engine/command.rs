@@ -225,6 +225,10 @@ impl JointSlot {
                     &self.motion_limits(),
                 )
             }
+            // Stream ownership needs the requester's client id: being built (issue 12); refused until then.
+            Command::StreamClaim { .. } | Command::StreamRelease => Err(RejectReason::UnknownCommand {
+                kind: command.kind() as u8,
+            }),
         }
     }
 }

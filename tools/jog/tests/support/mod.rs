@@ -191,6 +191,12 @@ impl Joint {
                     MotionKind::Jog
                 };
             }
+            // The scripted daemon streams only through the stream command, never claims.
+            Cmd::StreamClaim { .. } | Cmd::StreamRelease => {
+                return Err(RejectReason::UnknownCommand {
+                    kind: cmd.kind() as u8,
+                });
+            }
             Cmd::SetZero { .. } if self.motion != MotionKind::Idle => return Err(RejectReason::Busy),
             Cmd::SetZero { position_rad } => {
                 self.setpoint += position_rad - self.position;
