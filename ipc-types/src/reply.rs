@@ -89,6 +89,9 @@ pub enum RejectReason {
     },
     /// The joint cannot take this command now (e.g. set-zero while moving).
     Busy,
+    /// The joint has no position yet (no resolver sample since start, or its multi-turn count was lost): enable
+    /// and set-zero need one.
+    NoPosition,
     /// The client was built against another [`crate::SCHEMA_VERSION`].
     SchemaMismatch {
         /// The daemon's schema version.
@@ -157,6 +160,7 @@ impl core::fmt::Display for RejectReason {
             Self::UnknownCommand { kind } => write!(f, "unknown command kind {kind}"),
             Self::Faulted { faults } => write!(f, "faults latched: {faults}"),
             Self::Busy => f.write_str("joint busy"),
+            Self::NoPosition => f.write_str("joint has no position yet (no resolver sample received)"),
             Self::SchemaMismatch { expected, got } => {
                 write!(f, "schema version {got} does not match the daemon's {expected}")
             }
@@ -224,6 +228,7 @@ const R_OUTSIDE_TRAVEL: u8 = 15;
 const R_PROFILE_TOO_LONG: u8 = 16;
 const R_STREAM_HELD: u8 = 17;
 const R_NOT_STREAM_HOLDER: u8 = 18;
+const R_NO_POSITION: u8 = 19;
 
 impl CommandReply {
     const EMPTY: Self = Self {
@@ -302,6 +307,7 @@ impl CommandReply {
                 r.arg_u32[0] = faults.bits();
             }
             RejectReason::Busy => r.reason = R_BUSY,
+            RejectReason::NoPosition => r.reason = R_NO_POSITION,
             RejectReason::SchemaMismatch { expected, got } => {
                 r.reason = R_SCHEMA_MISMATCH;
                 r.arg_u32 = [expected, got];
@@ -399,6 +405,7 @@ impl CommandReply {
                 faults: FaultBits::from_bits_retain(self.arg_u32[0]),
             },
             R_BUSY => RejectReason::Busy,
+            R_NO_POSITION => RejectReason::NoPosition,
             R_SCHEMA_MISMATCH => RejectReason::SchemaMismatch {
                 expected: self.arg_u32[0],
                 got: self.arg_u32[1],
@@ -456,6 +463,7 @@ mod tests {
             [R_HOMING_OUTSIDE_LIMITS, R_OUTSIDE_TRAVEL, R_PROFILE_TOO_LONG],
             [14, 15, 16]
         );
+        assert_eq!([R_STREAM_HELD, R_NOT_STREAM_HOLDER, R_NO_POSITION], [17, 18, 19]);
     }
 
     #[test]
@@ -488,6 +496,7 @@ mod tests {
                 faults: FaultBits::BUS_OFF | FaultBits::WATCHDOG,
             },
             RejectReason::Busy,
+            RejectReason::NoPosition,
             RejectReason::SchemaMismatch { expected: 1, got: 7 },
             RejectReason::QueueFull,
             RejectReason::Timeout,

@@ -537,3 +537,19 @@ fn the_homing_record_is_reported_again_when_the_joint_rests_on_another_turn() {
         (1.0_f64 * 80.0 / core::f64::consts::TAU).floor() as i64
     );
 }
+
+#[test]
+fn enable_and_set_zero_without_a_position_say_so_not_busy() {
+    let mut rig = Rig::single(
+        JointSettings::paper_wrist("j"),
+        SimJointConfig::default(),
+        Duration::from_millis(1),
+    )
+    .unwrap();
+    // No cycle has run: no resolver sample, no position.
+    assert_eq!(rig.command(0, Command::Enable), Err(RejectReason::NoPosition));
+    assert_eq!(
+        rig.command(0, Command::SetZero { position_rad: 0.0 }),
+        Err(RejectReason::NoPosition)
+    );
+}

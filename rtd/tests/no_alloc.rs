@@ -1,6 +1,7 @@
 //! The engine's cycle does not allocate: a counting global allocator over 10 000+ cycles (after warm-up) of
 //! moves, jog, a setpoint stream, a fault and its clear, loop overruns (the warning, the timing fault, refused
-//! commands), on the simulated joint (SimBus + ManualClock).
+//! commands), on the simulated joint (SimBus + ManualClock); and 10 000+ cycles of the setpoint service's
+//! samples, stream claims (held, refused, taken over, lapsed) and stop events.
 //! Commands go through `Engine::handle_command` in the same thread, as the daemon's RT thread does.
 
 use std::time::Duration;
@@ -138,6 +139,93 @@ fn ten_thousand_cycles_of_moves_jog_stream_and_a_fault_allocate_nothing() {
         "the run must include a latched fault and the timing fault"
     );
     assert!(rig.state(0).faults.is_empty(), "cleared at the end");
+    assert_eq!((allocations, bytes), (0, 0), "allocations in {cycles} cycles");
+}
+
+#[test]
+fn setpoint_streams_claims_and_stop_events_allocate_nothing() {
+    use rtd_ipc_types::{
+        CommandRequest, JointCommand, JointSetpoint, SetpointSample, StopAction, StopEvent, StopTarget,
+    };
+    let mut rig = Rig::single(
+        JointSettings::paper_wrist("j"),
+        SimJointConfig::default(),
+        Duration::from_millis(1),
+    )
+    .expect("rig");
+    rig.run(10);
+    rig.command(0, Command::Enable).unwrap();
+    rig.command(0, Command::SetZero { position_rad: 0.0 }).unwrap();
+    rig.run(10);
+    let request = |rig: &mut Rig, client: u64, command: JointCommand| {
+        let now = rig.now();
+        rig.engine
+            .handle_request(now, &CommandRequest::new(0, command).from_client(client))
+            .outcome()
+    };
+    let ((cycles, applied), allocations, bytes) = counted(|| {
+        let mut cycles = 0u32;
+        for round in 0..5u32 {
+            let planner = 0x100 + u64::from(round);
+            request(&mut rig, planner, JointCommand::stream_claim(true)).unwrap();
+            // Refused: another client's claim and release.
+            let refused = request(&mut rig, 7, JointCommand::stream_claim(false)).is_err()
+                && request(&mut rig, 7, JointCommand::stream_release()).is_err();
+            assert!(refused);
+            let mut p = rig.state(0).setpoint_position_rad;
+            for i in 0..1800 {
+                p += if i < 900 { 0.5e-3 } else { -0.5e-3 };
+                let v = if i < 900 { 0.5 } else { -0.5 };
+                let mut s = SetpointSample::new(planner, rig.state(0).seq);
+                s.timeout_ms = 20;
+                s.set(0, JointSetpoint::new(p, v));
+                let now = rig.now();
+                rig.engine.handle_setpoints(now, &s);
+                if i % 100 == 0 {
+                    // A superseding sample, and one from a non-holder.
+                    rig.engine.handle_setpoints(now, &s);
+                    rig.engine
+                        .handle_setpoints(now, &SetpointSample { client_id: 7, ..s });
+                }
+                rig.step();
+                cycles += 1;
+            }
+            let now = rig.now();
+            let action = if round % 2 == 0 {
+                StopAction::QuickStop
+            } else {
+                StopAction::Disable
+            };
+            rig.engine.handle_stop(
+                now,
+                StopEvent {
+                    target: StopTarget::All,
+                    action,
+                },
+            );
+            rig.engine.handle_stop(
+                now,
+                StopEvent {
+                    target: StopTarget::Joint(40),
+                    action,
+                },
+            );
+            for _ in 0..300 {
+                rig.step();
+                cycles += 1;
+            }
+            rig.command(0, Command::Enable).unwrap();
+            // Silent past its timeout and at rest: the claim lapsed.
+            assert_eq!(rig.engine.stream_holder(0), None);
+        }
+        (
+            cycles,
+            rig.engine.joint_counters(0).map_or(0, |c| c.setpoints_applied),
+        )
+    });
+    assert!(cycles >= 10_000, "{cycles} cycles");
+    assert!(applied >= 9_000, "{applied} setpoints applied");
+    assert_eq!(rig.engine.stop_events(), 10);
     assert_eq!((allocations, bytes), (0, 0), "allocations in {cycles} cycles");
 }
 

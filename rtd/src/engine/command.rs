@@ -11,7 +11,13 @@
 //! | move-to      | enabled; absolute: homed; the target within the position bounds; bounds finite, > 0, ≤ the joint's; the move ends within `MAX_MOVE_DURATION_S` | profiled move from the current reference |
 //! | jog          | enabled; velocity and bound ≤ the joint's; deadman 1..=`MAX_DEADMAN_MS`; not further out past a position bound | velocity ramp, deadman |
 //! | set-zero     | a position; not moving; not faulted; the position it sets within the soft limits | homing offset; reference shifted with it |
-//! | stream       | enabled; homed; setpoint within the soft limits and the joint's velocity and acceleration, within the following-error floor of the reference; timeout 1..=`MAX_STREAM_TIMEOUT_MS` | follow, timeout → ramp to rest |
+//! | stream       | no other client holds the stream; enabled; homed; setpoint within the soft limits and the joint's velocity and acceleration, within the following-error floor of the reference; timeout 1..=`MAX_STREAM_TIMEOUT_MS` | follow, timeout → ramp to rest |
+//! | stream-claim | a client id; nobody else holds the stream, or take-over | the client holds the joint's stream |
+//! | stream-release | the client holds the stream                                | nobody holds it |
+//!
+//! Setpoint samples (the setpoint service) pass the stream's gate as the stream command does, at the control step
+//! ([`JointSlot::apply_setpoint`]); stop events ([`JointSlot::stop`]) are never refused. The ownership rules are
+//! [`super::stream`]'s.
 //!
 //! The position bounds are the soft limits once the joint is homed and, before, the unhomed travel
 //! (`unhomed_travel_rad` either way from where the joint started). Values reach the reference only through
@@ -22,12 +28,15 @@
 use core::time::Duration;
 
 use rtd_can::time::Nanos;
-use rtd_ipc_types::{Command, CommandField, MAX_DEADMAN_MS, MAX_STREAM_TIMEOUT_MS, MoveTarget, RejectReason};
+use rtd_ipc_types::{
+    Command, CommandField, MAX_DEADMAN_MS, MAX_STREAM_TIMEOUT_MS, MoveTarget, RejectReason, StopAction,
+};
 
 use super::bus::BusCondition;
 use super::motion::Reference;
 use super::slot::{BOARD_CLEAR_CYCLES, JointSlot, mode_of};
 use super::state_machine::{DriveState, TransitionError};
+use super::stream::{PendingSetpoint, or_zero};
 use super::timing::OverrunWindow;
 
 impl JointSlot {
@@ -78,12 +87,14 @@ impl JointSlot {
         }
     }
 
-    /// Apply `command` at `now`. `started` is the engine's first cycle time (for the feedback-age checks);
-    /// `bus` and `overruns` are the conditions of the joint's bus and of the loop's timing now.
+    /// Apply `command` from client `client` (0 = anonymous) at `now`. `started` is the engine's first cycle time
+    /// (for the feedback-age checks); `bus` and `overruns` are the conditions of the joint's bus and of the loop's
+    /// timing now.
     pub(super) fn apply(
         &mut self,
         now: Nanos,
         started: Nanos,
+        client: u64,
         command: &Command,
         bus: BusCondition,
         overruns: OverrunWindow,
@@ -94,7 +105,7 @@ impl JointSlot {
                 if self.drive == DriveState::Disabled {
                     let present = self.present_faults(now, started, bus, overruns);
                     let Some(position) = self.tracker.position_rad() else {
-                        return Err(RejectReason::Busy);
+                        return Err(RejectReason::NoPosition);
                     };
                     if !present.is_empty() {
                         return Err(RejectReason::Faulted { faults: present });
@@ -176,7 +187,7 @@ impl JointSlot {
                 if self.motion.is_moving() {
                     return Err(RejectReason::Busy);
                 }
-                let before = self.tracker.position_rad().ok_or(RejectReason::Busy)?;
+                let before = self.tracker.position_rad().ok_or(RejectReason::NoPosition)?;
                 // The joint is where it is: homing that calls it a place outside its soft limits is wrong, and the
                 // next absolute move would drive the whole difference at full speed. The reference (held a
                 // following error away) shifts with it and must stay inside too.
@@ -190,8 +201,8 @@ impl JointSlot {
                 }
                 self.tracker
                     .set_zero(position_rad)
-                    .map_err(|_| RejectReason::Busy)?;
-                let after = self.tracker.position_rad().ok_or(RejectReason::Busy)?;
+                    .map_err(|_| RejectReason::NoPosition)?;
+                let after = self.tracker.position_rad().ok_or(RejectReason::NoPosition)?;
                 self.motion.shift(after - before);
                 self.homing_changed = true;
                 Ok(())
@@ -202,10 +213,8 @@ impl JointSlot {
                 acceleration_rad_s2,
                 timeout_ms,
             } => {
-                self.require_enabled()?;
-                if !self.tracker.is_homed() {
-                    return Err(RejectReason::NotHomed);
-                }
+                self.stream.admit_command(client)?;
+                self.stream_allowed()?;
                 let timeout = match timeout_ms {
                     None => self.settings.command_timeout,
                     Some(ms) => Self::timeout(ms, MAX_STREAM_TIMEOUT_MS)?,
@@ -215,20 +224,101 @@ impl JointSlot {
                     velocity_rad_s,
                     acceleration_rad_s2,
                 };
-                // A setpoint further from the current reference than the following-error floor is a jump the
-                // joint cannot follow: the planner must start where the joint is.
-                self.motion.stream(
-                    now,
-                    setpoint,
-                    now.saturating_add_duration(timeout),
-                    self.settings.following_error.floor_rad,
-                    &self.motion_limits(),
-                )
+                self.stream_gate(now, setpoint, timeout)?;
+                self.stream.on_command(now, client, timeout);
+                Ok(())
             }
-            // Stream ownership needs the requester's client id: being built (issue 12); refused until then.
-            Command::StreamClaim { .. } | Command::StreamRelease => Err(RejectReason::UnknownCommand {
-                kind: command.kind() as u8,
-            }),
+            Command::StreamClaim { take_over } => {
+                if client == 0 {
+                    return Err(RejectReason::InvalidArgument {
+                        field: CommandField::ClientId,
+                        value: 0.0,
+                    });
+                }
+                let configured = self.settings.command_timeout;
+                self.stream
+                    .claim(now, client, take_over, configured, &mut self.counters)
+            }
+            Command::StreamRelease => self.stream.release(client, &mut self.counters),
+        }
+    }
+
+    /// A streamed setpoint needs an enabled, homed joint.
+    fn stream_allowed(&self) -> Result<(), RejectReason> {
+        self.require_enabled()?;
+        if self.tracker.is_homed() {
+            Ok(())
+        } else {
+            Err(RejectReason::NotHomed)
+        }
+    }
+
+    /// The one gate of a streamed setpoint (stream command and setpoint service), after [`Self::stream_allowed`]:
+    /// [`super::motion::Motion::stream`]'s checks; counted applied when taken.
+    fn stream_gate(
+        &mut self,
+        now: Nanos,
+        setpoint: Reference,
+        timeout: Duration,
+    ) -> Result<(), RejectReason> {
+        // A setpoint further from the current reference than the following-error floor is a jump the
+        // joint cannot follow: the planner must start where the joint is.
+        self.motion.stream(
+            now,
+            setpoint,
+            now.saturating_add_duration(timeout),
+            self.settings.following_error.floor_rad,
+            &self.motion_limits(),
+        )?;
+        self.counters.setpoints_applied = self.counters.setpoints_applied.wrapping_add(1);
+        Ok(())
+    }
+
+    /// The setpoint service's pending setpoint at the control step of cycle `seq`: through the stream's gate
+    /// (applied, and late past the cycle after the state it answers) or refused; all counted.
+    pub(super) fn apply_setpoint(&mut self, now: Nanos, seq: u64, pending: PendingSetpoint) {
+        let sp = pending.setpoint;
+        let setpoint = Reference {
+            position_rad: sp.position_rad,
+            velocity_rad_s: sp.velocity_rad_s,
+            acceleration_rad_s2: or_zero(sp.acceleration_rad_s2),
+        };
+        let gate = self
+            .stream_allowed()
+            .and_then(|()| self.stream_gate(now, setpoint, pending.timeout));
+        if gate.is_err() {
+            self.counters.setpoints_refused = self.counters.setpoints_refused.wrapping_add(1);
+            return;
+        }
+        if seq > pending.answers_seq.saturating_add(1) {
+            self.counters.setpoints_late = self.counters.setpoints_late.wrapping_add(1);
+        }
+        self.stream.torque_current_a = self.torque_current_a(or_zero(sp.torque_ff_nm));
+    }
+
+    /// A joint torque as motor current (τ / (k_t · N)), within the current limit; 0 if the motor constant is not
+    /// usable.
+    fn torque_current_a(&self, torque_nm: f64) -> f64 {
+        let per_amp_nm = self.settings.feedforward.torque_constant_nm_per_a * self.settings.gear_ratio;
+        let limit = self.settings.limits.current_a;
+        if per_amp_nm.is_finite() && per_amp_nm > 0.0 {
+            (torque_nm / per_amp_nm).clamp(-limit, limit)
+        } else {
+            0.0
+        }
+    }
+
+    /// A stop event: quick-stop (an enabled joint ramps to rest and holds; any other state is left alone) or
+    /// disable (zero current now; a fault stays a fault). Never refused.
+    pub(super) fn stop(&mut self, action: StopAction) {
+        match action {
+            StopAction::QuickStop => {
+                if let Ok(next) = self.drive.quick_stop() {
+                    self.drive = next;
+                    self.motion.stop(self.limits.acceleration_rad_s2);
+                }
+            }
+            StopAction::Disable => self.force_disable(),
         }
     }
 }

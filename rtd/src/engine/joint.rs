@@ -203,14 +203,27 @@ impl JointLoop {
     /// the headroom the sum leaves (`limit − |i_ff + i_dob|`), and `rtd-control` holds the slowest section's
     /// integration while that clamp is active; the observer sees the command after the limit.
     pub fn step(&mut self, reference: &Reference, position_rad: f64) -> LoopOutput {
+        self.step_with_current(reference, position_rad, 0.0)
+    }
+
+    /// [`JointLoop::step`] with `extra_a` of current added to the feedforward (a planner's torque feedforward,
+    /// through the motor constant): it shares the limit and the anti-windup with the feedforward, and the observer
+    /// sees it in the command. `extra_a` 0 is exactly [`JointLoop::step`].
+    pub fn step_with_current(
+        &mut self,
+        reference: &Reference,
+        position_rad: f64,
+        extra_a: f64,
+    ) -> LoopOutput {
         let limit = self.current_limit_a;
         let ff = self.feedforward_a(reference);
         let comp = self.compensation(position_rad);
         let error = reference.position_rad - position_rad;
-        if !(ff.is_finite() && error.is_finite() && comp.is_finite()) {
+        if !(ff.is_finite() && error.is_finite() && comp.is_finite() && extra_a.is_finite()) {
             return self.fail(ff, comp);
         }
-        let bias = (ff + comp).clamp(-limit, limit);
+        let feedforward = if extra_a == 0.0 { ff } else { ff + extra_a };
+        let bias = (feedforward + comp).clamp(-limit, limit);
         let headroom = limit - bias.abs();
         let fb = self.controller.step_limited(error, headroom);
         let raw = fb + bias;

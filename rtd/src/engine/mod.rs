@@ -34,6 +34,7 @@ pub mod safety;
 pub mod settings;
 mod slot;
 pub mod state_machine;
+mod stream;
 pub mod timing;
 pub mod unwrap;
 

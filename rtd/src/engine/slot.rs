@@ -9,7 +9,7 @@ use rtd_can::protocol::{
     MotorCommand, MotorFaults, MotorHealth, MotorState, MotorStatus, NodeId, ResolverFaults, ResolverSample,
 };
 use rtd_can::time::Nanos;
-use rtd_ipc_types::{JointCanCounters, JointMode, JointState, MotionKind, WarningBits};
+use rtd_ipc_types::{JointCanCounters, JointMode, JointSetpoint, JointState, MotionKind, WarningBits};
 
 use super::bus::BusCondition;
 use super::joint::JointLoop;
@@ -20,6 +20,7 @@ use super::safety::{
 };
 use super::settings::JointSettings;
 use super::state_machine::DriveState;
+use super::stream::{SampleHeader, StreamHold};
 use super::timing::OverrunWindow;
 use super::unwrap::{PositionTracker, RestoreOutcome};
 
@@ -68,6 +69,8 @@ pub(super) struct JointSlot {
     persisted_turns: Option<i64>,
     /// Cycles left during which commands carry `clear_faults` (see [`BOARD_CLEAR_CYCLES`]).
     pub board_clear_cycles: u8,
+    /// The setpoint stream: its holder and this cycle's pending setpoint.
+    pub stream: StreamHold,
     // Feedback.
     resolver_fresh: bool,
     motor_fresh: bool,
@@ -116,6 +119,7 @@ impl JointSlot {
             acceleration_rad_s2: l.acceleration_rad_s2,
         };
         let tracker = PositionTracker::new(settings.gear_ratio, settings.resolver_offset_rad);
+        let stream = StreamHold::new(settings.command_timeout);
         Self {
             settings,
             limits,
@@ -130,6 +134,7 @@ impl JointSlot {
             homing_changed: false,
             persisted_turns: None,
             board_clear_cycles: 0,
+            stream,
             resolver_fresh: false,
             motor_fresh: false,
             last_resolver_at: None,
@@ -236,6 +241,13 @@ impl JointSlot {
         self.vbus_v = Some(health.vbus_v);
     }
 
+    /// One setpoint-service entry for this joint (see [`StreamHold::offer`]).
+    pub(super) fn offer_setpoint(&mut self, now: Nanos, header: SampleHeader, setpoint: &JointSetpoint) {
+        let configured = self.settings.command_timeout;
+        self.stream
+            .offer(now, header, setpoint, configured, &mut self.counters);
+    }
+
     /// A frame with this joint's id failed its CRC.
     pub(super) fn on_crc_error(&mut self) {
         self.counters.crc_errors = self.counters.crc_errors.wrapping_add(1);
@@ -301,6 +313,7 @@ impl JointSlot {
     pub(super) fn control(
         &mut self,
         now: Nanos,
+        seq: u64,
         started: Nanos,
         bus: BusCondition,
         overruns: OverrunWindow,
@@ -398,6 +411,11 @@ impl JointSlot {
             out.new_faults += self.raise(Fault::ForeignMaster { id }, policy);
         }
 
+        // The stream's setpoint of this cycle through its gate (refused and counted unless enabled and homed).
+        if let Some(pending) = self.stream.take_pending() {
+            self.apply_setpoint(now, seq, pending);
+        }
+
         // The loop.
         let homed = self.tracker.is_homed();
         let position = self.tracker.position_rad();
@@ -405,7 +423,12 @@ impl JointSlot {
             (true, Some(position)) => {
                 let (reference, w) = self.motion.update(now, &self.motion_limits());
                 warnings.insert(w);
-                let fb = self.control.step(&reference, position);
+                let torque_a = if self.motion.kind() == MotionKind::Stream {
+                    self.stream.torque_current_a
+                } else {
+                    0.0
+                };
+                let fb = self.control.step_with_current(&reference, position, torque_a);
                 self.iq_a = fb.iq_a;
                 if !reference.is_finite() {
                     out.new_faults += self.raise(
@@ -476,6 +499,7 @@ impl JointSlot {
             self.limit_crossing.reset();
             self.speed.reset();
         }
+        self.stream.check_lapse(now, self.motion.is_moving());
         if !homed {
             warnings.insert(WarningBits::NOT_HOMED);
         }
