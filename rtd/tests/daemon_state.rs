@@ -44,7 +44,7 @@ fn homed_at(d: &mut Daemon) -> Option<f64> {
     j.homed().then_some(j.position_rad)
 }
 
-/// Sets zero once the joint has feedback (before it the engine answers `Busy`).
+/// Sets zero once the joint has feedback (before it the engine answers `NoPosition`).
 fn set_zero(client: &rtd::ipc::Client, at: f64) {
     let sub = client.subscribe_state().unwrap();
     collect(&sub, Duration::from_millis(200));

@@ -405,7 +405,7 @@ fn homing_is_restored_only_if_the_motor_angle_agrees() {
     .unwrap();
     assert!(
         rig.engine
-            .restore_homing(0, probe, rtd::engine::unwrap::DEFAULT_RESTORE_TOLERANCE_COUNTS)
+            .restore_homing(0, probe, rtd::engine::multiturn::DEFAULT_RESTORE_TOLERANCE_COUNTS)
     );
     let report = rig.step();
     assert_eq!(report.homing_changed, 1);
@@ -420,7 +420,7 @@ fn homing_is_restored_only_if_the_motor_angle_agrees() {
     };
     let mut rig = Rig::single(JointSettings::paper_wrist("j"), sim, Duration::from_millis(1)).unwrap();
     rig.engine
-        .restore_homing(0, moved, rtd::engine::unwrap::DEFAULT_RESTORE_TOLERANCE_COUNTS);
+        .restore_homing(0, moved, rtd::engine::multiturn::DEFAULT_RESTORE_TOLERANCE_COUNTS);
     rig.run(2);
     assert_eq!(
         rig.engine.restore_outcome(0),

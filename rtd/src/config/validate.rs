@@ -26,7 +26,7 @@ use crate::engine::settings::ObserverSettings;
 use crate::engine::{
     ControllerSettings, FeedforwardSettings, FollowingErrorSettings, JointLimits, JointSettings, ProfileShape,
 };
-use crate::engine::{Engine, EngineError, unwrap};
+use crate::engine::{Engine, EngineError, multiturn};
 use crate::rt::{RtThreadSettings, Strictness};
 
 mod budgets;
@@ -196,7 +196,7 @@ fn engine_violation(c: &mut Checker, config: &Config, e: &EngineError) {
         EngineError::TooFast { joint, limit_rad_s } => {
             let period_s = config.period.as_secs_f64();
             let gear = config.joints.get(joint).map_or(1.0, |j| j.settings.gear_ratio);
-            let max = 0.5 * unwrap::max_motor_speed_rad_s(period_s) / gear;
+            let max = 0.5 * multiturn::max_motor_speed_rad_s(period_s) / gear;
             c.report(
                 format!("joint[{joint}].limits.max_velocity_rad_s"),
                 limit_rad_s,

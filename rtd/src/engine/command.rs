@@ -16,7 +16,7 @@
 //! | stream-release | the client holds the stream                                | nobody holds it |
 //!
 //! Setpoint samples (the setpoint service) pass the stream's gate as the stream command does, at the control step
-//! ([`JointSlot::apply_setpoint`]); stop events ([`JointSlot::stop`]) are never refused. The ownership rules are
+//! ([`JointRuntime::apply_setpoint`]); stop events ([`JointRuntime::stop`]) are never refused. The ownership rules are
 //! [`super::stream`]'s.
 //!
 //! The position bounds are the soft limits once the joint is homed and, before, the unhomed travel
@@ -34,12 +34,28 @@ use rtd_ipc_types::{
 
 use super::bus::BusCondition;
 use super::motion::Reference;
-use super::slot::{BOARD_CLEAR_CYCLES, JointSlot, mode_of};
+use super::output::BOARD_CLEAR_CYCLES;
+use super::runtime::{JointRuntime, mode_of};
 use super::state_machine::{DriveState, TransitionError};
 use super::stream::{PendingSetpoint, or_zero};
 use super::timing::OverrunWindow;
 
-impl JointSlot {
+/// Who sends a command and the joint's conditions when it arrives.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct CommandContext {
+    /// When it arrived.
+    pub now: Nanos,
+    /// The engine's first cycle time (for the feedback-age checks).
+    pub started: Nanos,
+    /// The requesting client's id (0 = anonymous).
+    pub client: u64,
+    /// The joint's bus now.
+    pub bus: BusCondition,
+    /// The loop's overruns within the window now.
+    pub overruns: OverrunWindow,
+}
+
+impl JointRuntime {
     fn wrong_mode(&self) -> RejectReason {
         RejectReason::WrongMode {
             mode: mode_of(self.drive),
@@ -87,160 +103,190 @@ impl JointSlot {
         }
     }
 
-    /// Apply `command` from client `client` (0 = anonymous) at `now`. `started` is the engine's first cycle time
-    /// (for the feedback-age checks); `bus` and `overruns` are the conditions of the joint's bus and of the loop's
-    /// timing now.
-    pub(super) fn apply(
-        &mut self,
-        now: Nanos,
-        started: Nanos,
-        client: u64,
-        command: &Command,
-        bus: BusCondition,
-        overruns: OverrunWindow,
-    ) -> Result<(), RejectReason> {
+    /// Apply `command` in `ctx` (one function per command below; the module's table says what each needs).
+    pub(super) fn apply(&mut self, ctx: CommandContext, command: &Command) -> Result<(), RejectReason> {
         match *command {
-            Command::Enable => {
-                let next = self.drive.enable().map_err(|e| self.transition_error(e))?;
-                if self.drive == DriveState::Disabled {
-                    let present = self.present_faults(now, started, bus, overruns);
-                    let Some(position) = self.tracker.position_rad() else {
-                        return Err(RejectReason::NoPosition);
-                    };
-                    if !present.is_empty() {
-                        return Err(RejectReason::Faulted { faults: present });
-                    }
-                    self.motion.reset_to(position);
-                    self.control.reset();
-                }
-                self.drive = next;
-                Ok(())
-            }
-            Command::Disable => {
-                self.drive = self.drive.disable().map_err(|e| self.transition_error(e))?;
-                Ok(())
-            }
-            Command::QuickStop => {
-                self.drive = self.drive.quick_stop().map_err(|e| self.transition_error(e))?;
-                self.motion.stop(self.limits.acceleration_rad_s2);
-                Ok(())
-            }
-            Command::ClearFaults => {
-                let present = self.present_faults(now, started, bus, overruns);
-                if !present.is_empty() {
-                    return Err(RejectReason::Faulted {
-                        faults: present.union(self.latch.bits()),
-                    });
-                }
-                if self.drive == DriveState::Fault || !self.latch.is_empty() {
-                    self.latch.clear();
-                    self.drive = self.drive.clear(true).map_err(|e| self.transition_error(e))?;
-                    self.board_clear_cycles = BOARD_CLEAR_CYCLES;
-                }
-                Ok(())
-            }
+            Command::Enable => self.enable(ctx),
+            Command::Disable => self.disable(),
+            Command::QuickStop => self.quick_stop(),
+            Command::ClearFaults => self.clear_faults(ctx),
             Command::MoveTo {
                 target,
                 max_velocity_rad_s,
                 max_acceleration_rad_s2,
-            } => {
-                self.require_enabled()?;
-                let (MoveTarget::Absolute(p) | MoveTarget::Relative(p)) = target;
-                Self::finite(CommandField::Position, p)?;
-                let limits = self.motion_limits();
-                let goal = match target {
-                    MoveTarget::Absolute(p) if self.tracker.is_homed() => p,
-                    MoveTarget::Absolute(_) => return Err(RejectReason::NotHomed),
-                    MoveTarget::Relative(d) => self.motion.reference().position_rad + d,
-                };
-                self.motion.start_move(
-                    now,
-                    self.settings.profile,
-                    goal,
-                    max_velocity_rad_s.unwrap_or(limits.velocity_rad_s),
-                    max_acceleration_rad_s2.unwrap_or(limits.acceleration_rad_s2),
-                    &limits,
-                )
-            }
+            } => self.move_to(ctx.now, target, max_velocity_rad_s, max_acceleration_rad_s2),
             Command::Jog {
                 velocity_rad_s,
                 max_acceleration_rad_s2,
                 deadman_ms,
-            } => {
-                self.require_enabled()?;
-                let deadman = Self::timeout(deadman_ms, MAX_DEADMAN_MS)?;
-                let limits = self.motion_limits();
-                self.motion.jog(
-                    velocity_rad_s,
-                    max_acceleration_rad_s2.unwrap_or(limits.acceleration_rad_s2),
-                    now.saturating_add_duration(deadman),
-                    &limits,
-                )
-            }
-            Command::SetZero { position_rad } => {
-                Self::finite(CommandField::Position, position_rad)?;
-                if self.drive == DriveState::Fault {
-                    return Err(RejectReason::Faulted {
-                        faults: self.latch.bits(),
-                    });
-                }
-                if self.motion.is_moving() {
-                    return Err(RejectReason::Busy);
-                }
-                let before = self.tracker.position_rad().ok_or(RejectReason::NoPosition)?;
-                // The joint is where it is: homing that calls it a place outside its soft limits is wrong, and the
-                // next absolute move would drive the whole difference at full speed. The reference (held a
-                // following error away) shifts with it and must stay inside too.
-                let (min, max) = (self.limits.position_min_rad, self.limits.position_max_rad);
-                let reference = self.motion.reference().position_rad + (position_rad - before);
-                if let Some(position) = [position_rad, reference]
-                    .into_iter()
-                    .find(|p| !(min..=max).contains(p))
-                {
-                    return Err(RejectReason::HomingOutsideLimits { position, min, max });
-                }
-                self.tracker
-                    .set_zero(position_rad)
-                    .map_err(|_| RejectReason::NoPosition)?;
-                let after = self.tracker.position_rad().ok_or(RejectReason::NoPosition)?;
-                self.motion.shift(after - before);
-                self.homing_changed = true;
-                Ok(())
-            }
+            } => self.jog(ctx.now, velocity_rad_s, max_acceleration_rad_s2, deadman_ms),
+            Command::SetZero { position_rad } => self.set_zero(position_rad),
             Command::Stream {
                 position_rad,
                 velocity_rad_s,
                 acceleration_rad_s2,
                 timeout_ms,
             } => {
-                self.stream.admit_command(client)?;
-                self.stream_allowed()?;
-                let timeout = match timeout_ms {
-                    None => self.settings.command_timeout,
-                    Some(ms) => Self::timeout(ms, MAX_STREAM_TIMEOUT_MS)?,
-                };
                 let setpoint = Reference {
                     position_rad,
                     velocity_rad_s,
                     acceleration_rad_s2,
                 };
-                self.stream_gate(now, setpoint, timeout)?;
-                self.stream.on_command(now, client, timeout);
-                Ok(())
+                self.stream_command(ctx, setpoint, timeout_ms)
             }
-            Command::StreamClaim { take_over } => {
-                if client == 0 {
-                    return Err(RejectReason::InvalidArgument {
-                        field: CommandField::ClientId,
-                        value: 0.0,
-                    });
-                }
-                let configured = self.settings.command_timeout;
-                self.stream
-                    .claim(now, client, take_over, configured, &mut self.counters)
-            }
-            Command::StreamRelease => self.stream.release(client, &mut self.counters),
+            Command::StreamClaim { take_over } => self.claim_stream(ctx, take_over),
+            Command::StreamRelease => self.stream.release(ctx.client, &mut self.counters),
         }
+    }
+
+    /// Bumpless: the reference and the controller start at the measured position.
+    fn enable(&mut self, ctx: CommandContext) -> Result<(), RejectReason> {
+        let next = self.drive.enable().map_err(|e| self.transition_error(e))?;
+        if self.drive == DriveState::Disabled {
+            let present = self.present_faults(ctx.now, ctx.started, ctx.bus, ctx.overruns);
+            let Some(position) = self.tracker.position_rad() else {
+                return Err(RejectReason::NoPosition);
+            };
+            if !present.is_empty() {
+                return Err(RejectReason::Faulted { faults: present });
+            }
+            self.motion.reset_to(position);
+            self.control.reset();
+        }
+        self.drive = next;
+        Ok(())
+    }
+
+    fn disable(&mut self) -> Result<(), RejectReason> {
+        self.drive = self.drive.disable().map_err(|e| self.transition_error(e))?;
+        Ok(())
+    }
+
+    fn quick_stop(&mut self) -> Result<(), RejectReason> {
+        self.drive = self.drive.quick_stop().map_err(|e| self.transition_error(e))?;
+        self.motion.stop(self.limits.acceleration_rad_s2);
+        Ok(())
+    }
+
+    /// Refused while a cause can be seen; else the latch clears, Fault → Disabled, the boards are asked to clear.
+    fn clear_faults(&mut self, ctx: CommandContext) -> Result<(), RejectReason> {
+        let present = self.present_faults(ctx.now, ctx.started, ctx.bus, ctx.overruns);
+        if !present.is_empty() {
+            return Err(RejectReason::Faulted {
+                faults: present.union(self.latch.bits()),
+            });
+        }
+        if self.drive == DriveState::Fault || !self.latch.is_empty() {
+            self.latch.clear();
+            self.drive = self.drive.clear(true).map_err(|e| self.transition_error(e))?;
+            self.output.board_clear_cycles = BOARD_CLEAR_CYCLES;
+        }
+        Ok(())
+    }
+
+    fn move_to(
+        &mut self,
+        now: Nanos,
+        target: MoveTarget,
+        max_velocity_rad_s: Option<f64>,
+        max_acceleration_rad_s2: Option<f64>,
+    ) -> Result<(), RejectReason> {
+        self.require_enabled()?;
+        let (MoveTarget::Absolute(p) | MoveTarget::Relative(p)) = target;
+        Self::finite(CommandField::Position, p)?;
+        let limits = self.motion_limits();
+        let goal = match target {
+            MoveTarget::Absolute(p) if self.tracker.is_homed() => p,
+            MoveTarget::Absolute(_) => return Err(RejectReason::NotHomed),
+            MoveTarget::Relative(d) => self.motion.reference().position_rad + d,
+        };
+        self.motion.start_move(
+            now,
+            self.settings.profile,
+            goal,
+            max_velocity_rad_s.unwrap_or(limits.velocity_rad_s),
+            max_acceleration_rad_s2.unwrap_or(limits.acceleration_rad_s2),
+            &limits,
+        )
+    }
+
+    fn jog(
+        &mut self,
+        now: Nanos,
+        velocity_rad_s: f64,
+        max_acceleration_rad_s2: Option<f64>,
+        deadman_ms: u32,
+    ) -> Result<(), RejectReason> {
+        self.require_enabled()?;
+        let deadman = Self::timeout(deadman_ms, MAX_DEADMAN_MS)?;
+        let limits = self.motion_limits();
+        self.motion.jog(
+            velocity_rad_s,
+            max_acceleration_rad_s2.unwrap_or(limits.acceleration_rad_s2),
+            now.saturating_add_duration(deadman),
+            &limits,
+        )
+    }
+
+    fn set_zero(&mut self, position_rad: f64) -> Result<(), RejectReason> {
+        Self::finite(CommandField::Position, position_rad)?;
+        if self.drive == DriveState::Fault {
+            return Err(RejectReason::Faulted {
+                faults: self.latch.bits(),
+            });
+        }
+        if self.motion.is_moving() {
+            return Err(RejectReason::Busy);
+        }
+        let before = self.tracker.position_rad().ok_or(RejectReason::NoPosition)?;
+        // The joint is where it is: homing that calls it a place outside its soft limits is wrong, and the
+        // next absolute move would drive the whole difference at full speed. The reference (held a
+        // following error away) shifts with it and must stay inside too.
+        let (min, max) = (self.limits.position_min_rad, self.limits.position_max_rad);
+        let reference = self.motion.reference().position_rad + (position_rad - before);
+        if let Some(position) = [position_rad, reference]
+            .into_iter()
+            .find(|p| !(min..=max).contains(p))
+        {
+            return Err(RejectReason::HomingOutsideLimits { position, min, max });
+        }
+        self.tracker
+            .set_zero(position_rad)
+            .map_err(|_| RejectReason::NoPosition)?;
+        let after = self.tracker.position_rad().ok_or(RejectReason::NoPosition)?;
+        self.motion.shift(after - before);
+        self.homing_changed = true;
+        Ok(())
+    }
+
+    /// The request-response stream: needs the claim while another client holds it.
+    fn stream_command(
+        &mut self,
+        ctx: CommandContext,
+        setpoint: Reference,
+        timeout_ms: Option<u32>,
+    ) -> Result<(), RejectReason> {
+        self.stream.admit_command(ctx.client)?;
+        self.stream_allowed()?;
+        let timeout = match timeout_ms {
+            None => self.settings.command_timeout,
+            Some(ms) => Self::timeout(ms, MAX_STREAM_TIMEOUT_MS)?,
+        };
+        self.stream_gate(ctx.now, setpoint, timeout)?;
+        self.stream.on_command(ctx.now, ctx.client, timeout);
+        Ok(())
+    }
+
+    fn claim_stream(&mut self, ctx: CommandContext, take_over: bool) -> Result<(), RejectReason> {
+        if ctx.client == 0 {
+            return Err(RejectReason::InvalidArgument {
+                field: CommandField::ClientId,
+                value: 0.0,
+            });
+        }
+        let configured = self.settings.command_timeout;
+        self.stream
+            .claim(ctx.now, ctx.client, take_over, configured, &mut self.counters)
     }
 
     /// A streamed setpoint needs an enabled, homed joint.

@@ -23,19 +23,16 @@ use rtd_can::CanFrame;
 use rtd_can::bus::{BusEvent, CanBus};
 use rtd_can::protocol::{self, DecodeError, Message, MessageKind, NodeId};
 use rtd_can::time::{Clock, Nanos};
-use rtd_ipc_types::{
-    BusCounters, Command, CommandReply, CommandRequest, JointCanCounters, JointState, MAX_BUSES, MAX_JOINTS,
-    RejectReason, SCHEMA_VERSION, SetpointSample, StopEvent, StopTarget,
-};
+use rtd_ipc_types::{BusCounters, JointCanCounters, JointState, MAX_BUSES, MAX_JOINTS};
 
 use super::bus::BusSlot;
+use super::cycle::CycleInputs;
 use super::joint::{JointLoop, LoopBuildError};
+use super::multiturn::{self, HomingRecord, RestoreOutcome};
+use super::runtime::JointRuntime;
 use super::safety::{Fault, FaultPolicy};
 use super::settings::EngineSettings;
-use super::slot::JointSlot;
-use super::stream::SampleHeader;
 use super::timing::{OverrunWindow, TimingMonitor};
-use super::unwrap::{self, HomingRecord, RestoreOutcome};
 
 /// Why an [`Engine`] cannot be built from its settings.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
@@ -122,14 +119,14 @@ pub struct Engine {
     clock: Arc<dyn Clock>,
     period: Duration,
     rx_window: Duration,
-    joints: Vec<JointSlot>,
-    buses: Vec<BusSlot>,
+    pub(super) joints: Vec<JointRuntime>,
+    pub(super) buses: Vec<BusSlot>,
     policy: FaultPolicy,
-    timing: TimingMonitor,
+    pub(super) timing: TimingMonitor,
     seq: u64,
-    started: Option<Nanos>,
+    pub(super) started: Option<Nanos>,
     /// Stop events handled ([`Engine::handle_stop`]).
-    stop_events: u64,
+    pub(super) stop_events: u64,
 }
 
 impl core::fmt::Debug for Engine {
@@ -213,7 +210,7 @@ impl Engine {
                 return Err(bad("watchdog_ms"));
             }
             // Keep a factor 2 of margin below the half-turn-per-sample bound.
-            if l.velocity_rad_s * js.gear_ratio > 0.5 * unwrap::max_motor_speed_rad_s(period_s) {
+            if l.velocity_rad_s * js.gear_ratio > 0.5 * multiturn::max_motor_speed_rad_s(period_s) {
                 return Err(EngineError::TooFast {
                     joint: j,
                     limit_rad_s: l.velocity_rad_s,
@@ -246,7 +243,7 @@ impl Engine {
             }
             let control =
                 JointLoop::new(js, period_s).map_err(|source| EngineError::Loop { joint: j, source })?;
-            joints.push(JointSlot::new(js.clone(), motor, control, period_s));
+            joints.push(JointRuntime::new(js.clone(), motor, control, period_s));
         }
         for (b, bus) in buses.iter_mut().enumerate() {
             bus.expected = joints.iter().filter(|j| j.settings.bus == b).count() * 2;
@@ -278,7 +275,7 @@ impl Engine {
     }
 
     /// Offer joint `joint` a persisted homing record before the first cycle; it is checked against the first
-    /// live resolver reading (see [`unwrap::PositionTracker::restore`]). Returns false for an unknown joint
+    /// live resolver reading (see [`multiturn::PositionTracker::restore`]). Returns false for an unknown joint
     /// or if the joint already has a position.
     pub fn restore_homing(&mut self, joint: usize, record: HomingRecord, tolerance_counts: u16) -> bool {
         self.joints
@@ -342,119 +339,6 @@ impl Engine {
         self.buses.get(bus).map(|b| b.counters)
     }
 
-    /// Validate a request from IPC and apply it; the reply says accepted or why not.
-    pub fn handle_request(&mut self, now: Nanos, request: &CommandRequest) -> CommandReply {
-        let count = u16::try_from(self.joints.len()).unwrap_or(u16::MAX);
-        match request.validate(count) {
-            Ok((joint, command)) => {
-                match self.handle_client_command(now, usize::from(joint), request.client_id, &command) {
-                    Ok(()) => CommandReply::accepted(joint),
-                    Err(reason) => CommandReply::rejected(joint, reason),
-                }
-            }
-            Err(reason) => CommandReply::rejected(request.joint, reason),
-        }
-    }
-
-    /// Apply a validated command to joint `joint`; it takes effect in the next cycle. Which command needs
-    /// what is the table in `rtd/src/engine/command.rs` (one copy); every value reaches the reference through
-    /// the checks of [`super::motion::Motion`]'s entry points. Non-finite arguments are rejected as
-    /// [`RejectReason::InvalidArgument`].
-    ///
-    /// # Errors
-    /// The [`RejectReason`] why the joint cannot take it now.
-    pub fn handle_command(
-        &mut self,
-        now: Nanos,
-        joint: usize,
-        command: &Command,
-    ) -> Result<(), RejectReason> {
-        self.handle_client_command(now, joint, 0, command)
-    }
-
-    /// [`Engine::handle_command`] from client `client` (a [`CommandRequest::client_id`], 0 = anonymous): stream
-    /// claims and releases are held by it, and a stream command needs it while a stream is held (the rules of
-    /// `rtd/src/engine/stream.rs`).
-    ///
-    /// # Errors
-    /// The [`RejectReason`] why the joint cannot take it now.
-    pub fn handle_client_command(
-        &mut self,
-        now: Nanos,
-        joint: usize,
-        client: u64,
-        command: &Command,
-    ) -> Result<(), RejectReason> {
-        let count = u16::try_from(self.joints.len()).unwrap_or(u16::MAX);
-        let slot = self.joints.get_mut(joint).ok_or(RejectReason::UnknownJoint {
-            joint: u16::try_from(joint).unwrap_or(u16::MAX),
-            joint_count: count,
-        })?;
-        let bus_state = self
-            .buses
-            .get(slot.settings.bus)
-            .map(|b| b.condition_for(slot.motor_node, now))
-            .unwrap_or_default();
-        let overruns = self.timing.window(now);
-        slot.apply(
-            now,
-            self.started.unwrap_or(now),
-            client,
-            command,
-            bus_state,
-            overruns,
-        )
-    }
-
-    /// One sample of the setpoint service, received at `now`: the RT loop hands in every sample it received, in
-    /// arrival order, before the cycle's control step. For each joint of the mask, the entry becomes the joint's
-    /// setpoint for this cycle (a newer one supersedes it), or is refused: from a client that does not hold the
-    /// joint's stream, another schema, not finite. Entries for joints the engine does not have are ignored. All
-    /// counted in the joint's `setpoints_*` counters; the rules are `rtd/src/engine/stream.rs`'s.
-    /// Allocation-free.
-    pub fn handle_setpoints(&mut self, now: Nanos, sample: &SetpointSample) {
-        let header = SampleHeader {
-            client: sample.client_id,
-            schema_ok: sample.schema_version == SCHEMA_VERSION,
-            answers_seq: sample.answers_seq,
-            timeout_ms: sample.timeout_ms,
-        };
-        for (j, setpoint) in sample.iter() {
-            if let Some(slot) = self.joints.get_mut(j) {
-                slot.offer_setpoint(now, header, setpoint);
-            }
-        }
-    }
-
-    /// A stop event (the stop service), at `now`: quick-stop or disable of one joint or every joint, as the
-    /// commands do but never refused for a client's reason (a quick-stop leaves a joint that is not enabled as it
-    /// is; a disable zeroes the current of this cycle's command; a fault stays a fault). Counted in
-    /// [`Engine::stop_events`], also when its joint index does not exist (then it does nothing). Allocation-free.
-    pub fn handle_stop(&mut self, now: Nanos, stop: StopEvent) {
-        let _ = now;
-        self.stop_events = self.stop_events.wrapping_add(1);
-        match stop.target {
-            StopTarget::All => self.joints.iter_mut().for_each(|j| j.stop(stop.action)),
-            StopTarget::Joint(j) => {
-                if let Some(slot) = self.joints.get_mut(usize::from(j)) {
-                    slot.stop(stop.action);
-                }
-            }
-        }
-    }
-
-    /// Stop events handled since start (`DaemonStats::stop_events`).
-    #[must_use]
-    pub fn stop_events(&self) -> u64 {
-        self.stop_events
-    }
-
-    /// The client id holding joint `joint`'s setpoint stream, if anyone holds it.
-    #[must_use]
-    pub fn stream_holder(&self, joint: usize) -> Option<u64> {
-        self.joints.get(joint).and_then(|j| j.stream.holder())
-    }
-
     /// Run one control cycle at `now` (the cycle's start, read once by the caller) on `buses` (indexed as in
     /// the joints' settings), writing one state per joint into `states` (extra entries are left alone).
     pub fn cycle<B: CanBus>(
@@ -504,7 +388,14 @@ impl Engine {
                 .get(bus_index)
                 .map(|b| b.condition_for(slot.motor_node, now))
                 .unwrap_or_default();
-            let outcome = slot.control(now, self.seq, started, condition, overruns, &self.policy);
+            let inputs = CycleInputs {
+                now,
+                seq: self.seq,
+                started,
+                bus: condition,
+                overruns,
+            };
+            let outcome = slot.control(inputs, &self.policy);
             report.new_faults = report.new_faults.saturating_add(outcome.new_faults);
             report.missed_frames = report.missed_frames.saturating_add(outcome.missed);
             if outcome.homing_changed {
@@ -659,7 +550,7 @@ impl Engine {
         self.joints
             .iter()
             .filter(|j| j.settings.bus == b)
-            .map(JointSlot::missing)
+            .map(JointRuntime::missing)
             .sum()
     }
 }

@@ -9,41 +9,52 @@
 //! Modules, from the bottom up:
 //! - [`settings`]: the plain settings the shell builds from its configuration.
 //! - [`state_machine`]: the CiA 402-style drive state of a joint.
-//! - [`unwrap`]: multi-turn position from the 16-bit motor angle, homing and its persisted record.
+//! - [`multiturn`]: multi-turn position from the 16-bit motor angle, homing and its persisted record.
 //! - [`safety`]: typed faults, the latch, the reaction policy, the detectors' small helpers.
 //! - [`profile`], [`motion`]: the reference generator (moves, jog, streams, stop ramps, soft limits).
 //! - [`timing`]: the overruns the shell reports, counted in a window against the budget (the `timing` fault).
 //! - [`joint`]: the position loop of one joint (K_r, feedforward, saturation, anti-windup, bumpless reset).
-//! - `slot`, `bus`, `command`, `admit` (private): one joint's and one bus's run-time state, command handling, the
-//!   checks commanded values pass on their way into the reference.
-//! - [`Engine`] itself: N joints on M buses, one cycle.
+//! - One joint inside the engine (private): `runtime` (`JointRuntime`: the joint's state, its frame handlers and
+//!   published state) made of `feedback` (what the boards reported), `detect` (the detectors and the fixed set of
+//!   a cycle's faults), `output` (the command frame) and `stream` (who holds the setpoint stream, this cycle's
+//!   setpoint); `cycle`, its control step top to bottom (detect, stream setpoint, loop, one decision and one
+//!   action, rest); `command` (one function per command), `admit` (the checks commanded values pass on their
+//!   way into the reference).
+//! - `bus` (private): one bus's run-time state.
+//! - [`Engine`] itself: N joints on M buses, one cycle; `requests` (private): what reaches it between cycles
+//!   (command requests, setpoint samples, stop events).
 //! - [`experiment`]: a deterministic rig (SimBus + ManualClock) and the paper's experiment, for tests, the
 //!   `plant_sweep` example and `docs/robustness.md`; the daemon does not use it.
 
 mod admit;
 mod bus;
 mod command;
+mod cycle;
+mod detect;
 #[allow(clippy::module_inception)]
 mod engine;
 pub mod experiment;
+mod feedback;
 mod foreign;
 pub mod joint;
 pub mod motion;
+pub mod multiturn;
+mod output;
 pub mod profile;
+mod requests;
+mod runtime;
 pub mod safety;
 pub mod settings;
-mod slot;
 pub mod state_machine;
 mod stream;
 pub mod timing;
-pub mod unwrap;
 
 pub use bus::BusCondition;
 pub use engine::{CycleReport, Engine, EngineError};
 pub use foreign::FOREIGN_MASTER_HOLD;
+pub use multiturn::{HomingRecord, PositionTracker, RestoreOutcome};
 pub use settings::{
     ControllerSettings, EngineSettings, FeedforwardSettings, FollowingErrorSettings, JointLimits,
     JointSettings, OverrunBudget, ProfileShape,
 };
 pub use state_machine::DriveState;
-pub use unwrap::{HomingRecord, PositionTracker, RestoreOutcome};

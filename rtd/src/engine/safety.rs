@@ -141,8 +141,9 @@ impl Fault {
     }
 }
 
-/// What to do about a fault.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+/// What to do about a fault, ordered from the mildest to the strictest (a cycle with several faults gets the
+/// strictest, [`FaultPolicy::decide_all`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum Reaction {
     /// Latch, command zero current and disable the motor board in the same cycle (→ `Fault` state).
     Disable,
@@ -177,6 +178,13 @@ impl FaultPolicy {
             | Fault::Timing { .. }
             | Fault::ForeignMaster { .. } => Reaction::Disable,
         }
+    }
+}
+
+impl FaultPolicy {
+    /// The one reaction to a cycle's faults: the strictest of their reactions (`None` for no fault).
+    pub fn decide_all(&self, faults: impl IntoIterator<Item = Fault>) -> Option<Reaction> {
+        faults.into_iter().map(|f| self.decide(&f)).max()
     }
 }
 

@@ -45,7 +45,7 @@ use ringbuf::traits::{Consumer, Producer, Split};
 use ringbuf::{HeapCons, HeapProd, HeapRb};
 use serde::{Deserialize, Serialize};
 
-use crate::engine::unwrap::HomingRecord;
+use crate::engine::multiturn::HomingRecord;
 
 /// File format version written in `schema` (2: instance and joint identity).
 pub const SCHEMA: u32 = 2;

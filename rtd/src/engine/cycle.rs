@@ -1,0 +1,145 @@
+//! One joint's control step, top to bottom as the README's architecture diagram draws it:
+//!
+//! 1. **Detect the conditions** ([`JointRuntime::detect_conditions`]): the loop's timing, missed frames, feedback
+//!    silence, board faults and state, frame errors, the bus, into this cycle's [`FaultSet`] and warnings.
+//! 2. **The stream's setpoint** of this cycle, if one is pending, through its gate (refused while a fault was
+//!    found or the joint is not enabled).
+//! 3. **The loop** ([`JointRuntime::run_loop`]), only while closed loop and nothing was found: reference,
+//!    K_r + feedforward + observer, then the loop checks ([`JointRuntime::detect_loop`]).
+//! 4. **One decision, one action** ([`JointRuntime::react`]): the policy's reaction to the set; every fault
+//!    latches, and (today, for every fault) the drive faults and the current of *this* cycle's command is zero.
+//! 5. **An open loop rests**: disabled or faulted, no current, the reference follows the measurement (bumpless
+//!    re-enable), the loop checks' history restarts.
+//! 6. **Bookkeeping**: the stream claim's lapse, the warnings, the homing record to persist.
+//!
+//! The command frame and the state follow in [`JointRuntime::command_frame`] and [`JointRuntime::fill_state`].
+
+use rtd_can::time::Nanos;
+use rtd_ipc_types::{MotionKind, WarningBits};
+
+use super::bus::BusCondition;
+use super::detect::FaultSet;
+use super::runtime::JointRuntime;
+use super::safety::{Fault, FaultPolicy, Reaction};
+use super::timing::OverrunWindow;
+
+/// What [`JointRuntime::control`] reports to the engine.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub(super) struct ControlOutcome {
+    /// Faults newly latched.
+    pub new_faults: u32,
+    /// Expected frames missing this cycle (0..=2).
+    pub missed: u32,
+    /// The homing changed (restore decided, set-zero).
+    pub homing_changed: bool,
+}
+
+/// What the engine knows of this cycle that the joint does not.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct CycleInputs {
+    /// The cycle's time.
+    pub now: Nanos,
+    /// The cycle's sequence number (the one its states carry).
+    pub seq: u64,
+    /// The engine's first cycle time (feedback ages count from it until the first frame).
+    pub started: Nanos,
+    /// The joint's bus now.
+    pub bus: BusCondition,
+    /// The loop's overruns within the window now.
+    pub overruns: OverrunWindow,
+}
+
+impl JointRuntime {
+    /// Step 4 of the engine's cycle for this joint (see the module's list).
+    pub(super) fn control(&mut self, cycle: CycleInputs, policy: &FaultPolicy) -> ControlOutcome {
+        let now = cycle.now;
+        (self.cycle_at, self.overruns) = (now, cycle.overruns);
+        let mut faults = FaultSet::default();
+        let mut warnings = WarningBits::empty();
+
+        let missed = self.detect_conditions(now, cycle.started, cycle.bus, &mut faults, &mut warnings);
+        if let Some(pending) = self.stream.take_pending() {
+            if faults.is_empty() {
+                self.apply_setpoint(now, cycle.seq, pending);
+            } else {
+                self.counters.setpoints_refused = self.counters.setpoints_refused.wrapping_add(1);
+            }
+        }
+        if self.drive.is_closed_loop() && faults.is_empty() {
+            self.run_loop(now, cycle.started, &mut faults, &mut warnings);
+        }
+        let new_faults = self.react(&faults, policy);
+        if !self.drive.is_closed_loop() {
+            self.rest(now);
+        }
+
+        self.stream.check_lapse(now, self.motion.is_moving());
+        if !self.tracker.is_homed() {
+            warnings.insert(WarningBits::NOT_HOMED);
+        }
+        self.warnings = warnings;
+        ControlOutcome {
+            new_faults,
+            missed,
+            homing_changed: self.take_homing_changed(),
+        }
+    }
+
+    /// The closed loop: the reference of this cycle, the loop's current, its checks.
+    fn run_loop(&mut self, now: Nanos, started: Nanos, faults: &mut FaultSet, warnings: &mut WarningBits) {
+        let Some(position) = self.tracker.position_rad() else {
+            // Enabled without a position cannot happen (enable needs one); treat it as lost feedback.
+            let silent_ns = now.saturating_sub(started).as_nanos();
+            faults.push(Fault::ResolverFeedbackLost { silent_ns });
+            return;
+        };
+        let (reference, w) = self.motion.update(now, &self.motion_limits());
+        warnings.insert(w);
+        let torque_a = if self.motion.kind() == MotionKind::Stream {
+            self.stream.torque_current_a
+        } else {
+            0.0
+        };
+        let out = self.control.step_with_current(&reference, position, torque_a);
+        self.output.iq_a = out.iq_a;
+        self.detect_loop(now, &reference, position, &out, faults, warnings);
+    }
+
+    /// One policy decision over `faults` and its action; every fault latches. Returns the faults newly latched.
+    pub(super) fn react(&mut self, faults: &FaultSet, policy: &FaultPolicy) -> u32 {
+        let mut new = 0;
+        for fault in faults.iter() {
+            new += u32::from(self.latch.latch(fault, self.cycle_at, self.overruns));
+        }
+        match policy.decide_all(faults.iter()) {
+            Some(Reaction::Disable) => {
+                self.drive = self.drive.fault();
+                self.output.iq_a = 0.0;
+            }
+            None => {}
+        }
+        new
+    }
+
+    /// Disabled or faulted: no current, the reference follows the measurement, the loop checks restart.
+    fn rest(&mut self, now: Nanos) {
+        self.output.iq_a = 0.0;
+        self.motion.reset_to(self.tracker.position_rad().unwrap_or(0.0));
+        self.detectors.restart_loop_checks(now);
+    }
+
+    /// Whether the homing record should be persisted now. The persisted record holds the turn count: report it
+    /// again whenever the joint comes to rest on another turn, so a restart finds the current count (a crash in
+    /// the middle of a move leaves the count of the last rest; the restore check then sees a different motor
+    /// angle and starts unhomed).
+    fn take_homing_changed(&mut self) -> bool {
+        if let Some(record) = self.tracker.record()
+            && self.persisted_turns != Some(record.turns)
+            && (self.homing_changed || !self.motion.is_moving())
+        {
+            self.persisted_turns = Some(record.turns);
+            self.homing_changed = true;
+        }
+        core::mem::take(&mut self.homing_changed)
+    }
+}
