@@ -379,6 +379,59 @@ scenario_bad_frames() {
     fi
 }
 
+scenario_foreign_master_start() {
+    # A second daemon on the bus the first one drives: it must hear the first one's SYNC while it listens,
+    # refuse to start (exit 2) and say who is there, without sending a frame that disturbs the first.
+    probe_counters /tmp/counters-fm-before.log
+    RTD_INSTANCE=vmother timeout 120 rtd --config /etc/rtd/vcan.toml --state-file /var/lib/rtd/other.state.toml \
+        >/tmp/rtd-other.log 2>&1
+    rc=$?
+    probe_counters /tmp/counters-fm-after.log
+    said=no
+    grep -q "another master is driving it: a SYNC (CAN id 0x080)" /tmp/rtd-other.log && said=yes
+    before=$(counter /tmp/counters-fm-before.log missed joint=0)
+    after=$(counter /tmp/counters-fm-after.log missed joint=0)
+    detail="second rtd exit $rc, named the SYNC: $said, first daemon alive: $(rtd_alive && echo yes || echo no), its missed frames ${before:-?} -> ${after:-?}"
+    if [ "$rc" = 2 ] && [ "$said" = yes ] && rtd_alive; then
+        result foreign-master-start pass "$detail"
+    else
+        show_tail other /tmp/rtd-other.log 10
+        result foreign-master-start fail "$detail"
+    fi
+}
+
+scenario_foreign_master_running() {
+    # Another master's SYNC while the daemon runs (a frame the daemon itself sent, replayed by cansend: a valid
+    # CRC): every joint of the bus latches foreign-master with zero current, and a clear works only after the
+    # other master has been quiet for the hold time (250 ms).
+    sync=$(grep -o ' vcan0 080#[0-9A-Fa-f]*' /tmp/move-capture.log | tail -n 1 | sed 's/ vcan0 //')
+    if [ -z "$sync" ]; then
+        result foreign-master-running fail "no SYNC frame in the move capture to replay"
+        return
+    fi
+    for i in 1 2 3 4 5 6 7 8 9 10; do
+        cansend vcan0 "$sync"
+        sleep 0.05
+    done
+    jogj status
+    faults=$(json_faults /tmp/jog.json)
+    iq=$(json_num iq_command_a /tmp/jog.json)
+    latched=no
+    echo "$faults" | grep -q foreign-master && latched=yes
+    sleep 1
+    jogj clear wrist
+    cleared=$?
+    jogj status
+    after=$(json_faults /tmp/jog.json)
+    detail="replayed $sync x10: faults $faults, iq command ${iq:-?} A; clear after 1 s quiet: exit $cleared, faults then $after"
+    if [ "$latched" = yes ] && near "${iq:-x}" 0 0 && [ "$cleared" = 0 ] && ! echo "$after" | grep -q foreign-master; then
+        result foreign-master-running pass "$detail"
+    else
+        show_tail rtd /tmp/rtd-move.log 10
+        result foreign-master-running fail "$detail"
+    fi
+}
+
 scenario_clean_stop() {
     kill -TERM "$RTD_PID"
     wait "$RTD_PID"
@@ -403,6 +456,8 @@ if scenario_vcan_up; then
         scenario_sim_silent
         scenario_link_down_up
         scenario_bad_frames
+        scenario_foreign_master_start
+        scenario_foreign_master_running
         scenario_clean_stop
     fi
 fi

@@ -25,7 +25,8 @@ WORK=${RTD_VM_DIR:-$TARGET/vm}
 TIMEOUT=${RTD_VM_TIMEOUT:-600}
 ACCEL=${RTD_VM_ACCEL:-tcg}
 # The scenarios the guest must report, in order; a missing one is a failure.
-EXPECTED=(vcan-up conformance candump-cansend sim-capture daemon-move sim-silent link-down-up bad-frames clean-stop)
+EXPECTED=(vcan-up conformance candump-cansend sim-capture daemon-move sim-silent link-down-up bad-frames
+    foreign-master-start foreign-master-running clean-stop)
 # The bus captures the guest must send back (tests/vm/init.sh); a missing or undecodable one is a failure.
 EXPECTED_CAPTURES=(daemon-and-sim daemon-move)
 
