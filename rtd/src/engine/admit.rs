@@ -4,7 +4,7 @@
 
 use rtd_ipc_types::{CommandField, RejectReason};
 
-use super::motion::{MotionLimits, PositionBounds};
+use super::reference::{MotionLimits, PositionBounds};
 
 /// The refusal of a position outside `limits`' bounds, as the bounds' kind names it.
 pub(super) fn outside(value: f64, limits: &MotionLimits) -> RejectReason {

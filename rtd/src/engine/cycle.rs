@@ -18,7 +18,7 @@ use rtd_can::time::Nanos;
 use rtd_ipc_types::{MotionKind, WarningBits};
 
 use super::bus::BusCondition;
-use super::detect::FaultSet;
+use super::detectors::FaultSet;
 use super::runtime::JointRuntime;
 use super::safety::{Fault, FaultPolicy, Reaction};
 use super::timing::OverrunWindow;

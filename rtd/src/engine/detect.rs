@@ -1,5 +1,5 @@
-//! One joint's fault detection: the detectors' state, the fixed set of faults a cycle found, and the checks
-//! themselves, in two groups: the *conditions* (the loop's timing, feedback silence, board faults, the motor
+//! One joint's fault detection, the checks themselves (their state and the set they fill are
+//! `super::detectors`'), in two groups: the *conditions* (the loop's timing, feedback silence, board faults, the motor
 //! board's state, frame errors, the bus) before the loop, and the *loop checks* (non-finite values, following
 //! error, current saturation, soft limits) after it. Detection only fills a [`FaultSet`] and the cycle's
 //! warnings; what happens then is one policy decision and one action (`super::cycle`).
@@ -9,10 +9,11 @@ use rtd_can::time::Nanos;
 use rtd_ipc_types::{FaultBits, WarningBits};
 
 use super::bus::BusCondition;
+use super::detectors::FaultSet;
 use super::joint::LoopOutput;
 use super::motion::Reference;
 use super::runtime::JointRuntime;
-use super::safety::{self, Fault, FrameErrorScore, HoldTimer, LimitCrossing, NonFiniteSource, SpeedEnvelope};
+use super::safety::{self, Fault, NonFiniteSource};
 use super::state_machine::DriveState;
 use super::timing::OverrunWindow;
 
@@ -26,74 +27,6 @@ const RESOLVER_FAULTS: ResolverFaults =
 
 /// Motor-board temperature above which the state carries a warning, °C.
 const TEMPERATURE_WARNING_C: f32 = 80.0;
-
-/// The faults one cycle detected, in the order found (the first is the record's root cause). Fixed capacity:
-/// every check adds at most one, and there are fewer checks than this.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub(super) struct FaultSet {
-    faults: [Option<Fault>; Self::CAPACITY],
-    len: usize,
-}
-
-impl FaultSet {
-    const CAPACITY: usize = 16;
-
-    /// A set of one fault.
-    pub(super) fn one(fault: Fault) -> Self {
-        let mut set = Self::default();
-        set.push(fault);
-        set
-    }
-
-    pub(super) fn push(&mut self, fault: Fault) {
-        if let Some(slot) = self.faults.get_mut(self.len) {
-            *slot = Some(fault);
-            self.len += 1;
-        }
-    }
-
-    pub(super) fn is_empty(&self) -> bool {
-        self.len == 0
-    }
-
-    pub(super) fn iter(&self) -> impl Iterator<Item = Fault> + '_ {
-        self.faults.iter().take(self.len).flatten().copied()
-    }
-}
-
-/// The detectors that keep state between cycles.
-#[derive(Clone, Copy, Debug)]
-pub(super) struct Detectors {
-    /// How long the current has been saturated.
-    pub saturation: HoldTimer,
-    /// CRC errors against good frames.
-    pub frame_errors: FrameErrorScore,
-    /// How long the motor board's reported state has disagreed with the command.
-    pub state_mismatch: HoldTimer,
-    /// The soft limits' crossing, with its allowance.
-    pub limit_crossing: LimitCrossing,
-    /// The reference speed the following-error threshold scales with.
-    pub speed: SpeedEnvelope,
-}
-
-impl Detectors {
-    pub(super) fn new(period_s: f64) -> Self {
-        Self {
-            saturation: HoldTimer::default(),
-            frame_errors: FrameErrorScore::default(),
-            state_mismatch: HoldTimer::default(),
-            limit_crossing: LimitCrossing::default(),
-            speed: SpeedEnvelope::new(period_s),
-        }
-    }
-
-    /// The loop is open (disabled, faulted): the loop checks' history restarts.
-    pub(super) fn restart_loop_checks(&mut self, now: Nanos) {
-        self.saturation.update(now, false);
-        self.limit_crossing.reset();
-        self.speed.reset();
-    }
-}
 
 impl JointRuntime {
     /// Time since `at` (or since `started` if nothing arrived yet) exceeds the feedback timeout.

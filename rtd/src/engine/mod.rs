@@ -15,11 +15,12 @@
 //! - [`timing`]: the overruns the shell reports, counted in a window against the budget (the `timing` fault).
 //! - [`joint`]: the position loop of one joint (K_r, feedforward, saturation, anti-windup, bumpless reset).
 //! - One joint inside the engine (private): `runtime` (`JointRuntime`: the joint's state, its frame handlers and
-//!   published state) made of `feedback` (what the boards reported), `detect` (the detectors and the fixed set of
-//!   a cycle's faults), `output` (the command frame) and `stream` (who holds the setpoint stream, this cycle's
-//!   setpoint); `cycle`, its control step top to bottom (detect, stream setpoint, loop, one decision and one
-//!   action, rest); `command` (one function per command), `admit` (the checks commanded values pass on their
-//!   way into the reference).
+//!   published state) made of `feedback` (what the boards reported), `detectors` (the detectors' state and the
+//!   fixed set of a cycle's faults), `output` (the command frame) and `stream` (who holds the setpoint stream,
+//!   this cycle's setpoint); `cycle`, its control step top to bottom (detect, stream setpoint, loop, one
+//!   decision and one action, rest) with `detect`, the checks; `command` (one function per command), `admit`
+//!   (the checks commanded values pass on their way into the reference), `reference` (the reference's and the
+//!   limits' plain types).
 //! - `bus` (private): one bus's run-time state.
 //! - [`Engine`] itself: N joints on M buses, one cycle; `requests` (private): what reaches it between cycles
 //!   (command requests, setpoint samples, stop events).
@@ -31,6 +32,7 @@ mod bus;
 mod command;
 mod cycle;
 mod detect;
+mod detectors;
 #[allow(clippy::module_inception)]
 mod engine;
 pub mod experiment;
@@ -41,6 +43,7 @@ pub mod motion;
 pub mod multiturn;
 mod output;
 pub mod profile;
+mod reference;
 mod requests;
 mod runtime;
 pub mod safety;

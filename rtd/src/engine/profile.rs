@@ -4,7 +4,7 @@
 
 use rtd_control::profile::{JerkLimitedProfile, ProfileError, Sample, TrapezoidProfile};
 
-use super::motion::Reference;
+use super::reference::Reference;
 use super::settings::ProfileShape;
 
 /// A planned move.

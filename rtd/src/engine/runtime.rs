@@ -9,7 +9,7 @@ use rtd_can::protocol::{MotorHealth, MotorStatus, NodeId, ResolverSample};
 use rtd_can::time::Nanos;
 use rtd_ipc_types::{JointCanCounters, JointMode, JointSetpoint, JointState, MotionKind, WarningBits};
 
-use super::detect::{Detectors, FaultSet};
+use super::detectors::{Detectors, FaultSet};
 use super::feedback::Feedback;
 use super::joint::JointLoop;
 use super::motion::{Motion, MotionLimits, PositionBounds, Reference};
