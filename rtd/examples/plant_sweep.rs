@@ -30,7 +30,7 @@ use rtd::engine::settings::{ObserverSettings, ProfileShape};
 use rtd_ipc_types::{Command, FaultBits};
 use rtd_joint_sim::SimJointConfig;
 use rtd_model::current_loop::CurrentLoopModel;
-use rtd_model::resolver::RESOLVER_BITS;
+use rtd_model::resolver::RAD_PER_COUNT;
 use rtd_model::{DisturbanceTorques, JointParams};
 
 const RUN: Duration = Duration::from_secs(15);
@@ -125,7 +125,7 @@ fn options() -> Result<Options, String> {
 /// The `--sim` wrist for `oil`, with the observer at `observer` rad/s (None = off) and the profile of `o`.
 fn settings(oil: OilCase, observer: Option<f64>, o: &Options) -> JointSettings {
     let mut s = experiment::wrist_settings(oil);
-    s.feedforward.oil_damping_nms_per_rad *= o.model_kd_scale;
+    s.model.oil_damping_nms_per_rad *= o.model_kd_scale;
     s.observer = observer.map_or_else(ObserverSettings::off, |bandwidth_rad_s| ObserverSettings {
         enabled: true,
         bandwidth_rad_s,
@@ -139,7 +139,7 @@ fn settings(oil: OilCase, observer: Option<f64>, o: &Options) -> JointSettings {
 /// The simulated joint for `oil` and `plant` with the sensor noise and current loop of `o`.
 fn sim(oil: OilCase, plant: Option<u64>, o: &Options) -> SimJointConfig {
     let mut sim = experiment::wrist_sim(oil, plant);
-    sim.resolver.angle_noise_rad = o.noise_lsb * core::f64::consts::TAU / f64::from(1u32 << RESOLVER_BITS);
+    sim.resolver.angle_noise_rad = o.noise_lsb * RAD_PER_COUNT;
     if let Some(tau_ms) = o.current_tau_ms {
         sim.current_loop.model = CurrentLoopModel::FirstOrderLag {
             time_constant_s: tau_ms * 1e-3,

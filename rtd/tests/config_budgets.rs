@@ -40,7 +40,7 @@ fn the_defaults_reach_the_engine() {
     limits(&mut t).remove("unhomed_travel_rad");
     rt(&mut t).remove("overrun_budget");
     rt(&mut t).remove("overrun_window_ms");
-    let settings = validate(&t).unwrap().engine_settings();
+    let settings = validate(&t).unwrap().engine_settings().clone();
     assert_eq!(
         settings.joints[0].limits.unhomed_travel_rad,
         core::f64::consts::PI
@@ -54,13 +54,13 @@ fn the_defaults_reach_the_engine() {
     // Narrow soft limits cap the default travel at their width.
     limits(&mut t).insert("position_min_rad".into(), Value::Float(0.0));
     limits(&mut t).insert("position_max_rad".into(), Value::Float(1.0));
-    let settings = validate(&t).unwrap().engine_settings();
+    let settings = validate(&t).unwrap().engine_settings().clone();
     assert_eq!(settings.joints[0].limits.unhomed_travel_rad, 1.0);
     // Given values are used.
     rt(&mut t).insert("overrun_budget".into(), Value::Integer(2));
     rt(&mut t).insert("overrun_window_ms".into(), Value::Float(250.0));
     limits(&mut t).insert("unhomed_travel_rad".into(), Value::Float(0.5));
-    let settings = validate(&t).unwrap().engine_settings();
+    let settings = validate(&t).unwrap().engine_settings().clone();
     assert_eq!(settings.joints[0].limits.unhomed_travel_rad, 0.5);
     assert_eq!(
         settings.overrun_budget,

@@ -267,7 +267,7 @@ fn non_finite_controller_output() {
     // per-acceleration gain 1/b overflows to infinity: at rest (acc = 0) the feedforward is inf·0 = NaN.
     // (J = 1e308 makes b = 0, which the engine already refuses at startup.)
     let mut s = JointSettings::paper_wrist("j");
-    s.feedforward.inertia_kgm2 = 1e306;
+    s.model.inertia_kgm2 = 1e306;
     let mut rig = Rig::single(s, SimJointConfig::default(), Duration::from_millis(1)).unwrap();
     rig.run(3);
     rig.command(0, Command::Enable).unwrap();
@@ -529,7 +529,7 @@ fn a_second_master_on_the_bus_latches_foreign_master_until_it_is_gone() {
         ..rtd::engine::EngineSettings::paper_sim()
     };
     let clock = Arc::new(ManualClock::new(a.now()));
-    let mut b = rtd::engine::Engine::new(&b_settings, clock.clone() as Arc<dyn Clock>).unwrap();
+    let mut b = rtd::engine::Engine::new(&b_settings.validate().unwrap(), clock.clone() as Arc<dyn Clock>);
     let mut b_bus = [Capture::default()];
     let mut b_states = [rtd_ipc_types::JointState::ZERO];
     let mut b_cycle = |a: &mut Rig| {

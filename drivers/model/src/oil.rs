@@ -310,6 +310,27 @@ pub fn rated_depth_oil_damping(gear_ratio: f64) -> f64 {
     OilCondition::default().damping(gear_ratio)
 }
 
+/// The two oil cases of the paper's experiment and of a simulated joint (`[joint.sim] oil_loss`): the one
+/// definition the daemon's configuration, the experiment rig and the tools share.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum OilCase {
+    /// K_d = 0 (the paper's nominal model).
+    Dry,
+    /// K_d at the rated depth ([`rated_depth_oil_damping`]: 50 cSt silicone oil at 1000 m, 2 °C).
+    RatedDepth,
+}
+
+impl OilCase {
+    /// K_d of this case for gear ratio `gear_ratio`, N·m·s/rad.
+    #[must_use]
+    pub fn oil_damping(self, gear_ratio: f64) -> f64 {
+        match self {
+            Self::Dry => 0.0,
+            Self::RatedDepth => rated_depth_oil_damping(gear_ratio),
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -15,6 +15,13 @@ use serde::{Deserialize, Serialize};
 /// Resolution of the paper's converter mode: 16 bits per motor turn.
 pub const RESOLVER_BITS: u32 = 16;
 
+/// Counts per motor turn of a reading: `2^RESOLVER_BITS` (a lower resolution is MSB-aligned, so one turn is
+/// always this many counts). rtd-can's wire scaling of the resolver sample is this.
+pub const COUNTS_PER_TURN: u32 = 1 << RESOLVER_BITS;
+
+/// One count of a reading, rad of motor shaft: `2π / COUNTS_PER_TURN`.
+pub const RAD_PER_COUNT: f64 = TAU / COUNTS_PER_TURN as f64;
+
 /// `θ` wrapped to `[0, 2π)`.
 #[must_use]
 pub fn wrap_turn(theta_rad: f64) -> f64 {
@@ -45,7 +52,7 @@ pub fn quantize_motor_angle(theta_motor_rad: f64, bits: u32) -> u16 {
 /// to within one count).
 #[must_use]
 pub fn raw_to_motor_angle(raw: u16) -> f64 {
-    f64::from(raw) * TAU / 65536.0
+    f64::from(raw) * RAD_PER_COUNT
 }
 
 /// Resolver board configuration.

@@ -18,8 +18,8 @@
 //! from the measured position at rest with `d̂ = 0`, so the compensation starts at 0.
 //!
 //! Per cycle ([`DisturbanceObserver::update`]): a 3×3 matrix-vector product on stack arrays (nalgebra's
-//! static types), no allocation. Not here: whether to use it, its bandwidth, the limits (the caller's
-//! config).
+//! static types), no allocation. Not here: whether to use it, its bandwidth (the caller's config, bounded by
+//! the design rule [`max_bandwidth_rad_s`]), the limits.
 
 use nalgebra::{Matrix3, Matrix4, Matrix4x2, RowVector2, RowVector3, RowVector4, Vector3};
 use rtd_model::LinearCoefficients;
@@ -27,6 +27,25 @@ use rtd_model::LinearCoefficients;
 /// The bandwidth rtd runs the observer at unless configured otherwise, rad/s (at a 1 kHz loop; the daemon
 /// caps it at `1/period`). Why 800: `docs/robustness.md`, "The default".
 pub const DEFAULT_BANDWIDTH_RAD_S: f64 = 800.0;
+
+/// The bandwidth design rule: `ω_o · T` at most this (the triple pole `e^{−ω_o T}` no closer to the origin than
+/// `e^{−1}` ≈ 0.37). Past it the ZOH observer turns nearly deadbeat: the loop's delay margin at the plant input
+/// falls below about 3 periods (3.1 ms at 1 kHz and 1000 rad/s, with the board's 1.25 ms current lag; 1.25 ms
+/// at 3000 rad/s) and the current noise it makes of the resolver's LSBs grows as `ω_o²`
+/// (`docs/robustness.md`, "Bandwidth rule"). [`DisturbanceObserver::new`] itself accepts up to `π/T`.
+pub const MAX_BANDWIDTH_PERIODS: f64 = 1.0;
+
+/// The highest bandwidth the design rule ([`MAX_BANDWIDTH_PERIODS`]) allows at `period_s`, rad/s: `1/T`.
+#[must_use]
+pub fn max_bandwidth_rad_s(period_s: f64) -> f64 {
+    MAX_BANDWIDTH_PERIODS / period_s
+}
+
+/// [`DEFAULT_BANDWIDTH_RAD_S`], capped at [`max_bandwidth_rad_s`] for slower loops (500 rad/s at 2 ms).
+#[must_use]
+pub fn default_bandwidth_rad_s(period_s: f64) -> f64 {
+    DEFAULT_BANDWIDTH_RAD_S.min(max_bandwidth_rad_s(period_s))
+}
 
 /// Why an observer could not be built.
 #[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]

@@ -3,8 +3,9 @@
 //! Parsing ([`raw`]) rejects unknown keys and wrong types; validation ([`validate`]) checks ranges by
 //! positive containment (so NaN fails), cross-field rules (min < max, unique names and node ids per bus,
 //! timeouts against the period), that each bus carries its joints' frames within the period at its bit
-//! rate (bit math from rtd-can), and that each controller is a proper transfer function that discretizes
-//! at the period (rtd-control). Each [`Violation`] names its key path, the offending value and the fix.
+//! rate (bit math from rtd-can), and that each controller is a proper transfer function (rtd-control); then the
+//! engine's own rules (`EngineSettings::validate`), each reported at its key. Each [`Violation`] names its
+//! key path, the offending value and the fix.
 //!
 //! Before parsing, the file's size is bounded ([`MAX_FILE_BYTES`], far above any real configuration), so
 //! a huge or endless file (`/dev/zero`) is refused at once instead of being read and parsed into memory;
@@ -12,7 +13,7 @@
 //!
 //! A [`Config`] only comes out of validation, so the rest of the daemon never re-checks it. This module
 //! does no I/O beyond reading the file it is given and opens no bus; it does not know the engine's
-//! internals either: [`Config::engine_settings`] hands the engine its plain settings.
+//! internals either: [`Config::engine_settings`] hands the engine its validated settings.
 
 mod deadline;
 pub mod raw;
@@ -34,8 +35,9 @@ use std::path::{Path, PathBuf};
 
 use rtd_can::bus::udp::UdpConfig;
 use rtd_cli_support::escape;
+pub use rtd_model::oil::OilCase;
 
-use crate::engine::{EngineSettings, JointSettings, OverrunBudget};
+use crate::engine::{JointSettings, OverrunBudget, ValidSettings};
 use crate::rt::{RtThreadSettings, Strictness};
 
 /// The embedded default configuration used by `rtd --sim` and printed by `--print-default-config`:
@@ -65,6 +67,8 @@ pub struct Config {
     rt: RtConfig,
     buses: Vec<BusConfig>,
     joints: Vec<JointConfig>,
+    /// The engine's settings, validated by the engine's own rules.
+    engine: ValidSettings,
 }
 
 /// Validated `[rt]`.
@@ -120,22 +124,13 @@ pub struct JointConfig {
 /// The simulated plant of one joint.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SimJointConfig {
-    /// Oil-stirring loss.
-    pub oil_loss: OilLoss,
+    /// Oil-stirring loss (`oil_loss = "none"` is [`OilCase::Dry`]).
+    pub oil_loss: OilCase,
     /// `Some((seed, index, rel))`: J, k_t, k_b drawn within ±rel (rtd-model's `JointParams::sample`);
     /// `None`: the paper's nominal plant.
     pub uncertainty: Option<(u64, u32, f64)>,
     /// Joint position at start, rad.
     pub initial_position_rad: f64,
-}
-
-/// Oil-stirring loss of a simulated joint.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum OilLoss {
-    /// K_d = 0.
-    None,
-    /// rtd-model's K_d at the rated depth (1000 m, 2 °C).
-    RatedDepth,
 }
 
 /// One broken rule: where, what, and how to fix it.
@@ -368,15 +363,10 @@ impl Config {
         &self.joints
     }
 
-    /// The engine's settings.
+    /// The engine's settings, validated (what `Engine::new` takes).
     #[must_use]
-    pub fn engine_settings(&self) -> EngineSettings {
-        EngineSettings {
-            period: self.period,
-            rx_window: self.rx_window,
-            joints: self.joints.iter().map(|j| j.settings.clone()).collect(),
-            overrun_budget: self.rt.overrun_budget,
-        }
+    pub fn engine_settings(&self) -> &ValidSettings {
+        &self.engine
     }
 }
 
@@ -457,13 +447,13 @@ impl fmt::Display for Config {
                 s.name,
                 s.resolver_node,
                 s.motor_node,
-                s.gear_ratio,
+                s.model.gear_ratio,
                 s.limits.position_min_rad,
                 s.limits.position_max_rad,
                 s.limits.velocity_rad_s,
                 s.limits.acceleration_rad_s2,
                 s.limits.current_a,
-                if s.feedforward.enabled { "on" } else { "off" }
+                if s.feedforward { "on" } else { "off" }
             )?;
         }
         Ok(())

@@ -56,11 +56,8 @@ fn the_shipped_sim_config_validates() {
     assert_eq!(c.rt().strictness, Strictness::Warn);
     assert!(matches!(c.buses()[0].transport, Transport::Sim { .. }));
     let j = &c.joints()[0];
-    assert_eq!(
-        j.settings.controller,
-        crate::engine::ControllerSettings::paper_kr()
-    );
-    assert_eq!(j.sim.unwrap().oil_loss, OilLoss::None);
+    assert_eq!(j.settings.controller, rtd_control::TransferFunction::paper_kr());
+    assert_eq!(j.sim.unwrap().oil_loss, OilCase::Dry);
     assert_eq!(
         c.state_file(),
         None,
@@ -73,7 +70,10 @@ fn the_shipped_sim_config_matches_the_engine_default() {
     // config/sim.toml and the engine's paper_sim() describe the same joint: one source would be better,
     // but the engine's default is code and the file is documentation; this pins them together.
     let c = Config::sim_default().unwrap();
-    assert_eq!(c.engine_settings(), EngineSettings::paper_sim());
+    assert_eq!(
+        c.engine_settings().settings(),
+        &crate::engine::EngineSettings::paper_sim()
+    );
 }
 
 #[test]
@@ -127,8 +127,8 @@ fn defaults_fill_optional_keys() {
     let s = &c.joints()[0].settings;
     assert_eq!(s.watchdog_ms, 20);
     assert_eq!(s.feedback_timeout, Duration::from_millis(10));
-    assert_eq!(s.controller, crate::engine::ControllerSettings::paper_kr());
-    assert!(s.feedforward.enabled);
+    assert_eq!(s.controller, rtd_control::TransferFunction::paper_kr());
+    assert!(s.feedforward);
 }
 
 #[test]

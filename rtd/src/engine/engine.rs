@@ -21,82 +21,18 @@ use std::sync::Arc;
 
 use rtd_can::CanFrame;
 use rtd_can::bus::{BusEvent, CanBus};
-use rtd_can::protocol::{self, DecodeError, Message, MessageKind, NodeId};
+use rtd_can::protocol::{self, DecodeError, Message, MessageKind};
 use rtd_can::time::{Clock, Nanos};
 use rtd_ipc_types::{
-    BusCounters, Command, CommandReply, CommandRequest, JointCanCounters, JointState, MAX_BUSES, MAX_JOINTS,
-    RejectReason,
+    BusCounters, Command, CommandReply, CommandRequest, JointCanCounters, JointState, MAX_BUSES, RejectReason,
 };
 
 use super::bus::BusSlot;
-use super::joint::{JointLoop, LoopBuildError};
 use super::safety::{Fault, FaultPolicy};
-use super::settings::EngineSettings;
 use super::slot::JointSlot;
 use super::timing::{OverrunWindow, TimingMonitor};
-use super::unwrap::{self, HomingRecord, RestoreOutcome};
-
-/// Why an [`Engine`] cannot be built from its settings.
-#[derive(Clone, Debug, PartialEq, thiserror::Error)]
-#[non_exhaustive]
-pub enum EngineError {
-    /// No joints, or more than `MAX_JOINTS`.
-    #[error("joint count {0} is outside 1..={MAX_JOINTS}")]
-    JointCount(usize),
-    /// The period is zero, or the receive window is zero or not shorter than the period, or the overrun budget
-    /// is outside `1..TimingMonitor::CAPACITY` overruns in a window > 0.
-    #[error(
-        "period {period:?} and receive window {rx_window:?}: need 0 < window < period (and a valid overrun budget)"
-    )]
-    Timing {
-        /// The period.
-        period: Duration,
-        /// The receive window.
-        rx_window: Duration,
-    },
-    /// A joint's bus index is `MAX_BUSES` or more.
-    #[error("joint {joint}: bus index {bus} is not below {MAX_BUSES}")]
-    BusIndex {
-        /// Joint index.
-        joint: usize,
-        /// The bus index.
-        bus: usize,
-    },
-    /// A node id is not 1..=127, or two boards on one bus share one.
-    #[error("joint {joint}: node id {node} is invalid or already used on its bus")]
-    NodeId {
-        /// Joint index.
-        joint: usize,
-        /// The node id.
-        node: u8,
-    },
-    /// A limit, ratio or timeout is not finite/positive, or min ≥ max.
-    #[error("joint {joint}: {what} is invalid")]
-    Setting {
-        /// Joint index.
-        joint: usize,
-        /// Which setting.
-        what: &'static str,
-    },
-    /// The velocity limit is faster than the turn counting can follow at this period.
-    #[error(
-        "joint {joint}: velocity limit {limit_rad_s} rad/s needs a motor speed the unwrapping cannot follow"
-    )]
-    TooFast {
-        /// Joint index.
-        joint: usize,
-        /// The joint's velocity limit, rad/s.
-        limit_rad_s: f64,
-    },
-    /// The joint's loop (controller, feedforward) cannot be built.
-    #[error("joint {joint}: {source}")]
-    Loop {
-        /// Joint index.
-        joint: usize,
-        /// What is wrong.
-        source: LoopBuildError,
-    },
-}
+use super::unwrap::{HomingRecord, RestoreOutcome};
+use super::valid::ValidSettings;
 
 /// What one cycle did, for the shell's statistics and persistence.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -141,114 +77,35 @@ impl core::fmt::Debug for Engine {
 }
 
 impl Engine {
-    /// Build the engine (startup: allocates every buffer). `clock` bounds the receive wait inside a cycle; it
-    /// must be the clock the caller reads `now` from.
-    ///
-    /// # Errors
-    /// [`EngineError`] for the first setting the engine cannot work with.
-    pub fn new(settings: &EngineSettings, clock: Arc<dyn Clock>) -> Result<Self, EngineError> {
-        let n = settings.joints.len();
-        if n == 0 || n > MAX_JOINTS {
-            return Err(EngineError::JointCount(n));
-        }
-        let budget = settings.overrun_budget;
-        if settings.period.is_zero()
-            || settings.rx_window.is_zero()
-            || settings.rx_window >= settings.period
-            || budget.window.is_zero()
-            || !(1..TimingMonitor::CAPACITY).contains(&usize::try_from(budget.max_overruns).unwrap_or(0))
-        {
-            return Err(EngineError::Timing {
-                period: settings.period,
-                rx_window: settings.rx_window,
-            });
-        }
+    /// Build the engine from validated settings (startup: allocates every buffer). `clock` bounds the receive
+    /// wait inside a cycle; it must be the clock the caller reads `now` from. Every rule was checked by
+    /// [`super::EngineSettings::validate`], so this cannot fail.
+    #[must_use]
+    pub fn new(valid: &ValidSettings, clock: Arc<dyn Clock>) -> Self {
+        let settings = valid.settings();
         let period_s = settings.period.as_secs_f64();
         let mut buses: Vec<BusSlot> = Vec::new();
-        let mut joints = Vec::with_capacity(n);
-        for (j, js) in settings.joints.iter().enumerate() {
-            if js.bus >= MAX_BUSES {
-                return Err(EngineError::BusIndex {
-                    joint: j,
-                    bus: js.bus,
-                });
-            }
+        let mut joints = Vec::with_capacity(settings.joints.len());
+        for (j, (js, built)) in settings.joints.iter().zip(valid.joints()).enumerate() {
             while buses.len() <= js.bus {
                 buses.push(BusSlot::new());
             }
-            let bad = |what| EngineError::Setting { joint: j, what };
-            let pos = |x: f64| x.is_finite() && x > 0.0;
-            let l = &js.limits;
-            if !pos(js.gear_ratio) {
-                return Err(bad("gear_ratio"));
+            if let (Some(bus), Ok(index)) = (buses.get_mut(js.bus), u8::try_from(j)) {
+                // Validation claimed the same ids on the same buses: both claims succeed.
+                bus.claim(MessageKind::ResolverSample, built.resolver, index);
+                bus.claim(MessageKind::MotorStatus, built.motor, index);
             }
-            if !js.resolver_offset_rad.is_finite() {
-                return Err(bad("resolver_offset_rad"));
-            }
-            if !(l.position_min_rad.is_finite() && l.position_max_rad.is_finite())
-                || l.position_min_rad >= l.position_max_rad
-            {
-                return Err(bad("position limits"));
-            }
-            if !pos(l.velocity_rad_s) {
-                return Err(bad("velocity limit"));
-            }
-            if !pos(l.acceleration_rad_s2) {
-                return Err(bad("acceleration limit"));
-            }
-            let fe = &js.following_error;
-            if !(pos(fe.floor_rad) && fe.per_speed_s.is_finite() && fe.per_speed_s >= 0.0) {
-                return Err(bad("following error"));
-            }
-            if js.feedback_timeout.is_zero()
-                || js.command_timeout.is_zero()
-                || js.saturation_timeout.is_zero()
-            {
-                return Err(bad("timeouts"));
-            }
-            if js.watchdog_ms == 0 {
-                return Err(bad("watchdog_ms"));
-            }
-            // Keep a factor 2 of margin below the half-turn-per-sample bound.
-            if l.velocity_rad_s * js.gear_ratio > 0.5 * unwrap::max_motor_speed_rad_s(period_s) {
-                return Err(EngineError::TooFast {
-                    joint: j,
-                    limit_rad_s: l.velocity_rad_s,
-                });
-            }
-            let resolver = NodeId::new(js.resolver_node).ok_or(EngineError::NodeId {
-                joint: j,
-                node: js.resolver_node,
-            })?;
-            let motor = NodeId::new(js.motor_node).ok_or(EngineError::NodeId {
-                joint: j,
-                node: js.motor_node,
-            })?;
-            let bus = buses.get_mut(js.bus).ok_or(EngineError::BusIndex {
-                joint: j,
-                bus: js.bus,
-            })?;
-            let index = u8::try_from(j).map_err(|_| EngineError::JointCount(n))?;
-            if !bus.claim(MessageKind::ResolverSample, resolver, index) {
-                return Err(EngineError::NodeId {
-                    joint: j,
-                    node: js.resolver_node,
-                });
-            }
-            if !bus.claim(MessageKind::MotorStatus, motor, index) {
-                return Err(EngineError::NodeId {
-                    joint: j,
-                    node: js.motor_node,
-                });
-            }
-            let control =
-                JointLoop::new(js, period_s).map_err(|source| EngineError::Loop { joint: j, source })?;
-            joints.push(JointSlot::new(js.clone(), motor, control, period_s));
+            joints.push(JointSlot::new(
+                js.clone(),
+                built.motor,
+                built.control.clone(),
+                period_s,
+            ));
         }
         for (b, bus) in buses.iter_mut().enumerate() {
             bus.expected = joints.iter().filter(|j| j.settings.bus == b).count() * 2;
         }
-        Ok(Self {
+        Self {
             clock,
             period: settings.period,
             rx_window: settings.rx_window,
@@ -258,7 +115,7 @@ impl Engine {
             timing: TimingMonitor::new(settings.overrun_budget),
             seq: 0,
             started: None,
-        })
+        }
     }
 
     /// Number of joints.
@@ -274,7 +131,7 @@ impl Engine {
     }
 
     /// Offer joint `joint` a persisted homing record before the first cycle; it is checked against the first
-    /// live resolver reading (see [`unwrap::PositionTracker::restore`]). Returns false for an unknown joint
+    /// live resolver reading (see [`super::unwrap::PositionTracker::restore`]). Returns false for an unknown joint
     /// or if the joint already has a position.
     pub fn restore_homing(&mut self, joint: usize, record: HomingRecord, tolerance_counts: u16) -> bool {
         self.joints

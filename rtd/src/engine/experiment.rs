@@ -16,8 +16,9 @@ use rtd_ipc_types::{Command, FaultBits, JointState, MoveTarget, RejectReason};
 use rtd_joint_sim::{SimBus, SimConfigError, SimJoint, SimJointConfig};
 use rtd_model::JointParams;
 
-use super::engine::{CycleReport, Engine, EngineError};
+use super::engine::{CycleReport, Engine};
 use super::settings::{EngineSettings, JointSettings};
+use super::valid::SettingsError;
 
 /// The paper's experiment: a reference of 3π/2 rad.
 pub const PAPER_MOVE_RAD: f64 = 3.0 * core::f64::consts::FRAC_PI_2;
@@ -32,9 +33,9 @@ pub const HOLD_FROM_S: f64 = 1.0;
 /// Why a rig cannot be built or driven.
 #[derive(Debug, thiserror::Error)]
 pub enum RigError {
-    /// The engine refused its settings.
+    /// The engine's settings break a rule.
     #[error("engine: {0}")]
-    Engine(#[from] EngineError),
+    Engine(#[from] SettingsError),
     /// The simulator refused a joint.
     #[error("simulated joint: {0}")]
     Sim(#[from] SimConfigError),
@@ -128,7 +129,7 @@ impl Rig {
     pub fn new(settings: &EngineSettings, sims: Vec<Vec<SimJointConfig>>) -> Result<Self, RigError> {
         let clock = Arc::new(ManualClock::new(Nanos::from_secs(1)));
         let dyn_clock: Arc<dyn Clock> = clock.clone();
-        let engine = Engine::new(settings, dyn_clock.clone())?;
+        let engine = Engine::new(&settings.validate()?, dyn_clock.clone());
         let mut buses = Vec::with_capacity(sims.len());
         for (b, joints) in sims.into_iter().enumerate() {
             let joints = joints
@@ -343,31 +344,14 @@ pub fn rms_about_mean(x: &[f64]) -> f64 {
     (x.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / n).sqrt()
 }
 
-/// The two oil cases of the experiment.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum OilCase {
-    /// K_d = 0 (the paper's nominal model).
-    Dry,
-    /// K_d from `rtd-model`'s rated-depth default (50 cSt silicone oil at 1000 m, 2 °C).
-    RatedDepth,
-}
-
-impl OilCase {
-    /// K_d of this case for gear ratio `gear_ratio`, N·m·s/rad.
-    #[must_use]
-    pub fn oil_damping(self, gear_ratio: f64) -> f64 {
-        match self {
-            Self::Dry => 0.0,
-            Self::RatedDepth => rtd_model::oil::rated_depth_oil_damping(gear_ratio),
-        }
-    }
-}
+/// The two oil cases of the experiment (rtd-model's, shared with the configuration's `[joint.sim] oil_loss`).
+pub use rtd_model::oil::OilCase;
 
 /// The `--sim` wrist joint with the nominal feedforward for `oil` (K_d known to the feedforward).
 #[must_use]
 pub fn wrist_settings(oil: OilCase) -> JointSettings {
     let mut s = JointSettings::paper_wrist("wrist");
-    s.feedforward.oil_damping_nms_per_rad = oil.oil_damping(s.gear_ratio);
+    s.model.oil_damping_nms_per_rad = oil.oil_damping(s.model.gear_ratio);
     s
 }
 

@@ -22,14 +22,13 @@
 //! [`JointLoop::reset`], which zeroes the controller state and re-arms the observer; the next
 //! [`JointLoop::step`] starts the observer at the measured position, at rest, with `d̂ = 0`. So the first
 //! output is zero and the joint does not jump. Not here: whether a joint runs the observer and at which
-//! bandwidth (configuration, [`super::settings::ObserverSettings`]), the faults a saturated or non-finite
+//! bandwidth (configuration, [`super::settings::ObserverSettings`]), the rules its settings must meet
+//! ([`super::valid`]), the faults a saturated or non-finite
 //! output raises (the slot's).
 
 use rtd_control::observer::{DisturbanceObserver, Estimate, ObserverError};
-use rtd_control::{
-    DiscreteController, DiscretizeError, Feedforward, FeedforwardError, TfError, TransferFunction,
-};
-use rtd_model::{JointParams, LinearCoefficients};
+use rtd_control::{DiscreteController, DiscretizeError, Feedforward, FeedforwardError};
+use rtd_model::LinearCoefficients;
 
 use super::motion::Reference;
 use super::settings::JointSettings;
@@ -42,12 +41,9 @@ use super::settings::JointSettings;
 /// dead time, and made it worse (`docs/robustness.md`). Measured effect: `rtd/tests/engine_observer.rs`.
 pub const OBSERVER_INNOVATION_GATE_RAD: f64 = 5e-3;
 
-/// Why a joint's loop cannot be built.
+/// Why a joint's loop cannot be built: [`super::EngineSettings::validate`] reports each at its field.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum LoopBuildError {
-    /// The controller coefficients do not form a valid transfer function.
-    #[error("controller: {0}")]
-    Controller(#[from] TfError),
     /// The controller cannot be discretized at the period.
     #[error("controller discretization: {0}")]
     Discretize(#[from] DiscretizeError),
@@ -78,7 +74,7 @@ pub struct LoopOutput {
 }
 
 /// The observer and what it needs between cycles.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 struct ObserverState {
     observer: DisturbanceObserver,
     /// The current commanded in the previous cycle (after the limit), A: the observer's input.
@@ -88,7 +84,7 @@ struct ObserverState {
 }
 
 /// Feedback + feedforward + observer compensation + saturation for one joint.
-#[derive(Debug)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct JointLoop {
     controller: DiscreteController,
     feedforward: Option<Feedforward>,
@@ -97,23 +93,21 @@ pub struct JointLoop {
 }
 
 impl JointLoop {
-    /// Build from the joint's settings at `period_s` (startup: may allocate).
+    /// Build from the joint's settings at `period_s` (startup: may allocate). Called by the settings'
+    /// validation, which keeps the built loop for [`super::Engine::new`].
     ///
     /// # Errors
-    /// [`LoopBuildError`] naming the part that is invalid.
-    pub fn new(settings: &JointSettings, period_s: f64) -> Result<Self, LoopBuildError> {
-        let tf = TransferFunction::new(&settings.controller.numerator, &settings.controller.denominator)?;
-        let controller = DiscreteController::tustin(&tf, period_s)?;
-        let ff = &settings.feedforward;
-        let params = JointParams {
-            inertia_kgm2: ff.inertia_kgm2,
-            torque_constant_nm_per_a: ff.torque_constant_nm_per_a,
-            viscous_damping_nms_per_rad: ff.viscous_damping_nms_per_rad,
-            gear_ratio: settings.gear_ratio,
-            oil_damping_nms_per_rad: ff.oil_damping_nms_per_rad,
-        };
-        let feedforward = if ff.enabled {
-            Some(Feedforward::from_params(&params)?)
+    /// Every [`LoopBuildError`]: each part that is invalid.
+    pub(super) fn new(settings: &JointSettings, period_s: f64) -> Result<Self, Vec<LoopBuildError>> {
+        let mut errors = Vec::new();
+        let controller = DiscreteController::tustin(&settings.controller, period_s)
+            .map_err(|e| errors.push(e.into()))
+            .ok();
+        let params = &settings.model;
+        let feedforward = if settings.feedforward {
+            Feedforward::from_params(params)
+                .map_err(|e| errors.push(e.into()))
+                .ok()
         } else {
             None
         };
@@ -121,13 +115,15 @@ impl JointLoop {
         // Built only when on: a model the feedforward tolerates (its NaN is a run-time fault) must not stop a
         // joint that does not use the observer. The configuration checks the bandwidth either way.
         let observer = if obs.enabled {
-            Some(ObserverState {
-                observer: DisturbanceObserver::new(
-                    LinearCoefficients::from_params(&params),
-                    period_s,
-                    obs.bandwidth_rad_s,
-                )?
-                .with_innovation_gate(Some(OBSERVER_INNOVATION_GATE_RAD)),
+            DisturbanceObserver::new(
+                LinearCoefficients::from_params(params),
+                period_s,
+                obs.bandwidth_rad_s,
+            )
+            .map_err(|e| errors.push(e.into()))
+            .ok()
+            .map(|o| ObserverState {
+                observer: o.with_innovation_gate(Some(OBSERVER_INNOVATION_GATE_RAD)),
                 applied_a: 0.0,
                 rearm: true,
             })
@@ -136,14 +132,17 @@ impl JointLoop {
         };
         let limit = settings.limits.current_a;
         if !(limit.is_finite() && limit > 0.0) {
-            return Err(LoopBuildError::CurrentLimit(limit));
+            errors.push(LoopBuildError::CurrentLimit(limit));
         }
-        Ok(Self {
-            controller,
-            feedforward,
-            observer,
-            current_limit_a: limit,
-        })
+        match controller {
+            Some(controller) if errors.is_empty() => Ok(Self {
+                controller,
+                feedforward,
+                observer,
+                current_limit_a: limit,
+            }),
+            _ => Err(errors),
+        }
     }
 
     /// Bumpless start: zero the controller state and re-arm the observer, which starts from the position
@@ -252,6 +251,7 @@ impl JointLoop {
 mod tests {
     use super::*;
     use crate::engine::settings::JointSettings;
+    use rtd_model::JointParams;
 
     #[test]
     fn bumpless_reset_gives_zero_output_at_zero_error() {
@@ -281,7 +281,7 @@ mod tests {
         // Plugging the current back into Eq. 38 gives the reference acceleration.
         assert!((-c.a_per_s * 3.0 + c.b_rad_s2_per_a * i - 100.0).abs() < 1e-9);
         let mut off = s.clone();
-        off.feedforward.enabled = false;
+        off.feedforward = false;
         assert_eq!(JointLoop::new(&off, 1e-3).unwrap().feedforward_a(&r), 0.0);
     }
 
@@ -385,8 +385,8 @@ mod tests {
         let mut s = with_observer();
         s.observer.bandwidth_rad_s = 5000.0; // > π/T at 1 kHz
         assert!(matches!(
-            JointLoop::new(&s, 1e-3),
-            Err(LoopBuildError::Observer(_))
+            JointLoop::new(&s, 1e-3).err().as_deref(),
+            Some([LoopBuildError::Observer(_)])
         ));
     }
 }

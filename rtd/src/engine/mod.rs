@@ -1,6 +1,6 @@
 //! The control engine: sans-I/O, per-cycle control of N joints on M CAN buses.
 //!
-//! The shell (`rtd::run`) builds an [`Engine`] from [`EngineSettings`] at startup, then calls
+//! The shell (`rtd::run`) builds an [`Engine`] from validated [`EngineSettings`] at startup, then calls
 //! `Engine::cycle` once per period with the time and the buses, and feeds it commands. The engine does no
 //! I/O of its own beyond the buses it is handed, never sleeps past its receive window, and does not allocate,
 //! lock, log or format inside a cycle. It does not parse configuration, own threads or talk IPC, and it holds
@@ -8,6 +8,7 @@
 //!
 //! Modules, from the bottom up:
 //! - [`settings`]: the plain settings the shell builds from its configuration.
+//! - [`valid`]: every rule on them, checked once (each asked of its owner), every violation with its field path.
 //! - [`state_machine`]: the CiA 402-style drive state of a joint.
 //! - [`unwrap`]: multi-turn position from the 16-bit motor angle, homing and its persisted record.
 //! - [`safety`]: typed faults, the latch, the reaction policy, the detectors' small helpers.
@@ -36,13 +37,15 @@ mod slot;
 pub mod state_machine;
 pub mod timing;
 pub mod unwrap;
+pub mod valid;
 
 pub use bus::BusCondition;
-pub use engine::{CycleReport, Engine, EngineError};
+pub use engine::{CycleReport, Engine};
 pub use foreign::FOREIGN_MASTER_HOLD;
 pub use settings::{
-    ControllerSettings, EngineSettings, FeedforwardSettings, FollowingErrorSettings, JointLimits,
-    JointSettings, OverrunBudget, ProfileShape,
+    EngineSettings, FollowingErrorSettings, JointLimits, JointSettings, ObserverSettings, OverrunBudget,
+    ProfileShape,
 };
 pub use state_machine::DriveState;
 pub use unwrap::{HomingRecord, PositionTracker, RestoreOutcome};
+pub use valid::{FieldPath, JointField, Problem, SettingsError, SettingsViolation, ValidSettings};

@@ -1,73 +1,21 @@
 //! Validated-at-startup settings the engine is built from.
 //!
 //! The shell converts the TOML configuration into these types (and the `--sim` default comes from
-//! [`EngineSettings::paper_sim`]); [`super::Engine::new`] checks what the engine itself relies on
-//! (node ids, bus indices, limits, a controller that discretizes) and reports the first violation.
-//! This module holds plain data only: no parsing, no I/O, and no physics or control math (those live in
-//! `rtd-model` and `rtd-control`; the engine builds their objects from these numbers at startup).
+//! [`EngineSettings::paper_sim`]); [`EngineSettings::validate`] (in [`super::valid`]) checks every rule the
+//! engine relies on and hands [`super::Engine::new`] the validated type.
+//! The joint's model is rtd-model's [`JointParams`] and its controller rtd-control's [`TransferFunction`], held
+//! as they are: the paper's numbers are written once, there. This module holds plain data only: no parsing,
+//! no I/O, and no physics or control math.
 
 use core::time::Duration;
 
+use rtd_control::TransferFunction;
+use rtd_model::JointParams;
+
 pub use super::timing::OverrunBudget;
 
-/// The controller as a continuous-time transfer function from position error (rad) to `i_q` (A).
-///
-/// Coefficients are in descending powers of `s`. The engine discretizes it (Tustin, f64) at the loop
-/// period when it is built.
-#[derive(Clone, Debug, PartialEq)]
-pub struct ControllerSettings {
-    /// Numerator coefficients, descending powers of `s` (A/rad · s^k).
-    pub numerator: Vec<f64>,
-    /// Denominator coefficients, descending powers of `s`; the leading one must be non-zero.
-    pub denominator: Vec<f64>,
-}
-
-impl ControllerSettings {
-    /// The paper's μ-synthesis controller
-    /// K_r(s) = (173.7 s² + 362.6 s + 95.88) / (s³ + 61.22 s² + 2430 s + 2.414).
-    #[must_use]
-    pub fn paper_kr() -> Self {
-        Self {
-            numerator: vec![173.7, 362.6, 95.88],
-            denominator: vec![1.0, 61.22, 2430.0, 2.414],
-        }
-    }
-}
-
-/// The nominal joint model used for the current feedforward, and whether the feedforward is applied.
-///
-/// The gear ratio is taken from [`JointSettings::gear_ratio`]. The feedforward is
-/// `i_q_ff = (J I · acc + (k_b I + K_d) · vel) / k_t` (computed in `rtd-control`).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct FeedforwardSettings {
-    /// Add the model's current feedforward to the feedback controller's output.
-    pub enabled: bool,
-    /// Rotor inertia J in kg·m² (> 0). Paper nominal: 9.6e-6.
-    pub inertia_kgm2: f64,
-    /// Motor torque constant k_t in N·m/A (> 0). Paper nominal: 0.132.
-    pub torque_constant_nm_per_a: f64,
-    /// Viscous damping k_b in N·m·s/rad (≥ 0). Paper nominal: 2e-5.
-    pub viscous_damping_nms_per_rad: f64,
-    /// Oil-stirring loss K_d in N·m·s/rad (≥ 0), as in the paper's Eq. 38. 0 for a dry joint.
-    pub oil_damping_nms_per_rad: f64,
-}
-
-impl FeedforwardSettings {
-    /// The paper's nominal values with K_d = 0, feedforward enabled.
-    #[must_use]
-    pub fn paper_nominal() -> Self {
-        Self {
-            enabled: true,
-            inertia_kgm2: 9.6e-6,
-            torque_constant_nm_per_a: 0.132,
-            viscous_damping_nms_per_rad: 2e-5,
-            oil_damping_nms_per_rad: 0.0,
-        }
-    }
-}
-
-/// The lumped-disturbance observer (issue 8): an extended-state observer on the feedforward's nominal model
-/// ([`FeedforwardSettings`]'s J, k_t, k_b, K_d and the joint's gear ratio) whose disturbance estimate is
+/// The lumped-disturbance observer (issue 8): an extended-state observer on the joint's nominal model
+/// ([`JointSettings::model`]: J, k_t, k_b, I, K_d) whose disturbance estimate is
 /// cancelled through the current command, on top of the feedback controller and the feedforward.
 ///
 /// Discretized (zero-order hold) at the loop period when the engine is built; all three error poles at
@@ -170,8 +118,10 @@ pub struct JointSettings {
     pub resolver_node: u8,
     /// CAN node id of the motor control board (1..=127, different from the resolver's on the same bus).
     pub motor_node: u8,
-    /// Gear ratio I: motor turns per joint turn (> 0). Paper: 80.
-    pub gear_ratio: f64,
+    /// The joint's nominal model: the gear ratio I (motor turns per joint turn) the position is counted with,
+    /// and the J, k_t, k_b and K_d the feedforward and the observer assume (`i_q_ff = (J I · acc + (k_b I +
+    /// K_d) · vel) / k_t`, rtd-control). The paper's: [`JointParams::paper_nominal`] (K_d = 0, a dry joint).
+    pub model: JointParams,
     /// Resolver mounting offset in rad on the motor shaft, subtracted from the decoded angle.
     pub resolver_offset_rad: f64,
     /// Position, velocity, acceleration and current limits.
@@ -184,11 +134,12 @@ pub struct JointSettings {
     pub command_timeout: Duration,
     /// The current command saturated continuously for longer than this latches a fault.
     pub saturation_timeout: Duration,
-    /// Feedback controller (continuous, discretized at startup).
-    pub controller: ControllerSettings,
-    /// Nominal model feedforward.
-    pub feedforward: FeedforwardSettings,
-    /// Lumped-disturbance observer (on the feedforward's nominal model).
+    /// Feedback controller from position error (rad) to `i_q` (A), continuous; discretized (Tustin, f64) at the
+    /// period when the settings are validated. The paper's: [`TransferFunction::paper_kr`].
+    pub controller: TransferFunction,
+    /// Add the nominal model's current feedforward ([`Self::model`]) to the feedback controller's output.
+    pub feedforward: bool,
+    /// Lumped-disturbance observer (on the nominal model).
     pub observer: ObserverSettings,
     /// Motion profile shape for moves.
     pub profile: ProfileShape,
@@ -217,7 +168,7 @@ impl JointSettings {
             bus: 0,
             resolver_node: 1,
             motor_node: 2,
-            gear_ratio: 80.0,
+            model: JointParams::paper_nominal(),
             resolver_offset_rad: 0.0,
             limits: JointLimits {
                 position_min_rad: -10.0,
@@ -234,8 +185,8 @@ impl JointSettings {
             feedback_timeout: Duration::from_millis(10),
             command_timeout: Duration::from_millis(100),
             saturation_timeout: Duration::from_millis(500),
-            controller: ControllerSettings::paper_kr(),
-            feedforward: FeedforwardSettings::paper_nominal(),
+            controller: TransferFunction::paper_kr(),
+            feedforward: true,
             observer: ObserverSettings::paper_default(),
             profile: ProfileShape::Trapezoid,
             watchdog_ms: 20,
@@ -244,7 +195,7 @@ impl JointSettings {
     }
 }
 
-/// Everything [`super::Engine::new`] needs.
+/// Everything the engine is built from; [`Self::validate`] turns it into what [`super::Engine::new`] takes.
 #[derive(Clone, Debug, PartialEq)]
 pub struct EngineSettings {
     /// Control period (> 0). Default 1 ms.

@@ -115,7 +115,7 @@ impl JointSlot {
             velocity_rad_s: l.velocity_rad_s,
             acceleration_rad_s2: l.acceleration_rad_s2,
         };
-        let tracker = PositionTracker::new(settings.gear_ratio, settings.resolver_offset_rad);
+        let tracker = PositionTracker::new(settings.model.gear_ratio, settings.resolver_offset_rad);
         Self {
             settings,
             limits,
@@ -216,7 +216,7 @@ impl JointSlot {
             self.restore_outcome = Some(outcome);
             self.homing_changed = true;
         }
-        self.velocity_rad_s = sample.velocity_rad_s() / self.settings.gear_ratio;
+        self.velocity_rad_s = sample.velocity_rad_s() / self.settings.model.gear_ratio;
     }
 
     pub(super) fn on_motor_status(&mut self, now: Nanos, status: MotorStatus, late: bool) {

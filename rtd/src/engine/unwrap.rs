@@ -3,7 +3,7 @@
 //! The resolver board reports the motor-shaft angle as a 16-bit count (one motor turn = 2¹⁶ counts). This
 //! module counts the turns (a wrap is assumed whenever two consecutive samples differ by more than half a
 //! turn, so the motor must turn less than half a turn per cycle: |ω_motor| < π / period, which
-//! [`max_motor_speed_rad_s`] gives and the engine checks against the velocity limit at startup), divides by the
+//! [`max_motor_speed_rad_s`] gives and [`check_velocity_limit`] holds the velocity limit to, with a margin), divides by the
 //! gear ratio, and applies the homing offset.
 //!
 //! Homing: `set_zero` makes the current position the joint's zero. The offset, the turn count and the motor
@@ -27,6 +27,25 @@ pub const DEFAULT_RESTORE_TOLERANCE_COUNTS: u16 = 91;
 #[must_use]
 pub fn max_motor_speed_rad_s(period_s: f64) -> f64 {
     core::f64::consts::PI / period_s
+}
+
+/// The margin a joint's velocity limit keeps below [`max_motor_speed_rad_s`]: a factor 2, so the motor turns at
+/// most a quarter turn per cycle even when a plant overshoots the reference velocity.
+pub const SPEED_MARGIN: f64 = 0.5;
+
+/// The speed-margin rule: `Err(max)` if a velocity limit of `velocity_rad_s` (joint side) through `gear_ratio`
+/// asks the motor for more than [`SPEED_MARGIN`] × [`max_motor_speed_rad_s`] at `period_s`; `max` is the
+/// fastest joint velocity limit that passes, rad/s.
+///
+/// # Errors
+/// The fastest velocity limit allowed, when `velocity_rad_s` is above it.
+pub fn check_velocity_limit(velocity_rad_s: f64, gear_ratio: f64, period_s: f64) -> Result<(), f64> {
+    let max_motor = SPEED_MARGIN * max_motor_speed_rad_s(period_s);
+    if velocity_rad_s * gear_ratio > max_motor {
+        Err(max_motor / gear_ratio)
+    } else {
+        Ok(())
+    }
 }
 
 /// What the shell persists so a restart keeps the joint's zero.

@@ -18,7 +18,7 @@ use rtd_joint_sim::{SimBus, SimConfigError, SimJoint, SimJointConfig};
 use rtd_model::JointParams;
 use rtd_model::resolver::ResolverConfig;
 
-use crate::config::{Config, JointConfig, OilLoss, SimJointConfig as SimPlant, Transport};
+use crate::config::{Config, JointConfig, OilCase, SimJointConfig as SimPlant, Transport};
 
 /// One bus of the daemon, whatever its transport.
 #[derive(Debug)]
@@ -261,21 +261,18 @@ pub fn sim_params(plant: &SimPlant, gear_ratio: f64) -> JointParams {
         Some((seed, index, rel)) => JointParams::sample(seed, index, rel),
     };
     let base = JointParams { gear_ratio, ..base };
-    match plant.oil_loss {
-        OilLoss::None => base.with_oil_damping(0.0),
-        OilLoss::RatedDepth => base.with_oil_damping(rtd_model::oil::rated_depth_oil_damping(gear_ratio)),
-    }
+    base.with_oil_damping(plant.oil_loss.oil_damping(gear_ratio))
 }
 
 fn sim_joint_config(j: &JointConfig, seed: u64, resolver_noise_rad: f64) -> SimJointConfig {
     let s = &j.settings;
     let plant = j.sim.unwrap_or(SimPlant {
-        oil_loss: OilLoss::None,
+        oil_loss: OilCase::Dry,
         uncertainty: None,
         initial_position_rad: 0.0,
     });
     SimJointConfig {
-        params: sim_params(&plant, s.gear_ratio),
+        params: sim_params(&plant, s.model.gear_ratio),
         resolver_node: s.resolver_node,
         motor_node: s.motor_node,
         resolver: ResolverConfig {

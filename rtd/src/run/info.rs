@@ -23,7 +23,7 @@ pub fn daemon_info(cfg: &Config, start_ns: u64) -> Box<DaemonInfo> {
             bus: u8::try_from(s.bus).unwrap_or(u8::MAX),
             resolver_node: s.resolver_node,
             motor_node: s.motor_node,
-            gear_ratio: s.gear_ratio,
+            gear_ratio: s.model.gear_ratio,
             position_min_rad: s.limits.position_min_rad,
             position_max_rad: s.limits.position_max_rad,
             velocity_max_rad_s: s.limits.velocity_rad_s,

@@ -27,7 +27,7 @@ use std::sync::mpsc;
 use rtd_can::time::{Clock, MonotonicClock};
 
 use crate::config::Config;
-use crate::engine::{Engine, EngineError};
+use crate::engine::Engine;
 use crate::ipc::{self, IpcConfig};
 use crate::logging;
 use crate::notify::{self, Notifier};
@@ -57,9 +57,6 @@ pub enum RunError {
     /// A bus could not be opened.
     #[error(transparent)]
     Bus(#[from] bus::OpenError),
-    /// The engine refused the settings (the config validation should have caught it).
-    #[error("engine: {0}")]
-    Engine(#[from] EngineError),
     /// The instance name is not usable for iceoryx2 (the command line checks it too).
     #[error("ipc: {0}")]
     Instance(#[from] ipc::InstanceNameError),
@@ -105,8 +102,7 @@ impl RunError {
     pub fn is_config(&self) -> bool {
         matches!(
             self,
-            Self::Engine(_)
-                | Self::RtSetup(_)
+            Self::RtSetup(_)
                 | Self::Instance(_)
                 | Self::StateLocation(_)
                 | Self::State(_)
@@ -170,8 +166,7 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<(), RunError> {
     let clock: Arc<dyn Clock> = Arc::new(MonotonicClock);
     let mut buses = bus::open_buses(cfg, &clock)?;
     bus::listen_for_other_master(cfg, &mut buses, bus::FOREIGN_MASTER_LISTEN)?;
-    let settings = cfg.engine_settings();
-    let mut engine = Engine::new(&settings, Arc::clone(&clock))?;
+    let mut engine = Engine::new(cfg.engine_settings(), Arc::clone(&clock));
     let state = state_target(cfg, &opts.instance)?;
     let identities = joint_identities(cfg);
     let stored = load_homing(&state, &identities, &mut engine)?;

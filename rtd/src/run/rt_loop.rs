@@ -387,7 +387,7 @@ mod tests {
         let manual = Arc::new(ManualClock::new(Nanos(1_000_000_000)));
         let clock: Arc<dyn Clock> = manual.clone();
         let buses = super::super::bus::open_buses(&cfg, &clock).unwrap();
-        let engine = Engine::new(&cfg.engine_settings(), Arc::clone(&clock)).unwrap();
+        let engine = Engine::new(cfg.engine_settings(), Arc::clone(&clock));
         let (rt_ipc, mut rings) = ipc::rings(&RingCapacities::default()).unwrap();
         let (log, mut drain) = logging::ring(256);
         let dir = std::env::temp_dir().join(format!("rtd-noalloc-{}", std::process::id()));

@@ -149,7 +149,7 @@ fn run<B: rtd_can::bus::CanBus>(
     cycles: usize,
 ) -> anyhow::Result<(Samples, usize)> {
     let dyn_clock: Arc<dyn Clock> = clock.clone();
-    let mut engine = Engine::new(settings, dyn_clock)?;
+    let mut engine = Engine::new(&settings.validate()?, dyn_clock);
     let n = settings.joints.len();
     let mut states = vec![JointState::ZERO; n];
     let mut samples = Samples::with_capacity(cycles);
@@ -261,7 +261,7 @@ impl Recording {
     pub fn replay(&self, cycles: usize) -> anyhow::Result<(Duration, u64)> {
         let clock = Arc::new(ManualClock::new(self.start));
         let dyn_clock: Arc<dyn Clock> = clock.clone();
-        let mut engine = Engine::new(&self.settings, dyn_clock)?;
+        let mut engine = Engine::new(&self.settings.validate()?, dyn_clock);
         let mut buses = self.replay.clone();
         let n = self.settings.joints.len();
         let mut states = vec![JointState::ZERO; n];

@@ -237,7 +237,7 @@ fn run_bus<B: CanBus + 'static>(
     let (a3, s3) = (available.clone(), stop.clone());
     let result = run_on(sched, move || -> anyhow::Result<(Samples, u64)> {
         let clock: Arc<dyn Clock> = Arc::new(MonotonicClock);
-        let mut engine = Engine::new(&settings, clock)?;
+        let mut engine = Engine::new(&settings.validate()?, clock);
         let mut buses = [Stamp {
             inner: near,
             last_command_ns: 0,

@@ -1,6 +1,7 @@
 //! The bus bit budget: how long frames and whole control cycles occupy the bus, worst case.
 //!
-//! Used by the daemon's configuration check ("does the period fit the bus?"). Classic CAN 2.0A frame,
+//! Used by the daemon's configuration check ("does the period fit the bus?"), which asks this module and only
+//! this module how many bits a cycle takes. Classic CAN 2.0A frame,
 //! standard id, DLC `n`: 1 SOF + 11 id + RTR + IDE + r0 + 4 DLC + 8n data + 15 CRC = 34 + 8n bits are
 //! subject to bit stuffing, which adds at most `floor((34 + 8n - 1) / 4)` bits (a stuff bit after every
 //! 4 equal bits once the first 5 are equal: Davis, Burns, Bril, Lukkien, "Controller Area Network (CAN)
@@ -10,7 +11,7 @@
 //! What this module does not do: it knows nothing of other traffic on the bus, and it does not decide
 //! how much load is acceptable; that margin is configuration.
 
-use super::{FRAME_LEN, HEALTH_EVERY_SYNCS, SYNC_LEN};
+use super::{FRAME_LEN, HEALTH_EVERY_SYNCS, NodeId, SYNC_LEN, health_slot};
 
 /// The protocol's nominal bit rate, bit/s (classic CAN, 1 Mbit/s).
 pub const BITRATE_BPS: u32 = 1_000_000;
@@ -57,6 +58,35 @@ const fn cycle_bits_with_health(n_joints: usize, health_frames: usize) -> u32 {
     }
 }
 
+/// Worst-case bits of one cycle on a bus with `n_joints` joints whose motor boards have the ids `motor_nodes`:
+/// [`cycle_bits`] assumes the health frames spread evenly over the [`HEALTH_EVERY_SYNCS`] health slots; this
+/// adds one frame for every motor board beyond that spread that shares the fullest slot.
+#[must_use]
+pub fn cycle_bits_for_nodes(n_joints: usize, motor_nodes: impl IntoIterator<Item = NodeId>) -> u32 {
+    let mut per_slot = [0u32; HEALTH_EVERY_SYNCS as usize];
+    for node in motor_nodes {
+        if let Some(n) = per_slot.get_mut(usize::from(health_slot(node))) {
+            *n += 1;
+        }
+    }
+    let fullest = per_slot.iter().copied().max().unwrap_or(0);
+    let spread = u32::try_from(n_joints.div_ceil(usize::from(HEALTH_EVERY_SYNCS))).unwrap_or(u32::MAX);
+    let extra = fullest
+        .saturating_sub(spread)
+        .saturating_mul(frame_bits_worst_case(FRAME_LEN));
+    cycle_bits(n_joints).saturating_add(extra)
+}
+
+/// The part of a cycle's `cycle_bits` (from [`cycle_bits_for_nodes`]) that are not the `n_joints` motor
+/// commands: SYNC and the boards' replies, which must arrive within the receive window.
+#[must_use]
+pub fn reply_bits(cycle_bits: u32, n_joints: usize) -> u32 {
+    let command_bits = u32::try_from(n_joints)
+        .unwrap_or(u32::MAX)
+        .saturating_mul(frame_bits_worst_case(FRAME_LEN));
+    cycle_bits.saturating_sub(command_bits)
+}
+
 /// How long `bits` occupy a bus running at `bitrate_bps`, ns (rounded up; 0 bit/s gives `u64::MAX`).
 #[must_use]
 pub const fn bits_to_ns(bits: u32, bitrate_bps: u32) -> u64 {
@@ -95,6 +125,17 @@ mod tests {
         // At 500 Hz (2 ms) four staggered joints fit (1830 us), five do not (2235 us).
         assert_eq!(bits_to_ns(cycle_bits(4), BITRATE_BPS), 1_830_000);
         assert_eq!(bits_to_ns(cycle_bits(5), BITRATE_BPS), 2_235_000);
+    }
+
+    #[test]
+    fn boards_sharing_a_health_slot_add_a_frame_each() {
+        let node = |n| NodeId::new(n).unwrap();
+        // Two joints, motor boards in different slots (2, 4): the even spread, one health frame.
+        assert_eq!(cycle_bits_for_nodes(2, [node(2), node(4)]), cycle_bits(2));
+        // Both in slot 2 (2 and 10): both health frames in one cycle.
+        assert_eq!(cycle_bits_for_nodes(2, [node(2), node(10)]), cycle_bits(2) + 135);
+        assert_eq!(cycle_bits_for_nodes(2, [node(2), node(10)]), peak_cycle_bits(2));
+        assert_eq!(reply_bits(cycle_bits(1), 1), cycle_bits(1) - 135);
     }
 
     #[test]

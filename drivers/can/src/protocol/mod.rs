@@ -40,7 +40,10 @@ mod motor;
 mod resolver;
 pub mod scaling;
 
-pub use budget::{BITRATE_BPS, bits_to_ns, cycle_bits, frame_bits_worst_case, peak_cycle_bits};
+pub use budget::{
+    BITRATE_BPS, bits_to_ns, cycle_bits, cycle_bits_for_nodes, frame_bits_worst_case, peak_cycle_bits,
+    reply_bits,
+};
 pub use error::{DecodeError, EncodeError, Signal};
 pub use id::{MessageKind, NODE_MASK, NodeId};
 pub use motor::{

@@ -15,10 +15,11 @@ pub const VBUS_V_PER_LSB: f64 = 0.01;
 /// Temperature LSB, °C. Raw is `i16`: ±3276.7 °C (sensor range is far smaller; the wire range is not a limit).
 pub const TEMPERATURE_C_PER_LSB: f64 = 0.1;
 
-/// Counts of the AD2S1210 angle per motor-shaft turn (16-bit resolution mode).
-pub const ANGLE_COUNTS_PER_TURN: u32 = 65_536;
-/// Motor-shaft angle LSB, rad: 2π / 65536.
-pub const ANGLE_RAD_PER_LSB: f64 = core::f64::consts::TAU / 65_536.0;
+/// Counts of the AD2S1210 angle per motor-shaft turn (16-bit resolution mode): the frame carries the
+/// converter's reading as rtd-model's resolver defines it ([`rtd_model::resolver::COUNTS_PER_TURN`]).
+pub const ANGLE_COUNTS_PER_TURN: u32 = rtd_model::resolver::COUNTS_PER_TURN;
+/// Motor-shaft angle LSB, rad: 2π / 65536 ([`rtd_model::resolver::RAD_PER_COUNT`]).
+pub const ANGLE_RAD_PER_LSB: f64 = rtd_model::resolver::RAD_PER_COUNT;
 
 /// AD2S1210 maximum tracking rate in 16-bit mode with the nominal 8.192 MHz CLKIN, rev/s
 /// (datasheet, "Resolution" / maximum tracking rate table). The 16-bit velocity word is a signed

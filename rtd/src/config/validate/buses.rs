@@ -1,0 +1,238 @@
+//! `[[bus]]`: names, bit rates and transports (SocketCAN, CAN over UDP, sim), and each bus's bit budget for
+//! its joints (the arithmetic is rtd-can's `protocol::budget`; this module only compares it with the period
+//! and the receive window and names the fix).
+
+use core::time::Duration;
+use std::collections::HashMap;
+use std::net::SocketAddr;
+
+use rtd_can::bus::udp::{Batching, MIN_MAX_DATAGRAM, UdpConfig, UdpOptions, wire::MAX_UDP_PAYLOAD};
+use rtd_can::protocol;
+use rtd_ipc_types::{BUS_NAME_LEN, MAX_BUSES};
+
+use super::super::raw::{RawBus, RawTransport};
+use super::super::{BusConfig, JointConfig, Transport};
+use super::{BITRATE, Checker, DEFAULT_BITRATE, MAX_IFNAME_BYTES, NOISE_RAD};
+use crate::engine::JointSettings;
+
+pub(super) fn buses(c: &mut Checker, raw: &[RawBus]) -> Vec<BusConfig> {
+    if raw.is_empty() {
+        c.report("bus", "[]", "at least one [[bus]] table is needed");
+    }
+    if raw.len() > MAX_BUSES {
+        c.report(
+            "bus",
+            raw.len(),
+            format!("at most {MAX_BUSES} buses are supported (rtd-ipc-types MAX_BUSES)"),
+        );
+    }
+    let mut out = Vec::with_capacity(raw.len());
+    let mut seen: HashMap<&str, usize> = HashMap::new();
+    for (i, b) in raw.iter().enumerate() {
+        let key = |k: &str| format!("bus[{i}].{k}");
+        if b.name.is_empty() || b.name.len() > BUS_NAME_LEN || b.name.chars().any(char::is_control) {
+            c.report(
+                key("name"),
+                format!("{:?}", b.name),
+                format!("must be 1..={BUS_NAME_LEN} bytes without control characters"),
+            );
+        } else if let Some(first) = seen.insert(b.name.as_str(), i) {
+            c.report(
+                key("name"),
+                format!("{:?}", b.name),
+                format!("is already used by bus[{first}]; names must be unique"),
+            );
+        }
+        let bitrate = b.bitrate_bit_s.unwrap_or(DEFAULT_BITRATE);
+        if !BITRATE.contains(&bitrate) {
+            c.report(
+                key("bitrate_bit_s"),
+                bitrate,
+                format!(
+                    "must be within {}..={} bit/s (classic CAN)",
+                    BITRATE.start(),
+                    BITRATE.end()
+                ),
+            );
+        }
+        let transport = match &b.transport {
+            RawTransport::Socketcan { interface } => {
+                if interface.is_empty() || interface.len() > MAX_IFNAME_BYTES || interface.contains('/') {
+                    c.report(
+                        key("transport.interface"),
+                        format!("{interface:?}"),
+                        format!(
+                            "must be a network interface name of 1..={MAX_IFNAME_BYTES} bytes, e.g. \"can0\""
+                        ),
+                    );
+                }
+                Transport::SocketCan {
+                    interface: interface.clone(),
+                }
+            }
+            RawTransport::Udp {
+                bind,
+                remote,
+                batching,
+                max_datagram,
+            } => Transport::Udp(udp_transport(
+                c,
+                &key,
+                bind,
+                remote,
+                batching.as_deref(),
+                *max_datagram,
+            )),
+            RawTransport::Sim {
+                seed,
+                resolver_noise_rad,
+            } => {
+                let noise = c.f64_in(
+                    &key("transport.resolver_noise_rad"),
+                    resolver_noise_rad.unwrap_or(0.0),
+                    &NOISE_RAD,
+                    "rad",
+                    0.0,
+                );
+                Transport::Sim {
+                    seed: seed.unwrap_or(1),
+                    resolver_noise_rad: noise,
+                }
+            }
+        };
+        out.push(BusConfig {
+            name: b.name.clone(),
+            bitrate_bit_s: bitrate,
+            transport,
+        });
+    }
+    out
+}
+
+/// `transport = { kind = "udp", ... }`: addresses parse, differ and share a family; batching and datagram size
+/// are ones rtd-can's `UdpBus` accepts.
+fn udp_transport(
+    c: &mut Checker,
+    key: &dyn Fn(&str) -> String,
+    bind: &str,
+    remote: &str,
+    batching: Option<&str>,
+    max_datagram: Option<i64>,
+) -> UdpConfig {
+    let unspecified = SocketAddr::from(([0, 0, 0, 0], 0));
+    let addr = |c: &mut Checker, field: &str, text: &str| match text.parse::<SocketAddr>() {
+        Ok(a) => a,
+        Err(_) => {
+            c.report(
+                key(field),
+                format!("{text:?}"),
+                "must be an IP:PORT socket address, e.g. \"127.0.0.1:20000\" or \"[::1]:20000\"".to_owned(),
+            );
+            unspecified
+        }
+    };
+    let bind_addr = addr(c, "transport.bind", bind);
+    let remote_addr = addr(c, "transport.remote", remote);
+    if bind_addr != unspecified && remote_addr != unspecified {
+        if bind_addr.is_ipv4() != remote_addr.is_ipv4() {
+            c.report(
+                key("transport.remote"),
+                format!("{remote:?}"),
+                format!("must be of the same address family as transport.bind ({bind:?})"),
+            );
+        } else if bind_addr == remote_addr {
+            c.report(
+                key("transport.remote"),
+                format!("{remote:?}"),
+                "must differ from transport.bind: the bus would receive its own frames".to_owned(),
+            );
+        }
+    }
+    let mut options = UdpOptions::default();
+    if let Some(name) = batching {
+        match Batching::from_name(name) {
+            Some(b) => options.batching = b,
+            None => c.report(
+                key("transport.batching"),
+                format!("{name:?}"),
+                format!(
+                    "must be \"{}\" or \"{}\"",
+                    Batching::PerFrame.name(),
+                    Batching::UntilFlush.name()
+                ),
+            ),
+        }
+    }
+    if let Some(size) = max_datagram {
+        match usize::try_from(size) {
+            Ok(s) if (MIN_MAX_DATAGRAM..=MAX_UDP_PAYLOAD).contains(&s) => options.max_datagram = s,
+            _ => c.report(
+                key("transport.max_datagram"),
+                size,
+                format!("must be within {MIN_MAX_DATAGRAM}..={MAX_UDP_PAYLOAD} bytes"),
+            ),
+        }
+    }
+    UdpConfig {
+        bind: bind_addr,
+        remote: remote_addr,
+        options,
+    }
+}
+
+/// Every bus must carry one cycle of its joints' frames within the period (worst case: bit stuffing, and
+/// as many health frames in one cycle as motor boards share a health slot).
+///
+/// The replies (everything but the motor commands) must also arrive within the receive window.
+pub(super) fn bus_budget(
+    c: &mut Checker,
+    buses: &[BusConfig],
+    joints: &[JointConfig],
+    period: Duration,
+    rx_window: Duration,
+) {
+    for (i, b) in buses.iter().enumerate() {
+        let on_bus: Vec<&JointSettings> = joints
+            .iter()
+            .map(|j| &j.settings)
+            .filter(|s| s.bus == i)
+            .collect();
+        if on_bus.is_empty() || !BITRATE.contains(&b.bitrate_bit_s) {
+            continue;
+        }
+        let motor_nodes = on_bus.iter().filter_map(|s| protocol::NodeId::new(s.motor_node));
+        let bits = protocol::cycle_bits_for_nodes(on_bus.len(), motor_nodes);
+        let needed_ns = protocol::bits_to_ns(bits, u32::try_from(b.bitrate_bit_s).unwrap_or(u32::MAX));
+        let period_ns = u64::try_from(period.as_nanos()).unwrap_or(u64::MAX);
+        if needed_ns > period_ns {
+            c.report(
+                format!("bus[{i}]"),
+                format!("{} joints at {} bit/s", on_bus.len(), b.bitrate_bit_s),
+                format!(
+                    "one cycle needs {bits} bits worst case = {} us on this bus, more than period_us ({}): \
+                     lengthen period_us to at least {}, raise bitrate_bit_s, or move joints to another bus",
+                    needed_ns.div_ceil(1000),
+                    period.as_micros(),
+                    needed_ns.div_ceil(1000)
+                ),
+            );
+        }
+        let reply_ns = protocol::bits_to_ns(
+            protocol::reply_bits(bits, on_bus.len()),
+            u32::try_from(b.bitrate_bit_s).unwrap_or(u32::MAX),
+        );
+        let window_ns = u64::try_from(rx_window.as_nanos()).unwrap_or(u64::MAX);
+        if reply_ns > window_ns {
+            c.report(
+                "rx_window_us",
+                rx_window.as_micros(),
+                format!(
+                    "bus[{i}] needs {} us worst case for SYNC and the replies of its {} joint(s): raise rx_window_us to \
+                     at least that (and period_us with it), or move joints to another bus",
+                    reply_ns.div_ceil(1000),
+                    on_bus.len()
+                ),
+            );
+        }
+    }
+}

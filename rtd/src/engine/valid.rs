@@ -1,0 +1,381 @@
+//! [`EngineSettings::validate`]: every rule the engine relies on, checked once, in one place; every violation
+//! is reported with its field path ([`FieldPath`]), and what passes is a [`ValidSettings`], the only thing
+//! [`super::Engine::new`] takes (so building an engine cannot fail on a rule).
+//!
+//! Each rule is its owner's: the speed margin is the multi-turn count's ([`unwrap::check_velocity_limit`]),
+//! the model's physics rtd-model's, discretization and the observer's bound rtd-control's (through
+//! [`JointLoop::new`], whose built loop the validated settings keep), node ids rtd-can's. This module only
+//! walks the settings, asks each owner and collects the answers. The configuration maps each path to its TOML
+//! key and the fix (`rtd::config`); it does not know the engine's rules.
+
+use core::fmt;
+
+use rtd_can::protocol::{MessageKind, NodeId};
+use rtd_ipc_types::{MAX_BUSES, MAX_JOINTS};
+
+use super::bus::BusSlot;
+use super::joint::{JointLoop, LoopBuildError};
+use super::settings::{EngineSettings, JointSettings};
+use super::timing::TimingMonitor;
+use super::unwrap;
+
+/// Where a rule is broken: a field of [`EngineSettings`], or of one of its joints.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FieldPath {
+    /// `joints` (their number).
+    Joints,
+    /// `period`.
+    Period,
+    /// `rx_window`.
+    RxWindow,
+    /// `overrun_budget`.
+    OverrunBudget,
+    /// `joints[index].<field>`.
+    Joint {
+        /// Index into `joints`.
+        index: usize,
+        /// The field.
+        field: JointField,
+    },
+}
+
+/// A field of [`JointSettings`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum JointField {
+    /// `bus`.
+    Bus,
+    /// `resolver_node`.
+    ResolverNode,
+    /// `motor_node`.
+    MotorNode,
+    /// `model.gear_ratio`.
+    GearRatio,
+    /// `model` (the feedforward's nominal model as a whole).
+    Model,
+    /// `resolver_offset_rad`.
+    ResolverOffset,
+    /// `limits.position_min_rad` / `limits.position_max_rad`.
+    PositionLimits,
+    /// `limits.velocity_rad_s`.
+    Velocity,
+    /// `limits.acceleration_rad_s2`.
+    Acceleration,
+    /// `limits.current_a`.
+    Current,
+    /// `following_error`.
+    FollowingError,
+    /// `feedback_timeout`.
+    FeedbackTimeout,
+    /// `command_timeout`.
+    CommandTimeout,
+    /// `saturation_timeout`.
+    SaturationTimeout,
+    /// `watchdog_ms`.
+    Watchdog,
+    /// `controller`.
+    Controller,
+    /// `observer.bandwidth_rad_s`.
+    Observer,
+}
+
+impl JointField {
+    /// The field's path inside [`JointSettings`].
+    #[must_use]
+    pub const fn path(self) -> &'static str {
+        match self {
+            Self::Bus => "bus",
+            Self::ResolverNode => "resolver_node",
+            Self::MotorNode => "motor_node",
+            Self::GearRatio => "model.gear_ratio",
+            Self::Model => "model",
+            Self::ResolverOffset => "resolver_offset_rad",
+            Self::PositionLimits => "limits.position_min_rad",
+            Self::Velocity => "limits.velocity_rad_s",
+            Self::Acceleration => "limits.acceleration_rad_s2",
+            Self::Current => "limits.current_a",
+            Self::FollowingError => "following_error",
+            Self::FeedbackTimeout => "feedback_timeout",
+            Self::CommandTimeout => "command_timeout",
+            Self::SaturationTimeout => "saturation_timeout",
+            Self::Watchdog => "watchdog_ms",
+            Self::Controller => "controller",
+            Self::Observer => "observer.bandwidth_rad_s",
+        }
+    }
+}
+
+impl fmt::Display for FieldPath {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::Joints => f.write_str("joints"),
+            Self::Period => f.write_str("period"),
+            Self::RxWindow => f.write_str("rx_window"),
+            Self::OverrunBudget => f.write_str("overrun_budget"),
+            Self::Joint { index, field } => write!(f, "joints[{index}].{}", field.path()),
+        }
+    }
+}
+
+/// What is wrong with the field.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum Problem {
+    /// No joints, or more than `MAX_JOINTS`.
+    #[error("joint count {0} is outside 1..={MAX_JOINTS}")]
+    JointCount(usize),
+    /// The period is zero, or the receive window is zero or not shorter than the period.
+    #[error("need 0 < receive window < period")]
+    Timing,
+    /// The overrun budget is outside `1..TimingMonitor::CAPACITY` overruns in a window > 0.
+    #[error("need 1..{} overruns in a window > 0", TimingMonitor::CAPACITY)]
+    OverrunBudget,
+    /// A bus index is `MAX_BUSES` or more.
+    #[error("bus index {0} is not below {MAX_BUSES}")]
+    BusIndex(usize),
+    /// A node id is not 1..=127, or a board on the same bus already has it.
+    #[error("node id {0} is invalid or already used on its bus")]
+    NodeId(u8),
+    /// A value is not finite and positive (or min ≥ max, or a duration is zero).
+    #[error("is not finite and positive (or min >= max)")]
+    NotPositive,
+    /// The velocity limit asks the motor for more than the multi-turn count follows with its margin.
+    #[error("velocity limit {limit_rad_s} rad/s is above the {max_rad_s} rad/s the multi-turn count follows")]
+    TooFast {
+        /// The joint's velocity limit, rad/s.
+        limit_rad_s: f64,
+        /// The fastest limit allowed ([`unwrap::check_velocity_limit`]), rad/s.
+        max_rad_s: f64,
+    },
+    /// The joint's loop (controller, feedforward model, observer, current limit) cannot be built.
+    #[error("{0}")]
+    Loop(LoopBuildError),
+}
+
+/// One broken rule: where, and what.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SettingsViolation {
+    /// The field.
+    pub path: FieldPath,
+    /// The rule it breaks.
+    pub problem: Problem,
+}
+
+impl fmt::Display for SettingsViolation {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}: {}", self.path, self.problem)
+    }
+}
+
+/// Every violation of a set of settings ([`EngineSettings::validate`]).
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("{} engine setting(s) invalid: {}", .0.len(), List(.0))]
+pub struct SettingsError(pub Vec<SettingsViolation>);
+
+struct List<'a>(&'a [SettingsViolation]);
+
+impl fmt::Display for List<'_> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        for (i, v) in self.0.iter().enumerate() {
+            if i > 0 {
+                f.write_str("; ")?;
+            }
+            write!(f, "{v}")?;
+        }
+        Ok(())
+    }
+}
+
+/// What validation built for one joint, kept for [`super::Engine::new`].
+#[derive(Clone, Debug, PartialEq)]
+pub(super) struct ValidJoint {
+    pub(super) control: JointLoop,
+    pub(super) resolver: NodeId,
+    pub(super) motor: NodeId,
+}
+
+/// Settings that passed [`EngineSettings::validate`], with the loops built from them. Only validation makes
+/// one, so [`super::Engine::new`] cannot fail.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ValidSettings {
+    settings: EngineSettings,
+    joints: Vec<ValidJoint>,
+}
+
+impl ValidSettings {
+    /// The settings.
+    #[must_use]
+    pub fn settings(&self) -> &EngineSettings {
+        &self.settings
+    }
+
+    /// The joints' built parts, in the order of [`EngineSettings::joints`].
+    pub(super) fn joints(&self) -> &[ValidJoint] {
+        &self.joints
+    }
+}
+
+/// Read access to the settings (no `DerefMut`: changing them means validating again).
+impl core::ops::Deref for ValidSettings {
+    type Target = EngineSettings;
+
+    fn deref(&self) -> &EngineSettings {
+        &self.settings
+    }
+}
+
+impl EngineSettings {
+    /// Checks every rule the engine relies on and builds what it needs (startup: allocates).
+    ///
+    /// # Errors
+    /// [`SettingsError`] with every violation, each at its field.
+    pub fn validate(&self) -> Result<ValidSettings, SettingsError> {
+        let mut out = Vec::new();
+        let mut report = |path, problem| out.push(SettingsViolation { path, problem });
+        let n = self.joints.len();
+        if n == 0 || n > MAX_JOINTS {
+            report(FieldPath::Joints, Problem::JointCount(n));
+        }
+        if self.period.is_zero() {
+            report(FieldPath::Period, Problem::Timing);
+        } else if self.rx_window.is_zero() || self.rx_window >= self.period {
+            report(FieldPath::RxWindow, Problem::Timing);
+        }
+        let budget = self.overrun_budget;
+        if budget.window.is_zero()
+            || !(1..TimingMonitor::CAPACITY).contains(&usize::try_from(budget.max_overruns).unwrap_or(0))
+        {
+            report(FieldPath::OverrunBudget, Problem::OverrunBudget);
+        }
+        let period_s = self.period.as_secs_f64();
+        let mut buses: Vec<BusSlot> = Vec::new();
+        let mut joints = Vec::with_capacity(n);
+        for (index, js) in self.joints.iter().enumerate() {
+            let mut at = |field, problem| report(FieldPath::Joint { index, field }, problem);
+            check_joint(js, period_s, &mut at);
+            let nodes = claim_nodes(&mut buses, js, index, &mut at);
+            if self.period.is_zero() {
+                continue;
+            }
+            match JointLoop::new(js, period_s) {
+                Ok(control) => {
+                    if let Some((resolver, motor)) = nodes {
+                        joints.push(ValidJoint {
+                            control,
+                            resolver,
+                            motor,
+                        });
+                    }
+                }
+                Err(errors) => {
+                    for e in errors {
+                        let field = match e {
+                            LoopBuildError::Discretize(_) => JointField::Controller,
+                            LoopBuildError::Model(_) => JointField::Model,
+                            LoopBuildError::Observer(_) => JointField::Observer,
+                            LoopBuildError::CurrentLimit(_) => JointField::Current,
+                        };
+                        at(field, Problem::Loop(e));
+                    }
+                }
+            }
+        }
+        if out.is_empty() {
+            Ok(ValidSettings {
+                settings: self.clone(),
+                joints,
+            })
+        } else {
+            Err(SettingsError(out))
+        }
+    }
+}
+
+/// The per-joint rules on plain numbers.
+fn check_joint(js: &JointSettings, period_s: f64, at: &mut impl FnMut(JointField, Problem)) {
+    let pos = |x: f64| x.is_finite() && x > 0.0;
+    let l = &js.limits;
+    let gear_ratio = js.model.gear_ratio;
+    if js.bus >= MAX_BUSES {
+        at(JointField::Bus, Problem::BusIndex(js.bus));
+    }
+    if !pos(gear_ratio) {
+        at(JointField::GearRatio, Problem::NotPositive);
+    }
+    if !js.resolver_offset_rad.is_finite() {
+        at(JointField::ResolverOffset, Problem::NotPositive);
+    }
+    if !(l.position_min_rad.is_finite() && l.position_max_rad.is_finite())
+        || l.position_min_rad >= l.position_max_rad
+    {
+        at(JointField::PositionLimits, Problem::NotPositive);
+    }
+    if !pos(l.velocity_rad_s) {
+        at(JointField::Velocity, Problem::NotPositive);
+    } else if pos(gear_ratio)
+        && period_s > 0.0
+        && let Err(max_rad_s) = unwrap::check_velocity_limit(l.velocity_rad_s, gear_ratio, period_s)
+    {
+        at(
+            JointField::Velocity,
+            Problem::TooFast {
+                limit_rad_s: l.velocity_rad_s,
+                max_rad_s,
+            },
+        );
+    }
+    if !pos(l.acceleration_rad_s2) {
+        at(JointField::Acceleration, Problem::NotPositive);
+    }
+    let fe = &js.following_error;
+    if !(pos(fe.floor_rad) && fe.per_speed_s.is_finite() && fe.per_speed_s >= 0.0) {
+        at(JointField::FollowingError, Problem::NotPositive);
+    }
+    for (field, timeout) in [
+        (JointField::FeedbackTimeout, js.feedback_timeout),
+        (JointField::CommandTimeout, js.command_timeout),
+        (JointField::SaturationTimeout, js.saturation_timeout),
+    ] {
+        if timeout.is_zero() {
+            at(field, Problem::NotPositive);
+        }
+    }
+    if js.watchdog_ms == 0 {
+        at(JointField::Watchdog, Problem::NotPositive);
+    }
+}
+
+/// Node ids valid (rtd-can's [`NodeId`]) and unique per bus (the bus's claims, as the engine keeps them).
+fn claim_nodes(
+    buses: &mut Vec<BusSlot>,
+    js: &JointSettings,
+    index: usize,
+    at: &mut impl FnMut(JointField, Problem),
+) -> Option<(NodeId, NodeId)> {
+    let resolver = NodeId::new(js.resolver_node);
+    let motor = NodeId::new(js.motor_node);
+    if resolver.is_none() {
+        at(JointField::ResolverNode, Problem::NodeId(js.resolver_node));
+    }
+    if motor.is_none() {
+        at(JointField::MotorNode, Problem::NodeId(js.motor_node));
+    }
+    let (resolver, motor) = (resolver?, motor?);
+    if js.bus >= MAX_BUSES {
+        return None;
+    }
+    while buses.len() <= js.bus {
+        buses.push(BusSlot::new());
+    }
+    let bus = buses.get_mut(js.bus)?;
+    let index = u8::try_from(index).ok()?;
+    let mut ok = true;
+    if !bus.claim(MessageKind::ResolverSample, resolver, index) {
+        at(JointField::ResolverNode, Problem::NodeId(js.resolver_node));
+        ok = false;
+    }
+    if !bus.claim(MessageKind::MotorStatus, motor, index) {
+        at(JointField::MotorNode, Problem::NodeId(js.motor_node));
+        ok = false;
+    }
+    ok.then_some((resolver, motor))
+}
