@@ -6,18 +6,23 @@
 
 use iceoryx2::prelude::ZeroCopySend;
 
+/// A named bit set over an unsigned integer: the one definition behind the joints' fault and warning bits here
+/// and the boards' wire fault bytes in rtd-can (`MotorFaults`, `ResolverFaults`).
+///
+/// Generates the struct (`Clone, Copy, Default, PartialEq, Eq, Hash`; the caller adds any other derive and
+/// attribute, e.g. `Debug` and iceoryx2's `ZeroCopySend`), a constant per bit, `NAMED` (every bit with its
+/// text, in bit order), `empty`/`all`/`bits`/`from_bits_retain`, the set operations and `|`, and `Display`:
+/// the set bits' texts joined by `separator`, unknown bits as hex, `none` for the empty set.
+#[macro_export]
 macro_rules! bit_set {
     (
         $(#[$meta:meta])*
-        $name:ident, $type_name:literal {
-            $( $(#[$bmeta:meta])* $bit:ident = $shift:literal, $text:literal; )*
-        }
+        $vis:vis struct $name:ident($repr:ty) { none: $none:literal, separator: $sep:literal }
+        $( $(#[$bmeta:meta])* $bit:ident = $shift:literal, $text:literal; )*
     ) => {
         $(#[$meta])*
-        #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, ZeroCopySend)]
-        #[type_name($type_name)]
-        #[repr(C)]
-        pub struct $name(u32);
+        #[derive(Clone, Copy, Default, PartialEq, Eq, Hash)]
+        $vis struct $name($repr);
 
         impl $name {
             $( $(#[$bmeta])* pub const $bit: Self = Self(1 << $shift); )*
@@ -26,18 +31,25 @@ macro_rules! bit_set {
             pub const NAMED: &'static [(Self, &'static str)] = &[ $( (Self::$bit, $text), )* ];
 
             /// No bit set.
+            #[must_use]
             pub const fn empty() -> Self { Self(0) }
             /// All named bits set.
+            #[must_use]
             pub const fn all() -> Self { Self(0 $( | (1 << $shift) )*) }
             /// The raw bits.
-            pub const fn bits(self) -> u32 { self.0 }
+            #[must_use]
+            pub const fn bits(self) -> $repr { self.0 }
             /// From raw bits, keeping unknown ones (a newer peer's bits are not lost).
-            pub const fn from_bits_retain(bits: u32) -> Self { Self(bits) }
+            #[must_use]
+            pub const fn from_bits_retain(bits: $repr) -> Self { Self(bits) }
             /// True if no bit is set.
+            #[must_use]
             pub const fn is_empty(self) -> bool { self.0 == 0 }
             /// True if every bit of `other` is set in `self`.
+            #[must_use]
             pub const fn contains(self, other: Self) -> bool { self.0 & other.0 == other.0 }
             /// True if any bit of `other` is set in `self`.
+            #[must_use]
             pub const fn intersects(self, other: Self) -> bool { self.0 & other.0 != 0 }
             /// Set the bits of `other`.
             pub fn insert(&mut self, other: Self) { self.0 |= other.0; }
@@ -47,7 +59,8 @@ macro_rules! bit_set {
             #[must_use]
             pub const fn union(self, other: Self) -> Self { Self(self.0 | other.0) }
             /// Bits set that no named constant describes (from a newer peer, or garbage).
-            pub const fn unknown_bits(self) -> u32 { self.0 & !Self::all().0 }
+            #[must_use]
+            pub const fn unknown_bits(self) -> $repr { self.0 & !Self::all().0 }
         }
 
         impl core::ops::BitOr for $name {
@@ -59,22 +72,22 @@ macro_rules! bit_set {
             fn bitor_assign(&mut self, rhs: Self) { self.insert(rhs); }
         }
 
-        /// `none`, or the set bits' texts joined by `|`, unknown bits as hex.
+        /// The set bits' texts joined by the separator, unknown bits as hex; the empty set by its own word.
         impl core::fmt::Display for $name {
             fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
                 if self.is_empty() {
-                    return f.write_str("none");
+                    return f.write_str($none);
                 }
                 let mut first = true;
                 for (bit, text) in Self::NAMED {
                     if self.contains(*bit) {
-                        if !first { f.write_str("|")?; }
+                        if !first { f.write_str($sep)?; }
                         f.write_str(text)?;
                         first = false;
                     }
                 }
                 if self.unknown_bits() != 0 {
-                    if !first { f.write_str("|")?; }
+                    if !first { f.write_str($sep)?; }
                     write!(f, "{:#x}", self.unknown_bits())?;
                 }
                 Ok(())
@@ -86,7 +99,10 @@ macro_rules! bit_set {
 bit_set! {
     /// Latched faults of one joint. Any bit set puts the joint in [`crate::JointMode::Fault`]; the bits stay
     /// set until an explicit clear-faults command succeeds (the condition must be gone by then).
-    FaultBits, "rtd.FaultBits.v1" {
+    #[derive(Debug, ZeroCopySend)]
+    #[type_name("rtd.FaultBits.v1")]
+    #[repr(C)]
+    pub struct FaultBits(u32) { none: "none", separator: "|" }
         /// No resolver frame within the feedback timeout.
         RESOLVER_FEEDBACK_LOST = 0, "resolver-feedback-lost";
         /// No motor-board status frame within the feedback timeout.
@@ -121,13 +137,15 @@ bit_set! {
         /// Another master drives the joint's bus: a SYNC or a command to its motor board that this daemon
         /// did not send.
         FOREIGN_MASTER = 15, "foreign-master";
-    }
 }
 
 bit_set! {
     /// Warnings of one joint: conditions worth showing that do not (yet) stop it. Not latched: the
     /// daemon sets them in the cycle in which the condition holds.
-    WarningBits, "rtd.WarningBits.v1" {
+    #[derive(Debug, ZeroCopySend)]
+    #[type_name("rtd.WarningBits.v1")]
+    #[repr(C)]
+    pub struct WarningBits(u32) { none: "none", separator: "|" }
         /// The setpoint is clamped at a soft position limit.
         AT_POSITION_LIMIT = 0, "at-position-limit";
         /// The current command is saturated this cycle (not yet long enough to fault).
@@ -152,7 +170,6 @@ bit_set! {
         NOT_HOMED = 10, "not-homed";
         /// The control loop overran (skipped at least one period) within the last overrun window.
         OVERRUN = 11, "overrun";
-    }
 }
 
 #[cfg(test)]
