@@ -73,6 +73,13 @@ pub enum Command {
         /// Stream timeout, ms, `1..=MAX_STREAM_TIMEOUT_MS`; `None` = the joint's configured timeout.
         timeout_ms: Option<u32>,
     },
+    /// See [`CommandKind::StreamClaim`].
+    StreamClaim {
+        /// Take the stream over from the client that holds it (an explicit take-over).
+        take_over: bool,
+    },
+    /// See [`CommandKind::StreamRelease`].
+    StreamRelease,
 }
 
 impl Command {
@@ -87,6 +94,8 @@ impl Command {
             Self::Jog { .. } => CommandKind::Jog,
             Self::SetZero { .. } => CommandKind::SetZero,
             Self::Stream { .. } => CommandKind::Stream,
+            Self::StreamClaim { .. } => CommandKind::StreamClaim,
+            Self::StreamRelease => CommandKind::StreamRelease,
         }
     }
 }
@@ -101,6 +110,8 @@ impl Command {
 /// | jog           | ignored               | velocity (finite)         | limit; 0 or NaN = joint's | deadman, 1..=10000 ms   | 0            |
 /// | set-zero      | new value of the current position | ignored       | ignored                   | ignored                 | 0            |
 /// | stream        | setpoint              | setpoint (finite)         | setpoint; NaN = none (0)  | 0 = joint's, else 1..=10000 ms | 0     |
+/// | stream-claim  | ignored               | ignored                   | ignored                   | ignored                 | [`JointCommand::FLAG_TAKE_OVER`] |
+/// | stream-release | ignored              | ignored                   | ignored                   | ignored                 | 0            |
 ///
 /// "Ignored" fields should be zero; they are not checked so that a client may reuse a buffer.
 #[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
@@ -129,6 +140,8 @@ const _: () = assert!(core::mem::align_of::<JointCommand>() == 8);
 impl JointCommand {
     /// Move-to flag: `position_rad` is an offset from the current position setpoint.
     pub const FLAG_RELATIVE: u8 = 1 << 0;
+    /// Stream-claim flag: take the stream over from the client that holds it.
+    pub const FLAG_TAKE_OVER: u8 = 1 << 0;
 
     const fn bare(kind: CommandKind) -> Self {
         Self {
@@ -204,6 +217,18 @@ impl JointCommand {
         }
     }
 
+    /// Hold the joint's setpoint stream (for the request's `client_id`); `take_over` takes it from its holder.
+    pub const fn stream_claim(take_over: bool) -> Self {
+        Self {
+            flags: if take_over { Self::FLAG_TAKE_OVER } else { 0 },
+            ..Self::bare(CommandKind::StreamClaim)
+        }
+    }
+    /// Give the joint's setpoint stream up.
+    pub const fn stream_release() -> Self {
+        Self::bare(CommandKind::StreamRelease)
+    }
+
     /// Check the wire form and turn it into a [`Command`]. Pure: no joint state is consulted.
     ///
     /// # Errors
@@ -218,10 +243,10 @@ impl JointCommand {
                 f64::from(self.reserved[0] | self.reserved[1]),
             ));
         }
-        let allowed_flags = if kind == CommandKind::MoveTo {
-            Self::FLAG_RELATIVE
-        } else {
-            0
+        let allowed_flags = match kind {
+            CommandKind::MoveTo => Self::FLAG_RELATIVE,
+            CommandKind::StreamClaim => Self::FLAG_TAKE_OVER,
+            _ => 0,
         };
         if self.flags & !allowed_flags != 0 {
             return Err(invalid(CommandField::Flags, f64::from(self.flags)));
@@ -270,6 +295,10 @@ impl JointCommand {
                     t => Some(timeout(t, MAX_STREAM_TIMEOUT_MS)?),
                 },
             },
+            CommandKind::StreamClaim => Command::StreamClaim {
+                take_over: self.flags & Self::FLAG_TAKE_OVER != 0,
+            },
+            CommandKind::StreamRelease => Command::StreamRelease,
         })
     }
 }
@@ -307,6 +336,8 @@ impl From<Command> for JointCommand {
                 acceleration_rad_s2,
                 timeout_ms.unwrap_or(0),
             ),
+            Command::StreamClaim { take_over } => Self::stream_claim(take_over),
+            Command::StreamRelease => Self::stream_release(),
         }
     }
 }
@@ -342,9 +373,9 @@ fn timeout(ms: u32, max: u32) -> Result<u32, RejectReason> {
     }
 }
 
-/// Request payload of [`crate::service::COMMAND`]: a command for one joint (40 bytes).
+/// Request payload of [`crate::service::COMMAND`]: a command for one joint (48 bytes).
 #[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
-#[type_name("rtd.CommandRequest.v1")]
+#[type_name("rtd.CommandRequest.v2")]
 #[repr(C)]
 pub struct CommandRequest {
     /// The client's [`SCHEMA_VERSION`]; the daemon rejects others with [`RejectReason::SchemaMismatch`].
@@ -353,21 +384,30 @@ pub struct CommandRequest {
     pub joint: u16,
     /// Must be zero.
     pub reserved: [u8; 2],
+    /// The sending client's id, random per connection (`rtd_ipc::Client` draws it); 0 = anonymous. A stream claim
+    /// is held by it, and the setpoint service's samples carry it ([`crate::SetpointSample::client_id`]).
+    pub client_id: u64,
     /// The command.
     pub command: JointCommand,
 }
 
-const _: () = assert!(core::mem::size_of::<CommandRequest>() == 40);
+const _: () = assert!(core::mem::size_of::<CommandRequest>() == 48);
 
 impl CommandRequest {
-    /// A request for joint index `joint` with this crate's schema version.
+    /// A request for joint index `joint` with this crate's schema version, from an anonymous client (id 0).
     pub const fn new(joint: u16, command: JointCommand) -> Self {
         Self {
             schema_version: SCHEMA_VERSION,
             joint,
             reserved: [0; 2],
+            client_id: 0,
             command,
         }
+    }
+
+    /// The same request from client `client_id`.
+    pub const fn from_client(self, client_id: u64) -> Self {
+        Self { client_id, ..self }
     }
 
     /// Everything that can be checked without the joint's live state: schema, joint index against
@@ -394,171 +434,13 @@ impl CommandRequest {
                 f64::from(self.reserved[0] | self.reserved[1]),
             ));
         }
-        Ok((self.joint, self.command.validate()?))
+        let command = self.command.validate()?;
+        if matches!(command, Command::StreamClaim { .. } | Command::StreamRelease) && self.client_id == 0 {
+            return Err(invalid(CommandField::ClientId, 0.0));
+        }
+        Ok((self.joint, command))
     }
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn all_valid() -> [Command; 10] {
-        [
-            Command::Enable,
-            Command::Disable,
-            Command::QuickStop,
-            Command::ClearFaults,
-            Command::MoveTo {
-                target: MoveTarget::Absolute(4.712),
-                max_velocity_rad_s: Some(2.0),
-                max_acceleration_rad_s2: None,
-            },
-            Command::MoveTo {
-                target: MoveTarget::Relative(-0.5),
-                max_velocity_rad_s: None,
-                max_acceleration_rad_s2: Some(10.0),
-            },
-            Command::Jog {
-                velocity_rad_s: -0.3,
-                max_acceleration_rad_s2: None,
-                deadman_ms: 200,
-            },
-            Command::SetZero { position_rad: 0.25 },
-            Command::Stream {
-                position_rad: 1.0,
-                velocity_rad_s: 0.1,
-                acceleration_rad_s2: 0.0,
-                timeout_ms: None,
-            },
-            Command::Stream {
-                position_rad: 1.0,
-                velocity_rad_s: 0.1,
-                acceleration_rad_s2: -2.0,
-                timeout_ms: Some(50),
-            },
-        ]
-    }
-
-    #[test]
-    fn every_valid_command_round_trips_through_the_wire_form() {
-        for c in all_valid() {
-            assert_eq!(JointCommand::from(c).validate(), Ok(c), "{c:?}");
-        }
-    }
-
-    #[test]
-    fn zero_and_nan_limits_mean_the_joints_limit() {
-        for v in [0.0, f64::NAN, -0.0] {
-            let c = JointCommand::move_to(MoveTarget::Absolute(1.0), v, v).validate();
-            assert_eq!(
-                c,
-                Ok(Command::MoveTo {
-                    target: MoveTarget::Absolute(1.0),
-                    max_velocity_rad_s: None,
-                    max_acceleration_rad_s2: None
-                })
-            );
-        }
-    }
-
-    #[test]
-    fn bad_payloads_are_rejected_with_the_field() {
-        let cases: [(JointCommand, RejectReason); 9] = [
-            (
-                JointCommand {
-                    kind: 0,
-                    ..JointCommand::enable()
-                },
-                RejectReason::UnknownCommand { kind: 0 },
-            ),
-            (
-                JointCommand {
-                    kind: 99,
-                    ..JointCommand::enable()
-                },
-                RejectReason::UnknownCommand { kind: 99 },
-            ),
-            (
-                JointCommand {
-                    flags: JointCommand::FLAG_RELATIVE,
-                    ..JointCommand::enable()
-                },
-                invalid(CommandField::Flags, 1.0),
-            ),
-            (
-                JointCommand {
-                    reserved: [0, 4],
-                    ..JointCommand::enable()
-                },
-                invalid(CommandField::Reserved, 4.0),
-            ),
-            (
-                JointCommand::move_to(MoveTarget::Absolute(f64::INFINITY), 0.0, 0.0),
-                invalid(CommandField::Position, f64::INFINITY),
-            ),
-            (
-                JointCommand::move_to(MoveTarget::Absolute(1.0), -1.0, 0.0),
-                invalid(CommandField::Velocity, -1.0),
-            ),
-            (
-                JointCommand::move_to(MoveTarget::Absolute(1.0), 1.0, f64::INFINITY),
-                invalid(CommandField::Acceleration, f64::INFINITY),
-            ),
-            (
-                JointCommand::jog(1.0, 0.0, 0),
-                invalid(CommandField::Timeout, 0.0),
-            ),
-            (
-                JointCommand::jog(1.0, 0.0, MAX_DEADMAN_MS + 1),
-                invalid(CommandField::Timeout, 10_001.0),
-            ),
-        ];
-        for (cmd, want) in cases {
-            assert_eq!(cmd.validate(), Err(want), "{cmd:?}");
-        }
-        // NaN values compare unequal, so check the variant and field.
-        assert!(matches!(
-            JointCommand::stream(f64::NAN, 0.0, 0.0, 0).validate(),
-            Err(RejectReason::InvalidArgument { field: CommandField::Position, value }) if value.is_nan()
-        ));
-        assert!(matches!(
-            JointCommand::jog(f64::NAN, 0.0, 100).validate(),
-            Err(RejectReason::InvalidArgument {
-                field: CommandField::Velocity,
-                ..
-            })
-        ));
-    }
-
-    #[test]
-    fn request_checks_schema_and_joint_before_the_command() {
-        let ok = CommandRequest::new(2, JointCommand::enable());
-        assert_eq!(ok.validate(3), Ok((2, Command::Enable)));
-        assert_eq!(
-            ok.validate(2),
-            Err(RejectReason::UnknownJoint {
-                joint: 2,
-                joint_count: 2
-            })
-        );
-        let old = CommandRequest {
-            schema_version: 0,
-            ..ok
-        };
-        assert_eq!(
-            old.validate(3),
-            Err(RejectReason::SchemaMismatch {
-                expected: SCHEMA_VERSION,
-                got: 0
-            })
-        );
-        let bad = CommandRequest::new(
-            0,
-            JointCommand {
-                kind: 42,
-                ..JointCommand::enable()
-            },
-        );
-        assert_eq!(bad.validate(1), Err(RejectReason::UnknownCommand { kind: 42 }));
-    }
-}
+mod tests;
