@@ -4,7 +4,7 @@
 //! `J` is the rotor inertia, `k_b` the motor's viscous damping, `k_t` the torque constant, all on the
 //! motor shaft, and `I` the harmonic drive's reduction. `K_d` is the oil-stirring coefficient of Eq. 39
 //! (motor-shaft torque per joint-side rad/s, see [`crate::oil`]). This module holds values only: the
-//! dynamics live in [`crate::plant`].
+//! dynamics (and `JointParams::coefficients`, the model's `a` and `b`) live in the plant module.
 
 use rand::Rng;
 use rand_pcg::Pcg64;
@@ -138,12 +138,6 @@ impl JointParams {
             }
         }
         Ok(())
-    }
-
-    /// The continuous linear-model coefficients `a`, `b` of Eq. 38 for these parameters.
-    #[must_use]
-    pub fn coefficients(&self) -> crate::plant::LinearCoefficients {
-        crate::plant::LinearCoefficients::from_params(self)
     }
 }
 

@@ -181,6 +181,14 @@ impl JointPlant {
     }
 }
 
+impl JointParams {
+    /// The continuous linear-model coefficients `a`, `b` of Eq. 38 for these parameters.
+    #[must_use]
+    pub fn coefficients(&self) -> LinearCoefficients {
+        LinearCoefficients::from_params(self)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
