@@ -46,14 +46,17 @@ pub fn config(data: &[u8]) {
     }
 }
 
-/// A valid configuration prints its summary and is accepted by the engine as it is.
+/// A valid configuration prints its summary, its engine settings pass the engine's validation again (the
+/// rules are deterministic), and the engine builds from them.
 fn check_valid(cfg: &Config) {
     let summary = cfg.to_string();
     assert!(!summary.is_empty(), "empty --check-config summary");
-    let clock: Arc<dyn Clock> = Arc::new(ManualClock::new(Nanos::from_secs(1)));
-    if let Err(e) = Engine::new(&cfg.engine_settings(), clock) {
-        panic!("a configuration that validates is refused by the engine: {e}\n{summary}");
+    if let Err(e) = cfg.engine_settings().settings().validate() {
+        panic!("a configuration that validates breaks the engine's rules: {e}\n{summary}");
     }
+    let clock: Arc<dyn Clock> = Arc::new(ManualClock::new(Nanos::from_secs(1)));
+    let engine = Engine::new(cfg.engine_settings(), clock);
+    assert_eq!(engine.joint_count(), cfg.joints().len(), "{summary}");
 }
 
 /// One path segment: `name` or `name[index]`.
