@@ -24,6 +24,7 @@
 )]
 
 pub mod cdr;
+pub mod checked;
 pub mod cli;
 pub mod export;
 pub mod gap;

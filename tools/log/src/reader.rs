@@ -3,7 +3,8 @@
 //!
 //! The reader scans the file from the start and does not need MCAP's summary section, so a file
 //! whose recorder was killed reads up to its last complete chunk; the part after it is reported
-//! ([`FileInfo::clean`], [`FileInfo::tail_error`]), not fatal. Files that are not MCAP, or MCAP
+//! ([`FileInfo::clean`], [`FileInfo::tail_error`]), not fatal. A damaged chunk ends the walk before
+//! any of its samples ([`crate::checked`]): what is read was recorded. Files that are not MCAP, or MCAP
 //! without rtd's state channel, are refused with a message saying so.
 //!
 //! What it deliberately does not do: seek by time or use the indexes (every use here reads the whole
@@ -12,10 +13,9 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use mcap::McapError;
-use mcap::read::{ChunkFlattener, Options};
 use mcap::records::Record;
 
+use crate::checked::{Damage, Records};
 use crate::gap::SequenceTracker;
 use rtd_ipc_types::DaemonStats;
 
@@ -59,8 +59,8 @@ pub enum ReadError {
     Damaged {
         /// The file.
         path: PathBuf,
-        /// What the MCAP reader found.
-        source: McapError,
+        /// What the checked walk found.
+        source: Damage,
     },
     /// A state or statistics message does not decode.
     #[error("{path}: message {index} on {topic} does not decode: {source}")]
@@ -165,19 +165,15 @@ impl Recording {
     }
 
     /// Walk every record: `on_meta` gets each metadata record, `on_msg` each message (topic kind, log
-    /// time, data). Returns whether the footer was reached, the MCAP error that stopped the walk
-    /// early (a damaged or truncated tail), and whether rtd's state channel was seen.
+    /// time, data). Returns whether the footer was reached, the damage that stopped the walk early (a
+    /// damaged or truncated tail; a damaged chunk yields none of its records: [`crate::checked`]),
+    /// and whether rtd's state channel was seen.
     fn walk(
         &self,
         mut on_meta: impl FnMut(&str, &BTreeMap<String, String>),
         mut on_msg: impl FnMut(Topic, u64, &[u8], Option<&StatsLayout>) -> Result<(), ReadError>,
-    ) -> Result<(bool, Option<McapError>, bool), ReadError> {
-        let records = ChunkFlattener::new_with_options(&self.bytes, Options::IgnoreEndMagic.into()).map_err(
-            |source| ReadError::Damaged {
-                path: self.path.clone(),
-                source,
-            },
-        )?;
+    ) -> Result<(bool, Option<Damage>, bool), ReadError> {
+        let records = Records::new(&self.bytes);
         let mut schemas: BTreeMap<u16, (String, Vec<u8>)> = BTreeMap::new();
         let mut channels: BTreeMap<u16, Topic> = BTreeMap::new();
         // The statistics channels' layouts, read from the schema text each file carries.

@@ -1,0 +1,252 @@
+//! The records of an MCAP file with every chunk checked before any of its records is handed out: what
+//! the reader ([`crate::reader`]) walks, so a damaged chunk ends the walk instead of yielding altered
+//! samples.
+//!
+//! `mcap`'s own `ChunkFlattener` checks a chunk's CRC (with `Options::ValidateChunkCrcs`) only after
+//! it has yielded the chunk's records, so a bit flipped inside a chunk reached the caller as a sample
+//! that was never recorded (the fuzz target `mcap_reader` found one). Here the chunk is decompressed
+//! and checked whole first (the crate's `prevalidate_chunk_crcs`), with every record and chunk length
+//! bounded before it is allocated. A chunk whose CRC field is zero ("not computed" in MCAP) is not
+//! trusted either: rtd-log's writer computes one for every chunk, so zero means damage, and the file
+//! is read up to that chunk.
+//!
+//! What it does not do: check the data section's or the summary's CRC (they come at the end, after
+//! every message; the chunks carry all the messages), or interpret records.
+
+use mcap::McapError;
+use mcap::records::{Record, op};
+use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
+
+/// The largest record or (decompressed) chunk accepted, bytes: far above what rtd-log writes (chunks
+/// of at most about a second of samples, under 1 MiB at 1 kHz × 6 joints), and a bound on what a
+/// damaged length field can make the reader allocate.
+pub const MAX_RECORD_BYTES: usize = 64 << 20;
+
+/// Why a walk stopped before the end of the file.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum Damage {
+    /// What the MCAP reader found: a bad CRC, a truncated or malformed record.
+    #[error(transparent)]
+    Mcap(#[from] McapError),
+    /// A chunk without a CRC, which rtd-log never writes.
+    #[error("the chunk at byte {offset} carries no CRC (rtd-log writes one for every chunk): damaged")]
+    ChunkWithoutCrc {
+        /// Where the chunk record starts in the file.
+        offset: usize,
+    },
+}
+
+/// The records of an MCAP file in file order, chunks unpacked; an `Err` ends the stream.
+pub struct Records<'a> {
+    rest: &'a [u8],
+    reader: LinearReader,
+    /// The damage that cut `rest` short, reported once the records before it are read.
+    cut: Option<Damage>,
+    done: bool,
+}
+
+impl std::fmt::Debug for Records<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Records")
+            .field("rest", &self.rest.len())
+            .field("cut", &self.cut)
+            .field("done", &self.done)
+            .finish_non_exhaustive()
+    }
+}
+
+impl<'a> Records<'a> {
+    /// The records of `bytes`, a whole MCAP file (magic first; the end magic may be missing).
+    #[must_use]
+    pub fn new(bytes: &'a [u8]) -> Self {
+        let (rest, cut) = match first_chunk_without_crc(bytes) {
+            Some(offset) => (
+                bytes.get(..offset).unwrap_or(bytes),
+                Some(Damage::ChunkWithoutCrc { offset }),
+            ),
+            None => (bytes, None),
+        };
+        let options = LinearReaderOptions::default()
+            .with_skip_end_magic(true)
+            .with_prevalidate_chunk_crcs(true)
+            .with_record_length_limit(MAX_RECORD_BYTES);
+        Self {
+            rest,
+            reader: LinearReader::new_with_options(options),
+            cut,
+            done: false,
+        }
+    }
+}
+
+impl Iterator for Records<'_> {
+    type Item = Result<Record<'static>, Damage>;
+
+    fn next(&mut self) -> Option<Self::Item> {
+        if self.done {
+            return None;
+        }
+        while let Some(event) = self.reader.next_event() {
+            match event {
+                Ok(LinearReadEvent::ReadRequest(need)) => {
+                    let (now, later) = self.rest.split_at(need.min(self.rest.len()));
+                    self.reader.insert(now.len()).copy_from_slice(now);
+                    self.reader.notify_read(now.len());
+                    self.rest = later;
+                }
+                Ok(LinearReadEvent::Record { data, opcode }) => {
+                    return Some(match mcap::parse_record(opcode, data) {
+                        Ok(record) => Ok(record.into_owned()),
+                        Err(e) => {
+                            self.done = true;
+                            Err(e.into())
+                        }
+                    });
+                }
+                Err(e) => {
+                    self.done = true;
+                    return Some(Err(e.into()));
+                }
+            }
+        }
+        self.done = true;
+        self.cut.take().map(Err)
+    }
+}
+
+/// The offset of the first top-level chunk record whose CRC field is zero; the chunk body's CRC field
+/// follows its start time, end time and uncompressed size (MCAP spec).
+fn first_chunk_without_crc(bytes: &[u8]) -> Option<usize> {
+    const CRC_AT: usize = 24;
+    frames(bytes)
+        .filter(|f| f.opcode == op::CHUNK)
+        .find(|f| bytes.get(f.body + CRC_AT..f.body + CRC_AT + 4) == Some(&[0; 4][..]))
+        .map(|f| f.offset)
+}
+
+/// A top-level record's place in the file.
+#[derive(Clone, Copy, Debug)]
+struct Frame {
+    offset: usize,
+    opcode: u8,
+    /// Where its body starts.
+    body: usize,
+}
+
+/// The top-level records by their framing (opcode u8, length u64 LE, body), from after the magic to
+/// the footer or to a record header that does not fit.
+fn frames(bytes: &[u8]) -> impl Iterator<Item = Frame> + '_ {
+    let mut at = Some(mcap::MAGIC.len());
+    std::iter::from_fn(move || {
+        let offset = at.take()?;
+        let opcode = *bytes.get(offset)?;
+        let len: [u8; 8] = bytes.get(offset + 1..offset + 9)?.try_into().ok()?;
+        let body = offset + 9;
+        if opcode != op::FOOTER {
+            at = usize::try_from(u64::from_le_bytes(len))
+                .ok()
+                .and_then(|len| body.checked_add(len));
+        }
+        Some(Frame { offset, opcode, body })
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::writer::{RecordingWriter, Rotation};
+    use rtd_ipc_types::StateSample;
+
+    /// A recording of 300 one-joint samples, a chunk per flush (every 60).
+    fn recording() -> Vec<u8> {
+        static N: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(0);
+        let n = N.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        let dir = std::env::temp_dir().join(format!("rtd-log-checked-{}-{n}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("r.mcap");
+        let mut w = RecordingWriter::create(&path, Rotation::default(), Default::default(), vec!["j".into()])
+            .unwrap();
+        for seq in 1..=300u64 {
+            let mut s = StateSample::ZERO;
+            s.seq = seq;
+            s.joint_count = 1;
+            s.joints_mut()[0].position_rad = seq as f64 * 1e-3;
+            w.write_state(&s).unwrap();
+            if seq % 60 == 0 {
+                w.flush().unwrap();
+            }
+        }
+        w.finish().unwrap();
+        let bytes = std::fs::read(&path).unwrap();
+        std::fs::remove_dir_all(&dir).unwrap();
+        bytes
+    }
+
+    fn chunks(bytes: &[u8]) -> Vec<Frame> {
+        frames(bytes).filter(|f| f.opcode == op::CHUNK).collect()
+    }
+
+    /// Messages read, and the error that ended the walk.
+    fn walk(bytes: &[u8]) -> (usize, Option<Damage>) {
+        let mut messages = 0;
+        for r in Records::new(bytes) {
+            match r {
+                Ok(Record::Message { .. }) => messages += 1,
+                Ok(_) => {}
+                Err(e) => return (messages, Some(e)),
+            }
+        }
+        (messages, None)
+    }
+
+    #[test]
+    fn a_whole_recording_yields_every_message() {
+        let bytes = recording();
+        assert!(chunks(&bytes).len() >= 5, "a chunk per flush");
+        let (n, err) = walk(&bytes);
+        assert_eq!(n, 300);
+        assert!(err.is_none(), "{err:?}");
+    }
+
+    #[test]
+    fn a_damaged_chunk_yields_none_of_its_messages() {
+        let mut bytes = recording();
+        let third = chunks(&bytes)[2];
+        let next = chunks(&bytes)[3].offset;
+        let before = walk(&bytes[..third.offset]).0;
+        assert!(before > 0 && before < walk(&bytes[..next]).0);
+        // A bit flipped in the middle of the third chunk's compressed records.
+        bytes[(third.body + next) / 2] ^= 0x40;
+        let (n, err) = walk(&bytes);
+        assert_eq!(n, before, "the chunks before it, nothing of it");
+        assert!(matches!(err, Some(Damage::Mcap(_))), "{err:?}");
+    }
+
+    #[test]
+    fn a_chunk_without_a_crc_ends_the_walk_before_it() {
+        let mut bytes = recording();
+        let second = chunks(&bytes)[2];
+        let before = walk(&bytes[..second.offset]).0;
+        bytes[second.body + 24..second.body + 28].fill(0);
+        let (n, err) = walk(&bytes);
+        assert_eq!(n, before);
+        assert!(
+            matches!(err, Some(Damage::ChunkWithoutCrc { offset }) if offset == second.offset),
+            "{err:?}"
+        );
+        assert!(err.unwrap().to_string().contains("carries no CRC"));
+    }
+
+    #[test]
+    fn a_damaged_length_is_refused_before_it_is_allocated() {
+        let mut bytes = recording();
+        let first = chunks(&bytes)[0];
+        // The chunk's uncompressed size, 8 bytes after its start and end times: about 2^62 bytes.
+        bytes[first.body + 16 + 7] = 0x40;
+        let (n, err) = walk(&bytes);
+        assert_eq!(n, 0);
+        assert!(err.is_some());
+    }
+}
