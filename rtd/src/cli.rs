@@ -101,7 +101,7 @@ impl Cli {
                     ))
                 )),
                 Err(e) => {
-                    eprintln!("{}", escape_lines(&format!("{}: {e}", escape_path(path))));
+                    rtd_cli_support::errln!("{}", escape_lines(&format!("{}: {e}", escape_path(path))));
                     ExitCode::from(EXIT_CONFIG)
                 }
             };
@@ -119,7 +119,7 @@ impl Cli {
         }
         if let Some(p) = self.state_file {
             if let Err(message) = crate::config::check_state_file(&p) {
-                eprintln!("rtd: --state-file {:?}: {message}", p);
+                rtd_cli_support::errln!("rtd: --state-file {:?}: {message}", p);
                 return ExitCode::from(EXIT_CONFIG);
             }
             cfg.set_state_file(p);
@@ -133,7 +133,7 @@ impl Cli {
             Err(e) => {
                 let message = e.to_string();
                 tracing::error!("{}", escape_lines(&message));
-                eprintln!("rtd: {}", escape_lines(&message));
+                rtd_cli_support::errln!("rtd: {}", escape_lines(&message));
                 ExitCode::from(exit_code(&e))
             }
         }
@@ -147,14 +147,14 @@ fn printed(result: Result<(), StdoutError>) -> ExitCode {
         Ok(()) => ExitCode::from(EXIT_OK),
         Err(e) if e.is_closed() => ExitCode::from(CLOSED_STDOUT_EXIT),
         Err(e) => {
-            eprintln!("rtd: {e}");
+            rtd_cli_support::errln!("rtd: {e}");
             ExitCode::from(EXIT_FAULT)
         }
     }
 }
 
 fn config_error(e: &ConfigError) -> ExitCode {
-    eprintln!("rtd: {}", escape_lines(&e.to_string()));
+    rtd_cli_support::errln!("rtd: {}", escape_lines(&e.to_string()));
     ExitCode::from(EXIT_CONFIG)
 }
 

@@ -3,6 +3,7 @@
 mod daemon_support;
 
 use daemon_support::{rtd, temp_dir, write_config};
+use rtd_test_support::pipe::{Closed, into_closed_pipe};
 
 #[test]
 fn print_default_config_prints_the_shipped_sim_file() {
@@ -122,21 +123,12 @@ fn a_missing_socketcan_interface_is_a_runtime_fault_naming_the_way_out() {
     assert!(err.contains("--sim"), "{err}");
 }
 
-/// Runs `rtd args` with standard output a pipe whose read end is already closed (`rtd ... | head -0`):
-/// every write fails with `EPIPE`. Exit code and stderr.
-fn rtd_into_closed_pipe(args: &[&str]) -> (Option<i32>, String) {
-    let (reader, writer) = std::io::pipe().unwrap();
-    drop(reader);
-    let out = std::process::Command::new(daemon_support::RTD)
-        .args(args)
-        .env("RUST_LOG", "warn")
-        .stdout(writer)
-        .output()
-        .unwrap();
-    (
-        out.status.code(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
+/// Runs `rtd args` with `stream` a pipe whose read end is already closed (`rtd ... | head -0`): every
+/// write to it fails with `EPIPE`. Exit code and the other stream.
+fn rtd_into_closed_pipe(args: &[&str], stream: Closed) -> (Option<i32>, String) {
+    let mut cmd = std::process::Command::new(daemon_support::RTD);
+    cmd.args(args).env("RUST_LOG", "warn");
+    into_closed_pipe(&mut cmd, stream)
 }
 
 #[test]
@@ -148,10 +140,44 @@ fn a_closed_stdout_ends_quietly_with_status_0() {
         &["--help"],
         &["--version"],
     ] {
-        let (code, stderr) = rtd_into_closed_pipe(args);
+        let (code, stderr) = rtd_into_closed_pipe(args, Closed::Stdout);
         assert_eq!(code, Some(0), "{args:?}: {stderr}");
         assert!(stderr.is_empty(), "{args:?}: nothing on stderr, got:\n{stderr}");
     }
+}
+
+/// A standard error that fails every write (its reader gone) changes no exit code: a failed check, a
+/// refused option, a usage error and a whole daemon run (logging all the while) end as they would with
+/// it open. Before rtd-cli-support's `errln!`, `eprintln!` panicked (101).
+#[test]
+fn a_closed_stderr_keeps_every_exit_code() {
+    let dir = temp_dir("closed-stderr");
+    let state = dir.join("state.toml");
+    let instance = daemon_support::instance("closed_stderr");
+    for (args, want) in [
+        (&["--check-config", "/nonexistent/rtd.toml"][..], 2),
+        (
+            &["--sim", "--state-file", "relative.toml", "--instance", &instance],
+            2,
+        ),
+        (&["--sim", "--instance", "a/b"], 2),
+        (
+            &[
+                "--sim",
+                "--duration",
+                "0.5",
+                "--instance",
+                &instance,
+                "--state-file",
+                state.to_str().unwrap(),
+            ],
+            0,
+        ),
+    ] {
+        let (code, stdout) = rtd_into_closed_pipe(args, Closed::Stderr);
+        assert_eq!(code, Some(want), "rtd {args:?}: {stdout}");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 /// The bytes of `out` that would act on a terminal: C0 controls other than the line break, DEL, and C1

@@ -69,3 +69,21 @@ fn a_closed_stdout_ends_help_and_version_quietly_with_status_0() {
         assert!(stderr.is_empty(), "{args:?}: {stderr}");
     }
 }
+
+/// A standard error that fails every write changes no exit code (it panicked with 101 before
+/// rtd-cli-support's `errln!`): an interface that cannot be opened, a missing file, a usage error.
+#[test]
+fn a_closed_stderr_keeps_every_exit_code() {
+    use rtd_test_support::pipe::{Closed, into_closed_pipe};
+    for (args, want) in [
+        (&["--iface", "rtdnosuch0"][..], 1),
+        (&["--iface", "rtdnosuch0", "--config", "/nonexistent/j.toml"], 2),
+        (&[], 2),
+    ] {
+        let (code, stdout) = into_closed_pipe(
+            Command::new(env!("CARGO_BIN_EXE_joint-sim")).args(args),
+            Closed::Stderr,
+        );
+        assert_eq!(code, Some(want), "joint-sim {args:?}: {stdout}");
+    }
+}

@@ -1,4 +1,5 @@
-//! Test-only: the one rule for a test that cannot run on this machine (no root, a tool or module missing).
+//! Test-only: the one rule for a test that cannot run on this machine (no root, a tool or module missing),
+//! and the helpers the tests of several crates share ([`pipe`]: a binary run into a closed pipe).
 //!
 //! Outside CI such a test says why on stderr (`SKIPPED <test>: <reason>`) and passes. Inside CI (the `CI`
 //! environment variable set to anything but empty, `0` or `false`, as `.ci/run`'s caller sets `CI=true`)
@@ -9,6 +10,8 @@
 //!
 //! What it does not do: decide whether a test can run (each test checks its own prerequisites), or
 //! cover opt-in tests that CI runs by other means (`RTD_TEST_VM`, `RTD_TEST_VCAN`: see [`opt_in`]).
+
+pub mod pipe;
 
 /// True when running under CI: `CI` is set and is not empty, `0` or `false`.
 #[must_use]

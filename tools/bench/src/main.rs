@@ -68,7 +68,7 @@ fn main() -> ExitCode {
             ExitCode::from(rtd_cli_support::CLOSED_STDOUT_EXIT)
         }
         Err(e) => {
-            eprintln!("rtd-bench: {}", rtd_cli_support::escape_lines(&format!("{e:#}")));
+            rtd_cli_support::errln!("rtd-bench: {}", rtd_cli_support::escape_lines(&format!("{e:#}")));
             ExitCode::FAILURE
         }
     }
@@ -83,7 +83,7 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
     let period = Duration::from_micros(cli.period);
     let machine = machine::describe();
     if !machine.can_fifo {
-        eprintln!(
+        rtd_cli_support::errln!(
             "rtd-bench: no root or CAP_SYS_NICE: SCHED_FIFO will be refused; runs are SCHED_OTHER and labelled so"
         );
     }
@@ -112,11 +112,11 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
     let all = cli.which == Which::All;
     let want = |w: Which| all || cli.which == w;
     let mut fail = |what: &str, e: anyhow::Error| {
-        eprintln!("rtd-bench: {what}: {e:#}");
+        rtd_cli_support::errln!("rtd-bench: {what}: {e:#}");
         report.errors.push(format!("{what}: {e:#}"));
     };
     if want(Which::Cost) {
-        eprintln!("rtd-bench: cost per cycle…");
+        rtd_cli_support::errln!("rtd-bench: cost per cycle…");
         // The cost loop runs pinned and at the RT priority too, so it is not preempted by the desktop.
         let sched2 = Sched {
             lock_memory: false,
@@ -128,14 +128,14 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
         }
     }
     if want(Which::Wakeup) {
-        eprintln!("rtd-bench: wake-up vs cyclictest…");
+        rtd_cli_support::errln!("rtd-bench: wake-up vs cyclictest…");
         match wakeup::versus_cyclictest(&sched, period, duration, 2) {
             Ok(w) => report.wakeup = Some(w),
             Err(e) => fail("wakeup", e),
         }
     }
     if want(Which::Ipc) {
-        eprintln!("rtd-bench: IPC…");
+        rtd_cli_support::errln!("rtd-bench: IPC…");
         for r in [
             ipc::measure::<JointState>(&sched, period, duration / 2),
             ipc::measure::<StateSample>(&sched, period, duration / 2),
@@ -147,14 +147,14 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
         }
     }
     if want(Which::Reaction) {
-        eprintln!("rtd-bench: reaction…");
+        rtd_cli_support::errln!("rtd-bench: reaction…");
         match reaction::measure(&sched, period, duration) {
             Ok(r) => report.reaction = Some(r),
             Err(e) => fail("reaction", e),
         }
     }
     if want(Which::Load) {
-        eprintln!("rtd-bench: under load…");
+        rtd_cli_support::errln!("rtd-bench: under load…");
         match wakeup::under_load(&sched, period, duration, 2) {
             Ok(l) => report.load = Some(l),
             Err(e) => fail("load", e),
@@ -164,11 +164,11 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
         match rtd_bench::plot::render(&report, dir) {
             Ok(files) => {
                 for f in files {
-                    eprintln!("rtd-bench: wrote {}", f.display());
+                    rtd_cli_support::errln!("rtd-bench: wrote {}", f.display());
                 }
             }
             Err(e) => {
-                eprintln!("rtd-bench: plot: {e}");
+                rtd_cli_support::errln!("rtd-bench: plot: {e}");
                 report.errors.push(format!("plot: {e}"));
             }
         }

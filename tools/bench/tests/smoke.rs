@@ -457,3 +457,20 @@ fn a_closed_stdout_ends_quietly_with_status_0() {
         assert!(!stderr.contains("panicked"), "json {json}: {stderr}");
     }
 }
+
+/// A standard error that fails every write changes no exit code (it panicked with 101 before
+/// rtd-cli-support's `errln!`): a measurement that fails (its plot cannot be written), a usage error.
+#[test]
+fn a_closed_stderr_keeps_every_exit_code() {
+    use rtd_test_support::pipe::{Closed, into_closed_pipe};
+    for (args, want) in [
+        (
+            &["cost", "--duration", "0.01", "--plot", "/proc/rtd-bench-cannot"][..],
+            1,
+        ),
+        (&["frobnicate"], 2),
+    ] {
+        let (code, stdout) = into_closed_pipe(&mut bench(args), Closed::Stderr);
+        assert_eq!(code, Some(want), "rtd-bench {args:?}: {stdout}");
+    }
+}

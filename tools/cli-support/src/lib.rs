@@ -3,6 +3,8 @@
 //!
 //! - [`stdout`]: writing to standard output returns an error instead of panicking, and a closed
 //!   standard output (`jog watch | head -1`) ends the program quietly with [`CLOSED_STDOUT_EXIT`];
+//! - [`stderr`]: messages on standard error never panic: one that cannot be written (a reader that has
+//!   gone, a full disk) is dropped and the exit code stays the binary's own;
 //! - [`escape`]: user input quoted in a message (config keys and values, file paths, command-line
 //!   arguments, names received over IPC) has its control and non-printable characters escaped, so a file
 //!   cannot move the cursor, retitle the terminal or hide text in an error message.
@@ -22,7 +24,9 @@
 )]
 
 pub mod escape;
+pub mod stderr;
 pub mod stdout;
 
 pub use escape::{escape, escape_lines, escape_path};
+pub use stderr::write_stderr;
 pub use stdout::{CLOSED_STDOUT_EXIT, StdoutError, closed_stdout, with_stdout, write_stdout};

@@ -58,7 +58,7 @@ fn print_outcome(
     } else if outcome.is_ok() {
         outln!("{}", render::reply_text(&session.info, index, kind, outcome))?;
     } else {
-        eprintln!("{}", render::reply_text(&session.info, index, kind, outcome));
+        rtd_cli_support::errln!("{}", render::reply_text(&session.info, index, kind, outcome));
     }
     Ok(())
 }
@@ -177,7 +177,9 @@ pub fn jog(g: &GlobalArgs, a: &JogArgs) -> anyhow::Result<ExitCode> {
                 start.elapsed().as_secs_f64(),
                 position.map_or_else(String::new, |p| format!(", position {p:.5} rad"))
             )?,
-            Err(r) => eprintln!("{name} ({index}): stop rejected: {r} (the deadman stops the joint)"),
+            Err(r) => {
+                rtd_cli_support::errln!("{name} ({index}): stop rejected: {r} (the deadman stops the joint)")
+            }
         }
     }
     Ok(exit(stop.is_ok()))

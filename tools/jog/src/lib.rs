@@ -82,7 +82,7 @@ pub fn exit_code(e: &anyhow::Error) -> ExitCode {
 /// output is not reported: the caller ends quietly ([`rtd_cli_support::closed_stdout`]).
 pub fn report_error(e: &anyhow::Error, json: bool) {
     let message = rtd_cli_support::escape_lines(&format!("{e:#}")).to_string();
-    eprintln!("jog: {message}");
+    rtd_cli_support::errln!("jog: {message}");
     if json {
         // Nothing more can be said if stdout fails too: stderr has the message.
         let _ = rtd_cli_support::outln!("{}", serde_json::json!({ "error": message }));

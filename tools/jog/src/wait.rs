@@ -123,7 +123,7 @@ pub fn move_and_wait(
                 render::reply_json(&session.info, index, CommandKind::MoveTo, outcome)
             )?;
         } else {
-            eprintln!(
+            rtd_cli_support::errln!(
                 "{}",
                 render::reply_text(&session.info, index, CommandKind::MoveTo, Err(r))
             );
@@ -201,9 +201,11 @@ pub fn move_and_wait(
         match end {
             End::Settled => {}
             End::NotSettled => outln!("  (not settled within {SETTLE_CAP} s after the profile)")?,
-            End::Faulted(f) => eprintln!("{name} ({index}): faulted during the move: {f}"),
-            End::Interrupted => eprintln!("{name} ({index}): interrupted: quick-stop sent"),
-            End::TimedOut => eprintln!("{name} ({index}): the move did not end within {wait_timeout:?}"),
+            End::Faulted(f) => rtd_cli_support::errln!("{name} ({index}): faulted during the move: {f}"),
+            End::Interrupted => rtd_cli_support::errln!("{name} ({index}): interrupted: quick-stop sent"),
+            End::TimedOut => {
+                rtd_cli_support::errln!("{name} ({index}): the move did not end within {wait_timeout:?}")
+            }
         }
         if rec.lost > 0 {
             outln!("  ({} state samples lost while recording)", rec.lost)?;

@@ -1,38 +1,24 @@
 //! A reader that closes the pipe (`jog watch | head -1`) ends jog quietly with status 0 (see
 //! rtd-cli-support's `stdout` module for why 0), never a panic, and a `watch` without `--for` ends too
-//! instead of drawing into the void forever.
+//! instead of drawing into the void forever. A standard error whose reader has gone changes no exit
+//! code.
 
 mod support;
 
-use std::process::{Command, Stdio};
-use std::time::{Duration, Instant};
+use std::process::Command;
 
-use support::{FakeDaemon, JOG};
+use rtd_test_support::pipe::{Closed, into_closed_pipe};
+use support::{FakeDaemon, JOG, unique_instance};
 
-/// Runs jog with standard output a pipe whose read end is already closed, so every write fails with
-/// `EPIPE`; kills it after 20 s. Exit code (None if it had to be killed) and stderr.
-fn jog_into_closed_pipe(instance: &str, args: &[&str]) -> (Option<i32>, String) {
-    let (reader, writer) = std::io::pipe().unwrap();
-    drop(reader);
-    let mut child = Command::new(JOG)
-        .args(args)
+/// Runs `jog ARGS --instance INSTANCE` with `stream` a pipe whose read end is already closed, so every
+/// write to it fails with `EPIPE`: exit code (None if killed, after rtd-test-support's deadline) and
+/// the other stream.
+fn jog_into_closed_pipe(instance: &str, args: &[&str], stream: Closed) -> (Option<i32>, String) {
+    let mut cmd = Command::new(JOG);
+    cmd.args(args)
         .args(["--instance", instance])
-        .env_remove("RTD_INSTANCE")
-        .stdout(writer)
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let end = Instant::now() + Duration::from_secs(20);
-    while child.try_wait().unwrap().is_none() && Instant::now() < end {
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    let killed = child.try_wait().unwrap().is_none();
-    if killed {
-        child.kill().unwrap();
-    }
-    let out = child.wait_with_output().unwrap();
-    let code = if killed { None } else { out.status.code() };
-    (code, String::from_utf8_lossy(&out.stderr).into_owned())
+        .env_remove("RTD_INSTANCE");
+    into_closed_pipe(&mut cmd, stream)
 }
 
 #[test]
@@ -49,15 +35,27 @@ fn every_command_ends_quietly_with_status_0_on_a_closed_stdout() {
         &["man"],
         &["--help"],
     ] {
-        let (code, stderr) = jog_into_closed_pipe(&d.instance, args);
-        assert_eq!(
-            code,
-            Some(0),
-            "jog {args:?} (None: still running after 20 s): {stderr}"
-        );
+        let (code, stderr) = jog_into_closed_pipe(&d.instance, args, Closed::Stdout);
+        assert_eq!(code, Some(0), "jog {args:?} (None: killed): {stderr}");
         assert!(
             stderr.is_empty(),
             "jog {args:?}: nothing on stderr, got:\n{stderr}"
         );
+    }
+}
+
+/// A standard error that fails every write changes no exit code (it panicked with 101 before
+/// rtd-cli-support's `errln!`): no daemon, a usage error, a joint the daemon does not have.
+#[test]
+fn a_closed_stderr_keeps_every_exit_code() {
+    let d = FakeDaemon::start("closed-stderr", &["wrist"]);
+    let nobody = unique_instance("nobody");
+    for (instance, args, want) in [
+        (nobody.as_str(), &["status", "--timeout", "0.5"][..], 1),
+        (&d.instance, &["move", "x"], 2),
+        (&d.instance, &["enable", "nosuch"], 2),
+    ] {
+        let (code, stdout) = jog_into_closed_pipe(instance, args, Closed::Stderr);
+        assert_eq!(code, Some(want), "jog {args:?}: {stdout}");
     }
 }

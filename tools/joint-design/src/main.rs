@@ -12,7 +12,7 @@ fn main() -> ExitCode {
             ExitCode::from(rtd_cli_support::CLOSED_STDOUT_EXIT)
         }
         Err(e) => {
-            eprintln!(
+            rtd_cli_support::errln!(
                 "joint-design: {}",
                 rtd_cli_support::escape_lines(&format!("{e:#}"))
             );

@@ -5,6 +5,8 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+use rtd_test_support::pipe::{self, Closed};
+
 fn bin() -> Command {
     Command::new(env!("CARGO_BIN_EXE_joint-design"))
 }
@@ -138,16 +140,10 @@ fn analyze_agrees_with_python_control() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
-/// `joint-design ARGS` with standard output a pipe whose read end is already closed (every write fails
-/// with `EPIPE`): exit code and stderr.
-fn into_closed_pipe(args: &[&str]) -> (Option<i32>, String) {
-    let (reader, writer) = std::io::pipe().unwrap();
-    drop(reader);
-    let out = bin().args(args).stdout(writer).output().unwrap();
-    (
-        out.status.code(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
+/// `joint-design ARGS` with `stream` a pipe whose read end is already closed (every write to it fails
+/// with `EPIPE`): exit code and the other stream.
+fn into_closed_pipe(args: &[&str], stream: Closed) -> (Option<i32>, String) {
+    pipe::into_closed_pipe(bin().args(args), stream)
 }
 
 #[test]
@@ -158,11 +154,24 @@ fn a_closed_stdout_ends_quietly_with_status_0() {
         &["viscosity", "--print-params"],
         &["--help"],
     ] {
-        let (code, stderr) = into_closed_pipe(args);
+        let (code, stderr) = into_closed_pipe(args, Closed::Stdout);
         assert_eq!(code, Some(0), "joint-design {args:?}: {stderr}");
         assert!(
             stderr.is_empty(),
             "joint-design {args:?}: nothing on stderr, got:\n{stderr}"
         );
+    }
+}
+
+/// A standard error that fails every write changes no exit code (it panicked with 101 before
+/// rtd-cli-support's `errln!`): a missing parameter file, a usage error.
+#[test]
+fn a_closed_stderr_keeps_every_exit_code() {
+    for (args, want) in [
+        (&["discretize", "--params", "/nonexistent/p.toml"][..], 2),
+        (&["frobnicate"], 2),
+    ] {
+        let (code, stdout) = into_closed_pipe(args, Closed::Stderr);
+        assert_eq!(code, Some(want), "joint-design {args:?}: {stdout}");
     }
 }

@@ -91,7 +91,7 @@ pub fn exit_code(e: &anyhow::Error) -> ExitCode {
 /// output is not reported: the caller ends quietly ([`rtd_cli_support::closed_stdout`]).
 pub fn report_error(e: &anyhow::Error, json: bool) {
     let message = escape_lines(&format!("{e:#}")).to_string();
-    eprintln!("rtd-log: {message}");
+    rtd_cli_support::errln!("rtd-log: {message}");
     if json {
         // Nothing more can be said if stdout fails too: stderr has the message.
         let _ = outln!("{}", json!({ "error": message }));
@@ -121,7 +121,7 @@ fn record_command(args: &RecordArgs, json_out: bool) -> anyhow::Result<ExitCode>
     };
     let report = record::record(&config, &opts, &STOP)?;
     if let Some(e) = &report.priority_error {
-        eprintln!(
+        rtd_cli_support::errln!(
             "rtd-log: SCHED_FIFO {} refused ({e}): recorded at ordinary priority, so a loaded machine may \
              cost samples (give the process CAP_SYS_NICE or RLIMIT_RTPRIO >= {0}, or pass --priority 0)",
             args.priority
@@ -134,7 +134,7 @@ fn record_command(args: &RecordArgs, json_out: bool) -> anyhow::Result<ExitCode>
         return Err(e.into());
     }
     if report.reason == StopReason::DaemonSilent {
-        eprintln!(
+        rtd_cli_support::errln!(
             "rtd-log: no state sample within the idle timeout: the daemon stopped or hangs (the file is closed)"
         );
     }

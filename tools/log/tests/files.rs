@@ -8,6 +8,7 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use rtd_ipc_types::{DaemonStats, FaultBits, JointMode, MotionKind, StateSample};
 use rtd_log::reader::{ReadError, Recording};
 use rtd_log::writer::{RecordingWriter, Rotation, rotated_path};
+use rtd_test_support::pipe::{Closed, into_closed_pipe};
 
 fn temp_dir(tag: &str) -> PathBuf {
     static N: AtomicU64 = AtomicU64::new(0);
@@ -409,19 +410,12 @@ fn a_recording_from_before_the_counter_table_still_decodes_every_counter() {
     assert_eq!(s.buses()[0], known);
 }
 
-/// `rtd-log ARGS` with standard output a pipe whose read end is already closed (every write fails with
-/// `EPIPE`): exit code and stderr.
-fn rtd_log_into_closed_pipe(args: &[&str]) -> (Option<i32>, String) {
-    let (reader, writer) = std::io::pipe().unwrap();
-    drop(reader);
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_rtd-log"))
-        .args(args)
-        .stdout(writer)
-        .output()
-        .unwrap();
-    (
-        out.status.code(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
+/// `rtd-log ARGS` with `stream` a pipe whose read end is already closed (every write to it fails with
+/// `EPIPE`): exit code and the other stream.
+fn rtd_log_into_closed_pipe(args: &[&str], stream: Closed) -> (Option<i32>, String) {
+    into_closed_pipe(
+        std::process::Command::new(env!("CARGO_BIN_EXE_rtd-log")).args(args),
+        stream,
     )
 }
 
@@ -439,11 +433,34 @@ fn a_closed_stdout_ends_info_and_export_quietly_with_status_0() {
         &["plot", file, "--out", png.to_str().unwrap()],
         &["--help"],
     ] {
-        let (code, stderr) = rtd_log_into_closed_pipe(args);
+        let (code, stderr) = rtd_log_into_closed_pipe(args, Closed::Stdout);
         assert_eq!(code, Some(0), "rtd-log {args:?}: {stderr}");
         assert!(
             stderr.is_empty(),
             "rtd-log {args:?}: nothing on stderr, got:\n{stderr}"
         );
+    }
+}
+
+/// A standard error that fails every write changes no exit code (it panicked with 101 before
+/// rtd-cli-support's `errln!`): a missing file, a foreign file, a usage error, an unknown joint.
+#[test]
+fn a_closed_stderr_keeps_every_exit_code() {
+    let dir = temp_dir("closed-stderr");
+    let path = dir.join("r.mcap");
+    write(&path, Rotation::default(), 1..=30);
+    let file = path.to_str().unwrap();
+    let png = dir.join("r.png");
+    for (args, want) in [
+        (&["info", "/nonexistent/r.mcap"][..], 1),
+        (&["info", "/etc/hostname"], 1),
+        (&["frobnicate"], 2),
+        (
+            &["plot", file, "--joint", "nosuch", "--out", png.to_str().unwrap()],
+            2,
+        ),
+    ] {
+        let (code, stdout) = rtd_log_into_closed_pipe(args, Closed::Stderr);
+        assert_eq!(code, Some(want), "rtd-log {args:?}: {stdout}");
     }
 }

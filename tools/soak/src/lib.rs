@@ -135,13 +135,15 @@ fn judge(out: &Path, obs: &soak::Observed, known_miss: &[String]) -> anyhow::Res
         .missed()
         .partition(|g| known_miss.iter().any(|k| g.name.starts_with(k.as_str())));
     for g in &known {
-        eprintln!(
+        rtd_cli_support::errln!(
             "rtd-soak: KNOWN MISS (--known-miss) {}: wanted {}, measured {}",
-            g.name, g.target, g.measured
+            g.name,
+            g.target,
+            g.measured
         );
     }
     if missed.is_empty() {
-        eprintln!(
+        rtd_cli_support::errln!(
             "rtd-soak: all {} goals met ({})",
             sum.goals.len(),
             out.join("soak.md").display()
@@ -149,9 +151,11 @@ fn judge(out: &Path, obs: &soak::Observed, known_miss: &[String]) -> anyhow::Res
         Ok(ExitCode::SUCCESS)
     } else {
         for g in &missed {
-            eprintln!(
+            rtd_cli_support::errln!(
                 "rtd-soak: MISSED {}: wanted {}, measured {}",
-                g.name, g.target, g.measured
+                g.name,
+                g.target,
+                g.measured
             );
         }
         Ok(ExitCode::FAILURE)
@@ -214,7 +218,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         let i = Arc::clone(&interrupted);
         ctrlc::set_handler(move || i.store(true, Ordering::SeqCst)).context("Ctrl-C handler")?;
     }
-    eprintln!(
+    rtd_cli_support::errln!(
         "rtd-soak: {} s into {} (instance {})",
         plan.duration_s,
         out.display(),
@@ -223,7 +227,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
     let obs = soak::run(&plan, &interrupted)?;
     if interrupted.load(Ordering::SeqCst) {
         let _ = judge(&out, &obs, &a.known_miss)?;
-        eprintln!("rtd-soak: interrupted before the end");
+        rtd_cli_support::errln!("rtd-soak: interrupted before the end");
         return Ok(ExitCode::FAILURE);
     }
     judge(&out, &obs, &a.known_miss)

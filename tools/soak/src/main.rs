@@ -8,7 +8,7 @@ fn main() -> ExitCode {
     match rtd_soak::run(rtd_soak::Cli::parse()) {
         Ok(code) => code,
         Err(e) => {
-            eprintln!("rtd-soak: {e:#}");
+            rtd_cli_support::errln!("rtd-soak: {e:#}");
             ExitCode::from(2)
         }
     }

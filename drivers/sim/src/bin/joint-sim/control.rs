@@ -166,13 +166,13 @@ fn read_lines(input: impl BufRead, tx: &Sender<ControlCommand>) {
         let Ok(line) = line else { return };
         match ControlCommand::parse(&line) {
             Ok(Some(cmd)) => {
-                eprintln!("joint-sim: control: {}", line.trim());
+                rtd_cli_support::errln!("joint-sim: control: {}", line.trim());
                 if tx.send(cmd).is_err() {
                     return;
                 }
             }
             Ok(None) => {}
-            Err(e) => eprintln!("joint-sim: control: {e}"),
+            Err(e) => rtd_cli_support::errln!("joint-sim: control: {e}"),
         }
     }
 }

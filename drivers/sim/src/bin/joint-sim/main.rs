@@ -213,7 +213,7 @@ fn serve(
             let now = clock.now();
             match event {
                 BusEvent::Frame(frame) => joints.iter_mut().for_each(|j| j.handle_frame(now, &frame)),
-                BusEvent::Error(e) => eprintln!("joint-sim: bus reports {e}"),
+                BusEvent::Error(e) => rtd_cli_support::errln!("joint-sim: bus reports {e}"),
             }
             transmit(transport, joints, buffer.as_mut(), now)?;
         }
@@ -236,14 +236,14 @@ struct LinkNotice {
 impl LinkNotice {
     fn down(&mut self, bus: &str) {
         if !self.down {
-            eprintln!("joint-sim: {bus} is down; the boards wait for it to come back up");
+            rtd_cli_support::errln!("joint-sim: {bus} is down; the boards wait for it to come back up");
             self.down = true;
         }
     }
 
     fn up(&mut self) {
         if self.down {
-            eprintln!("joint-sim: frames arrive again; serving");
+            rtd_cli_support::errln!("joint-sim: frames arrive again; serving");
             self.down = false;
         }
     }
@@ -295,7 +295,7 @@ fn main() -> ExitCode {
     let (mut joints, spec) = match build(&args) {
         Ok(built) => built,
         Err(e) => {
-            eprintln!("joint-sim: {}", escape_lines(&format!("{e:#}")));
+            rtd_cli_support::errln!("joint-sim: {}", escape_lines(&format!("{e:#}")));
             return ExitCode::from(2);
         }
     };
@@ -303,8 +303,10 @@ fn main() -> ExitCode {
         Ok(t) => t,
         Err(e) => {
             match e.os_reason() {
-                Some(reason) => eprintln!("joint-sim: {} ({reason})", escape_lines(&e.to_string())),
-                None => eprintln!("joint-sim: {}", escape_lines(&e.to_string())),
+                Some(reason) => {
+                    rtd_cli_support::errln!("joint-sim: {} ({reason})", escape_lines(&e.to_string()))
+                }
+                None => rtd_cli_support::errln!("joint-sim: {}", escape_lines(&e.to_string())),
             }
             return ExitCode::from(e.exit_code());
         }
@@ -313,14 +315,14 @@ fn main() -> ExitCode {
         match control::spawn_stdin_reader() {
             Ok(rx) => Some(rx),
             Err(e) => {
-                eprintln!("joint-sim: cannot start the control reader: {e}");
+                rtd_cli_support::errln!("joint-sim: cannot start the control reader: {e}");
                 return ExitCode::from(1);
             }
         }
     } else {
         None
     };
-    eprintln!(
+    rtd_cli_support::errln!(
         "joint-sim: serving {} joint(s) on {}",
         joints.len(),
         transport.bus().name()
@@ -333,12 +335,12 @@ fn main() -> ExitCode {
     });
     let result = serve(&mut transport, &mut joints, control.as_ref(), buffer);
     if let Some(summary) = transport.summary() {
-        eprintln!("joint-sim: {summary}");
+        rtd_cli_support::errln!("joint-sim: {summary}");
     }
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("joint-sim: {}", escape_lines(&format!("{e:#}")));
+            rtd_cli_support::errln!("joint-sim: {}", escape_lines(&format!("{e:#}")));
             ExitCode::from(1)
         }
     }
