@@ -12,18 +12,18 @@ use std::time::Duration;
 
 use clap::{ArgGroup, Parser};
 use rtd_cli_support::{CLOSED_STDOUT_EXIT, StdoutError, escape_lines, escape_path, out, outln};
-use rtd_ipc_types::service::{DEFAULT_INSTANCE, INSTANCE_ENV, MAX_INSTANCE_LEN, is_valid_instance};
+use rtd_ipc_types::service::{DEFAULT_INSTANCE, INSTANCE_ENV};
 
 use crate::config::{Config, ConfigError, Mode, SIM_DEFAULT_TOML};
 use crate::rt::Strictness;
 use crate::run::{RunError, RunOptions};
 
 /// Clean stop.
-pub const EXIT_OK: u8 = 0;
+pub const EXIT_OK: u8 = rtd_cli_support::EXIT_OK;
 /// The daemon could not go on (bus lost, RT thread died, ...).
-pub const EXIT_FAULT: u8 = 1;
+pub const EXIT_FAULT: u8 = rtd_cli_support::EXIT_FAILED;
 /// Bad configuration, bad command line, or an RT right refused under `strictness = "fail"`.
-pub const EXIT_CONFIG: u8 = 2;
+pub const EXIT_CONFIG: u8 = rtd_cli_support::EXIT_USAGE;
 
 /// rtd: real-time position control of oil-filled underwater manipulator joints over CAN.
 #[derive(Debug, Parser)]
@@ -43,7 +43,7 @@ pub struct Cli {
     #[arg(long)]
     pub print_default_config: bool,
     /// iceoryx2 instance name: daemons and clients of different instances do not see each other.
-    #[arg(long, env = INSTANCE_ENV, default_value = DEFAULT_INSTANCE, value_parser = parse_instance)]
+    #[arg(long, env = INSTANCE_ENV, default_value = DEFAULT_INSTANCE, value_parser = rtd_cli_support::parse_instance)]
     pub instance: String,
     /// Stop cleanly after this many seconds (tests, benchmarks).
     #[arg(long, value_name = "S", value_parser = parse_duration)]
@@ -54,16 +54,6 @@ pub struct Cli {
     /// Override the config's RT strictness when SCHED_FIFO or mlockall is refused.
     #[arg(long, value_name = "POLICY", value_parser = parse_strictness)]
     pub rt_strictness: Option<Strictness>,
-}
-
-fn parse_instance(s: &str) -> Result<String, String> {
-    if is_valid_instance(s) {
-        Ok(s.to_owned())
-    } else {
-        Err(format!(
-            "must be 1..={MAX_INSTANCE_LEN} characters of [A-Za-z0-9_-]"
-        ))
-    }
 }
 
 fn parse_duration(s: &str) -> Result<Duration, String> {

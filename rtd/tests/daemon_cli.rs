@@ -190,6 +190,29 @@ fn terminal_controls(out: &[u8]) -> Vec<String> {
         .collect()
 }
 
+/// clap's usage errors echo the argument: one that carries terminal escapes is printed escaped, even
+/// where clap colours its output (a terminal; `CLICOLOR_FORCE=1` here) and so wrote it raw before
+/// (the title-setting OSC reached the terminal).
+#[test]
+fn a_usage_error_escapes_the_argument_it_echoes() {
+    let hostile = "\u{1b}]0;pwned\u{7}";
+    for args in [
+        &["--sim", "--instance", hostile][..],
+        &["--sim", hostile],
+        &["--sim", "--duration", hostile],
+    ] {
+        let out = std::process::Command::new(daemon_support::RTD)
+            .args(args)
+            .env("CLICOLOR_FORCE", "1")
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        assert_eq!(terminal_controls(&out.stderr), Vec::<String>::new(), "{args:?}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(r"\u{1b}]0;pwned\u{7}"), "{args:?}: {err}");
+    }
+}
+
 /// Runs `rtd --check-config path`; stdout and stderr together.
 fn check_config_output(path: &std::path::Path) -> (Option<i32>, Vec<u8>) {
     let out = std::process::Command::new(daemon_support::RTD)

@@ -61,14 +61,14 @@ struct Cli {
 }
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let cli: Cli = rtd_cli_support::parse();
     match run(&cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) if rtd_cli_support::closed_stdout(e.as_ref()) => {
             ExitCode::from(rtd_cli_support::CLOSED_STDOUT_EXIT)
         }
         Err(e) => {
-            rtd_cli_support::errln!("rtd-bench: {}", rtd_cli_support::escape_lines(&format!("{e:#}")));
+            rtd_cli_support::report_error("rtd-bench", e.as_ref());
             ExitCode::FAILURE
         }
     }

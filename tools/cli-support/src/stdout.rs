@@ -16,8 +16,7 @@
 //! other write error (a full disk behind `> file`, `EIO`) is a real failure: [`closed_stdout`] is false
 //! for it and the binary reports it like any error.
 //!
-//! What this does not do: handle standard error (a closed stderr is left to each binary: its messages
-//! have nowhere to go), or restore SIGPIPE's default action (that needs `unsafe` and would also kill the
+//! What this does not do: handle standard error ([`crate::stderr`]), or restore SIGPIPE's default action (that needs `unsafe` and would also kill the
 //! daemon on a closed socket).
 
 use core::fmt;

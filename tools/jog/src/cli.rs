@@ -6,7 +6,7 @@
 use std::time::Duration;
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
-use rtd_ipc_types::service::{DEFAULT_INSTANCE, INSTANCE_ENV, MAX_INSTANCE_LEN, is_valid_instance};
+use rtd_ipc_types::service::{DEFAULT_INSTANCE, INSTANCE_ENV};
 
 /// jog: operate the joints of a running rtd daemon (status, enable, move, jog, home).
 ///
@@ -27,7 +27,7 @@ pub struct Cli {
 #[derive(Debug, Args)]
 pub struct GlobalArgs {
     /// The daemon instance to talk to (as given to `rtd --instance`).
-    #[arg(long, global = true, env = INSTANCE_ENV, default_value = DEFAULT_INSTANCE, value_parser = parse_instance)]
+    #[arg(long, global = true, env = INSTANCE_ENV, default_value = DEFAULT_INSTANCE, value_parser = rtd_cli_support::parse_instance)]
     pub instance: String,
     /// The joint, by name or index (needed when the daemon has several joints).
     #[arg(long, global = true, value_name = "NAME|ID")]
@@ -137,16 +137,6 @@ pub enum Shell {
     Zsh,
     /// fish.
     Fish,
-}
-
-fn parse_instance(s: &str) -> Result<String, String> {
-    if is_valid_instance(s) {
-        Ok(s.to_owned())
-    } else {
-        Err(format!(
-            "must be 1..={MAX_INSTANCE_LEN} characters of [A-Za-z0-9_-]"
-        ))
-    }
 }
 
 fn parse_finite(s: &str) -> Result<f64, String> {

@@ -32,11 +32,11 @@ use crate::cli::{Cli, JogCommand, Shell};
 pub use crate::session::UsageError;
 
 /// Done.
-pub const EXIT_OK: u8 = 0;
+pub const EXIT_OK: u8 = rtd_cli_support::EXIT_OK;
 /// A command was rejected, a joint faulted, or the daemon could not be reached.
-pub const EXIT_FAILED: u8 = 1;
+pub const EXIT_FAILED: u8 = rtd_cli_support::EXIT_FAILED;
 /// Bad command line (including a joint the daemon does not have).
-pub const EXIT_USAGE: u8 = 2;
+pub const EXIT_USAGE: u8 = rtd_cli_support::EXIT_USAGE;
 
 /// Run one parsed command line.
 ///
@@ -81,7 +81,7 @@ pub fn exit_code(e: &anyhow::Error) -> ExitCode {
 /// control characters (a joint name or argument that carried them) are escaped. A closed standard
 /// output is not reported: the caller ends quietly ([`rtd_cli_support::closed_stdout`]).
 pub fn report_error(e: &anyhow::Error, json: bool) {
-    let message = rtd_cli_support::escape_lines(&format!("{e:#}")).to_string();
+    let message = rtd_cli_support::error_message(e.as_ref());
     rtd_cli_support::errln!("jog: {message}");
     if json {
         // Nothing more can be said if stdout fails too: stderr has the message.

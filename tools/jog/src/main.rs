@@ -2,11 +2,10 @@
 
 use std::process::ExitCode;
 
-use clap::Parser;
 use rtd_jog::cli::Cli;
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let cli: Cli = rtd_cli_support::parse();
     let json = cli.global.json;
     rtd_jog::run(cli).unwrap_or_else(|e| {
         if rtd_cli_support::closed_stdout(e.as_ref()) {

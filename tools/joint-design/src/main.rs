@@ -2,21 +2,16 @@
 
 use std::process::ExitCode;
 
-use clap::Parser;
-
 fn main() -> ExitCode {
-    let cli = joint_design::cli::Cli::parse();
+    let cli = rtd_cli_support::parse::<joint_design::cli::Cli>();
     match joint_design::run(&cli) {
         Ok(code) => code,
         Err(e) if rtd_cli_support::closed_stdout(e.as_ref()) => {
             ExitCode::from(rtd_cli_support::CLOSED_STDOUT_EXIT)
         }
         Err(e) => {
-            rtd_cli_support::errln!(
-                "joint-design: {}",
-                rtd_cli_support::escape_lines(&format!("{e:#}"))
-            );
-            ExitCode::from(2)
+            rtd_cli_support::report_error("joint-design", e.as_ref());
+            ExitCode::from(rtd_cli_support::EXIT_USAGE)
         }
     }
 }

@@ -4,7 +4,7 @@ use std::path::PathBuf;
 use std::time::Duration;
 
 use clap::{Args, Parser, Subcommand};
-use rtd_ipc_types::service::{DEFAULT_INSTANCE, INSTANCE_ENV, MAX_INSTANCE_LEN, is_valid_instance};
+use rtd_ipc_types::service::{DEFAULT_INSTANCE, INSTANCE_ENV};
 
 /// rtd-log: record the rtd daemon's state and statistics to MCAP, and look at recordings.
 ///
@@ -57,7 +57,7 @@ pub enum LogCommand {
 #[derive(Debug, Args)]
 pub struct RecordArgs {
     /// The daemon instance to record (as given to `rtd --instance`).
-    #[arg(long, env = INSTANCE_ENV, default_value = DEFAULT_INSTANCE, value_parser = parse_instance)]
+    #[arg(long, env = INSTANCE_ENV, default_value = DEFAULT_INSTANCE, value_parser = rtd_cli_support::parse_instance)]
     pub instance: String,
     /// Output file, or an existing directory to put `rtd-<instance>-<UTC time>.mcap` in (default: the
     /// current directory). With rotation, files are numbered `<stem>-000.mcap`, `<stem>-001.mcap`, ….
@@ -87,16 +87,6 @@ pub struct RecordArgs {
     /// at ordinary priority.
     #[arg(long, value_name = "N", default_value_t = 10, value_parser = clap::value_parser!(u8).range(0..=99))]
     pub priority: u8,
-}
-
-fn parse_instance(s: &str) -> Result<String, String> {
-    if is_valid_instance(s) {
-        Ok(s.to_owned())
-    } else {
-        Err(format!(
-            "must be 1..={MAX_INSTANCE_LEN} characters of [A-Za-z0-9_-]"
-        ))
-    }
 }
 
 fn parse_positive(s: &str) -> Result<f64, String> {

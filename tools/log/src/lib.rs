@@ -42,7 +42,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use anyhow::Context;
 use rtd::ipc::IpcConfig;
-use rtd_cli_support::{StdoutError, escape, escape_lines, outln};
+use rtd_cli_support::{StdoutError, escape, outln};
 use serde_json::json;
 
 use crate::cli::{Cli, LogCommand, RecordArgs};
@@ -51,11 +51,11 @@ use crate::record::{RecordOptions, RecordReport, StopReason};
 use crate::writer::Rotation;
 
 /// Done.
-pub const EXIT_OK: u8 = 0;
+pub const EXIT_OK: u8 = rtd_cli_support::EXIT_OK;
 /// Failed: no daemon, unreadable or foreign file, write error, daemon went silent.
-pub const EXIT_FAILED: u8 = 1;
+pub const EXIT_FAILED: u8 = rtd_cli_support::EXIT_FAILED;
 /// Bad command line (including a joint the recording does not have).
-pub const EXIT_USAGE: u8 = 2;
+pub const EXIT_USAGE: u8 = rtd_cli_support::EXIT_USAGE;
 
 /// A usage error found after parsing (e.g. an unknown joint): exit code [`EXIT_USAGE`].
 #[derive(Debug, thiserror::Error)]
@@ -90,7 +90,7 @@ pub fn exit_code(e: &anyhow::Error) -> ExitCode {
 /// message's control characters (from a file name or a recording's strings) escaped. A closed standard
 /// output is not reported: the caller ends quietly ([`rtd_cli_support::closed_stdout`]).
 pub fn report_error(e: &anyhow::Error, json: bool) {
-    let message = escape_lines(&format!("{e:#}")).to_string();
+    let message = rtd_cli_support::error_message(e.as_ref());
     rtd_cli_support::errln!("rtd-log: {message}");
     if json {
         // Nothing more can be said if stdout fails too: stderr has the message.

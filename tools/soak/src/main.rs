@@ -2,14 +2,12 @@
 
 use std::process::ExitCode;
 
-use clap::Parser;
-
 fn main() -> ExitCode {
-    match rtd_soak::run(rtd_soak::Cli::parse()) {
+    match rtd_soak::run(rtd_cli_support::parse::<rtd_soak::Cli>()) {
         Ok(code) => code,
         Err(e) => {
-            rtd_cli_support::errln!("rtd-soak: {e:#}");
-            ExitCode::from(2)
+            rtd_cli_support::report_error("rtd-soak", e.as_ref());
+            ExitCode::from(rtd_cli_support::EXIT_USAGE)
         }
     }
 }

@@ -291,7 +291,7 @@ fn transmit(
 }
 
 fn main() -> ExitCode {
-    let args = Args::parse();
+    let args: Args = rtd_cli_support::parse();
     let (mut joints, spec) = match build(&args) {
         Ok(built) => built,
         Err(e) => {
