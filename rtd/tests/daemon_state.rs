@@ -95,21 +95,18 @@ fn two_instances_started_in_one_directory_keep_their_own_homing() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-fn root_or_skip() -> bool {
+/// True as root; otherwise `test` skips (and fails under CI, which runs as root: rtd-test-support).
+fn root_or_skip(test: &str) -> bool {
     if nix::unistd::geteuid().is_root() {
         return true;
     }
-    assert!(
-        std::env::var_os("CI").is_none(),
-        "needs root to plant a file as another user (CI runs as root)"
-    );
-    eprintln!("skipping: needs root");
+    rtd_test_support::skip(test, "needs root to plant a file as another user");
     false
 }
 
 #[test]
 fn a_state_file_another_user_planted_or_could_write_is_refused_with_path_owner_and_fix() {
-    if !root_or_skip() {
+    if !root_or_skip("a_state_file_another_user_planted_or_could_write_is_refused_with_path_owner_and_fix") {
         return;
     }
     // Before: in a world-writable directory root's daemon came up homed at a record planted by nobody.

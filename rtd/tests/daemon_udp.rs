@@ -126,6 +126,29 @@ fn check_config_accepts_udp(dir: &Path) {
     );
 }
 
+/// True if `chrt -f 40` can run a program here (root, or `CAP_SYS_NICE` with an RT limit, and util-linux's
+/// chrt installed), as `JointSim::spawn`'s `--fifo` needs; otherwise the test skips, and fails under CI
+/// (rtd-test-support), which runs as root.
+fn chrt_fifo_or_skip(test: &str) -> bool {
+    match Command::new("chrt").args(["-f", "40", "true"]).output() {
+        Ok(o) if o.status.success() => true,
+        Ok(o) => {
+            rtd_test_support::skip(
+                test,
+                &format!(
+                    "`chrt -f 40` is refused (needs root or CAP_SYS_NICE): {}",
+                    String::from_utf8_lossy(&o.stderr).trim()
+                ),
+            );
+            false
+        }
+        Err(e) => {
+            rtd_test_support::skip(test, &format!("chrt (util-linux) cannot run: {e}"));
+            false
+        }
+    }
+}
+
 /// The `joint-sim` binary of the same target dir and profile as `rtd`, built if missing.
 fn joint_sim_binary() -> PathBuf {
     let rtd = Path::new(RTD);
@@ -453,6 +476,11 @@ fn udp_partial_loss_and_corruption_are_counted_and_a_move_still_completes() {
 /// without a fault.
 #[test]
 fn udp_gateway_send_buffer_at_cannellonis_default_latches_feedback_lost_and_100_us_does_not() {
+    if !chrt_fifo_or_skip(
+        "udp_gateway_send_buffer_at_cannellonis_default_latches_feedback_lost_and_100_us_does_not",
+    ) {
+        return;
+    }
     let _serial = serial();
     let rig = Rig::connect("udp-buffer-default", &["--fifo", "--udp-buffer-us", "100000"]);
     let lost = FaultBits::RESOLVER_FEEDBACK_LOST;
