@@ -14,21 +14,6 @@ use daemon_support::{Daemon, temp_dir, write_config};
 use rtd_can::bus::udp::wire::{self, Header};
 use rtd_ipc_types::{FaultBits, JointMode};
 
-/// The shipped `config/sim.toml` with its bus moved to UDP (and without the simulated plant).
-fn udp_config(bind: SocketAddr, remote: SocketAddr) -> String {
-    let sim = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../config/sim.toml")).unwrap();
-    let sim = sim.split("[joint.sim]").next().unwrap();
-    let transport = sim
-        .lines()
-        .find(|l| l.starts_with("transport = "))
-        .expect("config/sim.toml has a transport line");
-    sim.replace(
-        transport,
-        &format!(r#"transport = {{ kind = "udp", bind = "{bind}", remote = "{remote}" }}"#),
-    )
-    .replace("lock_memory = true", "lock_memory = false")
-}
-
 /// A free 127.0.0.1 address that is none of `taken`.
 fn free_addr(taken: &[SocketAddr]) -> SocketAddr {
     loop {
@@ -59,7 +44,10 @@ fn a_second_daemon_on_the_bus_refuses_to_start_and_a_foreign_sync_latches_foreig
     let b_addr = free_addr(&[hubs[0], hubs[1], a_addr]);
 
     let dir_a = temp_dir("foreign-a");
-    let config_a = write_config(&dir_a, &udp_config(a_addr, hubs[0]));
+    let config_a = write_config(
+        &dir_a,
+        &rtd_test_support::daemon::sim_config_on_udp(a_addr, hubs[0]),
+    );
     let mut a = Daemon::spawn_in("foreign-a", dir_a, &["--config", config_a.to_str().unwrap()], &[]);
     let client = a.client(Duration::from_secs(20));
     let sub = client.subscribe_state().unwrap();
@@ -90,7 +78,10 @@ fn a_second_daemon_on_the_bus_refuses_to_start_and_a_foreign_sync_latches_foreig
     };
 
     let dir_b = temp_dir("foreign-b");
-    let config_b = write_config(&dir_b, &udp_config(b_addr, hubs[1]));
+    let config_b = write_config(
+        &dir_b,
+        &rtd_test_support::daemon::sim_config_on_udp(b_addr, hubs[1]),
+    );
     let mut b = Daemon::spawn_in("foreign-b", dir_b, &["--config", config_b.to_str().unwrap()], &[]);
     let status = b.wait(Duration::from_secs(20));
     let b_err = b.stderr();

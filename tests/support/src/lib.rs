@@ -1,5 +1,6 @@
 //! Test-only: the one rule for a test that cannot run on this machine (no root, a tool or module missing),
-//! and the helpers the tests of several crates share ([`pipe`]: a binary run into a closed pipe).
+//! and the helpers the tests of several crates share ([`pipe`]: a binary run into a closed pipe; [`daemon`]:
+//! the `rtd` binary and its simulator configuration on UDP).
 //!
 //! Outside CI such a test says why on stderr (`SKIPPED <test>: <reason>`) and passes. Inside CI (the `CI`
 //! environment variable set to anything but empty, `0` or `false`, as `.ci/run`'s caller sets `CI=true`)
@@ -11,6 +12,7 @@
 //! What it does not do: decide whether a test can run (each test checks its own prerequisites), or
 //! cover opt-in tests that CI runs by other means (`RTD_TEST_VM`, `RTD_TEST_VCAN`: see [`opt_in`]).
 
+pub mod daemon;
 pub mod pipe;
 
 /// True when running under CI: `CI` is set and is not empty, `0` or `false`.

@@ -20,19 +20,6 @@ use std::time::{Duration, Instant};
 
 use support::{JOG, example_path, jog, json, stderr, stdout, unique_instance};
 
-fn rtd_binary() -> PathBuf {
-    if let Some(p) = std::env::var_os("RTD_BIN") {
-        return PathBuf::from(p);
-    }
-    let sibling = PathBuf::from(JOG).with_file_name("rtd");
-    assert!(
-        sibling.exists(),
-        "{} not found: build the daemon first (`cargo build -p rtd --bin rtd`) or set RTD_BIN",
-        sibling.display()
-    );
-    sibling
-}
-
 /// `rtd --sim` on its own instance and state file; killed on drop.
 struct Sim {
     child: Child,
@@ -46,7 +33,7 @@ impl Sim {
         let dir = std::env::temp_dir().join(format!("jog-e2e-{instance}"));
         let _ = std::fs::remove_dir_all(&dir);
         std::fs::create_dir_all(&dir).unwrap();
-        let child = Command::new(rtd_binary())
+        let child = Command::new(rtd_test_support::daemon::rtd_binary(JOG))
             .args([
                 "--sim",
                 "--rt-strictness",

@@ -7,40 +7,12 @@
 
 mod support;
 
-use std::net::{SocketAddr, UdpSocket};
+use std::net::UdpSocket;
 use std::path::PathBuf;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 use support::{JOG, jog, json, stdout, unique_instance};
-
-fn rtd_binary() -> PathBuf {
-    if let Some(p) = std::env::var_os("RTD_BIN") {
-        return PathBuf::from(p);
-    }
-    let sibling = PathBuf::from(JOG).with_file_name("rtd");
-    assert!(
-        sibling.exists(),
-        "{} not found: build the daemon first (`cargo build -p rtd --bin rtd`) or set RTD_BIN",
-        sibling.display()
-    );
-    sibling
-}
-
-/// The shipped `config/sim.toml` with its bus moved to UDP (and without the simulated plant).
-fn udp_config(bind: SocketAddr, remote: SocketAddr) -> String {
-    let sim = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../config/sim.toml")).unwrap();
-    let sim = sim.split("[joint.sim]").next().unwrap();
-    let transport = sim
-        .lines()
-        .find(|l| l.starts_with("transport = "))
-        .expect("config/sim.toml has a transport line");
-    sim.replace(
-        transport,
-        &format!(r#"transport = {{ kind = "udp", bind = "{bind}", remote = "{remote}" }}"#),
-    )
-    .replace("lock_memory = true", "lock_memory = false")
-}
 
 /// A cannelloni datagram: version 2, op DATA, `seq`, then `records` (already encoded).
 fn datagram(seq: u8, count: u16, records: &[u8]) -> Vec<u8> {
@@ -94,8 +66,12 @@ fn malformed_datagrams_a_sequence_gap_and_skipped_frames_show_in_jog_status() {
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     let config = dir.join("rtd.toml");
-    std::fs::write(&config, udp_config(daemon_addr, peer.local_addr().unwrap())).unwrap();
-    let child = Command::new(rtd_binary())
+    std::fs::write(
+        &config,
+        rtd_test_support::daemon::sim_config_on_udp(daemon_addr, peer.local_addr().unwrap()),
+    )
+    .unwrap();
+    let child = Command::new(rtd_test_support::daemon::rtd_binary(JOG))
         .arg("--config")
         .arg(&config)
         .args([

@@ -38,19 +38,6 @@ pub fn temp_dir(tag: &str) -> PathBuf {
     d
 }
 
-fn rtd_binary() -> PathBuf {
-    if let Some(p) = std::env::var_os("RTD_BIN") {
-        return PathBuf::from(p);
-    }
-    let sibling = PathBuf::from(RTD_LOG).with_file_name("rtd");
-    assert!(
-        sibling.exists(),
-        "{} not found: build the daemon first (`cargo build -p rtd --bin rtd`) or set RTD_BIN",
-        sibling.display()
-    );
-    sibling
-}
-
 /// `rtd --sim` on its own instance and state file; SIGTERM (then SIGKILL) on drop.
 pub struct Sim {
     child: Child,
@@ -65,7 +52,7 @@ impl Sim {
     pub fn start(tag: &str, extra: &[&str]) -> Self {
         let instance = unique_instance(tag);
         let dir = temp_dir(&format!("sim-{tag}"));
-        let child = Command::new(rtd_binary())
+        let child = Command::new(rtd_test_support::daemon::rtd_binary(RTD_LOG))
             .args([
                 "--sim",
                 "--rt-strictness",
