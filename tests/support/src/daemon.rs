@@ -1,8 +1,11 @@
 //! The `rtd` daemon as the tests of other crates (jog, rtd-log) and rtd's own see it: where its binary
-//! is, and the shipped simulator configuration with its bus moved to CAN over UDP.
+//! is, the shipped simulator configuration with its bus moved to CAN over UDP, and how a test's daemon
+//! is stopped when the test ends.
 
 use std::net::SocketAddr;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command};
+use std::time::{Duration, Instant};
 
 /// The `rtd` binary for a test of another crate: `RTD_BIN` if set, else `rtd` next to `sibling` (that
 /// crate's own binary, `env!("CARGO_BIN_EXE_…")`: cargo puts every binary of a build in one directory).
@@ -42,6 +45,24 @@ pub fn sim_config_on_udp(bind: SocketAddr, remote: SocketAddr) -> String {
         &format!(r#"transport = {{ kind = "udp", bind = "{bind}", remote = "{remote}" }}"#),
     )
     .replace("lock_memory = true", "lock_memory = false")
+}
+
+/// Stops a test's daemon `child` (what its `Drop` does): SIGTERM, up to 5 s for a clean stop, then its
+/// temp dir `dir` is removed; SIGKILL if it did not stop (the dir is kept for a look at its log).
+pub fn stop(child: &mut Child, dir: &Path) {
+    let _ = Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status();
+    let deadline = Instant::now() + Duration::from_secs(5);
+    while Instant::now() < deadline {
+        if let Ok(Some(_)) = child.try_wait() {
+            let _ = std::fs::remove_dir_all(dir);
+            return;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let _ = child.kill();
+    let _ = child.wait();
 }
 
 #[cfg(test)]

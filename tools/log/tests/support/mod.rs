@@ -103,17 +103,7 @@ impl Sim {
 
 impl Drop for Sim {
     fn drop(&mut self) {
-        signal(&self.child, "TERM");
-        let deadline = Instant::now() + Duration::from_secs(5);
-        while Instant::now() < deadline {
-            if let Ok(Some(_)) = self.child.try_wait() {
-                let _ = std::fs::remove_dir_all(&self.dir);
-                return;
-            }
-            std::thread::sleep(Duration::from_millis(20));
-        }
-        let _ = self.child.kill();
-        let _ = self.child.wait();
+        rtd_test_support::daemon::stop(&mut self.child, &self.dir);
     }
 }
 
