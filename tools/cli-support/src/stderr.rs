@@ -5,8 +5,8 @@
 //! with a panic (101, or an abort in release builds) instead of its own exit code, and the message was
 //! lost anyway. The binaries write their messages with [`errln!`](crate::errln) or [`write_stderr`],
 //! which ignore a failed write: a message has nowhere else to go, and the exit code still tells a caller
-//! what happened. (A *closed* standard error, `2>&-`, does not panic: Rust's standard streams treat
-//! `EBADF` as success.)
+//! what happened. (A *closed* standard error, `2>&-`, never panicked: Rust's runtime opens `/dev/null`
+//! on a standard descriptor that is closed at start, so nothing the program opens later lands on fd 2.)
 //!
 //! What this does not do: report the failure (there is nowhere to report it), or handle standard
 //! output, whose readers want the data ([`crate::stdout`]). `tracing`'s formatter already ignores its
