@@ -15,7 +15,7 @@ use core::alloc::{GlobalAlloc, Layout};
 
 use crate::classes::POOL;
 use crate::pool::{BLOCK_ALIGN, Class};
-use crate::stats::{COUNTERS, bump};
+use crate::stats::{COUNTERS, bump, to_inner};
 use crate::thread::is_rt_thread;
 
 /// A global allocator that serves RT threads' small allocations from a static pool and forwards
@@ -56,7 +56,7 @@ fn owner(ptr: *mut u8) -> Option<&'static Class> {
 /// A block for `layout` from the smallest class that fits and has one; counts the miss otherwise.
 fn from_pool(layout: Layout) -> Option<*mut u8> {
     if layout.align() > BLOCK_ALIGN {
-        bump(&COUNTERS.inner_too_big);
+        to_inner(&COUNTERS.inner_too_big, layout.size());
         return None;
     }
     let mut fits = false;
@@ -67,11 +67,12 @@ fn from_pool(layout: Layout) -> Option<*mut u8> {
             return Some(p);
         }
     }
-    bump(if fits {
+    let reason = if fits {
         &COUNTERS.inner_pool_empty
     } else {
         &COUNTERS.inner_too_big
-    });
+    };
+    to_inner(reason, layout.size());
     None
 }
 
@@ -135,7 +136,7 @@ unsafe impl<A: GlobalAlloc> GlobalAlloc for RtAlloc<A> {
         let rt = is_rt_thread();
         let Some(class) = owner(ptr) else {
             if rt {
-                bump(&COUNTERS.inner_reallocs);
+                to_inner(&COUNTERS.inner_reallocs, new_size);
             }
             // SAFETY: `ptr` is not in the pool, so it came from the inner allocator with `layout`;
             // the rest of the caller's contract is forwarded.

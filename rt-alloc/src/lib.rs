@@ -20,30 +20,35 @@
 //! ```
 //!
 //! # The pool
-//! Three size classes ([`CLASSES`]): 2048 blocks of 64 B, 1024 of 256 B, 256 of 1 KiB, each block
-//! aligned to [`BLOCK_ALIGN`] (640 KiB of `.bss`: nothing is allocated or initialised at startup).
-//! A request on an RT thread takes a block of the smallest class that fits and is not empty; a
-//! request larger than [`MAX_BLOCK`], more aligned than a block, or finding every fitting class empty
-//! goes to the inner allocator and is counted ([`RtAllocStats::inner_allocs`] and its reasons).
-//! Frees may come from any thread: a pointer inside the pool's address range goes back to its
-//! class's free list, a lock-free stack that any thread may push to and pop from without ABA (tagged
-//! head, see `pool`); uncontended, an allocation or a free is one load and one compare-exchange.
-//! Threads that are not marked use the inner allocator as if this wrapper were not there (plus one
-//! thread-local read and, on free, an address-range check).
+//! Four size classes ([`CLASSES`]): 2048 blocks of 64 B, 1024 of 256 B, 256 of 1 KiB and 64 of 4 KiB,
+//! each block aligned to [`BLOCK_ALIGN`] (896 KiB of `.bss`: nothing is allocated or initialised at
+//! startup). A request on an RT thread takes a block of the smallest class that fits and is not empty;
+//! a request larger than [`MAX_BLOCK`], more aligned than a block, or finding every fitting class
+//! empty goes to the inner allocator and is counted ([`RtAllocStats::inner_allocs`], its reasons, and
+//! [`RtAllocStats::inner_largest`]). Frees may come from any thread: a pointer inside the pool's
+//! address range goes back to its class's free list, a lock-free stack that any thread may push to and
+//! pop from without ABA (tagged head, see `pool`); uncontended, an allocation or a free is one load and
+//! one compare-exchange. Threads that are not marked use the inner allocator as if this wrapper were
+//! not there (plus one thread-local read and, on free, an address-range check).
 //!
 //! # What iceoryx2 0.10 asks of it (measured)
-//! Release build, the shared 2-vCPU VM of `/work/.library/env` (see the tests for the commands):
-//! - publisher `loan_uninit` + `write_payload` + `send` of a `StateSample` (5.6 KiB): one 48-byte block
-//!   per cycle, freed at `send`; 0 calls of the inner allocator over 10 000 cycles
-//!   (`tests/iceoryx2.rs`, high-water mark printed).
-//! - a subscriber joining: the publisher's next `send` runs `update_connections`, which opens the
-//!   new subscriber's shared memory on the publishing thread: 28 allocations of 1..182 bytes, mostly
-//!   freed within the call; all from the pool. Its cost on the RT cycle is in `tests/join.rs`
-//!   (`JOIN_FIGURES` below).
-//! - request-response `Server::receive`: 84 allocations on a client's first request (the connection),
-//!   then one of 24 bytes per request; the response's `loan_uninit` + `send` one of 48 bytes;
-//!   `Subscriber::receive` and `Listener::try_wait` none. All within the pool (`tests/services.rs`).
+//! Release build, the shared 2-vCPU AMD EPYC VM (kernel 6.18, preemption `none`, not PREEMPT_RT), each with
+//! `cargo test -p rtd-rt-alloc --release --test <name> -- --nocapture`:
 //!
+//! | on the marked thread (test) | pool blocks | inner calls | time |
+//! |---|---|---|---|
+//! | publisher `loan_uninit` + `write_payload` + `send`, `StateSample` 5680 B, 1 subscriber, 10 000 cycles (`iceoryx2`) | 1 per cycle (the 48 B `Rc`), high-water 8 | 0 | p50 0.47 µs |
+//! | the `send` after a subscriber of another node joined (`update_connections` opens its shared memory), 50 joins (`join`) | 27–28 per join, mostly freed in the call | 0 | p50 117 µs, max 161 µs |
+//! | the `send` after a subscriber left, 50 leaves (`join`) | — | 0 | p50 140 µs, max 242 µs |
+//! | an ordinary `send` with 1..50 subscribers (`join`) | 1 | 0 | p50 5.2 µs, max 11.5 µs |
+//! | `Server::receive` + response `loan_uninit`/`send`, 1000 requests; the first (the client's connection) (`services`) | 84 on the first, then 2 per request | 0 | first 73 µs |
+//! | `Subscriber::receive`, `Listener::try_wait`, 1000 each (`services`) | 0 | 0 | |
+//!
+//! Over 50 joins the publisher's connection table grows by reallocation to 4 KiB (one block of the
+//! largest class, kept); the whole join test peaks at 17 blocks. So a subscriber joining or leaving
+//! costs the cycle that publishes next about 0.1–0.25 ms of system calls (file opens, `mmap`,
+//! `munmap`), not an allocation: at 1 kHz that is 12–25 % of one period, once per join or leave.
+
 //! # What it does not do
 //! Make anything else real-time: iceoryx2's connection set-up still opens files and maps shared
 //! memory (system calls) on the thread that sends; the pool only keeps it out of malloc. It does not

@@ -25,6 +25,9 @@ pub struct RtAllocStats {
     pub inner_pool_empty: u64,
     /// Of `inner_allocs`: reallocations of memory that came from the inner allocator.
     pub inner_reallocs: u64,
+    /// The largest request (bytes; the new size of a reallocation) an RT thread made of the inner
+    /// allocator: what a larger block class would have to hold.
+    pub inner_largest: u64,
     /// Calls of the inner allocator's `dealloc` made on RT threads (memory allocated before the
     /// thread was marked, or past the pool, freed in the cycle).
     pub inner_frees: u64,
@@ -68,6 +71,7 @@ pub(crate) struct Counters {
     pub(crate) inner_pool_empty: AtomicU64,
     pub(crate) inner_reallocs: AtomicU64,
     pub(crate) inner_frees: AtomicU64,
+    pub(crate) inner_largest: AtomicU64,
 }
 
 pub(crate) static COUNTERS: Counters = Counters {
@@ -78,10 +82,17 @@ pub(crate) static COUNTERS: Counters = Counters {
     inner_pool_empty: AtomicU64::new(0),
     inner_reallocs: AtomicU64::new(0),
     inner_frees: AtomicU64::new(0),
+    inner_largest: AtomicU64::new(0),
 };
 
 pub(crate) fn bump(c: &AtomicU64) {
     c.fetch_add(1, Ordering::Relaxed);
+}
+
+/// Counts a request of `size` bytes that an RT thread makes of the inner allocator, for `reason`.
+pub(crate) fn to_inner(reason: &AtomicU64, size: usize) {
+    bump(reason);
+    COUNTERS.inner_largest.fetch_max(size as u64, Ordering::Relaxed);
 }
 
 /// A snapshot of the allocator's counters (see [`RtAllocStats`]). Lock-free and allocation-free: it may be
@@ -104,6 +115,7 @@ pub fn stats() -> RtAllocStats {
         inner_too_big: too_big,
         inner_pool_empty: empty,
         inner_reallocs: reallocs,
+        inner_largest: get(&c.inner_largest),
         inner_frees: get(&c.inner_frees),
     }
 }
