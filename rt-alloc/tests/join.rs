@@ -86,7 +86,7 @@ fn subscriber_joins_and_leaves_stay_in_the_pool() {
         let _rt = enter_rt();
         inner_before = common::inner_allocs();
         before = stats();
-        let mut send = |s: &mut StateSample| {
+        let send = |s: &mut StateSample| {
             s.seq += 1;
             let t0 = Instant::now();
             publisher.loan_uninit().unwrap().write_payload(*s).send().unwrap();
