@@ -118,7 +118,7 @@ fn iox<T: core::fmt::Display>(what: &str) -> impl FnOnce(T) -> anyhow::Error + '
     move |e| anyhow!("iceoryx2 {what}: {e}")
 }
 
-fn service_builder<T: Stamped>(
+pub(crate) fn service_builder<T: Stamped>(
     node: &Node<Svc>,
     name: &ServiceName,
     subscribers: usize,

@@ -1,7 +1,7 @@
 //! rtd-bench: the latency benchmark harness of rtd (issue 6). See the library docs and
 //! `docs/benchmarks.md`.
 //!
-//! `rtd-bench [OPTIONS] <cost|wakeup|ipc|reaction|load|all>`: runs the measurement(s), prints the
+//! `rtd-bench [OPTIONS] <cost|wakeup|ipc|reaction|load|all|e2e>`: runs the measurement(s), prints the
 //! markdown report (or JSON with `--json`) on stdout, writes the markdown to `--report FILE` and the
 //! histograms as PNG to `--plot DIR` if given.
 
@@ -27,8 +27,11 @@ enum Which {
     Reaction,
     /// Wake-up latency under stress-ng load, SCHED_OTHER vs SCHED_FIFO.
     Load,
-    /// All of the above.
+    /// All of the above (not e2e).
     All,
+    /// End to end: the real daemon (`rtd --sim`) beside bare iceoryx2: cycle end -> subscriber
+    /// (1/4/16, and the eventfd wake-up route), command request -> reply.
+    E2e,
 }
 
 /// The rtd latency benchmark harness.
@@ -55,6 +58,9 @@ struct Cli {
     /// Also write the markdown report to this file.
     #[arg(long)]
     report: Option<std::path::PathBuf>,
+    /// The rtd binary for `e2e` (default: the one beside rtd-bench).
+    #[arg(long, value_name = "PATH")]
+    rtd: Option<std::path::PathBuf>,
     /// Also render the histograms as PNG files into this directory (created if missing).
     #[arg(long, value_name = "DIR")]
     plot: Option<std::path::PathBuf>,
@@ -107,6 +113,7 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
         ipc: Vec::new(),
         reaction: None,
         load: None,
+        e2e: None,
         errors: Vec::new(),
     };
     let all = cli.which == Which::All;
@@ -158,6 +165,13 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
         match wakeup::under_load(&sched, period, duration, 2) {
             Ok(l) => report.load = Some(l),
             Err(e) => fail("load", e),
+        }
+    }
+    if cli.which == Which::E2e {
+        eprintln!("rtd-bench: end to end…");
+        match rtd_bench::e2e::measure(cli.rtd.as_deref(), &sched, period, duration) {
+            Ok(e) => report.e2e = Some(e),
+            Err(e) => fail("e2e", e),
         }
     }
     if let Some(dir) = &cli.plot {

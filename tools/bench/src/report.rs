@@ -8,6 +8,7 @@ use std::fmt::Write as _;
 use serde::Serialize;
 
 use crate::cost::CostReport;
+use crate::e2e::E2eReport;
 use crate::hist::{PERCENTILES, Summary, ratios};
 use crate::ipc::IpcReport;
 use crate::machine::Machine;
@@ -48,6 +49,8 @@ pub struct Report {
     pub reaction: Option<ReactionReport>,
     /// Measurement 5.
     pub load: Option<LoadReport>,
+    /// End to end: the daemon's paths beside bare iceoryx2 (`rtd-bench e2e`).
+    pub e2e: Option<E2eReport>,
     /// Measurements that failed, with the reason.
     pub errors: Vec<String>,
 }
@@ -157,6 +160,9 @@ impl Report {
         }
         if let Some(l) = &self.load {
             load_md(&mut o, l);
+        }
+        if let Some(e) = &self.e2e {
+            crate::e2e::markdown(&mut o, e);
         }
         for e in &self.errors {
             let _ = writeln!(o, "**failed:** {e}\n");

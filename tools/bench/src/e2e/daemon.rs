@@ -1,0 +1,103 @@
+//! The real daemon for `rtd-bench e2e`: `rtd --sim` under a unique instance, started from a
+//! `SCHED_OTHER` thread (so it sets its own RT thread up as in production), waited for until a client
+//! connects, and stopped with SIGINT (SIGKILL after a bound) when dropped.
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, anyhow};
+use rtd::ipc::{Client, IpcConfig};
+
+/// How long the daemon may take to serve its first client.
+const START_TIMEOUT: Duration = Duration::from_secs(20);
+/// How long it may take to stop after SIGINT.
+const STOP_TIMEOUT: Duration = Duration::from_secs(5);
+
+/// The `rtd` binary: `explicit`, else the one beside this executable (both are built into the same
+/// target directory).
+///
+/// # Errors
+/// Neither exists.
+pub fn locate(explicit: Option<&Path>) -> anyhow::Result<PathBuf> {
+    if let Some(p) = explicit {
+        return Ok(p.to_path_buf());
+    }
+    let exe = std::env::current_exe()?;
+    // Test binaries live one level deeper (target/<profile>/deps).
+    let dirs = exe.ancestors().skip(1).take(2);
+    for d in dirs {
+        let candidate = d.join("rtd");
+        if candidate.is_file() {
+            return Ok(candidate);
+        }
+    }
+    Err(anyhow!(
+        "no rtd binary beside {}: build it (`cargo build --release -p rtd`) or pass --rtd PATH",
+        exe.display()
+    ))
+}
+
+/// A running `rtd --sim`.
+#[derive(Debug)]
+pub struct Daemon {
+    child: Child,
+    log: PathBuf,
+    /// Its iceoryx2 instance.
+    pub config: IpcConfig,
+}
+
+impl Daemon {
+    /// Starts `rtd --sim --instance <instance>` and waits until a client can connect.
+    ///
+    /// # Errors
+    /// The daemon did not start, exited, or did not serve a client within the bound.
+    pub fn start(rtd: &Path, instance: &str) -> anyhow::Result<Self> {
+        let config = IpcConfig::new(instance).map_err(|e| anyhow!("{e}"))?;
+        // Its log goes to a file (a pipe nobody reads could fill and stall the daemon's logger).
+        let log = std::env::temp_dir().join(format!("rtd-bench-{instance}.log"));
+        let mut cmd = Command::new(rtd);
+        cmd.args(["--sim", "--instance", instance])
+            .env("RUST_LOG", "warn")
+            .stdin(Stdio::null())
+            .stdout(Stdio::null())
+            .stderr(Stdio::from(std::fs::File::create(&log)?));
+        let child = crate::rtenv::spawn_other(cmd).with_context(|| format!("starting {}", rtd.display()))?;
+        let mut d = Self { child, config, log };
+        let until = Instant::now() + START_TIMEOUT;
+        loop {
+            if let Some(status) = d.child.try_wait()? {
+                let err = std::fs::read_to_string(&d.log).unwrap_or_default();
+                return Err(anyhow!("rtd --sim exited at startup ({status}): {}", err.trim()));
+            }
+            match Client::connect(&d.config) {
+                Ok(_) => return Ok(d),
+                Err(e) if Instant::now() > until => {
+                    return Err(anyhow!(
+                        "rtd --sim served no client within {START_TIMEOUT:?}: {e}"
+                    ));
+                }
+                Err(_) => std::thread::sleep(Duration::from_millis(50)),
+            }
+        }
+    }
+}
+
+impl Drop for Daemon {
+    fn drop(&mut self) {
+        if let Ok(pid) = i32::try_from(self.child.id()) {
+            let _ = nix::sys::signal::kill(nix::unistd::Pid::from_raw(pid), nix::sys::signal::Signal::SIGINT);
+        }
+        let until = Instant::now() + STOP_TIMEOUT;
+        while Instant::now() < until {
+            if let Ok(Some(_)) = self.child.try_wait() {
+                let _ = std::fs::remove_file(&self.log);
+                return;
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+        let _ = std::fs::remove_file(&self.log);
+    }
+}
