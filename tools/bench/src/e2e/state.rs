@@ -6,7 +6,8 @@
 //! `busy_ns`; the bare publisher stamps its send time in `t_ns` and leaves `busy_ns` at 0; the eventfd
 //! route's 1 kHz thread stamps the time it signals (its cycle end). One receiver thread
 //! (`SCHED_FIFO`, two below the RT priority, unpinned) polls the N subscribers in turn and sleeps
-//! until half a period before the next sample is due.
+//! until a tenth of a period before the next sample's cycle starts. The latency includes copying the
+//! 5.6 KiB sample out of the shared memory (both the client API's `try_recv` and the bare side do).
 //!
 //! - daemon: `rtd --sim`'s `rtd/state` through `rtd::ipc::Client::subscribe_state` (today: the RT
 //!   thread pushes into a ring, a `SCHED_OTHER` IPC thread polls it every 200 µs and publishes);
@@ -121,8 +122,11 @@ where
                 }
             }
             if !got {
-                // Sleep until half a period before the next sample is due, else poll again.
-                let wake = last_t.map_or(0, |t| t + period_ns / 2);
+                // Sleep until a tenth of a period before the next sample's cycle starts, else poll
+                // again. (Spinning from half a period before, as `rtd-bench ipc` does, took 3/4 of a
+                // CPU at SCHED_FIFO while the daemon's sample is on its way, and starved the daemon's
+                // SCHED_OTHER IPC thread into 35 ms tails.)
+                let wake = last_t.map_or(0, |t| t + period_ns - period_ns / 10);
                 if monotonic_now() < wake {
                     let _ = sleep_until(wake);
                 } else {
