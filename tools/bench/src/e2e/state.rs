@@ -5,8 +5,8 @@
 //! `CLOCK_MONOTONIC`: the daemon stamps its cycle's start in `t_ns` and the cycle's length in
 //! `busy_ns`; the bare publisher stamps its send time in `t_ns` and leaves `busy_ns` at 0; the eventfd
 //! route's 1 kHz thread stamps the time it signals (its cycle end). One receiver thread
-//! (`SCHED_FIFO`, two below the RT priority, unpinned) polls the N subscribers in turn and sleeps
-//! until a tenth of a period before the next sample's cycle starts. The latency includes copying the
+//! (`SCHED_OTHER`, unpinned, see [`receiver_sched`]) polls the N subscribers in turn and sleeps
+//! until a tenth of a period before the next sample's cycle starts (see [`idle`]). The latency includes copying the
 //! 5.6 KiB sample out of the shared memory (both the client API's `try_recv` and the bare side do).
 //!
 //! - daemon: `rtd --sim`'s `rtd/state` through `rtd::ipc::Client::subscribe_state` (today: the RT
@@ -64,11 +64,14 @@ impl StateSource for BareSubscriber {
     }
 }
 
-/// The receiver's scheduling: `SCHED_FIFO` two below the RT priority (below the eventfd route's
-/// publishing thread too), unpinned.
-fn receiver_sched(rt: &Sched) -> Sched {
+/// The receiver's scheduling: `SCHED_OTHER`, unpinned, like a logger or planner that polls. A
+/// `SCHED_FIFO` receiver that spins keeps the daemon's `SCHED_OTHER` IPC thread off its CPU until it
+/// stops spinning (measured: every daemon sample arrived 0.55 ms late, exactly when the spin window
+/// ended), so it would measure itself; `SCHED_OTHER` spinning with `sched_yield` hands the CPU to
+/// whatever wakes.
+fn receiver_sched(_rt: &Sched) -> Sched {
     Sched {
-        fifo_priority: rt.fifo_priority.map(|p| p.saturating_sub(2).max(1)),
+        fifo_priority: None,
         cpu: None,
         lock_memory: false,
     }
@@ -122,21 +125,39 @@ where
                 }
             }
             if !got {
-                // Sleep until a tenth of a period before the next sample's cycle starts, else poll
-                // again. (Spinning from half a period before, as `rtd-bench ipc` does, took 3/4 of a
-                // CPU at SCHED_FIFO while the daemon's sample is on its way, and starved the daemon's
-                // SCHED_OTHER IPC thread into 35 ms tails.)
-                let wake = last_t.map_or(0, |t| t + period_ns - period_ns / 10);
-                if monotonic_now() < wake {
-                    let _ = sleep_until(wake);
-                } else {
-                    core::hint::spin_loop();
-                }
+                idle(last_t, period_ns);
             }
         }
         Ok((lat, lost))
     })
 }
+
+/// The receiver's idle policy after a pass that found nothing, from the newest sample's cycle start
+/// `last_t`: sleep until a tenth of a period before the next cycle; poll from there until half a
+/// period after it; past that (the sample is late: a publisher that fell behind), poll every 50 µs.
+/// (Spinning from half a period before, as `rtd-bench ipc` does, or until a late sample came, took
+/// most of a CPU and starved the daemon's IPC thread, which then fell further behind: 8 ms medians.)
+fn idle(last_t: Option<u64>, period_ns: u64) {
+    let now = monotonic_now();
+    let Some(t) = last_t else {
+        std::thread::yield_now();
+        return;
+    };
+    let due = t + period_ns;
+    let wake = if now < due - period_ns / 10 {
+        due - period_ns / 10
+    } else if now < due + period_ns / 2 {
+        std::thread::yield_now();
+        return;
+    } else {
+        now + LATE_POLL_NS
+    };
+    // An error here only means polling continues at once.
+    let _ = sleep_until(wake);
+}
+
+/// How often the receiver polls for a sample that is later than half a period.
+const LATE_POLL_NS: u64 = 50_000;
 
 fn finish(
     name: &str,
