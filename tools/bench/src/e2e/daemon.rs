@@ -72,6 +72,13 @@ impl Daemon {
             }
             match Client::connect(&d.config) {
                 Ok(_) => return Ok(d),
+                // A binary of another schema (a stale build) will not become compatible by waiting.
+                Err(e @ rtd::ipc::ClientError::Incompatible { .. }) => {
+                    return Err(anyhow!(
+                        "{} --sim: {e}; rebuild it (`cargo build -p rtd --bin rtd`)",
+                        rtd.display()
+                    ));
+                }
                 Err(e) if Instant::now() > until => {
                     return Err(anyhow!(
                         "rtd --sim served no client within {START_TIMEOUT:?}: {e}"
