@@ -23,7 +23,7 @@ fn publishing_state_samples_on_a_marked_thread_never_reaches_the_inner_allocator
     let config = common::config("pub");
     let node = common::node(&config);
     let svc = node
-        .service_builder(&"rtd/rt-alloc/state".try_into().unwrap())
+        .service_builder(&common::service("rtd/rt-alloc/state"))
         .publish_subscribe::<StateSample>()
         .max_publishers(qos::MAX_PUBLISHERS)
         .history_size(qos::STATE_HISTORY_SIZE)

@@ -34,7 +34,7 @@ fn subscriber_joins_and_leaves_stay_in_the_pool() {
     let config = common::config("join");
     let node = common::node(&config);
     let svc = node
-        .service_builder(&SERVICE.try_into().unwrap())
+        .service_builder(&common::service(SERVICE))
         .publish_subscribe::<StateSample>()
         .max_publishers(qos::MAX_PUBLISHERS)
         .max_subscribers(64)
@@ -56,7 +56,7 @@ fn subscriber_joins_and_leaves_stay_in_the_pool() {
     let subscribers = std::thread::spawn(move || {
         let node = common::node(&c2);
         let svc = node
-            .service_builder(&SERVICE.try_into().unwrap())
+            .service_builder(&common::service(SERVICE))
             .publish_subscribe::<StateSample>()
             .max_subscribers(64)
             .subscriber_max_buffer_size(qos::STATE_SUBSCRIBER_MAX_BUFFER_SIZE)

@@ -28,13 +28,13 @@ fn serving_commands_taking_setpoints_and_draining_events_stay_in_the_pool() {
     let config = common::config("svc");
     let node = common::node(&config);
     let rr = node
-        .service_builder(&COMMANDS.try_into().unwrap())
+        .service_builder(&common::service(COMMANDS))
         .request_response::<CommandRequest, CommandReply>()
         .open_or_create()
         .unwrap();
     let server = rr.server_builder().create().unwrap();
     let topic = node
-        .service_builder(&SETPOINTS.try_into().unwrap())
+        .service_builder(&common::service(SETPOINTS))
         .publish_subscribe::<JointState>()
         .history_size(1)
         .subscriber_max_buffer_size(4)
@@ -43,7 +43,7 @@ fn serving_commands_taking_setpoints_and_draining_events_stay_in_the_pool() {
         .unwrap();
     let subscriber = topic.subscriber_builder().create().unwrap();
     let event = node
-        .service_builder(&STOP.try_into().unwrap())
+        .service_builder(&common::service(STOP))
         .event()
         .open_or_create()
         .unwrap();
@@ -55,19 +55,19 @@ fn serving_commands_taking_setpoints_and_draining_events_stay_in_the_pool() {
     let peer = std::thread::spawn(move || {
         let node = common::node(&c2);
         let rr = node
-            .service_builder(&COMMANDS.try_into().unwrap())
+            .service_builder(&common::service(COMMANDS))
             .request_response::<CommandRequest, CommandReply>()
             .open()
             .unwrap();
         let client = rr.client_builder().create().unwrap();
         let topic = node
-            .service_builder(&SETPOINTS.try_into().unwrap())
+            .service_builder(&common::service(SETPOINTS))
             .publish_subscribe::<JointState>()
             .open()
             .unwrap();
         let publisher = topic.publisher_builder().create().unwrap();
         let notifier = node
-            .service_builder(&STOP.try_into().unwrap())
+            .service_builder(&common::service(STOP))
             .event()
             .open()
             .unwrap()

@@ -7,11 +7,17 @@ use std::time::Duration;
 
 use iceoryx2::prelude::*;
 
-/// An iceoryx2 config whose files cannot meet another test's or a daemon's (prefix by test and pid).
+/// An iceoryx2 config whose files cannot meet a daemon's (prefix by test; a fixed prefix, because
+/// iceoryx2 keeps one node-counter file per prefix in `/dev/shm` for good).
 pub fn config(tag: &str) -> iceoryx2::config::Config {
     let mut c = iceoryx2::config::Config::default();
-    c.global.prefix = FileName::new(format!("rtd_ra{tag}{}_", std::process::id()).as_bytes()).unwrap();
+    c.global.prefix = FileName::new(format!("rtd_ra{tag}_").as_bytes()).unwrap();
     c
+}
+
+/// Service `name` of this test process (the pid keeps concurrent runs apart).
+pub fn service(name: &str) -> ServiceName {
+    ServiceName::new(&format!("{name}/{}", std::process::id())).unwrap()
 }
 
 /// A node with iceoryx2's signal handling off (the test harness owns signals).

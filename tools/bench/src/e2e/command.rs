@@ -112,7 +112,8 @@ fn rr_service(
 ) -> anyhow::Result<
     iceoryx2::service::port_factory::request_response::PortFactory<Svc, CommandRequest, (), CommandReply, ()>,
 > {
-    let name = ServiceName::new("rtd-bench/e2e/command").map_err(iox("service name"))?;
+    let name = ServiceName::new(&format!("rtd-bench/e2e/{}/command", std::process::id()))
+        .map_err(iox("service name"))?;
     node.service_builder(&name)
         .request_response::<CommandRequest, CommandReply>()
         .open_or_create()
@@ -121,8 +122,7 @@ fn rr_service(
 
 fn node() -> anyhow::Result<Node<Svc>> {
     let mut c = iceoryx2::config::Config::default();
-    c.global.prefix =
-        FileName::new(format!("rtd_bench_cmd{}_", std::process::id()).as_bytes()).map_err(iox("prefix"))?;
+    c.global.prefix = FileName::new("rtd_bench_cmd_".as_bytes()).map_err(iox("prefix"))?;
     NodeBuilder::new()
         .config(&c)
         .signal_handling_mode(SignalHandlingMode::Disabled)

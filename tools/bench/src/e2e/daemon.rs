@@ -90,6 +90,27 @@ impl Daemon {
     }
 }
 
+impl Daemon {
+    /// Removes what the stopped daemon leaves on purpose: its instance's iceoryx2 node counter in
+    /// `/dev/shm` (`rtd::ipc::counter`: it outlives every process, so that clients can check it). The
+    /// instance is this run's own, so nothing else uses it; without this every run left one file.
+    fn remove_counter(&self) {
+        let prefix = format!(
+            "{}{}_",
+            rtd_ipc_types::service::INSTANCE_PREFIX,
+            self.config.instance()
+        );
+        let Ok(dir) = std::fs::read_dir("/dev/shm") else {
+            return;
+        };
+        for entry in dir.flatten() {
+            if entry.file_name().to_string_lossy().starts_with(&prefix) {
+                let _ = std::fs::remove_file(entry.path());
+            }
+        }
+    }
+}
+
 impl Drop for Daemon {
     fn drop(&mut self) {
         if let Ok(pid) = i32::try_from(self.child.id()) {
@@ -99,6 +120,7 @@ impl Drop for Daemon {
         while Instant::now() < until {
             if let Ok(Some(_)) = self.child.try_wait() {
                 let _ = std::fs::remove_file(&self.log);
+                self.remove_counter();
                 return;
             }
             std::thread::sleep(Duration::from_millis(20));

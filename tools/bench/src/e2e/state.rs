@@ -214,14 +214,14 @@ fn iox<T: core::fmt::Debug>(what: &'static str) -> impl FnOnce(T) -> anyhow::Err
 /// A bare iceoryx2 node with a private prefix (nothing of the daemon's).
 fn bare_node(tag: &str) -> anyhow::Result<(Node<Svc>, ServiceName)> {
     let mut c = iceoryx2::config::Config::default();
-    c.global.prefix =
-        FileName::new(format!("rtd_bench_e2e{}_", std::process::id()).as_bytes()).map_err(iox("prefix"))?;
+    c.global.prefix = FileName::new("rtd_bench_e2e_".as_bytes()).map_err(iox("prefix"))?;
     let node = NodeBuilder::new()
         .config(&c)
         .signal_handling_mode(SignalHandlingMode::Disabled)
         .create::<Svc>()
         .map_err(iox("node"))?;
-    let name = ServiceName::new(&format!("rtd-bench/e2e/{tag}")).map_err(iox("service name"))?;
+    let name = ServiceName::new(&format!("rtd-bench/e2e/{}/{tag}", std::process::id()))
+        .map_err(iox("service name"))?;
     Ok((node, name))
 }
 
