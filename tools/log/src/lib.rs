@@ -24,6 +24,7 @@
 )]
 
 pub mod cdr;
+pub mod checked;
 pub mod cli;
 pub mod export;
 pub mod gap;
@@ -41,7 +42,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use anyhow::Context;
 use rtd::ipc::IpcConfig;
-use rtd_cli_support::{StdoutError, escape, escape_lines, outln};
+use rtd_cli_support::{StdoutError, escape, outln};
 use serde_json::json;
 
 use crate::cli::{Cli, LogCommand, RecordArgs};
@@ -50,11 +51,11 @@ use crate::record::{RecordOptions, RecordReport, StopReason};
 use crate::writer::Rotation;
 
 /// Done.
-pub const EXIT_OK: u8 = 0;
+pub const EXIT_OK: u8 = rtd_cli_support::EXIT_OK;
 /// Failed: no daemon, unreadable or foreign file, write error, daemon went silent.
-pub const EXIT_FAILED: u8 = 1;
+pub const EXIT_FAILED: u8 = rtd_cli_support::EXIT_FAILED;
 /// Bad command line (including a joint the recording does not have).
-pub const EXIT_USAGE: u8 = 2;
+pub const EXIT_USAGE: u8 = rtd_cli_support::EXIT_USAGE;
 
 /// A usage error found after parsing (e.g. an unknown joint): exit code [`EXIT_USAGE`].
 #[derive(Debug, thiserror::Error)]
@@ -89,8 +90,8 @@ pub fn exit_code(e: &anyhow::Error) -> ExitCode {
 /// message's control characters (from a file name or a recording's strings) escaped. A closed standard
 /// output is not reported: the caller ends quietly ([`rtd_cli_support::closed_stdout`]).
 pub fn report_error(e: &anyhow::Error, json: bool) {
-    let message = escape_lines(&format!("{e:#}")).to_string();
-    eprintln!("rtd-log: {message}");
+    let message = rtd_cli_support::error_message(e.as_ref());
+    rtd_cli_support::errln!("rtd-log: {message}");
     if json {
         // Nothing more can be said if stdout fails too: stderr has the message.
         let _ = outln!("{}", json!({ "error": message }));
@@ -120,7 +121,7 @@ fn record_command(args: &RecordArgs, json_out: bool) -> anyhow::Result<ExitCode>
     };
     let report = record::record(&config, &opts, &STOP)?;
     if let Some(e) = &report.priority_error {
-        eprintln!(
+        rtd_cli_support::errln!(
             "rtd-log: SCHED_FIFO {} refused ({e}): recorded at ordinary priority, so a loaded machine may \
              cost samples (give the process CAP_SYS_NICE or RLIMIT_RTPRIO >= {0}, or pass --priority 0)",
             args.priority
@@ -133,7 +134,7 @@ fn record_command(args: &RecordArgs, json_out: bool) -> anyhow::Result<ExitCode>
         return Err(e.into());
     }
     if report.reason == StopReason::DaemonSilent {
-        eprintln!(
+        rtd_cli_support::errln!(
             "rtd-log: no state sample within the idle timeout: the daemon stopped or hangs (the file is closed)"
         );
     }
