@@ -11,16 +11,7 @@ use std::process::Command;
 use serde_json::Value;
 
 fn rtd_binary() -> PathBuf {
-    if let Some(p) = std::env::var_os("RTD_BIN") {
-        return PathBuf::from(p);
-    }
-    let sibling = PathBuf::from(env!("CARGO_BIN_EXE_rtd-bench")).with_file_name("rtd");
-    assert!(
-        sibling.exists(),
-        "{} not found: build the daemon first (`cargo build -p rtd --bin rtd`) or set RTD_BIN",
-        sibling.display()
-    );
-    sibling
+    rtd_test_support::daemon::rtd_binary(env!("CARGO_BIN_EXE_rtd-bench"))
 }
 
 fn positive(v: &Value, what: &str) -> f64 {
