@@ -221,7 +221,7 @@ fn a_setpoint_applied_past_the_cycle_after_its_seq_is_counted_late() {
 #[test]
 fn the_torque_feedforward_adds_its_current_and_nan_means_none() {
     let settings = JointSettings::paper_wrist("j");
-    let per_amp_nm = settings.feedforward.torque_constant_nm_per_a * settings.gear_ratio;
+    let per_amp_nm = settings.model.torque_constant_nm_per_a * settings.model.gear_ratio;
     let run = |torque_ff_nm: f64| {
         let mut rig = enabled_homed();
         claim(&mut rig, PLANNER, false).unwrap();

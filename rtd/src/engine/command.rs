@@ -345,7 +345,7 @@ impl JointRuntime {
     /// A joint torque as motor current (τ / (k_t · N)), within the current limit; 0 if the motor constant is not
     /// usable.
     fn torque_current_a(&self, torque_nm: f64) -> f64 {
-        let per_amp_nm = self.settings.feedforward.torque_constant_nm_per_a * self.settings.gear_ratio;
+        let per_amp_nm = self.settings.model.torque_constant_nm_per_a * self.settings.model.gear_ratio;
         let limit = self.settings.limits.current_a;
         if per_amp_nm.is_finite() && per_amp_nm > 0.0 {
             (torque_nm / per_amp_nm).clamp(-limit, limit)

@@ -64,7 +64,7 @@ impl JointRuntime {
             velocity_rad_s: l.velocity_rad_s,
             acceleration_rad_s2: l.acceleration_rad_s2,
         };
-        let tracker = PositionTracker::new(settings.gear_ratio, settings.resolver_offset_rad);
+        let tracker = PositionTracker::new(settings.model.gear_ratio, settings.resolver_offset_rad);
         let stream = StreamHold::new(settings.command_timeout);
         Self {
             settings,
@@ -130,7 +130,7 @@ impl JointRuntime {
     pub(super) fn on_resolver(&mut self, now: Nanos, sample: ResolverSample, late: bool) {
         let skipped = self
             .feedback
-            .on_resolver(now, &sample, late, self.settings.gear_ratio);
+            .on_resolver(now, &sample, late, self.settings.model.gear_ratio);
         self.count_rx(late, skipped);
         if let Some(mut outcome) = self.tracker.update(sample.angle_raw) {
             // A record that puts the joint outside its soft limits (another joint's, a planted or stale file, changed

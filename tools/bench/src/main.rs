@@ -1,7 +1,7 @@
 //! rtd-bench: the latency benchmark harness of rtd (issue 6). See the library docs and
 //! `docs/benchmarks.md`.
 //!
-//! `rtd-bench [OPTIONS] <cost|wakeup|ipc|reaction|load|all>`: runs the measurement(s), prints the
+//! `rtd-bench [OPTIONS] <cost|wakeup|ipc|reaction|load|all|e2e>`: runs the measurement(s), prints the
 //! markdown report (or JSON with `--json`) on stdout, writes the markdown to `--report FILE` and the
 //! histograms as PNG to `--plot DIR` if given.
 
@@ -27,8 +27,11 @@ enum Which {
     Reaction,
     /// Wake-up latency under stress-ng load, SCHED_OTHER vs SCHED_FIFO.
     Load,
-    /// All of the above.
+    /// All of the above (not e2e).
     All,
+    /// End to end: the real daemon (`rtd --sim`) beside bare iceoryx2: cycle end -> subscriber
+    /// (1/4/16, and the eventfd wake-up route), command request -> reply.
+    E2e,
 }
 
 /// The rtd latency benchmark harness.
@@ -55,20 +58,23 @@ struct Cli {
     /// Also write the markdown report to this file.
     #[arg(long)]
     report: Option<std::path::PathBuf>,
+    /// The rtd binary for `e2e` (default: the one beside rtd-bench).
+    #[arg(long, value_name = "PATH")]
+    rtd: Option<std::path::PathBuf>,
     /// Also render the histograms as PNG files into this directory (created if missing).
     #[arg(long, value_name = "DIR")]
     plot: Option<std::path::PathBuf>,
 }
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let cli: Cli = rtd_cli_support::parse();
     match run(&cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) if rtd_cli_support::closed_stdout(e.as_ref()) => {
             ExitCode::from(rtd_cli_support::CLOSED_STDOUT_EXIT)
         }
         Err(e) => {
-            eprintln!("rtd-bench: {}", rtd_cli_support::escape_lines(&format!("{e:#}")));
+            rtd_cli_support::report_error("rtd-bench", e.as_ref());
             ExitCode::FAILURE
         }
     }
@@ -83,7 +89,7 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
     let period = Duration::from_micros(cli.period);
     let machine = machine::describe();
     if !machine.can_fifo {
-        eprintln!(
+        rtd_cli_support::errln!(
             "rtd-bench: no root or CAP_SYS_NICE: SCHED_FIFO will be refused; runs are SCHED_OTHER and labelled so"
         );
     }
@@ -107,16 +113,17 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
         ipc: Vec::new(),
         reaction: None,
         load: None,
+        e2e: None,
         errors: Vec::new(),
     };
     let all = cli.which == Which::All;
     let want = |w: Which| all || cli.which == w;
     let mut fail = |what: &str, e: anyhow::Error| {
-        eprintln!("rtd-bench: {what}: {e:#}");
+        rtd_cli_support::errln!("rtd-bench: {what}: {e:#}");
         report.errors.push(format!("{what}: {e:#}"));
     };
     if want(Which::Cost) {
-        eprintln!("rtd-bench: cost per cycle…");
+        rtd_cli_support::errln!("rtd-bench: cost per cycle…");
         // The cost loop runs pinned and at the RT priority too, so it is not preempted by the desktop.
         let sched2 = Sched {
             lock_memory: false,
@@ -128,14 +135,14 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
         }
     }
     if want(Which::Wakeup) {
-        eprintln!("rtd-bench: wake-up vs cyclictest…");
+        rtd_cli_support::errln!("rtd-bench: wake-up vs cyclictest…");
         match wakeup::versus_cyclictest(&sched, period, duration, 2) {
             Ok(w) => report.wakeup = Some(w),
             Err(e) => fail("wakeup", e),
         }
     }
     if want(Which::Ipc) {
-        eprintln!("rtd-bench: IPC…");
+        rtd_cli_support::errln!("rtd-bench: IPC…");
         for r in [
             ipc::measure::<JointState>(&sched, period, duration / 2),
             ipc::measure::<StateSample>(&sched, period, duration / 2),
@@ -147,28 +154,35 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
         }
     }
     if want(Which::Reaction) {
-        eprintln!("rtd-bench: reaction…");
+        rtd_cli_support::errln!("rtd-bench: reaction…");
         match reaction::measure(&sched, period, duration) {
             Ok(r) => report.reaction = Some(r),
             Err(e) => fail("reaction", e),
         }
     }
     if want(Which::Load) {
-        eprintln!("rtd-bench: under load…");
+        rtd_cli_support::errln!("rtd-bench: under load…");
         match wakeup::under_load(&sched, period, duration, 2) {
             Ok(l) => report.load = Some(l),
             Err(e) => fail("load", e),
+        }
+    }
+    if cli.which == Which::E2e {
+        eprintln!("rtd-bench: end to end…");
+        match rtd_bench::e2e::measure(cli.rtd.as_deref(), &sched, period, duration) {
+            Ok(e) => report.e2e = Some(e),
+            Err(e) => fail("e2e", e),
         }
     }
     if let Some(dir) = &cli.plot {
         match rtd_bench::plot::render(&report, dir) {
             Ok(files) => {
                 for f in files {
-                    eprintln!("rtd-bench: wrote {}", f.display());
+                    rtd_cli_support::errln!("rtd-bench: wrote {}", f.display());
                 }
             }
             Err(e) => {
-                eprintln!("rtd-bench: plot: {e}");
+                rtd_cli_support::errln!("rtd-bench: plot: {e}");
                 report.errors.push(format!("plot: {e}"));
             }
         }
