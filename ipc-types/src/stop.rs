@@ -44,8 +44,11 @@ pub struct StopEvent {
 const ALL_JOINTS: usize = 0xFF;
 
 impl StopEvent {
-    /// The largest event id a [`StopEvent`] uses (the service's `event_id_max_value`).
-    pub const MAX_EVENT_ID: usize = 0xFFFF;
+    /// The largest event id a [`StopEvent`] uses (the service's `event_id_max_value`): every joint of the
+    /// last action. iceoryx2 0.10's listener keeps one counter per id and walks them all on every
+    /// `try_wait`: with 0xFFFF it cost the RT cycle 2.7 ms per call (debug build, `rtd-ipc`'s
+    /// `tests/rt_ports_cost.rs`), with this bound 9.9 µs (debug build, the shared 2-vCPU VM).
+    pub const MAX_EVENT_ID: usize = ALL_JOINTS | (StopAction::Disable as usize) << 8;
 
     /// The event id that carries this stop.
     pub const fn to_event_id(self) -> usize {

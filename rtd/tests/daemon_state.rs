@@ -45,7 +45,7 @@ fn homed_at(d: &mut Daemon) -> Option<f64> {
 }
 
 /// Sets zero once the joint has feedback (before it the engine answers `Busy`).
-fn set_zero(client: &rtd::ipc::Client, at: f64) {
+fn set_zero(client: &rtd_ipc::Client, at: f64) {
     let sub = client.subscribe_state().unwrap();
     collect(&sub, Duration::from_millis(200));
     command_ok(client, JointCommand::set_zero(at));

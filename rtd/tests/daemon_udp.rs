@@ -233,7 +233,7 @@ impl Drop for JointSim {
 
 /// Polls the state stream until `done` holds for joint 0 or `timeout` passes; the last sample seen.
 fn wait_for(
-    sub: &rtd::ipc::Subscription<rtd_ipc_types::StateSample>,
+    sub: &rtd_ipc::Subscription<rtd_ipc_types::StateSample>,
     timeout: Duration,
     done: impl Fn(&JointState) -> bool,
 ) -> (bool, Option<JointState>) {
@@ -256,8 +256,8 @@ fn wait_for(
 struct Rig {
     sim: JointSim,
     d: Daemon,
-    client: rtd::ipc::Client,
-    sub: rtd::ipc::Subscription<rtd_ipc_types::StateSample>,
+    client: rtd_ipc::Client,
+    sub: rtd_ipc::Subscription<rtd_ipc_types::StateSample>,
 }
 
 impl Rig {

@@ -12,8 +12,8 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
-use rtd::ipc::IpcRoot;
-use rtd::ipc::RootKind;
+use rtd_ipc::IpcRoot;
+use rtd_ipc::RootKind;
 use rtd_ipc_types::service::IPC_ROOT_ENV;
 
 const USER: u32 = 65534;

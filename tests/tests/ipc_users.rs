@@ -15,7 +15,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
-use rtd::ipc::{Client, ClientError, Found, IpcConfig, IpcRoot, RootKind};
+use rtd_ipc::{Client, ClientError, Found, IpcConfig, IpcRoot, RootKind};
 use rtd_ipc_types::service::IPC_ROOT_ENV;
 use rtd_ipc_types::{CommandRequest, JointCommand, JointMode};
 

@@ -15,7 +15,7 @@ use std::path::Path;
 use std::process::Command;
 use std::time::Duration;
 
-use rtd::ipc::{Client, IpcConfig};
+use rtd_ipc::{Client, IpcConfig};
 
 #[test]
 fn socketcan_scenarios_pass_in_a_vm() {

@@ -1,71 +1,147 @@
-//! The daemon's iceoryx2 side, in non-RT threads only, and a client for tools and tests.
+//! The daemon's glue to `rtd-ipc`: the statistics ring from the RT thread and the thread that publishes
+//! statistics and info. The state, the commands, the setpoints and the stops do not pass here: the RT
+//! thread owns its ports (`rtd_ipc::RtPorts`, created in `run::rt_loop`); `rtd_ipc`'s crate doc says why.
 //!
 //! ```text
-//!  RT thread ── RtIpc ══ SPSC rings (ringbuf, preallocated) ══ IPC thread (`start`) ── iceoryx2 ── clients
+//!  RT thread ── StatsTx ══ SPSC ring (ringbuf, preallocated) ══ stats thread (`start`) ── SidePorts ── rtd/stats, rtd/info
 //! ```
-//! - [`IpcConfig`]: instance name → iceoryx2 config; [`IpcRoot`]: the per-daemon root directory
-//!   (`/run/rtd`, `$XDG_RUNTIME_DIR/rtd`, `/tmp/rtd-<uid>`, `RTD_IPC_ROOT`) and the prefix
-//!   `rtd_<instance>_<root hash>_` (isolation between instances and users).
-//! - [`counter`]: the instance's iceoryx2 node counter in `/dev/shm`, made by the daemon under a
-//!   secret name and checked by clients, so that no other user's file can stall node creation.
-//! - [`rings`]: creates the rings; [`RtIpc`] is the RT thread's end (wait-free, allocation-free).
-//! - [`start`]: spawns the IPC thread that owns node and ports: publishes state (history 1, safe
-//!   overflow: the daemon never waits for a subscriber), stats and info; serves commands by
-//!   request-response through the [`CommandForwarder`] (which is iceoryx2-free and unit-tested).
-//!   Stale resources of dead nodes of the instance (a crashed daemon) are removed first.
-//! - [`Client`]: find the daemon (own root, then the system one), connect, `command(req, timeout)`,
-//!   subscribe to state/stats, read info.
+//! [`StatsTx::push`] is wait-free and allocation-free (a copy into the ring, two atomics); a full ring drops
+//! the snapshot and counts it (`stats_drops`): statistics are a few snapshots a second, a lost one is
+//! replaced by the next.
 //!
-//! # Why the RT thread does not publish
-//! iceoryx2 0.10's `Publisher::loan_uninit` (and so `loan`, `send_copy`, and the server's
-//! response loans) allocates: measured by `rtd/tests/ipc_loan_alloc.rs` with a counting global
-//! allocator, **one heap allocation (an `Rc`) per loan, freed at `send`**; `send` and `receive` allocate
-//! nothing. An allocation in the RT cycle breaks the daemon's zero-allocation guarantee, and malloc is
-//! not bounded in time (glibc may take a lock or call `brk`/`mmap`). So the RT thread copies its
-//! `StateSample` into a preallocated SPSC ring (measured: no allocation) and this module's thread
-//! publishes it.
-//!
-//! The cost is latency, not CPU time. Measured by `cargo test -p rtd --release --test ipc_loan_alloc
-//! -- --nocapture --test-threads=1` (release, shared 2-vCPU VM with a load average of ~14 from other
-//! builds, not PREEMPT_RT; medians are meaningful, tails are the machine's):
-//!
-//! | operation (StateSample, 5.6 KiB)                        | allocations | p50     | p99      |
-//! |---------------------------------------------------------|-------------|---------|----------|
-//! | iceoryx2 `loan_uninit`                                  | 1 per loan  | 105 ns  | 136 ns   |
-//! | iceoryx2 `write_payload` + `send`                       | 0           | 165 ns  | 215 ns   |
-//! | RT side: `RtIpc::push_state` + `pop_command`            | 0           | 0.52 µs | 1.2 µs   |
-//! | push → IPC thread (poll 200 µs) → iceoryx2 → subscriber | —           | 211 µs  | 23 ms    |
-//!
-//! So publishing from the RT thread would cost it about as much CPU as the ring copy does, but with a
-//! malloc per cycle; the ring keeps the RT cycle allocation-free and adds about one poll interval
-//! (plus the IPC thread's wake-up latency, large on a loaded non-RT kernel) before a subscriber sees
-//! the sample. Sequence numbers are untouched, so consumers see every sample, only later; the state
-//! ring (256 samples) absorbs IPC-thread stalls of a quarter second at 1 kHz before it drops (counted
-//! in `RtIpc::counters`, to be copied into `DaemonStats::state_drops`). Lower
-//! [`IpcConfig::poll_interval`] trades CPU for latency.
-//!
-//! # What this module does not do
-//! No control decisions: commands are checked here only for what needs no joint state
-//! (`CommandRequest::validate`), everything else is the engine's reply. No RT scheduling: the IPC
-//! thread is an ordinary thread.
+//! What it does not do: decide anything, or run at RT priority (the thread is an ordinary one).
 
-mod client;
-mod config;
-pub mod counter;
-mod forward;
-mod found;
-mod ring;
-mod root;
-mod server;
-mod services;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::thread::JoinHandle;
 
-pub use client::{Client, ClientError, Found, Looked, LookedIn, Subscription};
-pub use config::{DaemonSetupError, InstanceNameError, IpcConfig};
-pub use counter::{CounterError, NodeCounter};
-pub use forward::{CommandForwarder, ForwarderCounters, Submitted};
-pub use ring::{
-    CommandTicket, IpcRings, ReplyTicket, RingCapacities, RingError, RingKind, RtIpc, RtIpcCounters, rings,
-};
-pub use root::{IpcRoot, RootError, RootKind};
-pub use server::{IpcError, IpcHandle, IpcReport, start};
-pub use services::TopicPayload;
+use ringbuf::traits::{Consumer, Observer, Producer, Split};
+use ringbuf::{HeapCons, HeapProd, HeapRb};
+use rtd_ipc::{DaemonSetup, IpcError, SideCounters, SidePorts};
+use rtd_ipc_types::{DaemonInfo, DaemonStats};
+
+/// Snapshots the stats ring holds (8.3 KiB each): a second of snapshots at the RT loop's few Hz.
+pub const STATS_RING: usize = 4;
+
+/// The RT thread's end of the stats ring. `Send`: made at startup, moved into the RT thread.
+pub struct StatsTx {
+    tx: HeapProd<DaemonStats>,
+    drops: u64,
+}
+
+impl core::fmt::Debug for StatsTx {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.debug_struct("StatsTx")
+            .field("drops", &self.drops)
+            .finish_non_exhaustive()
+    }
+}
+
+impl StatsTx {
+    /// Queue a snapshot; `false` (and counted) if the ring is full. RT-safe: one copy, no allocation.
+    pub fn push(&mut self, stats: &DaemonStats) -> bool {
+        let ok = self.tx.push_slice(core::slice::from_ref(stats)) == 1;
+        if !ok {
+            self.drops = self.drops.wrapping_add(1);
+        }
+        ok
+    }
+
+    /// Snapshots dropped so far.
+    pub fn drops(&self) -> u64 {
+        self.drops
+    }
+}
+
+/// The stats ring alone, for tests of the RT cycle: the RT end and a consumer end.
+///
+/// # Panics
+/// Never for `capacity ≥ 1` (the allocation of a few snapshots).
+pub fn stats_ring(capacity: usize) -> (StatsTx, HeapCons<DaemonStats>) {
+    let (tx, rx) = HeapRb::<DaemonStats>::new(capacity.max(1)).split();
+    (StatsTx { tx, drops: 0 }, rx)
+}
+
+/// The running stats thread.
+#[derive(Debug)]
+pub struct StatsHandle {
+    stop: Arc<AtomicBool>,
+    thread: Option<JoinHandle<SideCounters>>,
+}
+
+impl StatsHandle {
+    /// Publish what is still queued, stop the thread and return what it published.
+    pub fn shutdown(mut self) -> Option<SideCounters> {
+        self.stop.store(true, Ordering::Release);
+        self.thread.take().and_then(|t| t.join().ok())
+    }
+}
+
+impl Drop for StatsHandle {
+    fn drop(&mut self) {
+        self.stop.store(true, Ordering::Release);
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
+/// Start the stats thread: its node and publishers exist (and `info` is published) when this returns.
+///
+/// # Errors
+/// [`IpcError`] of the node or the publishers ([`IpcError::AlreadyRunning`] if a live daemon owns the
+/// instance); [`IpcError::Spawn`].
+pub fn start(setup: &DaemonSetup, info: &DaemonInfo) -> Result<(StatsTx, StatsHandle), IpcError> {
+    let (tx, mut rx) = stats_ring(STATS_RING);
+    let stop = Arc::new(AtomicBool::new(false));
+    let (ready_tx, ready_rx) = std::sync::mpsc::sync_channel::<Result<(), IpcError>>(1);
+    let (setup, info, thread_stop) = (setup.clone(), *info, Arc::clone(&stop));
+    let poll = setup.config().poll_interval;
+    let thread = std::thread::Builder::new()
+        .name("rtd-stats".into())
+        .spawn(move || {
+            let mut ports = match SidePorts::create(&setup, &info) {
+                Ok(p) => p,
+                Err(e) => {
+                    let _ = ready_tx.send(Err(e));
+                    return SideCounters::default();
+                }
+            };
+            let _ = ready_tx.send(Ok(()));
+            loop {
+                let stopping = thread_stop.load(Ordering::Acquire);
+                while let Some(s) = rx.try_pop() {
+                    ports.publish_stats(&s);
+                }
+                ports.refresh();
+                if stopping {
+                    break;
+                }
+                std::thread::sleep(poll);
+            }
+            let counters = ports.counters();
+            tracing::debug!(?counters, queued = rx.occupied_len(), "stats thread stopped");
+            counters
+        })
+        .map_err(IpcError::Spawn)?;
+    // Node creation is bounded on its own (`IpcError::NodeTimeout`), so this waits at most about that long.
+    match ready_rx.recv() {
+        Ok(Ok(())) => Ok((
+            tx,
+            StatsHandle {
+                stop,
+                thread: Some(thread),
+            },
+        )),
+        Ok(Err(e)) => {
+            let _ = thread.join();
+            Err(e)
+        }
+        Err(_) => {
+            let _ = thread.join();
+            Err(IpcError::Spawn(std::io::Error::other(
+                "the stats thread ended before it reported",
+            )))
+        }
+    }
+}

@@ -2,12 +2,15 @@
 //!
 //! **Startup** (may allocate, parse, open, spawn; runs on the main thread): block SIGTERM/SIGINT for
 //! every thread to come ([`signal`]), open the buses ([`bus`]), build the engine and hand it the stored
-//! homing records, create the RT↔IPC rings and start the IPC threads, the RT log drain, the state-file
-//! writer and the signal waiter; then spawn the RT thread with a small stack.
+//! homing records, prepare the instance's iceoryx2 root and counter and start the statistics thread (stats
+//! and info), the RT log drain, the state-file writer and the signal waiter; then spawn the RT thread with a
+//! small stack.
 //!
-//! **RT** ([`rt_loop`], on the RT thread): lock memory, prefault the stack, SCHED_FIFO + affinity,
+//! **RT** ([`rt_loop`], on the RT thread): create its iceoryx2 ports (state, command, setpoint, stop:
+//! `!Send`, so born here) and report them; lock memory, prefault the stack, SCHED_FIFO + affinity,
 //! verified; report the result to the main thread (which sends `READY=1` and starts the watchdog feeder);
-//! then one cycle per period until the stop flag, the `--duration` or a fatal condition.
+//! mark the thread for the RT allocation pool; then one cycle per period until the stop flag, the
+//! `--duration` or a fatal condition.
 //!
 //! **Shutdown**: the RT thread commands zero current and disables every joint, publishes a last state
 //! sample showing it, and returns; the main thread sends `STOPPING=1`, stops the helper threads (each
@@ -28,14 +31,34 @@ use rtd_can::time::{Clock, MonotonicClock};
 
 use crate::config::Config;
 use crate::engine::{Engine, EngineError};
-use crate::ipc::{self, IpcConfig};
+use crate::ipc;
 use crate::logging;
 use crate::notify::{self, Notifier};
 use crate::persist;
 use crate::rt::setup::RT_STACK_BYTES;
 use crate::rt::{self, RtSetupError, RtStatus};
+use rtd_ipc::{DaemonSetup, IpcConfig, IpcError};
 
-pub use rt_loop::{RtCycle, RtOutcome};
+pub use rt_loop::{CycleParts, RtCycle, RtOutcome};
+
+/// What the RT allocation pool reports for `DaemonStats`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct PoolReport {
+    /// Calls into the system allocator made on RT threads (past the pool): should stay 0.
+    pub heap_allocations: u64,
+    /// Most pool blocks in use at once (the sum of the size classes' marks).
+    pub high_water: u64,
+}
+
+/// The RT pool's figures now (`rtd_rt_alloc::stats`: lock-free, allocation-free, RT-safe).
+#[must_use]
+pub fn alloc_report() -> PoolReport {
+    let s = rtd_rt_alloc::stats();
+    PoolReport {
+        heap_allocations: s.inner_calls(),
+        high_water: s.high_water(),
+    }
+}
 
 /// How far (resolver counts, of 65 536 per motor turn) the live motor angle may differ from the stored one
 /// for the stored homing to be restored: about 0.35° of motor shaft, 0.004° of joint at I = 80. A joint
@@ -62,13 +85,10 @@ pub enum RunError {
     Engine(#[from] EngineError),
     /// The instance name is not usable for iceoryx2 (the command line checks it too).
     #[error("ipc: {0}")]
-    Instance(#[from] ipc::InstanceNameError),
-    /// The RT↔IPC rings could not be allocated.
+    Instance(#[from] rtd_ipc::InstanceNameError),
+    /// The IPC ports could not be made (another daemon owns the instance, shared memory, ...).
     #[error("ipc: {0}")]
-    Rings(#[from] ipc::RingError),
-    /// The IPC thread could not start (another daemon owns the instance, shared memory, ...).
-    #[error("ipc: {0}")]
-    Ipc(#[from] ipc::IpcError),
+    Ipc(#[from] IpcError),
     /// The state file's location is not trusted or not known (see `persist::file`).
     #[error(transparent)]
     StateLocation(#[from] persist::file::LocationError),
@@ -110,7 +130,7 @@ impl RunError {
                 | Self::Instance(_)
                 | Self::StateLocation(_)
                 | Self::State(_)
-                | Self::Ipc(ipc::IpcError::Root(_) | ipc::IpcError::Counter(_))
+                | Self::Ipc(IpcError::Root(_) | IpcError::Counter(_))
                 | Self::Bus(bus::OpenError::ForeignMaster { .. })
         )
     }
@@ -126,7 +146,7 @@ fn startup(what: &'static str) -> impl FnOnce(std::io::Error) -> RunError {
 /// The threads that serve the RT thread, stopped together at shutdown.
 struct Helpers {
     stop: Arc<AtomicBool>,
-    ipc: ipc::IpcHandle,
+    ipc: ipc::StatsHandle,
     log: std::thread::JoinHandle<()>,
     persist: std::thread::JoinHandle<persist::WriterStats>,
     watchdog: Option<std::thread::JoinHandle<u64>>,
@@ -135,8 +155,8 @@ struct Helpers {
 impl Helpers {
     fn stop(self) {
         match self.ipc.shutdown() {
-            Ok(report) => tracing::debug!(?report, "IPC stopped"),
-            Err(e) => tracing::warn!("IPC shutdown: {e}"),
+            Some(report) => tracing::debug!(?report, "stats thread stopped"),
+            None => tracing::warn!("the stats thread panicked"),
         }
         self.stop.store(true, Ordering::Release);
         let _ = self.log.join();
@@ -178,9 +198,17 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<(), RunError> {
 
     let start_ns = rt::monotonic_now();
     let ipc_config = IpcConfig::new(&opts.instance)?;
-    let ring_capacities = ipc::RingCapacities::default();
-    let (rt_ipc, ipc_rings) = ipc::rings(&ring_capacities)?;
-    let ipc_handle = ipc::start(&ipc_config, &info::daemon_info(cfg, start_ns), ipc_rings)?;
+    let ipc_setup = DaemonSetup::prepare(&ipc_config)?;
+    // Stats and info first: a client takes the instance as served once the RT thread's command server exists.
+    let (stats_tx, stats_handle) = ipc::start(&ipc_setup, &info::daemon_info(cfg, start_ns))?;
+    tracing::info!(
+        instance = ipc_config.instance(),
+        stale_nodes_removed = ipc_setup.stale_nodes_removed(),
+        "iceoryx2 root {}, prefix {}, node counter {}",
+        ipc_setup.root().path.display(),
+        ipc_config.prefix_at(ipc_setup.root()),
+        ipc_setup.counter_path().display()
+    );
 
     let helpers_stop = Arc::new(AtomicBool::new(false));
     let (rt_log, drain) = logging::ring(1024);
@@ -192,31 +220,46 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<(), RunError> {
             .map_err(startup("state-file thread"))?;
 
     let heartbeat = Arc::new(AtomicU64::new(0));
-    let cycle = rt_loop::RtCycle::new(
+    let cycle = CycleParts {
         engine,
         buses,
-        rt_ipc,
-        rt_log,
-        homing_sink,
-        Arc::clone(&heartbeat),
+        stats: stats_tx,
+        log: rt_log,
+        homing: homing_sink,
+        heartbeat: Arc::clone(&heartbeat),
         start_ns,
-    );
+    };
     let parts = rt_loop::RtParts {
         cycle,
+        ipc: ipc_setup,
         stop: Arc::clone(&stop),
         period_ns: u64::try_from(cfg.period().as_nanos()).unwrap_or(1_000_000),
         deadline_ns: opts
             .duration
             .map(|d| start_ns.saturating_add(u64::try_from(d.as_nanos()).unwrap_or(u64::MAX))),
     };
+    let (ports_tx, ports_rx) = mpsc::sync_channel(1);
     let (setup_tx, setup_rx) = mpsc::sync_channel(1);
     let rt_settings = cfg.rt().thread.clone();
     let strictness = cfg.rt().strictness;
     let rt_thread = std::thread::Builder::new()
         .name("rtd-rt".into())
         .stack_size(RT_STACK_BYTES)
-        .spawn(move || rt_loop::run(parts, &rt_settings, strictness, setup_tx))
+        .spawn(move || rt_loop::run(parts, &rt_settings, strictness, ports_tx, setup_tx))
         .map_err(startup("RT thread"))?;
+    // The RT thread's ports (and with them the command server) exist, or the start fails with their reason.
+    let ports = ports_rx.recv();
+    if !matches!(ports, Ok(Ok(()))) {
+        let _ = rt_thread.join();
+        stats_handle.shutdown();
+        helpers_stop.store(true, Ordering::Release);
+        let _ = log_thread.join();
+        let _ = persist_thread.join();
+        return Err(match ports {
+            Ok(Err(e)) => RunError::Ipc(e),
+            _ => RunError::RtPanic,
+        });
+    }
 
     let notifier = Arc::new(Notifier::from_env().unwrap_or_else(|e| {
         tracing::warn!("{e}; systemd notifications disabled");
@@ -241,20 +284,14 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<(), RunError> {
         }
     }
 
-    let outcome = rt_thread.join().map(|(outcome, rt_ipc)| {
-        // Let the publisher thread send what is still queued (the final, disabled state) before IPC stops.
-        let deadline = std::time::Instant::now() + Duration::from_millis(200);
-        while rt_ipc.state_vacant() < ring_capacities.state && std::time::Instant::now() < deadline {
-            std::thread::sleep(Duration::from_millis(2));
-        }
-        outcome
-    });
+    // The RT thread published the final, disabled state itself before it returned.
+    let outcome = rt_thread.join();
     if let Err(e) = notifier.stopping() {
         tracing::warn!("{e}");
     }
     Helpers {
         stop: helpers_stop,
-        ipc: ipc_handle,
+        ipc: stats_handle,
         log: log_thread,
         persist: persist_thread,
         watchdog,

@@ -1,16 +1,20 @@
 //! The RT thread: RT setup, then one control cycle per period, then the safe stop.
 //!
-//! Per cycle ([`RtCycle::step`], in this order; issue 3, "Real time"): commands from the IPC ring into
-//! the engine, replies back → `Engine::cycle` (SYNC, the boards' frames within the receive window,
-//! control, command frames, joint states) → timing fields → the state sample into the IPC ring → homing
-//! changes to the state-file writer, mode/fault changes to the log ring → statistics (a snapshot a few
-//! times a second) → heartbeat for the watchdog feeder. [`run`] wraps it in the absolute-deadline timer
+//! Per cycle ([`RtCycle::step`], in this order; issues 3 and 12): the stop events (`rtd/stop`) → the
+//! command requests (`rtd/command`, each answered at once) → the planners' setpoints (`rtd/setpoint`) →
+//! `Engine::cycle` (SYNC, the boards' frames within the receive window, control, command frames, joint
+//! states) → homing changes to the state-file writer, mode/fault changes to the log ring → timing fields →
+//! **the state sample published on `rtd/state`, right after `busy_ns` is taken** → statistics (a snapshot
+//! a few times a second, into the stats ring) → heartbeat for the watchdog feeder. The RT thread owns its
+//! iceoryx2 ports ([`RtPorts`], made on this thread before the loop: they are `!Send`). [`run`] wraps it in the absolute-deadline timer
 //! and the overrun bookkeeping ([`RtCycle::end`]: each overrun goes to the statistics, the log and the
 //! engine, which judges them against the `[rt]` overrun budget).
 //!
-//! Nothing in a cycle allocates, locks, formats or logs: the `StateSample` and the statistics are
-//! preallocated, the rings are SPSC, and events are fixed-size log records. A unit test below runs
-//! 10 000 cycles with commands, a move, a jog and a latched fault under a counting allocator.
+//! Nothing in a cycle allocates from the system, locks, formats or logs: the `StateSample` and the
+//! statistics are preallocated, the rings are SPSC, events are fixed-size log records, and the one `Rc`
+//! iceoryx2 0.10 allocates per loan comes from the RT pool of the daemon's global allocator. A unit test
+//! (`rt_loop_tests.rs`) runs 10 000 publishing cycles with real ports, commands, a move, a jog and a
+//! latched fault and counts every allocation past the pool.
 
 use core::fmt;
 use std::sync::Arc;
@@ -18,21 +22,52 @@ use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::mpsc::SyncSender;
 
 use rtd_can::time::Nanos;
-use rtd_ipc_types::{JointState, MAX_JOINTS, StateSample};
+use rtd_ipc::{DaemonSetup, IpcError, RtPorts};
+use rtd_ipc_types::{
+    CommandRequest, JointCommand, JointState, MAX_JOINTS, StateSample, StopAction, StopEvent, StopTarget,
+};
 
 use super::bus::AnyBus;
 use super::stats::StatsAccumulator;
 use crate::engine::{Engine, RestoreOutcome};
-use crate::ipc::RtIpc;
+use crate::ipc::StatsTx;
 use crate::logging::{LogCode, RtLog};
 use crate::persist::HomingSink;
 use crate::rt::periodic::CycleEnd;
 use crate::rt::setup::apply_to_current_thread;
 use crate::rt::{Periodic, RtSetupError, RtStatus, RtThreadSettings, Strictness, Wake, monotonic_now};
 
+/// What the RT cycle is made of, built at startup on the main thread (`Send`); the RT thread adds its ports.
+pub struct CycleParts {
+    /// The engine, its settings applied and its stored homing offered.
+    pub engine: Engine,
+    /// The opened buses.
+    pub buses: Vec<AnyBus>,
+    /// The RT end of the stats ring.
+    pub stats: StatsTx,
+    /// The RT end of the log ring.
+    pub log: RtLog,
+    /// Homing changes to the state-file writer.
+    pub homing: HomingSink,
+    /// Receives the executed-cycle count for the watchdog feeder.
+    pub heartbeat: Arc<AtomicU64>,
+    /// Start of the daemon, ns on CLOCK_MONOTONIC.
+    pub start_ns: u64,
+}
+
+impl fmt::Debug for CycleParts {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("CycleParts")
+            .field("buses", &self.buses.len())
+            .finish_non_exhaustive()
+    }
+}
+
 /// Everything the RT thread owns, built at startup.
 pub(super) struct RtParts {
-    pub cycle: RtCycle,
+    pub cycle: CycleParts,
+    /// Where the RT thread makes its iceoryx2 node and ports.
+    pub ipc: DaemonSetup,
     /// Set by the signal thread.
     pub stop: Arc<AtomicBool>,
     pub period_ns: u64,
@@ -67,20 +102,52 @@ impl fmt::Display for RtOutcome {
 /// Consecutive sleep failures after which the loop gives up.
 const MAX_SLEEP_FAILURES: u32 = 100;
 
-/// Runs the RT thread to its end and hands the IPC ends back, so that the main thread can let the
-/// publisher drain the last samples before it stops IPC.
+/// Runs the RT thread to its end: makes its iceoryx2 ports (reported on `ports_tx`; without them the
+/// thread disables the joints and ends), then RT setup (reported on `setup_tx`), then the loop.
 pub(super) fn run(
-    mut p: RtParts,
+    p: RtParts,
     settings: &RtThreadSettings,
     strictness: Strictness,
+    ports_tx: SyncSender<Result<(), IpcError>>,
     setup_tx: SyncSender<Result<RtStatus, RtSetupError>>,
-) -> (RtOutcome, RtIpc) {
-    let outcome = run_loop(&mut p, settings, strictness, setup_tx);
-    (outcome, p.cycle.ipc)
+) -> RtOutcome {
+    let RtParts {
+        cycle,
+        ipc,
+        stop,
+        period_ns,
+        deadline_ns,
+    } = p;
+    let ports = match RtPorts::create(&ipc) {
+        Ok(ports) => {
+            let _ = ports_tx.send(Ok(()));
+            ports
+        }
+        Err(e) => {
+            let _ = ports_tx.send(Err(e));
+            let mut engine = cycle.engine;
+            let mut buses = cycle.buses;
+            engine.shutdown(Nanos(monotonic_now()), &mut buses);
+            return RtOutcome::SetupRefused;
+        }
+    };
+    let mut cycle = RtCycle::new(cycle, ports);
+    run_loop(
+        &mut cycle,
+        &stop,
+        period_ns,
+        deadline_ns,
+        settings,
+        strictness,
+        setup_tx,
+    )
 }
 
 fn run_loop(
-    p: &mut RtParts,
+    cycle: &mut RtCycle,
+    stop: &AtomicBool,
+    period_ns: u64,
+    deadline_ns: Option<u64>,
     settings: &RtThreadSettings,
     strictness: Strictness,
     setup_tx: SyncSender<Result<RtStatus, RtSetupError>>,
@@ -90,12 +157,15 @@ fn run_loop(
     // The main thread waits for this before READY=1; if it is gone there is nobody to tell.
     let _ = setup_tx.send(setup);
     if failed {
-        p.cycle.safe_stop(Nanos(monotonic_now()));
+        cycle.safe_stop(Nanos(monotonic_now()));
         return RtOutcome::SetupRefused;
     }
-    let mut timer = Periodic::new(monotonic_now(), p.period_ns);
+    // From here on this thread's small allocations (iceoryx2's loans) come from the RT pool; any that gets
+    // past it is counted in `DaemonStats::rt_heap_allocations`.
+    let _rt_pool = rtd_rt_alloc::enter_rt();
+    let mut timer = Periodic::new(monotonic_now(), period_ns);
     let mut sleep_failures = 0u32;
-    while !p.stop.load(Ordering::Acquire) {
+    while !stop.load(Ordering::Acquire) {
         let wake = match timer.wait() {
             Ok(w) => {
                 sleep_failures = 0;
@@ -103,24 +173,24 @@ fn run_loop(
             }
             Err(errno) => {
                 sleep_failures += 1;
-                p.cycle
+                cycle
                     .log
-                    .push(LogCode::SleepFailed, [p.cycle.seq as i64, errno as i64, 0, 0]);
+                    .push(LogCode::SleepFailed, [cycle.seq as i64, errno as i64, 0, 0]);
                 if sleep_failures >= MAX_SLEEP_FAILURES {
-                    p.cycle.safe_stop(Nanos(monotonic_now()));
+                    cycle.safe_stop(Nanos(monotonic_now()));
                     return RtOutcome::ClockFailed { errno: errno as i32 };
                 }
                 timer.woke(monotonic_now())
             }
         };
-        if p.deadline_ns.is_some_and(|d| wake.now_ns >= d) {
+        if deadline_ns.is_some_and(|d| wake.now_ns >= d) {
             break;
         }
-        p.cycle.step(wake, timer.overruns());
+        cycle.step(wake, timer.overruns());
         let end = timer.finish(monotonic_now());
-        p.cycle.end(&wake, end);
+        cycle.end(&wake, end);
     }
-    p.cycle.safe_stop(Nanos(monotonic_now()));
+    cycle.safe_stop(Nanos(monotonic_now()));
     RtOutcome::Stopped
 }
 
@@ -128,7 +198,8 @@ fn run_loop(
 pub struct RtCycle {
     engine: Engine,
     buses: Vec<AnyBus>,
-    ipc: RtIpc,
+    ports: RtPorts,
+    stats_tx: StatsTx,
     log: RtLog,
     homing: HomingSink,
     heartbeat: Arc<AtomicU64>,
@@ -138,6 +209,25 @@ pub struct RtCycle {
     joint_count: usize,
     seq: u64,
     last_state_drops: u64,
+}
+
+/// The engine's side of a stop event until `Engine::handle_stop` lands (helper slot): the stop as the
+/// quick-stop or disable command of each joint it names, through the same checks as a command.
+fn handle_stop(engine: &mut Engine, now: Nanos, stop: StopEvent, joint_count: usize) {
+    let command = match stop.action {
+        StopAction::QuickStop => JointCommand::quick_stop(),
+        StopAction::Disable => JointCommand::disable(),
+    };
+    let (first, end) = match stop.target {
+        StopTarget::All => (0, joint_count),
+        StopTarget::Joint(j) => (usize::from(j), usize::from(j) + 1),
+    };
+    for j in first..end {
+        let _ = engine.handle_request(
+            now,
+            &CommandRequest::new(u16::try_from(j).unwrap_or(u16::MAX), command),
+        );
+    }
 }
 
 impl fmt::Debug for RtCycle {
@@ -150,17 +240,17 @@ impl fmt::Debug for RtCycle {
 }
 
 impl RtCycle {
-    /// Assembles the cycle (startup: allocates the sample and the statistics). `heartbeat` receives the
-    /// executed-cycle count for the watchdog feeder.
-    pub fn new(
-        engine: Engine,
-        buses: Vec<AnyBus>,
-        ipc: RtIpc,
-        log: RtLog,
-        homing: HomingSink,
-        heartbeat: Arc<AtomicU64>,
-        start_ns: u64,
-    ) -> Self {
+    /// Assembles the cycle on the RT thread (startup: allocates the sample and the statistics).
+    pub fn new(parts: CycleParts, ports: RtPorts) -> Self {
+        let CycleParts {
+            engine,
+            buses,
+            stats: stats_tx,
+            log,
+            homing,
+            heartbeat,
+            start_ns,
+        } = parts;
         let joint_count = engine.joint_count().min(MAX_JOINTS);
         let mut sample = Box::new(StateSample::ZERO);
         sample.joint_count = u16::try_from(joint_count).unwrap_or(0);
@@ -168,7 +258,8 @@ impl RtCycle {
         Self {
             engine,
             buses,
-            ipc,
+            ports,
+            stats_tx,
             log,
             homing,
             heartbeat,
@@ -198,19 +289,23 @@ impl RtCycle {
         self.seq += 1;
         let seq = self.seq as i64;
 
-        // Commands first, so that a command takes effect in this cycle's control step.
-        while let Some(ticket) = self.ipc.pop_command() {
-            let reply = self.engine.handle_request(now, &ticket.request);
-            self.stats.record_command();
+        // Stops, then commands, then setpoints, so that each takes effect in this cycle's control step and a
+        // stop is not undone by a command or a setpoint of the same cycle.
+        let (engine, stats, log, n) = (&mut self.engine, &mut self.stats, &mut self.log, self.joint_count);
+        self.ports.drain_stops(|stop| handle_stop(engine, now, stop, n));
+        self.ports.serve_commands(|request| {
+            let reply = engine.handle_request(now, request);
+            stats.record_command();
             if !reply.is_accepted() {
-                let r = &ticket.request;
-                self.log.push(
+                log.push(
                     LogCode::CommandRejected,
-                    [seq, i64::from(r.joint), i64::from(r.command.kind), 0],
+                    [seq, i64::from(request.joint), i64::from(request.command.kind), 0],
                 );
             }
-            self.ipc.push_reply(ticket.id, reply);
-        }
+            reply
+        });
+        // Until `Engine::handle_setpoints` lands (helper slot) the samples are taken and not applied.
+        self.ports.drain_setpoints(|_sample| {});
 
         let n = self.joint_count;
         let joints = self.sample.joints.get_mut(..n).unwrap_or(&mut []);
@@ -242,9 +337,10 @@ impl RtCycle {
         s.lateness_ns = wake.lateness_ns;
         s.overruns = overruns;
         s.busy_ns = monotonic_now().saturating_sub(wake.now_ns);
-        if !self.ipc.push_state(s) {
-            let drops = self.ipc.counters().state_drops;
-            // One record per power of two of drops: a stalled publisher cannot flood the log ring.
+        // Published last: "cycle end → subscriber" is this call.
+        if !self.ports.publish_state(s) {
+            let drops = self.ports.counters().publish_errors;
+            // One record per power of two of drops: a failing publisher cannot flood the log ring.
             if drops.is_power_of_two() && drops != self.last_state_drops {
                 self.log.push(LogCode::StateDropped, [seq, drops as i64, 0, 0]);
                 self.last_state_drops = drops;
@@ -252,10 +348,14 @@ impl RtCycle {
         }
 
         self.stats.record_cycle(wake.now_ns, wake.lateness_ns, s.busy_ns);
-        let drops = self.ipc.counters().state_drops;
+        let ports = self.ports.counters();
         let (engine, buses) = (&self.engine, &self.buses);
         if let Some(snapshot) = self.stats.snapshot(wake.now_ns, |st| {
-            st.state_drops = drops;
+            st.state_drops = ports.publish_errors;
+            st.stop_events = ports.stop_events;
+            let pool = super::alloc_report();
+            st.rt_heap_allocations = pool.heap_allocations;
+            st.rt_pool_high_water = pool.high_water;
             for (b, slot) in st.buses.iter_mut().enumerate() {
                 if let Some(c) = engine.bus_counters(b) {
                     *slot = c;
@@ -270,7 +370,7 @@ impl RtCycle {
                 }
             }
         }) {
-            self.ipc.push_stats(snapshot);
+            self.stats_tx.push(snapshot);
         }
         self.heartbeat.store(self.seq, Ordering::Release);
     }
@@ -308,7 +408,12 @@ impl RtCycle {
         self.seq += 1;
         self.sample.seq = self.seq;
         self.sample.t_ns = now.0;
-        self.ipc.push_state(&self.sample);
+        self.ports.publish_state(&self.sample);
+    }
+
+    /// What the RT ports did so far.
+    pub fn port_counters(&self) -> rtd_ipc::RtPortCounters {
+        self.ports.counters()
     }
 }
 
@@ -357,149 +462,5 @@ impl EventTracker {
 }
 
 #[cfg(test)]
-mod tests {
-    //! The RT cycle allocates nothing: 10 000 cycles after warm-up with commands, a move, a jog, a latched
-    //! fault, a clear and a re-enable, on the simulated joint with a manual clock, counted by a global
-    //! allocator that only counts on this test's thread (the state-file writer allocates on its own).
-
-    use super::*;
-    use crate::config::Config;
-    use crate::ipc::{self, CommandTicket, RingCapacities};
-    use crate::logging;
-    use crate::persist;
-    use ringbuf::traits::{Consumer, Producer};
-    use rtd_can::time::{Clock, ManualClock};
-    use rtd_ipc_types::{CommandRequest, JointCommand, JointMode, MoveTarget};
-
-    #[global_allocator]
-    static GLOBAL: rtd_alloc_count::CountingAllocator = rtd_alloc_count::CountingAllocator;
-
-    fn sim_of(cycle: &mut RtCycle) -> &mut rtd_joint_sim::SimBus {
-        match cycle.buses_mut().first_mut() {
-            Some(AnyBus::Sim(b)) => b,
-            _ => panic!("the sim default has one sim bus"),
-        }
-    }
-
-    #[test]
-    fn ten_thousand_cycles_allocate_nothing() {
-        let cfg = Config::sim_default().unwrap();
-        let manual = Arc::new(ManualClock::new(Nanos(1_000_000_000)));
-        let clock: Arc<dyn Clock> = manual.clone();
-        let buses = super::super::bus::open_buses(&cfg, &clock).unwrap();
-        let engine = Engine::new(&cfg.engine_settings(), Arc::clone(&clock)).unwrap();
-        let (rt_ipc, mut rings) = ipc::rings(&RingCapacities::default()).unwrap();
-        let (log, mut drain) = logging::ring(256);
-        let dir = std::env::temp_dir().join(format!("rtd-noalloc-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        let stop = Arc::new(AtomicBool::new(false));
-        let target = persist::Target {
-            path: dir.join("state.toml"),
-            instance: "noalloc".into(),
-        };
-        let wrist = persist::JointIdentity {
-            name: "wrist".into(),
-            bus: "sim0".into(),
-            resolver_node: 1,
-            motor_node: 2,
-        };
-        let (homing, writer) =
-            persist::spawn_writer(target, vec![wrist], Default::default(), Arc::clone(&stop)).unwrap();
-        let heartbeat = Arc::new(AtomicU64::new(0));
-        let mut cycle = RtCycle::new(
-            engine,
-            buses,
-            rt_ipc,
-            log,
-            homing,
-            Arc::clone(&heartbeat),
-            manual.now().0,
-        );
-
-        let commands: &[(u64, JointCommand)] = &[
-            (10, JointCommand::set_zero(0.0)),
-            (20, JointCommand::enable()),
-            (30, JointCommand::move_to(MoveTarget::Absolute(1.0), 0.0, 0.0)),
-            (3_000, JointCommand::jog(0.5, 10.0, 200)),
-            (3_100, JointCommand::jog(0.5, 10.0, 200)),
-            (
-                5_000,
-                JointCommand::move_to(MoveTarget::Relative(-0.5), 2.0, 20.0),
-            ),
-            (7_200, JointCommand::clear_faults()),
-            (7_300, JointCommand::enable()),
-            (7_400, JointCommand::move_to(MoveTarget::Absolute(0.0), 0.0, 0.0)),
-        ];
-        let mut next_command = 0;
-        let mut samples = 0u64;
-        let mut saw_fault = false;
-        let mut last_mode = JointMode::Disabled;
-        let warmup = 2_000;
-        let mut counted_from = rtd_alloc_count::Allocations::default();
-        let total = warmup + 10_000;
-        for k in 1..=total {
-            if k == warmup {
-                counted_from = rtd_alloc_count::this_thread();
-            }
-            if k == 6_500 {
-                sim_of(&mut cycle).joints_mut()[0].faults_mut().resolver_silent = true;
-            }
-            if k == 7_000 {
-                sim_of(&mut cycle).joints_mut()[0].faults_mut().resolver_silent = false;
-            }
-            while let Some((at, cmd)) = commands.get(next_command) {
-                if *at != k {
-                    break;
-                }
-                let ticket = CommandTicket {
-                    id: k,
-                    request: CommandRequest::new(0, *cmd),
-                };
-                assert!(rings.command_tx.try_push(ticket).is_ok());
-                next_command += 1;
-            }
-            manual.advance(1_000_000);
-            let now = manual.now().0;
-            let wake = Wake {
-                deadline_ns: now,
-                now_ns: now,
-                lateness_ns: 0,
-            };
-            cycle.step(wake, 0);
-            // Three overruns (within the budget): counted, logged and judged by the engine, allocation-free.
-            let skipped = u64::from((8_000..8_003).contains(&k));
-            cycle.end(
-                &wake,
-                CycleEnd {
-                    busy_ns: 100_000 + skipped * 1_000_000,
-                    skipped,
-                },
-            );
-            if k == 8_003 {
-                let w = cycle.engine.overruns(Nanos(now));
-                assert_eq!((w.overruns, w.skipped_periods, w.over_budget), (3, 3, false));
-            }
-            // The IPC side: consume what the cycle produced (no allocation either).
-            while let Some(s) = rings.state_rx.try_pop() {
-                samples += 1;
-                let j = s.joints[0];
-                saw_fault |= j.mode() == Ok(JointMode::Fault);
-                last_mode = j.mode().unwrap();
-            }
-            while rings.reply_rx.try_pop().is_some() {}
-            while rings.stats_rx.try_pop().is_some() {}
-            drain.drain_with(|_| {});
-        }
-        let allocations = (rtd_alloc_count::this_thread() - counted_from).allocations;
-        assert!(rtd_alloc_count::is_installed());
-        stop.store(true, Ordering::Release);
-        writer.join().unwrap();
-
-        assert_eq!(allocations, 0, "allocations in 10 000 RT cycles");
-        assert_eq!(samples, total);
-        assert_eq!(heartbeat.load(Ordering::Acquire), total);
-        assert!(saw_fault, "the silenced resolver must latch a fault");
-        assert_eq!(cycle.stats.current().overruns, 3);
-        assert_eq!(last_mode, JointMode::Enabled, "cleared and re-enabled");
-    }
-}
+#[path = "rt_loop_tests.rs"]
+mod tests;

@@ -1,12 +1,12 @@
 //! Shared helpers of the `daemon_*` integration tests: spawn the real `rtd` binary with its own
-//! iceoryx2 instance and temp dir, talk to it with `rtd::ipc::Client`, stop it with a signal.
+//! iceoryx2 instance and temp dir, talk to it with `rtd_ipc::Client`, stop it with a signal.
 #![allow(dead_code)] // each test file uses a different subset
 
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Output, Stdio};
 use std::time::{Duration, Instant};
 
-use rtd::ipc::{Client, IpcConfig};
+use rtd_ipc::{Client, IpcConfig};
 use rtd_ipc_types::{CommandReply, CommandRequest, JointCommand, StateSample};
 
 /// The `rtd` binary cargo built for these tests.
@@ -163,7 +163,7 @@ pub fn command_ok(client: &Client, command: JointCommand) -> CommandReply {
 /// samples from the moment the publisher thread picks up the new connection, so the first live sample
 /// may follow the history one with a jump. That jump is iceoryx2's late-joiner window, not a lost cycle:
 /// a first sample that is not followed directly is dropped.
-pub fn collect(sub: &rtd::ipc::Subscription<StateSample>, duration: Duration) -> Vec<StateSample> {
+pub fn collect(sub: &rtd_ipc::Subscription<StateSample>, duration: Duration) -> Vec<StateSample> {
     let mut out: Vec<StateSample> = Vec::new();
     let end = Instant::now() + duration;
     while Instant::now() < end {

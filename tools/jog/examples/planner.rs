@@ -2,17 +2,18 @@
 //!
 //! The pattern a motion planner on top of rtd follows: connect, read the joint's limits from
 //! `DaemonInfo`, enable the joint if it is disabled, then for each new state sample (one per control
-//! cycle) compute the next setpoint — here a sine sweep (chirp) around the current position — and send
-//! it as a `stream` command with its velocity and acceleration (the daemon's feedforward uses them).
-//! The daemon holds the last setpoint if the stream stops for longer than its timeout.
+//! cycle) compute the next setpoint — here a sine sweep (chirp) around the current position — and publish
+//! it on the setpoint service with its velocity and acceleration (the daemon's feedforward uses them),
+//! tagged with the state `seq` it answers. The planner holds the joint's stream first (a stream claim;
+//! a second planner is refused with `StreamHeld`) and gives it back at the end. The daemon decelerates
+//! the joint to rest and holds it if the stream stops for longer than its timeout.
 //!
 //! The sweep `p(t) = p0 + A·(1 − cos φ(t))/2`, `φ(t) = 2π(f0·t + (f1 − f0)·t²/(2T))`, starts at rest
 //! (zero velocity), and `T` is rounded so that `φ(T)` is a whole number of turns: it also ends at p0
 //! with zero velocity.
 //!
-//! Each stream command is a request-response round trip through the daemon's IPC thread and RT
-//! thread, about one to two control periods; the planner sends one per sample it sees and reports the
-//! achieved rate. A planner that needs every cycle would pipeline requests (several in flight).
+//! A setpoint sample is one publish, no round trip: the daemon's RT cycle takes it in the cycle after the
+//! state it answers, so the planner streams at the loop's rate and reports the achieved rate.
 //!
 //! ```text
 //! rtd --sim &
@@ -24,8 +25,8 @@ use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
 use clap::Parser;
-use rtd::ipc::{Client, IpcConfig};
-use rtd_ipc_types::{CommandRequest, JointCommand, JointMode};
+use rtd_ipc::{Client, IpcConfig};
+use rtd_ipc_types::{CommandRequest, JointCommand, JointMode, JointSetpoint, SetpointSample};
 
 /// Stream a sine sweep to one joint.
 #[derive(Debug, Parser)]
@@ -125,6 +126,11 @@ fn run(args: &Args) -> Result<bool, Box<dyn std::error::Error>> {
         )
         .into());
     }
+    client
+        .claim_stream(args.joint, false, timeout)?
+        .outcome()
+        .map_err(|r| format!("stream claim refused: {r}"))?;
+    let mut setpoints = client.setpoint_publisher()?;
     let sweep = Sweep::new(p0, args.amplitude, args.f0, args.f1, args.seconds);
     println!(
         "streaming a {:.3} s sweep {} -> {} Hz, {} rad peak-to-peak, to {}",
@@ -133,6 +139,7 @@ fn run(args: &Args) -> Result<bool, Box<dyn std::error::Error>> {
 
     let (mut sent, mut max_err, mut sum_sq, mut n_err) = (0u64, 0.0_f64, 0.0_f64, 0u64);
     let mut t0_ns = None;
+    let mut last_answered;
     let started = Instant::now();
     loop {
         // Wait for the next cycle's state, then plan the setpoint for daemon time t.
@@ -148,20 +155,26 @@ fn run(args: &Args) -> Result<bool, Box<dyn std::error::Error>> {
         }
         let t = s.t_ns.saturating_sub(*t0_ns.get_or_insert(s.t_ns)) as f64 * 1e-9;
         let (p, v, a) = sweep.sample(t);
-        let cmd = JointCommand::stream(p, v, a, 0);
-        if let Err(r) = client
-            .command(&CommandRequest::new(args.joint, cmd), timeout)?
-            .outcome()
-        {
-            eprintln!("stream rejected after {sent} setpoints: {r}");
-            return Ok(false);
-        }
+        last_answered = s.seq;
+        let mut sample = SetpointSample::new(client.id(), s.seq);
+        sample.set(
+            usize::from(args.joint),
+            JointSetpoint {
+                acceleration_rad_s2: a,
+                ..JointSetpoint::new(p, v)
+            },
+        );
+        setpoints.publish(&sample)?;
         sent += 1;
         if t >= sweep.duration {
             break;
         }
     }
     let wall = started.elapsed().as_secs_f64();
+    // The daemon takes commands before setpoints in a cycle: wait for the state after the last sample's cycle
+    // so that the release does not overtake it.
+    while states.recv_timeout(timeout)?.seq <= last_answered + 1 {}
+    let _ = client.release_stream(args.joint, timeout);
     let rms = if n_err > 0 {
         (sum_sq / n_err as f64).sqrt()
     } else {

@@ -13,7 +13,7 @@ use std::process::ExitCode;
 use std::time::Duration;
 
 use clap::Parser;
-use rtd::ipc::{Client, IpcConfig};
+use rtd_ipc::{IpcConfig, Viewer};
 
 /// Print joint states.
 #[derive(Debug, Parser)]
@@ -40,7 +40,8 @@ fn main() -> ExitCode {
 }
 
 fn run(args: &Args) -> Result<(), Box<dyn std::error::Error>> {
-    let client = Client::connect(&IpcConfig::new(&args.instance)?)?;
+    // A viewer: no command port.
+    let client = Viewer::connect(&IpcConfig::new(&args.instance)?)?;
     let info = client.info(Duration::from_secs(2))?;
     let states = client.subscribe_state()?;
     println!("# seq t_s joint mode position_rad setpoint_rad error_rad iq_a faults");

@@ -23,18 +23,18 @@ fn exit(ok: bool) -> ExitCode {
 
 /// The newest state sample, waiting up to the session's timeout for the first.
 pub(crate) fn latest_state(session: &Session) -> anyhow::Result<StateSample> {
-    let sub = session.client.subscribe_state()?;
+    let sub = session.viewer().subscribe_state()?;
     let first = sub.recv_timeout(session.timeout)?;
     Ok(sub.latest()?.unwrap_or(first))
 }
 
-/// `jog status`.
+/// `jog status` (a viewer: no command slot).
 pub fn status(g: &GlobalArgs) -> anyhow::Result<ExitCode> {
-    let session = Session::connect(&g.instance, g.timeout)?;
+    let session = Session::view(&g.instance, g.timeout)?;
     let state = latest_state(&session)?;
     // Stats are published a few times a second with history 1: the latest arrives at once if there is one.
     let stats = session
-        .client
+        .viewer()
         .subscribe_stats()?
         .recv_timeout(Duration::from_millis(500).min(g.timeout))
         .ok();
@@ -64,9 +64,23 @@ fn print_outcome(
 }
 
 /// `jog enable|disable|stop|clear [JOINT]`: one argument-less command (enable, disable, quick-stop,
-/// clear-faults) to one joint, or to every joint.
+/// clear-faults) to one joint, or to every joint. A stop or a disable that finds every command slot taken
+/// goes by the stop event service instead ([`crate::stop`]).
 pub fn simple(g: &GlobalArgs, joint: &JointArg, cmd: Command) -> anyhow::Result<ExitCode> {
-    let session = Session::connect(&g.instance, g.timeout)?;
+    let session = match Session::connect(&g.instance, g.timeout) {
+        Ok(session) => session,
+        Err(e) => {
+            let slots_taken = matches!(
+                e.downcast_ref::<rtd_ipc::ClientError>(),
+                Some(rtd_ipc::ClientError::CommandSlotsTaken { .. })
+            );
+            return if slots_taken && crate::stop::action(cmd).is_some() {
+                crate::stop::by_event(g, joint, cmd)
+            } else {
+                Err(e)
+            };
+        }
+    };
     let given = joint.joint.as_deref().or(g.joint.as_deref());
     let joints = resolve_joints(&session.info, given)?;
     let kind = cmd.kind();

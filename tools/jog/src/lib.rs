@@ -1,7 +1,10 @@
 //! rtd-jog: `jog`, the operator's command line for a running rtd daemon, as a library so that its
 //! pieces are tested without a terminal.
 //!
-//! Everything goes through `rtd::ipc::Client` (iceoryx2 services named in `rtd_ipc_types::service`):
+//! Everything goes through `rtd-ipc` (iceoryx2 services named in `rtd_ipc_types::service`): `status` and
+//! `watch` as a viewer (no command port), the commands as a client; `stop` and `disable` fall back to the
+//! stop event service when every command slot is taken ([`stop`]), and `stream` plays a trajectory file
+//! through the setpoint service ([`stream`]).
 //! jog never talks to CAN and decides nothing about control: a command is sent, and the daemon's typed
 //! verdict is printed. Modules: [`cli`] (clap definitions), [`session`] (connection, joint selection),
 //! [`render`] (tables and JSON), [`metrics`] (what a move achieved, pure), and the commands themselves.
@@ -20,6 +23,7 @@ mod interrupt;
 pub mod metrics;
 pub mod render;
 pub mod session;
+pub mod stop;
 mod wait;
 mod watch;
 

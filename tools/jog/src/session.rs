@@ -1,4 +1,5 @@
-//! A connection to one daemon: the `rtd::ipc::Client`, the daemon's info, and joint selection.
+//! A connection to one daemon: a viewer (`status`, `watch`: no command port) or a command client, the
+//! daemon's info, and joint selection.
 //!
 //! Selection rules: a joint is named by its configured name or its index. Commands that act on one
 //! joint (`move`, `jog`, `home`) need a name when the daemon has several joints; the plain mode
@@ -6,7 +7,7 @@
 
 use std::time::Duration;
 
-use rtd::ipc::{Client, IpcConfig};
+use rtd_ipc::{Client, IpcConfig, Viewer};
 use rtd_ipc_types::{CommandReply, CommandRequest, DaemonInfo, JointCommand, RejectReason};
 
 /// Mistakes on the command line that only the daemon's info reveals (exit code 2).
@@ -82,43 +83,89 @@ fn known(info: &DaemonInfo) -> String {
     }
 }
 
-/// A connected client and what the daemon said about itself.
+/// How a session reaches the daemon.
+#[derive(Debug)]
+pub enum Link {
+    /// Read-only: state, stats, info, the stop event; no command slot taken.
+    View(Viewer),
+    /// Commanding: one of the daemon's command slots.
+    Command(Client),
+}
+
+/// A connected viewer or client and what the daemon said about itself.
 #[derive(Debug)]
 pub struct Session {
-    /// The IPC client.
-    pub client: Client,
+    /// The IPC connection.
+    pub link: Link,
     /// The daemon's info (names, limits, period).
     pub info: DaemonInfo,
     /// How long to wait for replies and first samples.
     pub timeout: Duration,
 }
 
+fn config(instance: &str, timeout: Duration) -> anyhow::Result<IpcConfig> {
+    let mut config = IpcConfig::new(instance)?;
+    // Connecting (the iceoryx2 node) honours --timeout too.
+    config.node_timeout = timeout;
+    Ok(config)
+}
+
 impl Session {
-    /// Connect to `instance` and read its info.
+    /// Connect to `instance` as a command client and read its info.
     ///
     /// # Errors
-    /// The client's error (a daemon that is not running is reported at once, with how to start one).
+    /// The client's error (a daemon that is not running is reported at once, with how to start one;
+    /// `rtd_ipc::ClientError::CommandSlotsTaken` when every command slot is taken).
     pub fn connect(instance: &str, timeout: Duration) -> anyhow::Result<Self> {
-        let mut config = IpcConfig::new(instance)?;
-        // Connecting (the iceoryx2 node) honours --timeout too.
-        config.node_timeout = timeout;
-        let client = Client::connect(&config)?;
+        let client = Client::connect(&config(instance, timeout)?)?;
         let info = client.info(timeout)?;
         Ok(Self {
-            client,
+            link: Link::Command(client),
             info,
             timeout,
         })
     }
 
+    /// Connect to `instance` as a viewer (no command port) and read its info.
+    ///
+    /// # Errors
+    /// The viewer's error (a daemon that is not running is reported at once).
+    pub fn view(instance: &str, timeout: Duration) -> anyhow::Result<Self> {
+        let viewer = Viewer::connect(&config(instance, timeout)?)?;
+        let info = viewer.info(timeout)?;
+        Ok(Self {
+            link: Link::View(viewer),
+            info,
+            timeout,
+        })
+    }
+
+    /// The read-only side of the connection.
+    pub fn viewer(&self) -> &Viewer {
+        match &self.link {
+            Link::View(v) => v,
+            Link::Command(c) => c.viewer(),
+        }
+    }
+
+    /// The command client, if this session took a command slot.
+    pub fn client(&self) -> Option<&Client> {
+        match &self.link {
+            Link::View(_) => None,
+            Link::Command(c) => Some(c),
+        }
+    }
+
     /// Send `command` to joint `index` and return the daemon's verdict.
     ///
     /// # Errors
-    /// IPC failures (daemon gone, no reply in time); a rejection is `Ok(Err(reason))`.
+    /// IPC failures (daemon gone, no reply in time); a viewer session (a bug of the caller); a rejection is
+    /// `Ok(Err(reason))`.
     pub fn command(&self, index: u16, command: JointCommand) -> anyhow::Result<Result<(), RejectReason>> {
-        let reply: CommandReply = self
-            .client
-            .command(&CommandRequest::new(index, command), self.timeout)?;
+        let client = self
+            .client()
+            .ok_or_else(|| anyhow::anyhow!("internal: a viewer session cannot send commands"))?;
+        let reply: CommandReply = client.command(&CommandRequest::new(index, command), self.timeout)?;
         Ok(reply.outcome())
     }
 }

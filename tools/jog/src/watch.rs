@@ -127,9 +127,10 @@ impl Drop for Screen {
 /// `jog watch [--for S]`.
 pub fn watch(g: &GlobalArgs, for_: Option<Duration>) -> anyhow::Result<ExitCode> {
     interrupt::install()?;
-    let session = Session::connect(&g.instance, g.timeout)?;
-    let states = session.client.subscribe_state()?;
-    let stats_sub = session.client.subscribe_stats()?;
+    // A viewer: `jog watch` takes no command slot.
+    let session = Session::view(&g.instance, g.timeout)?;
+    let states = session.viewer().subscribe_state()?;
+    let stats_sub = session.viewer().subscribe_stats()?;
     let mut state = states.recv_timeout(g.timeout)?;
     let start_ns = state.t_ns;
     let mut stats = None;

@@ -29,8 +29,18 @@ fn planner_streams_a_sweep_and_reports_it() {
         out.contains("enabled wrist") && out.contains("streamed "),
         "{out}"
     );
-    let streams = d.shared.commands(CommandKind::Stream);
-    assert!(streams.len() > 100, "{} setpoints", streams.len());
+    // Every setpoint came on the setpoint service from the stream's holder; none as a command.
+    let setpoints = d.shared.setpoints.load(std::sync::atomic::Ordering::SeqCst);
+    assert!(setpoints > 100, "{setpoints} setpoints");
+    assert_eq!(
+        d.shared
+            .setpoints_refused
+            .load(std::sync::atomic::Ordering::SeqCst),
+        0
+    );
+    assert_eq!(d.shared.commands(CommandKind::StreamClaim).len(), 1);
+    assert_eq!(d.shared.commands(CommandKind::StreamRelease).len(), 1);
+    assert!(d.shared.commands(CommandKind::Stream).is_empty());
     let hz: f64 = out
         .split('(')
         .nth(1)

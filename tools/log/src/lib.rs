@@ -1,7 +1,7 @@
 //! rtd-log: the rtd daemon's state recorder, as a library so its pieces are tested without a daemon.
 //!
 //! `rtd-log record` subscribes to the daemon's state (every control cycle) and statistics over
-//! `rtd::ipc::Client` and writes every sample to MCAP ([`writer`], [`record`]); `info`, `export` (CSV)
+//! `rtd_ipc::Viewer` (no command port) and writes every sample to MCAP ([`writer`], [`record`]); `info`, `export` (CSV)
 //! and `plot` (PNG) read recordings back ([`reader`], [`export`], [`plot`]). The on-disk format is
 //! [`schema`]: CDR messages with `ros2msg` schemas, which Foxglove opens, in LZ4 chunks. Sequence gaps
 //! (lost samples) are counted by [`gap`] on what reaches the file.
@@ -40,8 +40,8 @@ use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use anyhow::Context;
-use rtd::ipc::IpcConfig;
 use rtd_cli_support::{StdoutError, escape, escape_lines, outln};
+use rtd_ipc::IpcConfig;
 use serde_json::json;
 
 use crate::cli::{Cli, LogCommand, RecordArgs};

@@ -25,7 +25,7 @@ use std::thread::JoinHandle;
 use std::time::{Duration, Instant, SystemTime};
 
 use anyhow::Context;
-use rtd::ipc::{Client, IpcConfig};
+use rtd_ipc::{IpcConfig, Viewer};
 use rtd_ipc_types::{DaemonStats, StateSample};
 
 use crate::gap::SequenceTracker;
@@ -209,10 +209,11 @@ fn writer_thread(
 /// Record until `opts.duration`, `stop`, or a silent daemon.
 ///
 /// # Errors
-/// No daemon ([`rtd::ipc::ClientError::NotRunning`] in the chain), no info within the timeout, a
+/// No daemon ([`rtd_ipc::ClientError::NotRunning`] in the chain), no info within the timeout, a
 /// file that cannot be created or written.
 pub fn record(config: &IpcConfig, opts: &RecordOptions, stop: &AtomicBool) -> anyhow::Result<RecordReport> {
-    let client = Client::connect(config)?;
+    // A viewer: the recorder takes no command slot.
+    let client = Viewer::connect(config)?;
     let info = client
         .info(opts.timeout)
         .context("waiting for the daemon's info")?;

@@ -8,7 +8,7 @@ use std::collections::HashMap;
 use std::f64::consts::PI;
 use std::time::{Duration, Instant};
 
-use rtd::ipc::Client;
+use rtd_ipc::Client;
 use rtd_ipc_types::{CommandRequest, JointCommand, MoveTarget, StateSample};
 use rtd_log::writer::{RecordingWriter, Rotation};
 use support::{
@@ -26,11 +26,7 @@ fn command_ok(client: &Client, command: JointCommand) {
 }
 
 /// Every state sample seen by a second subscriber for `duration`, by seq.
-fn watch(
-    sub: &rtd::ipc::Subscription<StateSample>,
-    duration: Duration,
-    into: &mut HashMap<u64, StateSample>,
-) {
+fn watch(sub: &rtd_ipc::Subscription<StateSample>, duration: Duration, into: &mut HashMap<u64, StateSample>) {
     let end = Instant::now() + duration;
     while Instant::now() < end {
         while let Some(s) = sub.try_recv().unwrap() {

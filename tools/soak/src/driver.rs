@@ -15,7 +15,7 @@ use std::sync::mpsc::Sender;
 use std::time::{Duration, Instant};
 
 use anyhow::Context;
-use rtd::ipc::{Client, ClientError, IpcConfig};
+use rtd_ipc::{Client, ClientError, IpcConfig};
 use rtd_ipc_types::{
     CommandRequest, DaemonStats, FaultBits, JointCommand, JointMode, MoveTarget, StateSample,
 };

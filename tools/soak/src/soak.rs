@@ -18,7 +18,7 @@ use anyhow::{Context, bail};
 use nix::sys::signal::Signal;
 use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg64;
-use rtd::ipc::{Client, IpcConfig};
+use rtd_ipc::IpcConfig;
 use serde::{Deserialize, Serialize};
 
 use crate::children::{Proc, command, describe, now_ns};
@@ -274,7 +274,7 @@ fn start_daemon(plan: &Plan) -> anyhow::Result<(Proc, IpcConfig)> {
                 plan.out.join("rtd.log").display()
             );
         }
-        if Client::connect(&ipc).is_ok_and(|c| c.info(Duration::from_secs(1)).is_ok()) {
+        if rtd_ipc::Viewer::connect(&ipc).is_ok_and(|c| c.info(Duration::from_secs(1)).is_ok()) {
             return Ok((daemon, ipc));
         }
         if Instant::now() > deadline {

@@ -1,5 +1,5 @@
-//! A fake daemon for jog's tests: the real IPC side (`rtd::ipc::start`, so jog talks real iceoryx2)
-//! with a small stand-in for the RT thread that simulates joints well enough to see commands act:
+//! A fake daemon for jog's tests: the real IPC ports (`rtd_ipc::RtPorts` and `SidePorts`, so jog talks
+//! real iceoryx2) with a small stand-in for the RT thread that simulates joints well enough to see commands act:
 //! modes, homing, profiled moves at constant velocity, jog with a deadman, streams, quick-stop, an
 //! injectable fault, and a first-order position lag. It is not the engine; the engine is tested with
 //! `rtd --sim` (tests/e2e.rs).
@@ -12,10 +12,10 @@ use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::Duration;
 
-use rtd::ipc::{self, IpcConfig, IpcHandle, RingCapacities, RtIpc};
+use rtd_ipc::{DaemonSetup, IpcConfig, RtPorts, SidePorts};
 use rtd_ipc_types::{
     Command as Cmd, CommandField, CommandKind, CommandReply, DaemonInfo, DaemonStats, FaultBits, FixedStr,
-    JointMode, MotionKind, MoveTarget, RejectReason, StateSample, WarningBits,
+    JointMode, MotionKind, MoveTarget, RejectReason, StateSample, StopAction, StopTarget, WarningBits,
 };
 
 /// The `jog` binary under test.
@@ -79,6 +79,12 @@ pub struct Shared {
     pub inject_fault: AtomicU32,
     /// Every command the fake RT side handled: (joint, kind, velocity argument).
     pub log: Mutex<Vec<(u16, CommandKind, f64)>>,
+    /// Setpoints applied from the setpoint service (from the client holding the joint's stream).
+    pub setpoints: AtomicU64,
+    /// Setpoints refused (the client does not hold the joint's stream).
+    pub setpoints_refused: AtomicU64,
+    /// Stop events taken from the stop service.
+    pub stop_events: AtomicU64,
 }
 
 impl Shared {
@@ -105,6 +111,8 @@ struct Joint {
     target: f64,
     jog_until: u64,
     faults: FaultBits,
+    /// The client id holding the stream (0: none).
+    holder: u64,
 }
 
 impl Joint {
@@ -118,9 +126,10 @@ impl Joint {
         target: 0.0,
         jog_until: 0,
         faults: FaultBits::empty(),
+        holder: 0,
     };
 
-    fn handle(&mut self, cycle: u64, cmd: Cmd) -> Result<(), RejectReason> {
+    fn handle(&mut self, cycle: u64, client: u64, cmd: Cmd) -> Result<(), RejectReason> {
         let enabled = self.mode == JointMode::Enabled;
         let wrong = Err(RejectReason::WrongMode { mode: self.mode });
         match cmd {
@@ -191,12 +200,16 @@ impl Joint {
                     MotionKind::Jog
                 };
             }
-            // The scripted daemon streams only through the stream command, never claims.
-            Cmd::StreamClaim { .. } | Cmd::StreamRelease => {
-                return Err(RejectReason::UnknownCommand {
-                    kind: cmd.kind() as u8,
-                });
+            Cmd::StreamClaim { take_over } => {
+                if self.holder != 0 && self.holder != client && !take_over {
+                    return Err(RejectReason::StreamHeld { holder: self.holder });
+                }
+                self.holder = client;
             }
+            Cmd::StreamRelease if self.holder != client => {
+                return Err(RejectReason::NotStreamHolder { holder: self.holder });
+            }
+            Cmd::StreamRelease => self.holder = 0,
             Cmd::SetZero { .. } if self.motion != MotionKind::Idle => return Err(RejectReason::Busy),
             Cmd::SetZero { position_rad } => {
                 self.setpoint += position_rad - self.position;
@@ -245,7 +258,6 @@ pub struct FakeDaemon {
     pub instance: String,
     /// Knobs and the command log.
     pub shared: Arc<Shared>,
-    handle: Option<IpcHandle>,
     thread: Option<JoinHandle<()>>,
 }
 
@@ -272,18 +284,24 @@ impl FakeDaemon {
     /// Serve a fresh instance with joints named `joints`.
     pub fn start(tag: &str, joints: &[&str]) -> Self {
         let instance = unique_instance(tag);
-        let mut config = IpcConfig::new(&instance).unwrap();
-        config.poll_interval = Duration::from_micros(100);
-        let (rt, rings) = ipc::rings(&RingCapacities::default()).unwrap();
-        let handle = ipc::start(&config, &info(joints), rings).expect("ipc starts");
+        let config = IpcConfig::new(&instance).unwrap();
+        let setup = DaemonSetup::prepare(&config).expect("ipc root");
         let shared = Arc::new(Shared::default());
         let s = Arc::clone(&shared);
         let n = joints.len();
-        let thread = std::thread::spawn(move || fake_rt(rt, n, &s));
+        let info = info(joints);
+        let (ready_tx, ready_rx) = std::sync::mpsc::channel();
+        let thread = std::thread::spawn(move || {
+            // The ports are `!Send`: made on the thread that uses them, stats and info first.
+            let side = SidePorts::create(&setup, &info).expect("stats and info");
+            let rt = RtPorts::create(&setup).expect("rt ports");
+            ready_tx.send(()).unwrap();
+            fake_rt(rt, side, n, &s);
+        });
+        ready_rx.recv().expect("the fake daemon's ports");
         Self {
             instance,
             shared,
-            handle: Some(handle),
             thread: Some(thread),
         }
     }
@@ -300,13 +318,10 @@ impl Drop for FakeDaemon {
         if let Some(t) = self.thread.take() {
             let _ = t.join();
         }
-        if let Some(h) = self.handle.take() {
-            let _ = h.shutdown();
-        }
     }
 }
 
-fn fake_rt(mut rt: RtIpc, n: usize, s: &Shared) {
+fn fake_rt(mut rt: RtPorts, mut side: SidePorts, n: usize, s: &Shared) {
     let mut joints = vec![Joint::START; n];
     let mut sample = StateSample::ZERO;
     sample.joint_count = n as u16;
@@ -315,12 +330,22 @@ fn fake_rt(mut rt: RtIpc, n: usize, s: &Shared) {
     let mut cycle = 0u64;
     while !s.stop.load(Ordering::SeqCst) {
         cycle += 1;
-        while let Some(ticket) = rt.pop_command() {
-            let index = ticket.request.joint;
-            let reply = match (
-                ticket.request.command.validate(),
-                joints.get_mut(usize::from(index)),
-            ) {
+        rt.drain_stops(|stop| {
+            s.stop_events.fetch_add(1, Ordering::SeqCst);
+            let cmd = match stop.action {
+                StopAction::QuickStop => Cmd::QuickStop,
+                StopAction::Disable => Cmd::Disable,
+            };
+            for (i, j) in joints.iter_mut().enumerate() {
+                if stop.target == StopTarget::All || stop.target == StopTarget::Joint(i as u8) {
+                    let _ = j.handle(cycle, 0, cmd);
+                }
+            }
+        });
+        rt.serve_commands(|request| {
+            let index = request.joint;
+            stats.commands += 1;
+            match (request.command.validate(), joints.get_mut(usize::from(index))) {
                 (Err(r), _) => CommandReply::rejected(index, r),
                 (Ok(cmd), Some(j)) => {
                     let v = match cmd {
@@ -328,7 +353,7 @@ fn fake_rt(mut rt: RtIpc, n: usize, s: &Shared) {
                         _ => 0.0,
                     };
                     s.log.lock().unwrap().push((index, cmd.kind(), v));
-                    match j.handle(cycle, cmd) {
+                    match j.handle(cycle, request.client_id, cmd) {
                         Ok(()) => CommandReply::accepted(index),
                         Err(r) => CommandReply::rejected(index, r),
                     }
@@ -340,10 +365,24 @@ fn fake_rt(mut rt: RtIpc, n: usize, s: &Shared) {
                         joint_count: n as u16,
                     },
                 ),
-            };
-            rt.push_reply(ticket.id, reply);
-            stats.commands += 1;
-        }
+            }
+        });
+        rt.drain_setpoints(|sample| {
+            for (i, setpoint) in sample.iter() {
+                match joints.get_mut(i) {
+                    Some(j)
+                        if j.holder != 0 && j.holder == sample.client_id && j.mode == JointMode::Enabled =>
+                    {
+                        j.setpoint = setpoint.position_rad;
+                        j.motion = MotionKind::Stream;
+                        s.setpoints.fetch_add(1, Ordering::SeqCst);
+                    }
+                    _ => {
+                        s.setpoints_refused.fetch_add(1, Ordering::SeqCst);
+                    }
+                }
+            }
+        });
         let inject = s.inject_fault.swap(0, Ordering::SeqCst);
         if let (true, Some(j)) = (inject != 0, joints.first_mut()) {
             j.faults = FaultBits::from_bits_retain(inject);
@@ -367,14 +406,15 @@ fn fake_rt(mut rt: RtIpc, n: usize, s: &Shared) {
             out.set_motion(j.motion);
             out.set_homed(j.homed);
         }
-        rt.push_state(&sample);
+        rt.publish_state(&sample);
         stats.cycles = cycle;
         stats.lateness.record(20_000 + cycle % 7 * 1000);
         stats.busy.record(5_000);
         if cycle.is_multiple_of(100) {
             stats.seq += 1;
             stats.t_ns = sample.t_ns;
-            rt.push_stats(&stats);
+            side.publish_stats(&stats);
+            side.refresh();
         }
         std::thread::sleep(Duration::from_millis(1));
     }

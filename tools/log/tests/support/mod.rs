@@ -11,7 +11,7 @@ use std::process::{Child, Command, Output, Stdio};
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 
-use rtd::ipc::{Client, IpcConfig};
+use rtd_ipc::{Client, IpcConfig};
 
 /// The binary under test.
 pub const RTD_LOG: &str = env!("CARGO_BIN_EXE_rtd-log");

@@ -1,4 +1,4 @@
-//! The four rtd services with their QoS from `rtd_ipc_types::service::qos`, built the same way by the
+//! The rtd services (state, stats, info, command, setpoint, stop) with their QoS from `rtd_ipc_types::service::qos`, built the same way by the
 //! daemon (`open_or_create`) and by clients (`open`, whose QoS are minimum requirements), and the
 //! node creation both bound in time.
 
@@ -8,11 +8,14 @@ use core::time::Duration;
 use iceoryx2::config::Config;
 use iceoryx2::node::{Node, NodeCreationFailure};
 use iceoryx2::prelude::{NodeBuilder, NodeName, ServiceName, SignalHandlingMode, ZeroCopySend, ipc};
+use iceoryx2::service::builder::event::Builder as EventBuilder;
 use iceoryx2::service::builder::publish_subscribe::Builder as PubSubBuilder;
 use iceoryx2::service::builder::request_response::Builder as ReqRespBuilder;
 use iceoryx2::service::service_name::ServiceNameError;
 use rtd_ipc_types::service::{self, qos};
-use rtd_ipc_types::{CommandReply, CommandRequest, DaemonInfo, DaemonStats, StateSample};
+use rtd_ipc_types::{
+    CommandReply, CommandRequest, DaemonInfo, DaemonStats, SetpointSample, StateSample, StopEvent,
+};
 
 /// iceoryx2 service type used everywhere: inter-process, ports are `!Send` (created in the thread that
 /// uses them).
@@ -89,13 +92,40 @@ pub(crate) fn command_builder(
         .max_response_buffer_size(qos::COMMAND_MAX_RESPONSE_BUFFER_SIZE)
 }
 
+/// The builder of the setpoint service with the rtd QoS applied: many planners publish, the daemon
+/// subscribes; safe overflow (a planner never waits for the daemon), no history.
+pub(crate) fn setpoint_builder(
+    node: &Node<Svc>,
+    name: &ServiceName,
+) -> PubSubBuilder<SetpointSample, (), Svc> {
+    node.service_builder(name)
+        .publish_subscribe::<SetpointSample>()
+        .max_publishers(qos::SETPOINT_MAX_PUBLISHERS)
+        .max_subscribers(qos::SETPOINT_MAX_SUBSCRIBERS)
+        .max_nodes(qos::MAX_NODES)
+        .history_size(qos::SETPOINT_HISTORY_SIZE)
+        .subscriber_max_buffer_size(qos::SETPOINT_SUBSCRIBER_MAX_BUFFER_SIZE)
+        .subscriber_max_borrowed_samples(qos::SUBSCRIBER_MAX_BORROWED_SAMPLES)
+        .enable_safe_overflow(true)
+}
+
+/// The builder of the stop event service with the rtd QoS applied (event ids are [`StopEvent`]s).
+pub(crate) fn stop_builder(node: &Node<Svc>, name: &ServiceName) -> EventBuilder<Svc> {
+    node.service_builder(name)
+        .event()
+        .max_notifiers(qos::STOP_MAX_NOTIFIERS)
+        .max_listeners(qos::STOP_MAX_LISTENERS)
+        .max_nodes(qos::MAX_NODES)
+        .event_id_max_value(StopEvent::MAX_EVENT_ID)
+}
+
 /// Why [`create_node_within`] returned no node.
 #[derive(Debug)]
 pub(crate) enum NodeWait {
     /// iceoryx2 refused.
     Failed(NodeCreationFailure),
     /// No answer within the bound: iceoryx2 is stuck (e.g. on a node counter of size 0, see
-    /// `ipc::counter`). The helper thread is left behind; it ends with the process.
+    /// `rtd_ipc::counter`). The helper thread is left behind; it ends with the process.
     TimedOut,
     /// The helper thread could not be spawned.
     Spawn(std::io::Error),
@@ -136,7 +166,14 @@ mod tests {
 
     #[test]
     fn service_names_are_valid_iceoryx2_names() {
-        for s in [service::STATE, service::STATS, service::INFO, service::COMMAND] {
+        for s in [
+            service::STATE,
+            service::STATS,
+            service::INFO,
+            service::COMMAND,
+            service::SETPOINT,
+            service::STOP,
+        ] {
             assert!(name(s).is_ok(), "{s}");
         }
     }

@@ -1,7 +1,8 @@
-//! Which daemon instance to talk to, where its iceoryx2 files live, and how the IPC thread runs.
+//! Which daemon instance to talk to, where its iceoryx2 files live, and how long node creation and the
+//! statistics thread's poll may take.
 //!
 //! An instance is a name; a daemon of it keeps its iceoryx2 metadata under a root directory and names
-//! its files and shared memory `rtd_<instance>_<root hash>_` (see [`crate::ipc::IpcRoot`] for the
+//! its files and shared memory `rtd_<instance>_<root hash>_` (see [`crate::IpcRoot`] for the
 //! roots and why), so several daemons, users and test runs coexist on one machine without seeing each
 //! other. The service names inside an instance are always the same (`rtd_ipc_types::service`).
 //!
@@ -31,29 +32,24 @@ pub struct InstanceNameError {
     pub len: usize,
 }
 
-/// IPC settings shared by the daemon side ([`crate::ipc::start`]) and the client ([`crate::ipc::Client`]).
+/// IPC settings shared by the daemon side ([`crate::DaemonSetup`]) and the clients ([`crate::Viewer`], [`crate::Client`]).
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct IpcConfig {
     instance: String,
     /// Root set in code; wins over `RTD_IPC_ROOT`.
     root: Option<PathBuf>,
-    /// How long the IPC thread sleeps between polls of the rings and the command server. Bounds the
-    /// extra state latency and command latency added by the thread. Default 200 µs.
+    /// How long the daemon's statistics thread sleeps between polls of its ring (statistics come a few
+    /// times a second; the state and the commands do not pass through it). Default 10 ms.
     pub poll_interval: Duration,
-    /// How long a command may wait for the RT thread's reply before it is rejected with
-    /// `RejectReason::Timeout`. Default 100 ms.
-    pub command_timeout: Duration,
-    /// How long creating the iceoryx2 node may take, in the daemon ([`crate::ipc::start`]) and in
-    /// [`crate::ipc::Client::connect`], before either gives up naming the node counter (see
-    /// `ipc::counter`). Default 5 s; `jog` sets its `--timeout`.
+    /// How long creating the iceoryx2 node may take, in the daemon ([`crate::DaemonSetup`],
+    /// [`crate::RtPorts::create`]) and in [`crate::Viewer::connect`], before either gives up naming the node
+    /// counter (see [`crate::counter`]). Default 5 s; `jog` sets its `--timeout`.
     pub node_timeout: Duration,
 }
 
 impl IpcConfig {
     /// Default [`IpcConfig::poll_interval`].
-    pub const DEFAULT_POLL_INTERVAL: Duration = Duration::from_micros(200);
-    /// Default [`IpcConfig::command_timeout`].
-    pub const DEFAULT_COMMAND_TIMEOUT: Duration = Duration::from_millis(100);
+    pub const DEFAULT_POLL_INTERVAL: Duration = Duration::from_millis(10);
     /// Default [`IpcConfig::node_timeout`].
     pub const DEFAULT_NODE_TIMEOUT: Duration = Duration::from_secs(5);
 
@@ -69,7 +65,6 @@ impl IpcConfig {
             instance: instance.to_owned(),
             root: None,
             poll_interval: Self::DEFAULT_POLL_INTERVAL,
-            command_timeout: Self::DEFAULT_COMMAND_TIMEOUT,
             node_timeout: Self::DEFAULT_NODE_TIMEOUT,
         })
     }
@@ -134,7 +129,7 @@ impl IpcConfig {
     }
 
     /// Prepare the daemon's root ([`IpcRoot::prepare`]: create, check ownership) and its node counter
-    /// (`ipc::counter`: the daemon's own file under a secret name), and return the iceoryx2
+    /// ([`crate::counter`]: the daemon's own file under a secret name), and return the iceoryx2
     /// configuration that uses both, the resolved root and the counter.
     pub(crate) fn daemon_iceoryx_config(&self) -> Result<(Config, IpcRoot, NodeCounter), DaemonSetupError> {
         let root = self.daemon_root();

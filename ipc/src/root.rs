@@ -21,10 +21,10 @@
 //! A daemon uses the explicit root if one is set, else its user's ([`IpcRoot::prepare`] creates it
 //! and refuses one that another user owns or could write). A client tries, in order, the explicit
 //! root only if one is set; else its user's root, then the system service's — the first where a
-//! daemon of the instance is running wins (see `ipc::client`).
+//! daemon of the instance is running wins (see `rtd_ipc::viewer`).
 //!
 //! This module does not talk to iceoryx2 beyond building its path and prefix values, and it does not
-//! decide which root a client ends up with (that needs a probe of the services, in `ipc::client`).
+//! decide which root a client ends up with (that needs a probe of the services, in `rtd_ipc::viewer`).
 
 use std::ffi::OsString;
 use std::fmt;
@@ -41,7 +41,7 @@ use rtd_ipc_types::service::{
 /// How a root was chosen; shown in messages so an operator knows which rule applied.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum RootKind {
-    /// Set in code with [`crate::ipc::IpcConfig::with_root`].
+    /// Set in code with [`crate::IpcConfig::with_root`].
     Explicit,
     /// From the environment variable [`IPC_ROOT_ENV`] (`RTD_IPC_ROOT`).
     Env,

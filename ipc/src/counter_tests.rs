@@ -1,4 +1,4 @@
-//! Tests of `ipc::counter`: the name and layout agree with iceoryx2 0.10's, the daemon makes its own
+//! Tests of `rtd_ipc::counter`: the name and layout agree with iceoryx2 0.10's, the daemon makes its own
 //! counter and remakes a broken one, and a client refuses what would make iceoryx2 wait.
 
 use std::os::unix::fs::PermissionsExt;
@@ -7,7 +7,7 @@ use iceoryx2::config::Config;
 use iceoryx2::prelude::{FileName, SemanticString};
 
 use super::*;
-use crate::ipc::services::{NodeWait, create_node_within};
+use crate::services::{NodeWait, create_node_within};
 
 /// A unique prefix and a scratch root for one test.
 fn scratch(tag: &str) -> (PathBuf, String) {
@@ -23,11 +23,11 @@ fn config_for(root: &Path, prefix: &str, counter: &NodeCounter) -> Config {
     c.global
         .set_root_path(&iceoryx2::prelude::Path::new(root.to_str().unwrap().as_bytes()).unwrap());
     c.global.prefix = FileName::new(prefix.as_bytes()).unwrap();
-    crate::ipc::config::use_counter(&mut c, counter).unwrap();
+    crate::config::use_counter(&mut c, counter).unwrap();
     c
 }
 
-fn node(config: &Config) -> Result<iceoryx2::node::Node<crate::ipc::services::Svc>, NodeWait> {
+fn node(config: &Config) -> Result<iceoryx2::node::Node<crate::services::Svc>, NodeWait> {
     create_node_within("rtd-counter-test", config, Duration::from_secs(3))
 }
 

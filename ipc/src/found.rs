@@ -1,6 +1,6 @@
 //! What a client found in the roots it looked in: [`Found`] per root, [`Looked`], and the list
 //! [`LookedIn`] that `ClientError::NotRunning` shows. Pure data and messages; the looking is
-//! `ipc::client`'s.
+//! `rtd_ipc::viewer`'s.
 
 use iceoryx2::service::ServiceDetailsError;
 

@@ -1,145 +1,59 @@
-//! A small client of a running daemon, for tools and tests: finding it, commands, state stream, info,
-//! stats.
+//! A read-only connection to a running daemon: finding it, the state stream, stats, info, and the stop event.
+//! A viewer opens **no command port** (`jog watch`, `jog status`, `rtd-log record`, subscribers), so any
+//! number of them leaves the daemon's command slots to the clients that command ([`crate::Client`]).
 //!
 //! Not RT: it allocates, sleeps and copies samples out of shared memory. Every call that waits takes a
 //! timeout; a daemon that is not running is [`ClientError::NotRunning`] at once (its services do not
 //! exist, or nothing serves them), never a hang.
 //!
 //! # Finding the daemon
-//! [`Client::connect`] tries the roots of [`IpcConfig::client_roots`] in order — the explicit root
+//! [`Viewer::connect`] tries the roots of [`IpcConfig::client_roots`] in order — the explicit root
 //! (`IpcConfig::with_root`, else `RTD_IPC_ROOT`) alone if there is one; else the user's own root
 //! (`$XDG_RUNTIME_DIR/rtd`, else `/tmp/rtd-<uid>`), then the system service's `/run/rtd` — and takes the
 //! first where the instance's command service exists **and a daemon serves it**. It creates nothing in
 //! a root without a daemon (a missing directory is skipped, not made), and it skips a user root that
 //! another user owns or others may write ([`IpcRoot::check`]: a planted `/tmp/rtd-<uid>` could serve
 //! a fake daemon). When none has a daemon, the error lists every root and what was found there
-//! ([`Looked`]). Before it creates its node it checks the instance's node counter (`ipc::counter`) and
+//! ([`Looked`]). Before it creates its node it checks the instance's node counter (`rtd_ipc::counter`) and
 //! refuses one that would make iceoryx2 wait; the node creation itself is bounded by
 //! [`IpcConfig::node_timeout`], so `connect` returns within it.
 
 use core::time::Duration;
-use std::time::Instant;
 
 use iceoryx2::node::{Node, NodeCreationFailure};
-use iceoryx2::port::ReceiveError;
-use iceoryx2::port::client::RequestSendError;
-use iceoryx2::port::subscriber::Subscriber;
-use iceoryx2::port::subscriber::SubscriberCreateError;
 use iceoryx2::prelude::MessagingPattern;
 use iceoryx2::service::Service;
 use iceoryx2::service::builder::publish_subscribe::PublishSubscribeOpenError;
 use iceoryx2::service::builder::request_response::RequestResponseOpenError;
-use iceoryx2::service::port_factory::client::ClientCreateError;
 use rtd_ipc_types::service::{COMMAND, INFO, STATE, STATS};
 use rtd_ipc_types::{CommandReply, CommandRequest, DaemonInfo, DaemonStats, StateSample};
 
-use super::config::{self, InstanceNameError, IpcConfig};
-use super::counter::{self, CounterError};
-use super::found::details_found;
-pub use super::found::{Found, Looked, LookedIn};
-use super::root::{IpcRoot, RootError, RootKind};
-use super::services::{self, NodeWait, Svc, TopicPayload};
+use crate::config::{self, IpcConfig};
+use crate::counter::{self, CounterError};
+use crate::error::ClientError;
+use crate::found::{Found, Looked, LookedIn, details_found};
+use crate::root::{IpcRoot, RootError, RootKind};
+use crate::services::{self, NodeWait, Svc, TopicPayload};
+use crate::subscription::Subscription;
 
-/// Node name of clients (labels only; need not be unique).
+/// Node name of viewers and clients (labels only; need not be unique).
 const CLIENT_NODE_NAME: &str = "rtd-client";
-/// Sleep between polls while waiting for a reply or a sample.
-const POLL: Duration = Duration::from_micros(100);
 
-/// Why a client call failed.
-#[derive(Debug, thiserror::Error)]
-#[non_exhaustive]
-pub enum ClientError {
-    /// The instance name cannot form an iceoryx2 prefix.
-    #[error(transparent)]
-    Instance(#[from] InstanceNameError),
-    /// An explicit root (`RTD_IPC_ROOT`, `IpcConfig::with_root`) cannot be used.
-    #[error(transparent)]
-    Root(#[from] RootError),
-    /// No daemon serves this instance in any root the client looked in.
-    #[error(
-        "no rtd daemon is running on instance '{instance}' (looked in {looked}). Start one with `rtd --sim`, \
-         use the same --instance / RTD_INSTANCE on both sides, and RTD_IPC_ROOT if the daemon was given one"
-    )]
-    NotRunning {
-        /// The instance asked for.
-        instance: String,
-        /// Every root tried, in order, and what was found there.
-        looked: LookedIn,
-    },
-    /// The daemon uses other message types (another schema version).
-    #[error("the daemon on instance '{instance}' speaks another rtd schema ({service}: {detail})")]
-    Incompatible {
-        /// The instance.
-        instance: String,
-        /// The service.
-        service: &'static str,
-        /// The iceoryx2 error, e.g. `IncompatibleTypes`.
-        detail: &'static str,
-    },
-    /// Waited `waited` without an answer or a sample.
-    #[error("no answer within {waited:?}")]
-    Timeout {
-        /// The timeout that expired.
-        waited: Duration,
-    },
-    /// The iceoryx2 node could not be created.
-    #[error("cannot create the iceoryx2 node: {0:?}")]
-    Node(NodeCreationFailure),
-    /// The instance's node counter would make node creation wait or fail (see `ipc::counter`).
-    #[error(transparent)]
-    Counter(#[from] CounterError),
-    /// iceoryx2 did not create the node within `IpcConfig::node_timeout`.
-    #[error(
-        "no iceoryx2 node within {waited:?}: iceoryx2 is waiting on the node counter {} ({facts}); \
-         restart the daemon (it checks the counter and makes a new one)",
-        counter.display()
-    )]
-    NodeTimeout {
-        /// The bound.
-        waited: Duration,
-        /// The counter file.
-        counter: std::path::PathBuf,
-        /// Its owner, mode and size when the bound expired.
-        facts: String,
-    },
-    /// A service exists but could not be opened.
-    #[error("cannot open service {service}: {detail}")]
-    Open {
-        /// The service.
-        service: &'static str,
-        /// The iceoryx2 error.
-        detail: &'static str,
-    },
-    /// The command client port could not be created (too many clients?).
-    #[error("cannot create the command client: {0:?}")]
-    CreateClient(ClientCreateError),
-    /// A subscriber could not be created (too many subscribers?).
-    #[error("cannot subscribe to {service}: {source:?}")]
-    Subscribe {
-        /// The service.
-        service: &'static str,
-        /// The iceoryx2 error.
-        source: SubscriberCreateError,
-    },
-    /// Sending a request failed (e.g. too many requests in flight).
-    #[error("cannot send the request: {0:?}")]
-    Send(RequestSendError),
-    /// Receiving a reply or sample failed.
-    #[error("cannot receive: {0:?}")]
-    Receive(ReceiveError),
-}
-
-/// A connection to one daemon instance.
-pub struct Client {
+/// A read-only connection to one daemon instance (see the module doc).
+pub struct Viewer {
     instance: String,
     root: IpcRoot,
-    node: Node<Svc>,
-    commands: iceoryx2::port::client::Client<Svc, CommandRequest, (), CommandReply, ()>,
+    pub(crate) node: Node<Svc>,
+    pub(crate) command: CommandService,
 }
 
-impl core::fmt::Debug for Client {
+/// The opened command service (no port).
+pub(crate) type CommandService =
+    iceoryx2::service::port_factory::request_response::PortFactory<Svc, CommandRequest, (), CommandReply, ()>;
+
+impl core::fmt::Debug for Viewer {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        f.debug_struct("Client")
+        f.debug_struct("Viewer")
             .field("instance", &self.instance)
             .field("root", &self.root)
             .finish_non_exhaustive()
@@ -160,21 +74,21 @@ fn pubsub_detail(e: PublishSubscribeOpenError) -> &'static str {
 /// True if this process owns `root` or is root (and so may write below it).
 fn owned_by_us(root: &IpcRoot) -> bool {
     use std::os::unix::fs::MetadataExt;
-    let uid = super::root::euid();
+    let uid = crate::root::euid();
     uid == 0 || std::fs::metadata(&root.path).is_ok_and(|m| m.uid() == uid)
 }
 
 /// The outcome of probing one root.
 enum Probe {
     /// A daemon is there: the connection.
-    Connected(Client),
+    Connected(Viewer),
     /// Nothing usable there (look on).
     Absent(Found),
 }
 
-impl Client {
-    /// Connect to the daemon of `config`'s instance: find it (see the module doc) and open its command
-    /// service.
+impl Viewer {
+    /// Connect to the daemon of `config`'s instance: find it (see the module doc). Opens the command service
+    /// (to see that a daemon serves it) but no port of it.
     ///
     /// # Errors
     /// [`ClientError::NotRunning`] (listing where it looked) if no root has a daemon of the instance;
@@ -309,20 +223,16 @@ impl Client {
                 Err(e) => return Ok(Probe::Absent(details_found(e))),
             }
         }
-        let commands = service
-            .client_builder()
-            .create()
-            .map_err(ClientError::CreateClient)?;
         Ok(Probe::Connected(Self {
             instance,
             root: resolved,
             node,
-            commands,
+            command: service,
         }))
     }
 
     /// The error for a daemon that was reached and has gone away.
-    fn stopped(&self) -> ClientError {
+    pub(crate) fn stopped(&self) -> ClientError {
         ClientError::NotRunning {
             instance: self.instance.clone(),
             looked: LookedIn(vec![Looked {
@@ -340,28 +250,6 @@ impl Client {
     /// The instance this client talks to.
     pub fn instance(&self) -> &str {
         &self.instance
-    }
-
-    /// Send one command and wait up to `timeout` for the daemon's reply (accepted or a typed
-    /// rejection: look at `CommandReply::outcome`).
-    ///
-    /// # Errors
-    /// [`ClientError::NotRunning`] if the daemon went away; [`ClientError::Timeout`]; send/receive failures.
-    pub fn command(&self, request: &CommandRequest, timeout: Duration) -> Result<CommandReply, ClientError> {
-        let deadline = Instant::now() + timeout;
-        let pending = self.commands.send_copy(*request).map_err(ClientError::Send)?;
-        loop {
-            if let Some(response) = pending.receive().map_err(ClientError::Receive)? {
-                return Ok(*response);
-            }
-            if pending.number_of_server_connections() == 0 {
-                return Err(self.stopped());
-            }
-            if Instant::now() >= deadline {
-                return Err(ClientError::Timeout { waited: timeout });
-            }
-            std::thread::sleep(POLL);
-        }
     }
 
     fn subscribe<T: TopicPayload>(&self) -> Result<Subscription<T>, ClientError> {
@@ -404,7 +292,7 @@ impl Client {
     /// Subscribe to the statistics snapshots (latest first).
     ///
     /// # Errors
-    /// As [`Client::subscribe_state`].
+    /// As [`Viewer::subscribe_state`].
     pub fn subscribe_stats(&self) -> Result<Subscription<DaemonStats>, ClientError> {
         self.subscribe()
     }
@@ -412,65 +300,9 @@ impl Client {
     /// The daemon's info (joint names, limits, period), waiting up to `timeout` for it.
     ///
     /// # Errors
-    /// As [`Client::subscribe_state`], and [`ClientError::Timeout`].
+    /// As [`Viewer::subscribe_state`], and [`ClientError::Timeout`].
     pub fn info(&self, timeout: Duration) -> Result<DaemonInfo, ClientError> {
         self.subscribe::<DaemonInfo>()?.recv_timeout(timeout)
-    }
-}
-
-/// A subscription to one rtd topic. Samples are copied out of shared memory.
-pub struct Subscription<T: TopicPayload> {
-    subscriber: Subscriber<Svc, T, ()>,
-}
-
-impl<T: TopicPayload> core::fmt::Debug for Subscription<T> {
-    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        f.debug_struct("Subscription")
-            .field("service", &T::SERVICE)
-            .finish_non_exhaustive()
-    }
-}
-
-impl<T: TopicPayload> Subscription<T> {
-    /// The next queued sample, oldest first, if any.
-    ///
-    /// # Errors
-    /// [`ClientError::Receive`].
-    pub fn try_recv(&self) -> Result<Option<T>, ClientError> {
-        Ok(self
-            .subscriber
-            .receive()
-            .map_err(ClientError::Receive)?
-            .map(|s| *s))
-    }
-
-    /// Drain the queue and return only the newest sample, if any.
-    ///
-    /// # Errors
-    /// [`ClientError::Receive`].
-    pub fn latest(&self) -> Result<Option<T>, ClientError> {
-        let mut last = None;
-        while let Some(s) = self.try_recv()? {
-            last = Some(s);
-        }
-        Ok(last)
-    }
-
-    /// The next sample, waiting up to `timeout`.
-    ///
-    /// # Errors
-    /// [`ClientError::Timeout`], [`ClientError::Receive`].
-    pub fn recv_timeout(&self, timeout: Duration) -> Result<T, ClientError> {
-        let deadline = Instant::now() + timeout;
-        loop {
-            if let Some(s) = self.try_recv()? {
-                return Ok(s);
-            }
-            if Instant::now() >= deadline {
-                return Err(ClientError::Timeout { waited: timeout });
-            }
-            std::thread::sleep(POLL);
-        }
     }
 }
 
@@ -479,7 +311,7 @@ mod tests {
     use rtd_ipc_types::DaemonInfo;
 
     use super::*;
-    use crate::ipc::{RingCapacities, rings, start};
+    use crate::{DaemonSetup, RtPorts, SidePorts};
 
     fn scratch(tag: &str) -> std::path::PathBuf {
         let dir = std::env::temp_dir().join(format!("rtd-client-test-{}-{tag}", std::process::id()));
@@ -492,7 +324,7 @@ mod tests {
         let dir = scratch("explicit");
         let config = IpcConfig::new("explicit").unwrap().with_root(&dir);
         // Nothing there yet: the directory is reported missing and is not created by the client.
-        let err = Client::connect(&config).unwrap_err();
+        let err = Viewer::connect(&config).unwrap_err();
         let ClientError::NotRunning { looked, .. } = &err else {
             panic!("{err:?}")
         };
@@ -510,24 +342,26 @@ mod tests {
         assert!(!dir.exists());
 
         // A daemon there is found, at the resolved root.
-        let (_rt, ipc_rings) = rings(&RingCapacities::default()).unwrap();
         let mut info = DaemonInfo::EMPTY;
         info.pid = 4242;
-        let handle = start(&config, &info, ipc_rings).unwrap();
-        let client = Client::connect(&config).unwrap();
+        let setup = DaemonSetup::prepare(&config).unwrap();
+        let side = SidePorts::create(&setup, &info).unwrap();
+        let rt = RtPorts::create(&setup).unwrap();
+        let client = Viewer::connect(&config).unwrap();
         assert_eq!(client.root().path, std::fs::canonicalize(&dir).unwrap());
         assert_eq!(client.info(Duration::from_secs(2)).unwrap().pid, 4242);
         // Another instance in the same root is another daemon: not found.
         let other = IpcConfig::new("explicit-other").unwrap().with_root(&dir);
-        let err = Client::connect(&other).unwrap_err();
+        let err = Viewer::connect(&other).unwrap_err();
         assert!(
             matches!(&err, ClientError::NotRunning { looked, .. } if looked.0[0].found == Found::NoService),
             "{err:?}"
         );
         drop(client);
-        handle.shutdown().unwrap();
+        drop(rt);
+        drop(side);
         // A clean shutdown removes the services: the root is there, the daemon is not.
-        let err = Client::connect(&config).unwrap_err();
+        let err = Viewer::connect(&config).unwrap_err();
         assert!(
             matches!(&err, ClientError::NotRunning { looked, .. } if looked.0[0].found == Found::NoService),
             "{err:?}"
@@ -539,7 +373,7 @@ mod tests {
     fn an_unusable_explicit_root_is_the_users_error_not_not_running() {
         let config = IpcConfig::new("a").unwrap().with_root("relative/root");
         assert!(matches!(
-            Client::connect(&config),
+            Viewer::connect(&config),
             Err(ClientError::Root(RootError::Relative { .. }))
         ));
     }

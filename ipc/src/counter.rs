@@ -20,7 +20,7 @@
 //! # What rtd does instead
 //! - The suffix holds a random 64-bit key, `.<key>.global_mgmt`, kept in the instance's root directory
 //!   (`<root>/rtd_<instance>.counter-key`, created by the daemon with `O_EXCL|O_NOFOLLOW`, mode 0600). The
-//!   root is private to the daemon's user (`ipc::IpcRoot`), so no one else can know the name before the
+//!   root is private to the daemon's user (`rtd_ipc::IpcRoot`), so no one else can know the name before the
 //!   daemon creates the file.
 //! - The daemon creates the counter itself before iceoryx2 touches it: `O_CREAT|O_EXCL|O_NOFOLLOW`, mode
 //!   0200 while it writes iceoryx2's layout, then `fchmod` 0600 (iceoryx2 waits while a segment is not
