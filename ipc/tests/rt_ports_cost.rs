@@ -13,6 +13,24 @@ fn idle_port_calls_cost() {
     let mut rt = RtPorts::create(&setup).unwrap();
     let s = StateSample::ZERO;
     let n = 2000;
+    measure(&mut rt, &s, n, "no client");
+    let client = rtd_ipc::Client::connect(&config).unwrap();
+    let _sub = client.subscribe_state().unwrap();
+    let _pubr = client.setpoint_publisher().unwrap();
+    let _viewers: Vec<_> = (0..8)
+        .map(|_| {
+            rtd_ipc::Viewer::connect(&config)
+                .unwrap()
+                .subscribe_state()
+                .unwrap()
+        })
+        .collect();
+    measure(&mut rt, &s, n, "a client, 9 subscribers");
+    drop(rt);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+fn measure(rt: &mut RtPorts, s: &StateSample, n: u32, what: &str) {
     let t = Instant::now();
     for _ in 0..n {
         rt.drain_stops(|_| {});
@@ -30,12 +48,10 @@ fn idle_port_calls_cost() {
     let setpoints = t.elapsed() / n;
     let t = Instant::now();
     for _ in 0..n {
-        rt.publish_state(&s);
+        rt.publish_state(s);
     }
     let publish = t.elapsed() / n;
     println!(
-        "per call: stops {stops:?}, commands {commands:?}, setpoints {setpoints:?}, publish {publish:?}"
+        "{what}: per call: stops {stops:?}, commands {commands:?}, setpoints {setpoints:?}, publish {publish:?}"
     );
-    drop(rt);
-    let _ = std::fs::remove_dir_all(&dir);
 }

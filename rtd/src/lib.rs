@@ -4,7 +4,8 @@
 //! reason to change:
 //! - [`config`]: TOML → a validated `Config` (every violation reported), the embedded `--sim` default;
 //! - [`engine`]: the sans-I/O per-cycle control of N joints on M buses (no allocation in a cycle);
-//! - [`ipc`]: the iceoryx2 side, in non-RT threads fed by SPSC rings;
+//! - [`ipc`]: the glue to `rtd-ipc`: the stats ring and the thread that publishes stats and info (the RT
+//!   thread owns its own ports, `rtd_ipc::RtPorts`);
 //! - [`rt`]: mlockall, SCHED_FIFO, affinity, the absolute-deadline timer (the only `unsafe` in the crate);
 //! - [`logging`]: the fixed-size RT log ring drained into `tracing` by a non-RT thread;
 //! - [`persist`]: the homing state file, written atomically from a non-RT thread;
