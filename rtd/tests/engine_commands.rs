@@ -405,7 +405,7 @@ fn homing_is_restored_only_if_the_motor_angle_agrees() {
     .unwrap();
     assert!(
         rig.engine
-            .restore_homing(0, probe, rtd::engine::unwrap::DEFAULT_RESTORE_TOLERANCE_COUNTS)
+            .restore_homing(0, probe, rtd::engine::multiturn::DEFAULT_RESTORE_TOLERANCE_COUNTS)
     );
     let report = rig.step();
     assert_eq!(report.homing_changed, 1);
@@ -420,7 +420,7 @@ fn homing_is_restored_only_if_the_motor_angle_agrees() {
     };
     let mut rig = Rig::single(JointSettings::paper_wrist("j"), sim, Duration::from_millis(1)).unwrap();
     rig.engine
-        .restore_homing(0, moved, rtd::engine::unwrap::DEFAULT_RESTORE_TOLERANCE_COUNTS);
+        .restore_homing(0, moved, rtd::engine::multiturn::DEFAULT_RESTORE_TOLERANCE_COUNTS);
     rig.run(2);
     assert_eq!(
         rig.engine.restore_outcome(0),
@@ -535,5 +535,21 @@ fn the_homing_record_is_reported_again_when_the_joint_rests_on_another_turn() {
     assert_eq!(
         now.turns,
         (1.0_f64 * 80.0 / core::f64::consts::TAU).floor() as i64
+    );
+}
+
+#[test]
+fn enable_and_set_zero_without_a_position_say_so_not_busy() {
+    let mut rig = Rig::single(
+        JointSettings::paper_wrist("j"),
+        SimJointConfig::default(),
+        Duration::from_millis(1),
+    )
+    .unwrap();
+    // No cycle has run: no resolver sample, no position.
+    assert_eq!(rig.command(0, Command::Enable), Err(RejectReason::NoPosition));
+    assert_eq!(
+        rig.command(0, Command::SetZero { position_rad: 0.0 }),
+        Err(RejectReason::NoPosition)
     );
 }

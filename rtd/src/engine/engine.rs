@@ -23,18 +23,16 @@ use rtd_can::CanFrame;
 use rtd_can::bus::{BusEvent, CanBus};
 use rtd_can::protocol::{self, DecodeError, Message, MessageKind, NodeId};
 use rtd_can::time::{Clock, Nanos};
-use rtd_ipc_types::{
-    BusCounters, Command, CommandReply, CommandRequest, JointCanCounters, JointState, MAX_BUSES, MAX_JOINTS,
-    RejectReason,
-};
+use rtd_ipc_types::{BusCounters, JointCanCounters, JointState, MAX_BUSES, MAX_JOINTS};
 
 use super::bus::BusSlot;
+use super::cycle::CycleInputs;
 use super::joint::{JointLoop, LoopBuildError};
+use super::multiturn::{self, HomingRecord, RestoreOutcome};
+use super::runtime::JointRuntime;
 use super::safety::{Fault, FaultPolicy};
 use super::settings::EngineSettings;
-use super::slot::JointSlot;
 use super::timing::{OverrunWindow, TimingMonitor};
-use super::unwrap::{self, HomingRecord, RestoreOutcome};
 
 /// Why an [`Engine`] cannot be built from its settings.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
@@ -121,12 +119,14 @@ pub struct Engine {
     clock: Arc<dyn Clock>,
     period: Duration,
     rx_window: Duration,
-    joints: Vec<JointSlot>,
-    buses: Vec<BusSlot>,
+    pub(super) joints: Vec<JointRuntime>,
+    pub(super) buses: Vec<BusSlot>,
     policy: FaultPolicy,
-    timing: TimingMonitor,
+    pub(super) timing: TimingMonitor,
     seq: u64,
-    started: Option<Nanos>,
+    pub(super) started: Option<Nanos>,
+    /// Stop events handled ([`Engine::handle_stop`]).
+    pub(super) stop_events: u64,
 }
 
 impl core::fmt::Debug for Engine {
@@ -210,7 +210,7 @@ impl Engine {
                 return Err(bad("watchdog_ms"));
             }
             // Keep a factor 2 of margin below the half-turn-per-sample bound.
-            if l.velocity_rad_s * js.gear_ratio > 0.5 * unwrap::max_motor_speed_rad_s(period_s) {
+            if l.velocity_rad_s * js.gear_ratio > 0.5 * multiturn::max_motor_speed_rad_s(period_s) {
                 return Err(EngineError::TooFast {
                     joint: j,
                     limit_rad_s: l.velocity_rad_s,
@@ -243,7 +243,7 @@ impl Engine {
             }
             let control =
                 JointLoop::new(js, period_s).map_err(|source| EngineError::Loop { joint: j, source })?;
-            joints.push(JointSlot::new(js.clone(), motor, control, period_s));
+            joints.push(JointRuntime::new(js.clone(), motor, control, period_s));
         }
         for (b, bus) in buses.iter_mut().enumerate() {
             bus.expected = joints.iter().filter(|j| j.settings.bus == b).count() * 2;
@@ -258,6 +258,7 @@ impl Engine {
             timing: TimingMonitor::new(settings.overrun_budget),
             seq: 0,
             started: None,
+            stop_events: 0,
         })
     }
 
@@ -274,7 +275,7 @@ impl Engine {
     }
 
     /// Offer joint `joint` a persisted homing record before the first cycle; it is checked against the first
-    /// live resolver reading (see [`unwrap::PositionTracker::restore`]). Returns false for an unknown joint
+    /// live resolver reading (see [`multiturn::PositionTracker::restore`]). Returns false for an unknown joint
     /// or if the joint already has a position.
     pub fn restore_homing(&mut self, joint: usize, record: HomingRecord, tolerance_counts: u16) -> bool {
         self.joints
@@ -338,45 +339,6 @@ impl Engine {
         self.buses.get(bus).map(|b| b.counters)
     }
 
-    /// Validate a request from IPC and apply it; the reply says accepted or why not.
-    pub fn handle_request(&mut self, now: Nanos, request: &CommandRequest) -> CommandReply {
-        let count = u16::try_from(self.joints.len()).unwrap_or(u16::MAX);
-        match request.validate(count) {
-            Ok((joint, command)) => match self.handle_command(now, usize::from(joint), &command) {
-                Ok(()) => CommandReply::accepted(joint),
-                Err(reason) => CommandReply::rejected(joint, reason),
-            },
-            Err(reason) => CommandReply::rejected(request.joint, reason),
-        }
-    }
-
-    /// Apply a validated command to joint `joint`; it takes effect in the next cycle. Which command needs
-    /// what is the table in `rtd/src/engine/command.rs` (one copy); every value reaches the reference through
-    /// the checks of [`super::motion::Motion`]'s entry points. Non-finite arguments are rejected as
-    /// [`RejectReason::InvalidArgument`].
-    ///
-    /// # Errors
-    /// The [`RejectReason`] why the joint cannot take it now.
-    pub fn handle_command(
-        &mut self,
-        now: Nanos,
-        joint: usize,
-        command: &Command,
-    ) -> Result<(), RejectReason> {
-        let count = u16::try_from(self.joints.len()).unwrap_or(u16::MAX);
-        let slot = self.joints.get_mut(joint).ok_or(RejectReason::UnknownJoint {
-            joint: u16::try_from(joint).unwrap_or(u16::MAX),
-            joint_count: count,
-        })?;
-        let bus_state = self
-            .buses
-            .get(slot.settings.bus)
-            .map(|b| b.condition_for(slot.motor_node, now))
-            .unwrap_or_default();
-        let overruns = self.timing.window(now);
-        slot.apply(now, self.started.unwrap_or(now), command, bus_state, overruns)
-    }
-
     /// Run one control cycle at `now` (the cycle's start, read once by the caller) on `buses` (indexed as in
     /// the joints' settings), writing one state per joint into `states` (extra entries are left alone).
     pub fn cycle<B: CanBus>(
@@ -426,7 +388,14 @@ impl Engine {
                 .get(bus_index)
                 .map(|b| b.condition_for(slot.motor_node, now))
                 .unwrap_or_default();
-            let outcome = slot.control(now, started, condition, overruns, &self.policy);
+            let inputs = CycleInputs {
+                now,
+                seq: self.seq,
+                started,
+                bus: condition,
+                overruns,
+            };
+            let outcome = slot.control(inputs, &self.policy);
             report.new_faults = report.new_faults.saturating_add(outcome.new_faults);
             report.missed_frames = report.missed_frames.saturating_add(outcome.missed);
             if outcome.homing_changed {
@@ -581,7 +550,7 @@ impl Engine {
         self.joints
             .iter()
             .filter(|j| j.settings.bus == b)
-            .map(JointSlot::missing)
+            .map(JointRuntime::missing)
             .sum()
     }
 }

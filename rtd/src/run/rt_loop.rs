@@ -23,9 +23,7 @@ use std::sync::mpsc::SyncSender;
 
 use rtd_can::time::Nanos;
 use rtd_ipc::{DaemonSetup, IpcError, RtPorts};
-use rtd_ipc_types::{
-    CommandRequest, JointCommand, JointState, MAX_JOINTS, StateSample, StopAction, StopEvent, StopTarget,
-};
+use rtd_ipc_types::{JointState, MAX_JOINTS, StateSample};
 
 use super::bus::AnyBus;
 use super::stats::StatsAccumulator;
@@ -211,25 +209,6 @@ pub struct RtCycle {
     last_state_drops: u64,
 }
 
-/// The engine's side of a stop event until `Engine::handle_stop` lands (helper slot): the stop as the
-/// quick-stop or disable command of each joint it names, through the same checks as a command.
-fn handle_stop(engine: &mut Engine, now: Nanos, stop: StopEvent, joint_count: usize) {
-    let command = match stop.action {
-        StopAction::QuickStop => JointCommand::quick_stop(),
-        StopAction::Disable => JointCommand::disable(),
-    };
-    let (first, end) = match stop.target {
-        StopTarget::All => (0, joint_count),
-        StopTarget::Joint(j) => (usize::from(j), usize::from(j) + 1),
-    };
-    for j in first..end {
-        let _ = engine.handle_request(
-            now,
-            &CommandRequest::new(u16::try_from(j).unwrap_or(u16::MAX), command),
-        );
-    }
-}
-
 impl fmt::Debug for RtCycle {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.debug_struct("RtCycle")
@@ -291,8 +270,8 @@ impl RtCycle {
 
         // Stops, then commands, then setpoints, so that each takes effect in this cycle's control step and a
         // stop is not undone by a command or a setpoint of the same cycle.
-        let (engine, stats, log, n) = (&mut self.engine, &mut self.stats, &mut self.log, self.joint_count);
-        self.ports.drain_stops(|stop| handle_stop(engine, now, stop, n));
+        let (engine, stats, log) = (&mut self.engine, &mut self.stats, &mut self.log);
+        self.ports.drain_stops(|stop| engine.handle_stop(now, stop));
         self.ports.serve_commands(|request| {
             let reply = engine.handle_request(now, request);
             stats.record_command();
@@ -304,8 +283,8 @@ impl RtCycle {
             }
             reply
         });
-        // Until `Engine::handle_setpoints` lands (helper slot) the samples are taken and not applied.
-        self.ports.drain_setpoints(|_sample| {});
+        self.ports
+            .drain_setpoints(|sample| engine.handle_setpoints(now, sample));
 
         let n = self.joint_count;
         let joints = self.sample.joints.get_mut(..n).unwrap_or(&mut []);
@@ -352,7 +331,7 @@ impl RtCycle {
         let (engine, buses) = (&self.engine, &self.buses);
         if let Some(snapshot) = self.stats.snapshot(wake.now_ns, |st| {
             st.state_drops = ports.publish_errors;
-            st.stop_events = ports.stop_events;
+            st.stop_events = engine.stop_events();
             let pool = super::alloc_report();
             st.rt_heap_allocations = pool.heap_allocations;
             st.rt_pool_high_water = pool.high_water;

@@ -17,7 +17,9 @@ use crate::rt::periodic::CycleEnd;
 use ringbuf::traits::Consumer;
 use rtd_can::time::{Clock, ManualClock};
 use rtd_ipc::{Client, IpcConfig, SidePorts};
-use rtd_ipc_types::{DaemonInfo, JointCommand, JointMode, JointSetpoint, MoveTarget, SetpointSample};
+use rtd_ipc_types::{
+    CommandRequest, DaemonInfo, JointCommand, JointMode, JointSetpoint, MoveTarget, SetpointSample,
+};
 
 #[global_allocator]
 static GLOBAL: rtd_rt_alloc::RtAlloc<rtd_alloc_count::CountingAllocator> =
