@@ -1,5 +1,5 @@
 //! Command request → reply: the daemon's command service through the existing client API
-//! (`rtd::ipc::Client::command`), beside bare iceoryx2 request-response.
+//! (`rtd_ipc::Client::command`), beside bare iceoryx2 request-response.
 //!
 //! One request per period, from a thread at the receivers' scheduling (`SCHED_FIFO` two below the RT
 //! priority). Daemon side: `clear-faults` on joint 0 (harmless; accepted or refused, either is a
@@ -15,8 +15,8 @@ use std::time::Duration;
 
 use anyhow::anyhow;
 use iceoryx2::prelude::*;
-use rtd::ipc::{Client, IpcConfig};
 use rtd::rt::{monotonic_now, sleep_until};
+use rtd_ipc::{Client, IpcConfig};
 use rtd_ipc_types::{CommandReply, CommandRequest, JointCommand};
 
 use super::{Side, SideResult};
@@ -90,7 +90,7 @@ pub fn daemon(config: &IpcConfig, rt: &Sched, period: Duration, duration: Durati
         let mut r = paced(period, duration, &first, || {
             match client.command(&request(), REPLY_TIMEOUT) {
                 Ok(_) => Ok(true),
-                Err(rtd::ipc::ClientError::Timeout { .. }) => Ok(false),
+                Err(rtd_ipc::ClientError::Timeout { .. }) => Ok(false),
                 Err(e) => Err(anyhow!("command: {e}")),
             }
         })?;

@@ -7,7 +7,7 @@ use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, anyhow};
-use rtd::ipc::{Client, IpcConfig};
+use rtd_ipc::{Client, IpcConfig};
 
 /// How long the daemon may take to serve its first client.
 const START_TIMEOUT: Duration = Duration::from_secs(20);
@@ -73,7 +73,7 @@ impl Daemon {
             match Client::connect(&d.config) {
                 Ok(_) => return Ok(d),
                 // A binary of another schema (a stale build) will not become compatible by waiting.
-                Err(e @ rtd::ipc::ClientError::Incompatible { .. }) => {
+                Err(e @ rtd_ipc::ClientError::Incompatible { .. }) => {
                     return Err(anyhow!(
                         "{} --sim: {e}; rebuild it (`cargo build -p rtd --bin rtd`)",
                         rtd.display()
@@ -92,7 +92,7 @@ impl Daemon {
 
 impl Daemon {
     /// Removes what the stopped daemon leaves on purpose: its instance's iceoryx2 node counter in
-    /// `/dev/shm` (`rtd::ipc::counter`: it outlives every process, so that clients can check it). The
+    /// `/dev/shm` (`rtd_ipc::counter`: it outlives every process, so that clients can check it). The
     /// instance is this run's own, so nothing else uses it; without this every run left one file.
     fn remove_counter(&self) {
         let prefix = format!(

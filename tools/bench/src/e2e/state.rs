@@ -9,7 +9,7 @@
 //! until a tenth of a period before the next sample's cycle starts (see [`idle`]). The latency includes copying the
 //! 5.6 KiB sample out of the shared memory (both the client API's `try_recv` and the bare side do).
 //!
-//! - daemon: `rtd --sim`'s `rtd/state` through `rtd::ipc::Client::subscribe_state` (today: the RT
+//! - daemon: `rtd --sim`'s `rtd/state` through `rtd_ipc::Client::subscribe_state` (today: the RT
 //!   thread pushes into a ring, a `SCHED_OTHER` IPC thread polls it every 200 µs and publishes);
 //! - bare: a publisher thread at the RT priority, 1 kHz absolute sleeps, rtd's state QoS;
 //! - eventfd: the 1 kHz thread at the RT priority writes an eventfd; a `SCHED_FIFO` thread one below,
@@ -24,8 +24,8 @@ use std::time::Duration;
 use anyhow::anyhow;
 use iceoryx2::prelude::*;
 use nix::sys::eventfd::{EfdFlags, EventFd};
-use rtd::ipc::{Client, IpcConfig, Subscription};
 use rtd::rt::{monotonic_now, sleep_until};
+use rtd_ipc::{Client, IpcConfig, Subscription};
 use rtd_ipc_types::StateSample;
 
 use super::{Side, SideResult};
