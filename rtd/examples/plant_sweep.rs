@@ -25,8 +25,8 @@
 use core::time::Duration;
 
 use rtd::engine::JointSettings;
-use rtd::engine::experiment::{self, MoveMetrics, OilCase, Rig};
 use rtd::engine::settings::{ObserverSettings, ProfileShape};
+use rtd::rig::{self as experiment, MoveMetrics, OilCase, Rig};
 use rtd_ipc_types::{Command, FaultBits};
 use rtd_joint_sim::SimJointConfig;
 use rtd_model::current_loop::CurrentLoopModel;

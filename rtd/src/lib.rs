@@ -9,7 +9,8 @@
 //! - [`logging`]: the fixed-size RT log ring drained into `tracing` by a non-RT thread;
 //! - [`persist`]: the homing state file, written atomically from a non-RT thread;
 //! - [`notify`]: systemd `sd_notify` (READY, WATCHDOG while the cycle advances, STOPPING);
-//! - [`run`]: startup → RT loop → shutdown, wiring all of the above.
+//! - [`run`]: startup → RT loop (it owns the waiting for the buses) → shutdown, wiring all of the above;
+//! - [`rig`]: the deterministic test rig (engine + simulated joints + manual clock), not used by the daemon.
 //!
 //! It deliberately does not contain physics or control math (rtd-model, rtd-control), CAN ids or
 //! scalings (rtd-can), or IPC message layouts (rtd-ipc-types).
@@ -30,5 +31,6 @@ pub mod ipc;
 pub mod logging;
 pub mod notify;
 pub mod persist;
+pub mod rig;
 pub mod rt;
 pub mod run;

@@ -3,8 +3,8 @@
 
 use core::time::Duration;
 
-use rtd::engine::experiment::Rig;
 use rtd::engine::{HomingRecord, JointSettings, RestoreOutcome};
+use rtd::rig::Rig;
 use rtd_ipc_types::{
     Command, CommandField, CommandRequest, JointCommand, JointMode, MotionKind, MoveTarget, RejectReason,
     WarningBits,

@@ -1,11 +1,11 @@
 //! Fault injection: every fault the engine detects is latched, zero current and a disable command go out in
 //! the cycle that detects it, the fault survives until an explicit clear, and the clear works once the cause
-//! is gone. Deterministic: SimBus + ManualClock through `rtd::engine::experiment::Rig`.
+//! is gone. Deterministic: SimBus + ManualClock through `rtd::rig::Rig`.
 
 use core::time::Duration;
 
-use rtd::engine::experiment::Rig;
 use rtd::engine::{JointSettings, safety::Fault};
+use rtd::rig::Rig;
 use rtd_can::bus::BusErrorEvent;
 use rtd_can::protocol::{MotorFaults, ResolverFaults};
 use rtd_ipc_types::{Command, FaultBits, JointMode, MoveTarget, RejectReason, WarningBits};
@@ -498,8 +498,6 @@ fn a_bus_voltage_outside_its_range_warns_without_a_fault() {
 fn a_second_master_on_the_bus_latches_foreign_master_until_it_is_gone() {
     use rtd_can::CanFrame;
     use rtd_can::bus::{BusError, BusEvent, CanBus};
-    use rtd_can::time::{Clock, ManualClock};
-    use std::sync::Arc;
 
     /// B's bus: keeps what B sends, receives nothing.
     #[derive(Default)]
@@ -515,6 +513,9 @@ fn a_second_master_on_the_bus_latches_foreign_master_until_it_is_gone() {
         fn wait_rx(&mut self, _: Duration) -> Result<bool, BusError> {
             Ok(false)
         }
+        fn poll_fd(&self) -> Option<std::os::fd::BorrowedFd<'_>> {
+            None
+        }
         fn name(&self) -> &str {
             "capture"
         }
@@ -528,12 +529,10 @@ fn a_second_master_on_the_bus_latches_foreign_master_until_it_is_gone() {
         joints: vec![JointSettings::paper_wrist("j")],
         ..rtd::engine::EngineSettings::paper_sim()
     };
-    let clock = Arc::new(ManualClock::new(a.now()));
-    let mut b = rtd::engine::Engine::new(&b_settings, clock.clone() as Arc<dyn Clock>).unwrap();
+    let mut b = rtd::engine::Engine::new(&b_settings).unwrap();
     let mut b_bus = [Capture::default()];
     let mut b_states = [rtd_ipc_types::JointState::ZERO];
     let mut b_cycle = |a: &mut Rig| {
-        clock.set(a.now());
         b.cycle(a.now(), &mut b_bus, &mut b_states);
         a.buses[0].inject_rx.extend(b_bus[0].0.drain(..));
     };

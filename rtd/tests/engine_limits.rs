@@ -6,9 +6,9 @@
 use core::f64::consts::PI;
 use core::time::Duration;
 
-use rtd::engine::experiment::Rig;
 use rtd::engine::motion::MAX_MOVE_DURATION_S;
 use rtd::engine::{HomingRecord, JointSettings, RestoreOutcome};
+use rtd::rig::Rig;
 use rtd_ipc_types::{
     Command, CommandField, FaultBits, JointMode, MotionKind, MoveTarget, RejectReason, WarningBits,
 };

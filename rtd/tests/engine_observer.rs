@@ -7,8 +7,8 @@
 use core::time::Duration;
 
 use rtd::engine::JointSettings;
-use rtd::engine::experiment::{self, MoveMetrics, OilCase, Rig};
 use rtd::engine::settings::ObserverSettings;
+use rtd::rig::{self as experiment, MoveMetrics, OilCase, Rig};
 use rtd_ipc_types::{Command, FaultBits, MoveTarget};
 use rtd_joint_sim::SimJointConfig;
 use rtd_model::DisturbanceTorques;

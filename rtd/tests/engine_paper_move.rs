@@ -3,7 +3,7 @@
 
 use core::time::Duration;
 
-use rtd::engine::experiment::{self, MoveMetrics, OilCase};
+use rtd::rig::{self as experiment, MoveMetrics, OilCase};
 
 const PERIOD_1KHZ: Duration = Duration::from_millis(1);
 

@@ -7,8 +7,8 @@
 
 use core::time::Duration;
 
-use rtd::engine::experiment::Rig;
 use rtd::engine::{JointSettings, OverrunBudget, safety::Fault};
+use rtd::rig::Rig;
 use rtd_ipc_types::{Command, FaultBits, JointMode, MoveTarget, RejectReason, WarningBits};
 use rtd_joint_sim::SimJointConfig;
 

@@ -6,7 +6,7 @@
 use std::time::Duration;
 
 use rtd::engine::JointSettings;
-use rtd::engine::experiment::Rig;
+use rtd::rig::Rig;
 use rtd_ipc_types::{Command, FaultBits, MoveTarget};
 use rtd_joint_sim::SimJointConfig;
 

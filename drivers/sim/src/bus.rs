@@ -4,7 +4,8 @@
 //! clock's `now`; a SYNC makes each joint advance its physics to `now` and queue its replies, which
 //! [`CanBus::try_recv`] hands out once due (immediately, unless a latency or delay knob holds them).
 //! The clock is injected: [`rtd_can::time::MonotonicClock`] for `rtd --sim`,
-//! [`rtd_can::time::ManualClock`] for deterministic tests.
+//! [`rtd_can::time::ManualClock`] for deterministic tests. The bus never sleeps, not even in
+//! [`CanBus::wait_rx`]: a frame in flight is released by the clock ([`SimBus::next_event_at`] says when).
 //!
 //! Frames are delivered joint by joint in the order the joints were added, each joint's in release
 //! order (not in CAN arbitration order across joints: the protocol does not depend on it). Queues are
@@ -23,8 +24,6 @@ use std::time::Duration;
 const RX_SLOTS_PER_JOINT: usize = 16;
 /// Pending injected controller events.
 const ERROR_QUEUE: usize = 8;
-/// Longest real sleep of one [`SimBus::wait_rx`] step while a delayed frame is pending.
-const WAIT_STEP: Duration = Duration::from_micros(100);
 
 /// Counters of a [`SimBus`].
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -134,6 +133,13 @@ impl SimBus {
         }
     }
 
+    /// When the next frame in flight (a delayed reply) is released, by the bus clock; `None` if none is in
+    /// flight (only a send can produce one). A deterministic caller jumps its clock there instead of sleeping.
+    #[must_use]
+    pub fn next_event_at(&self) -> Option<Nanos> {
+        self.joints.iter().filter_map(SimJoint::next_release).min()
+    }
+
     /// Moves every joint's due frames into the receive queue.
     fn collect(&mut self) {
         for joint in &mut self.joints {
@@ -187,36 +193,20 @@ impl CanBus for SimBus {
         }))
     }
 
-    /// Returns at once if an event is pending or none can arrive (no frame in flight: only a send can
-    /// produce one). While a delayed frame is in flight it sleeps in real time until the frame is due
-    /// by the bus clock or `timeout` is used up, in steps of at most 100 µs (the sleeps are counted
-    /// against `timeout`, so with a [`rtd_can::time::ManualClock`] that does not move it returns
-    /// `false` after about `timeout`).
-    fn wait_rx(&mut self, timeout: Duration) -> Result<bool, BusError> {
-        let mut remaining = timeout;
-        loop {
-            if !self.errors.is_empty() {
-                return Ok(true);
-            }
-            let now = self.clock.now();
-            self.catch_up(now);
-            if !self.rx.is_empty() {
-                return Ok(true);
-            }
-            let Some(next) = self.joints.iter().filter_map(SimJoint::next_release).min() else {
-                return Ok(false);
-            };
-            if remaining.is_zero() {
-                return Ok(false);
-            }
-            let until_due = next
-                .saturating_sub(now)
-                .as_duration()
-                .max(Duration::from_micros(1));
-            let step = WAIT_STEP.min(remaining).min(until_due);
-            std::thread::sleep(step);
-            remaining = remaining.saturating_sub(step);
+    /// Never sleeps: `Ok(true)` if an event is pending at the bus clock's `now`, else `Ok(false)` at once,
+    /// whatever `timeout` (a delayed frame is released by the clock, not by waiting: a caller with a
+    /// [`rtd_can::time::ManualClock`] moves it to [`SimBus::next_event_at`], one with a real clock calls
+    /// again later). The bus has no [`CanBus::poll_fd`]: the RT loop never waits for it.
+    fn wait_rx(&mut self, _timeout: Duration) -> Result<bool, BusError> {
+        if !self.errors.is_empty() {
+            return Ok(true);
         }
+        self.catch_up(self.clock.now());
+        Ok(!self.rx.is_empty())
+    }
+
+    fn poll_fd(&self) -> Option<std::os::fd::BorrowedFd<'_>> {
+        None
     }
 
     fn name(&self) -> &str {

@@ -4,6 +4,7 @@ mod common;
 
 use common::{Rig, samples, statuses};
 use rtd_can::protocol::{self, DecodeError, Message, MotorFaults, MotorState, ResolverFaults};
+use rtd_can::time::{Clock, Nanos};
 use rtd_joint_sim::{FaultKnobs, SimJointConfig};
 
 fn with(faults: FaultKnobs) -> SimJointConfig {
@@ -179,17 +180,24 @@ fn forced_resolver_fault_bits_are_reported() {
 }
 
 #[test]
-fn wait_rx_returns_at_once_when_nothing_can_arrive_and_waits_out_a_delay_otherwise() {
+fn wait_rx_never_sleeps_and_a_delayed_frame_is_released_by_the_clock() {
     use rtd_can::bus::CanBus;
-    use std::time::Duration;
+    use std::time::{Duration, Instant};
     let mut rig = Rig::one(SimJointConfig::default());
     // Nothing in flight: no wait even with a long timeout.
     assert!(!rig.bus.wait_rx(Duration::from_secs(10)).unwrap());
+    assert_eq!(rig.bus.next_event_at(), None);
     rig.bus.joints_mut()[0].faults_mut().reply_delay_ns = 300_000;
+    let sent_at = rig.clock.now();
     assert!(rig.sync_raw().is_empty());
-    // The ManualClock does not move: the wait uses up its timeout and reports nothing.
-    assert!(!rig.bus.wait_rx(Duration::from_micros(300)).unwrap());
+    assert_eq!(rig.bus.next_event_at(), Some(sent_at + Nanos(300_000)));
+    // A frame in flight and a ManualClock that does not move: the bus answers at once instead of sleeping
+    // out the timeout in real time (it used to sleep the whole 10 s here, on the daemon's RT thread under --sim).
+    let t0 = Instant::now();
+    assert!(!rig.bus.wait_rx(Duration::from_secs(10)).unwrap());
+    assert!(t0.elapsed() < Duration::from_secs(1), "{:?}", t0.elapsed());
     rig.clock.advance(300_000);
     assert!(rig.bus.wait_rx(Duration::ZERO).unwrap());
     assert_eq!(rig.drain().len(), 2);
+    assert_eq!(rig.bus.next_event_at(), None);
 }

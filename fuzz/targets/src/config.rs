@@ -7,11 +7,8 @@
 //! Input: the TOML text (non-UTF-8 inputs are skipped: the daemon reads the file with `read_to_string`,
 //! which refuses them before parsing).
 
-use std::sync::Arc;
-
 use rtd::config::{Config, ConfigError, Mode, Violation};
 use rtd::engine::Engine;
-use rtd_can::time::{Clock, ManualClock, Nanos};
 
 /// The top-level keys of a configuration file (`rtd::config::raw::RawConfig`).
 const TOP_KEYS: [&str; 6] = ["period_us", "rx_window_us", "state_file", "rt", "bus", "joint"];
@@ -50,8 +47,7 @@ pub fn config(data: &[u8]) {
 fn check_valid(cfg: &Config) {
     let summary = cfg.to_string();
     assert!(!summary.is_empty(), "empty --check-config summary");
-    let clock: Arc<dyn Clock> = Arc::new(ManualClock::new(Nanos::from_secs(1)));
-    if let Err(e) = Engine::new(&cfg.engine_settings(), clock) {
+    if let Err(e) = Engine::new(&cfg.engine_settings()) {
         panic!("a configuration that validates is refused by the engine: {e}\n{summary}");
     }
 }

@@ -1,4 +1,4 @@
-//! The engine's command handling on a simulated joint (`rtd::engine::experiment::Rig`: the engine, the
+//! The engine's command handling on a simulated joint (`rtd::rig::Rig`: the engine, the
 //! simulated boards on a SimBus, a manual clock; deterministic). A sequence of cycles, commands (through
 //! the wire form's validation, as the daemon receives them) and injected faults must never make a
 //! non-finite setpoint or current, a current above the limit, motion past the soft limits of a homed
@@ -11,7 +11,7 @@
 use core::time::Duration;
 
 use rtd::engine::JointSettings;
-use rtd::engine::experiment::Rig;
+use rtd::rig::Rig;
 use rtd_can::bus::BusErrorEvent;
 use rtd_ipc_types::{Command, JointCommand, JointMode, JointState, MoveTarget};
 use rtd_joint_sim::SimJointConfig;

@@ -9,11 +9,9 @@ use core::time::Duration;
 use std::collections::HashMap;
 use std::net::SocketAddr;
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
 
 use rtd_can::bus::udp::{Batching, MIN_MAX_DATAGRAM, UdpConfig, UdpOptions, wire::MAX_UDP_PAYLOAD};
 use rtd_can::protocol;
-use rtd_can::time::{ManualClock, Nanos};
 use rtd_ipc_types::{BUS_NAME_LEN, JOINT_NAME_LEN, MAX_BUSES, MAX_JOINTS};
 
 use super::raw::{
@@ -183,7 +181,7 @@ pub(super) fn validate(raw: &RawConfig, mode: Mode) -> Result<Config, Vec<Violat
     };
     // Last line of defence: whatever the engine itself refuses at startup is a violation here too, so
     // `--check-config` never passes a file that the daemon then rejects.
-    if let Err(e) = Engine::new(&config.engine_settings(), Arc::new(ManualClock::new(Nanos(0)))) {
+    if let Err(e) = Engine::new(&config.engine_settings()) {
         engine_violation(&mut c, &config, &e);
         return Err(c.violations);
     }

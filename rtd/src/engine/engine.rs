@@ -1,28 +1,37 @@
-//! [`Engine`]: N joints on M buses, one control cycle at a time.
+//! [`Engine`]: N joints on M buses, one control cycle at a time, sans-I/O: it reacts to the times and the
+//! events it is handed and never reads a clock, sleeps or waits.
 //!
-//! # The cycle ([`Engine::cycle`])
-//! 1. Drain what is pending on every bus: frames that missed the previous cycle's window count as *late* (and are
-//!    used if nothing newer arrives), error reports update the bus state.
-//! 2. Send SYNC on every bus.
-//! 3. Receive the boards' answers until every expected frame (one resolver sample and one motor status per joint)
-//!    arrived or the receive window (`EngineSettings::rx_window` after `now`) is over, using
-//!    [`CanBus::wait_rx`] with the time left; never waiting past the window.
-//! 4. Per joint: count missed frames, detect faults (the loop's overruns against their budget, timeouts, board
-//!    faults, bus state), run the loop (reference,
-//!    feedback, feedforward, saturation), detect loop faults (following error, limits, saturation time,
-//!    non-finite values), and react in the same cycle: zero current and a disable command.
-//! 5. Send one command frame per motor board (each re-arms the board's watchdog) and fill the `JointState`s.
+//! # The cycle
+//! The caller (the RT loop in `rtd::run::wait`, the rig in `rtd::rig`, a benchmark) drives it in four steps,
+//! in the shape of quinn-proto's `Connection`:
+//! 1. [`Engine::begin`]`(now, buses)`: drain what is pending on every bus (frames that missed the previous
+//!    cycle's window count as *late* and are used if nothing newer arrives, error reports update the bus
+//!    state), then send SYNC on every bus and flush it.
+//! 2. [`Engine::handle_frame`]`(now, bus, event)` for every event the caller receives ([`Engine::read_bus`]
+//!    drains one bus without blocking, bounded).
+//! 3. [`Engine::poll_deadline`]: the end of the receive window (`EngineSettings::rx_window` after the
+//!    cycle's `now`) while an expected frame (one resolver sample and one motor status per joint) is missing,
+//!    `None` once all arrived. The caller waits for its buses until then, or not at all.
+//! 4. [`Engine::finish`]`(now, buses, states)`: per joint count missed frames, detect faults (the loop's
+//!    overruns against their budget, timeouts, board faults, bus state), run the loop (reference, feedback,
+//!    feedforward, saturation), detect loop faults (following error, limits, saturation time, non-finite
+//!    values) and react in the same cycle (zero current and a disable command); send one command frame per
+//!    motor board (each re-arms the board's watchdog), fill the `JointState`s and flush the buses.
 //!
-//! No allocation, lock, log, format or blocking beyond the bounded wait happens in a cycle: all state is
-//! allocated in [`Engine::new`].
+//! Every decision of the cycle is taken at the `now` given to [`Engine::begin`] (the cycle's time, the one in
+//! the states); a frame is stamped with the `now` of its [`Engine::handle_frame`]. [`Engine::cycle`] is the
+//! four steps at one `now` without waiting (what arrived by then is what the cycle sees), for callers whose
+//! buses answer at once (replayed recordings, benchmarks).
+//!
+//! No allocation, lock, log, format, clock read or blocking happens in any method but [`Engine::new`]: all
+//! state is allocated there.
 
 use core::time::Duration;
-use std::sync::Arc;
 
 use rtd_can::CanFrame;
 use rtd_can::bus::{BusEvent, CanBus};
 use rtd_can::protocol::{self, DecodeError, Message, MessageKind, NodeId};
-use rtd_can::time::{Clock, Nanos};
+use rtd_can::time::Nanos;
 use rtd_ipc_types::{
     BusCounters, Command, CommandReply, CommandRequest, JointCanCounters, JointState, MAX_BUSES, MAX_JOINTS,
     RejectReason,
@@ -109,16 +118,16 @@ pub struct CycleReport {
     pub missed_frames: u32,
     /// Bit `j` set: joint `j`'s homing changed (set-zero, restore decided); persist `homing_record(j)`.
     pub homing_changed: u64,
-    /// Time spent waiting for frames, ns (by the engine's clock).
+    /// Time from [`Engine::begin`] to [`Engine::finish`], ns (by the times the caller gave): the SYNC and the
+    /// wait for the boards' frames.
     pub rx_wait_ns: u64,
 }
 
-/// Cap on `wait_rx` calls per cycle (beyond the expected frames) so a babbling bus cannot keep the cycle busy.
-const EXTRA_WAITS: usize = 8;
+/// Receive passes of [`Engine::cycle`] beyond the expected frames, so a babbling bus cannot keep the cycle busy.
+const EXTRA_PASSES: usize = 8;
 
 /// The control engine. Built at startup; every method but [`Engine::new`] is allocation-free.
 pub struct Engine {
-    clock: Arc<dyn Clock>,
     period: Duration,
     rx_window: Duration,
     joints: Vec<JointSlot>,
@@ -127,6 +136,8 @@ pub struct Engine {
     timing: TimingMonitor,
     seq: u64,
     started: Option<Nanos>,
+    /// The `now` of the running cycle's [`Engine::begin`], until its [`Engine::finish`].
+    cycle_now: Option<Nanos>,
 }
 
 impl core::fmt::Debug for Engine {
@@ -141,12 +152,11 @@ impl core::fmt::Debug for Engine {
 }
 
 impl Engine {
-    /// Build the engine (startup: allocates every buffer). `clock` bounds the receive wait inside a cycle; it
-    /// must be the clock the caller reads `now` from.
+    /// Build the engine (startup: allocates every buffer).
     ///
     /// # Errors
     /// [`EngineError`] for the first setting the engine cannot work with.
-    pub fn new(settings: &EngineSettings, clock: Arc<dyn Clock>) -> Result<Self, EngineError> {
+    pub fn new(settings: &EngineSettings) -> Result<Self, EngineError> {
         let n = settings.joints.len();
         if n == 0 || n > MAX_JOINTS {
             return Err(EngineError::JointCount(n));
@@ -249,7 +259,6 @@ impl Engine {
             bus.expected = joints.iter().filter(|j| j.settings.bus == b).count() * 2;
         }
         Ok(Self {
-            clock,
             period: settings.period,
             rx_window: settings.rx_window,
             joints,
@@ -258,6 +267,7 @@ impl Engine {
             timing: TimingMonitor::new(settings.overrun_budget),
             seq: 0,
             started: None,
+            cycle_now: None,
         })
     }
 
@@ -267,7 +277,7 @@ impl Engine {
         self.joints.len()
     }
 
-    /// Number of buses the joints use (the `buses` slice given to [`Self::cycle`] must be at least this long).
+    /// Number of buses the joints use (the `buses` slices given to a cycle must be at least this long).
     #[must_use]
     pub fn bus_count(&self) -> usize {
         self.buses.len()
@@ -377,29 +387,19 @@ impl Engine {
         slot.apply(now, self.started.unwrap_or(now), command, bus_state, overruns)
     }
 
-    /// Run one control cycle at `now` (the cycle's start, read once by the caller) on `buses` (indexed as in
-    /// the joints' settings), writing one state per joint into `states` (extra entries are left alone).
-    pub fn cycle<B: CanBus>(
-        &mut self,
-        now: Nanos,
-        buses: &mut [B],
-        states: &mut [JointState],
-    ) -> CycleReport {
+    /// Step 1 of a cycle at `now` (the cycle's time, read once by the caller) on `buses` (indexed as in the
+    /// joints' settings): drain what is pending as late, then send and flush SYNC on every bus in use.
+    pub fn begin<B: CanBus>(&mut self, now: Nanos, buses: &mut [B]) {
         self.seq = self.seq.wrapping_add(1);
-        let started = *self.started.get_or_insert(now);
-        let mut report = CycleReport {
-            seq: self.seq,
-            ..CycleReport::default()
-        };
-
-        // 1. Whatever is pending now arrived after the previous window: late.
+        self.started.get_or_insert(now);
+        self.cycle_now = None;
+        // Whatever is pending now arrived after the previous window: late.
         for (b, bus) in buses.iter_mut().enumerate().take(self.buses.len()) {
-            self.drain(b, bus, now, true);
+            self.read_bus(now, b, bus);
         }
         for j in &mut self.joints {
             j.begin_cycle();
         }
-        // 2. SYNC.
         for (b, bus) in buses.iter_mut().enumerate() {
             let Some(slot) = self.buses.get_mut(b) else { break };
             if slot.expected == 0 {
@@ -411,22 +411,86 @@ impl Engine {
             .encode();
             slot.sync_counter = slot.sync_counter.wrapping_add(1);
             slot.send(bus, &frame);
+            // A batching transport (CAN over UDP) sends the SYNC now: the answers are awaited next.
+            slot.flush(bus);
         }
-        // 3. Receive within the window.
-        let wait_start = self.clock.now();
-        self.receive(now, buses);
-        report.rx_wait_ns = self.clock.now().saturating_sub(wait_start).as_nanos();
+        self.cycle_now = Some(now);
+    }
 
-        // 4.-5. Per joint: faults, control, command, state.
-        let overruns = self.timing.window(now);
+    /// Step 2: one event received at `now` on bus `bus`. Outside a cycle (before [`Self::begin`] or after
+    /// [`Self::finish`]) a frame counts as late.
+    pub fn handle_frame(&mut self, now: Nanos, bus: usize, event: BusEvent) {
+        let late = self.cycle_now.is_none();
+        match event {
+            BusEvent::Frame(frame) => self.on_frame(bus, &frame, now, late),
+            BusEvent::Error(e) => {
+                if let Some(slot) = self.buses.get_mut(bus) {
+                    slot.on_error(e);
+                }
+            }
+        }
+    }
+
+    /// Drain what bus `b` has pending without blocking, each event through [`Self::handle_frame`] at `now`;
+    /// bounded (4 × the bus's expected frames + 16), so a bus delivering without end cannot hold the caller.
+    /// Returns the number of events handled.
+    pub fn read_bus<B: CanBus>(&mut self, now: Nanos, b: usize, bus: &mut B) -> usize {
+        let bound = self.buses.get(b).map_or(0, |s| 4 * s.expected + 16);
+        for n in 0..bound {
+            match bus.try_recv() {
+                Ok(Some(event)) => self.handle_frame(now, b, event),
+                Ok(None) | Err(_) => return n,
+            }
+        }
+        bound
+    }
+
+    /// Step 3: until when the caller should wait for frames: the end of the receive window while an expected
+    /// frame is missing, `None` once every expected frame arrived (or outside a cycle).
+    #[must_use]
+    pub fn poll_deadline(&self) -> Option<Nanos> {
+        let now = self.cycle_now?;
+        let missing = self.joints.iter().any(|j| j.missing() > 0);
+        missing.then(|| now.saturating_add_duration(self.rx_window))
+    }
+
+    /// Whether bus `b` still owes frames in this cycle (the caller waits on those buses only).
+    #[must_use]
+    pub fn awaits(&self, b: usize) -> bool {
+        self.cycle_now.is_some() && self.missing_on(b) > 0
+    }
+
+    /// Frames expected per cycle over all buses (two per joint).
+    #[must_use]
+    pub fn expected_frames(&self) -> usize {
+        self.buses.iter().map(|b| b.expected).sum()
+    }
+
+    /// Step 4, at `now` (when the wait ended): control, command frames, one state per joint into `states`
+    /// (extra entries are left alone), flush. The decisions are taken at the `now` of [`Self::begin`]; without a
+    /// `begin`, at this `now`.
+    pub fn finish<B: CanBus>(
+        &mut self,
+        now: Nanos,
+        buses: &mut [B],
+        states: &mut [JointState],
+    ) -> CycleReport {
+        let at = self.cycle_now.take().unwrap_or(now);
+        let started = *self.started.get_or_insert(at);
+        let mut report = CycleReport {
+            seq: self.seq,
+            rx_wait_ns: now.saturating_sub(at).as_nanos(),
+            ..CycleReport::default()
+        };
+        let overruns = self.timing.window(at);
         for (j, slot) in self.joints.iter_mut().enumerate() {
             let bus_index = slot.settings.bus;
             let condition = self
                 .buses
                 .get(bus_index)
-                .map(|b| b.condition_for(slot.motor_node, now))
+                .map(|b| b.condition_for(slot.motor_node, at))
                 .unwrap_or_default();
-            let outcome = slot.control(now, started, condition, overruns, &self.policy);
+            let outcome = slot.control(at, started, condition, overruns, &self.policy);
             report.new_faults = report.new_faults.saturating_add(outcome.new_faults);
             report.missed_frames = report.missed_frames.saturating_add(outcome.missed);
             if outcome.homing_changed {
@@ -437,15 +501,37 @@ impl Engine {
             let cmd = slot.command_frame();
             if let (Some(bus), Some(bslot)) = (buses.get_mut(bus_index), self.buses.get_mut(bus_index)) {
                 let sent = cmd.is_some_and(|frame| bslot.send(bus, &frame));
-                slot.after_send(now, sent, &self.policy, &mut report.new_faults);
+                slot.after_send(at, sent, &self.policy, &mut report.new_faults);
             }
             if let Some(state) = states.get_mut(j) {
-                slot.fill_state(self.seq, now, state);
+                slot.fill_state(self.seq, at, state);
             }
         }
-        // 6. Batching transports (CAN over UDP) send the cycle's commands now, not next cycle.
+        // Batching transports (CAN over UDP) send the cycle's commands now, not next cycle.
         self.flush(buses);
         report
+    }
+
+    /// One whole cycle at `now` without waiting: [`Self::begin`], [`Self::read_bus`] on every bus until every
+    /// expected frame arrived or nothing more is pending (bounded), [`Self::finish`]. For buses that answer at
+    /// once (a replayed recording, a benchmark); a caller with real buses waits on them between the steps.
+    pub fn cycle<B: CanBus>(
+        &mut self,
+        now: Nanos,
+        buses: &mut [B],
+        states: &mut [JointState],
+    ) -> CycleReport {
+        self.begin(now, buses);
+        for _ in 0..self.expected_frames() + EXTRA_PASSES {
+            let mut got = 0;
+            for (b, bus) in buses.iter_mut().enumerate().take(self.buses.len()) {
+                got += self.read_bus(now, b, bus);
+            }
+            if got == 0 || self.poll_deadline().is_none() {
+                break;
+            }
+        }
+        self.finish(now, buses, states)
     }
 
     /// Flush every bus once (a no-op for transports that send each frame at once).
@@ -469,23 +555,6 @@ impl Engine {
             }
         }
         self.flush(buses);
-    }
-
-    /// Drain every pending event of bus `b`.
-    fn drain<B: CanBus>(&mut self, b: usize, bus: &mut B, now: Nanos, late: bool) {
-        // Bounded: a bus delivering without end cannot hold the cycle (4 × the expected frames + slack).
-        let bound = self.buses.get(b).map_or(0, |s| 4 * s.expected + 16);
-        for _ in 0..bound {
-            match bus.try_recv() {
-                Ok(Some(BusEvent::Frame(frame))) => self.on_frame(b, &frame, now, late),
-                Ok(Some(BusEvent::Error(e))) => {
-                    if let Some(slot) = self.buses.get_mut(b) {
-                        slot.on_error(e);
-                    }
-                }
-                Ok(None) | Err(_) => break,
-            }
-        }
     }
 
     fn on_frame(&mut self, b: usize, frame: &CanFrame, now: Nanos, late: bool) {
@@ -543,37 +612,6 @@ impl Engine {
             Err(_) => {
                 bus.counters.rx_unclaimed = bus.counters.rx_unclaimed.wrapping_add(1);
             }
-        }
-    }
-
-    /// Step 3: wait for the expected frames, bounded by the receive window.
-    fn receive<B: CanBus>(&mut self, now: Nanos, buses: &mut [B]) {
-        let deadline = now.saturating_add_duration(self.rx_window);
-        let n = self.buses.len().min(buses.len());
-        let mut gave_up = [false; MAX_BUSES];
-        let max_waits = self.buses.iter().map(|b| b.expected).sum::<usize>() + EXTRA_WAITS;
-        for _ in 0..max_waits {
-            for (b, bus) in buses.iter_mut().enumerate().take(n) {
-                self.drain(b, bus, now, false);
-            }
-            // The first bus still missing frames that has not timed out yet.
-            let waiting =
-                (0..n).find(|&b| !gave_up.get(b).copied().unwrap_or(true) && self.missing_on(b) > 0);
-            let Some(b) = waiting else { return };
-            let left = deadline.saturating_sub(self.clock.now());
-            if left == Nanos::ZERO {
-                return;
-            }
-            let ready = buses.get_mut(b).map(|bus| bus.wait_rx(left.as_duration()));
-            if !matches!(ready, Some(Ok(true))) {
-                // Timed out (or failed): this bus had its chance for the rest of the window.
-                if let Some(g) = gave_up.get_mut(b) {
-                    *g = true;
-                }
-            }
-        }
-        for (b, bus) in buses.iter_mut().enumerate().take(n) {
-            self.drain(b, bus, now, false);
         }
     }
 

@@ -1,9 +1,10 @@
 //! The control engine: sans-I/O, per-cycle control of N joints on M CAN buses.
 //!
-//! The shell (`rtd::run`) builds an [`Engine`] from [`EngineSettings`] at startup, then calls
-//! `Engine::cycle` once per period with the time and the buses, and feeds it commands. The engine does no
-//! I/O of its own beyond the buses it is handed, never sleeps past its receive window, and does not allocate,
-//! lock, log or format inside a cycle. It does not parse configuration, own threads or talk IPC, and it holds
+//! The shell (`rtd::run`) builds an [`Engine`] from [`EngineSettings`] at startup, then drives one cycle per
+//! period (`begin` → `handle_frame` per received event → `poll_deadline` → `finish`, every time an argument)
+//! and feeds it commands; the shell owns the waiting (`rtd::run::wait`). The engine does no I/O of its own
+//! beyond non-blocking sends and receives on the buses it is handed, never reads a clock, never sleeps or
+//! waits, and does not allocate, lock, log or format inside a cycle. It does not parse configuration, own threads or talk IPC, and it holds
 //! no control math or physics of its own (those are `rtd-control`'s and `rtd-model`'s).
 //!
 //! Modules, from the bottom up:
@@ -17,15 +18,14 @@
 //! - `slot`, `bus`, `command`, `admit` (private): one joint's and one bus's run-time state, command handling, the
 //!   checks commanded values pass on their way into the reference.
 //! - [`Engine`] itself: N joints on M buses, one cycle.
-//! - [`experiment`]: a deterministic rig (SimBus + ManualClock) and the paper's experiment, for tests, the
-//!   `plant_sweep` example and `docs/robustness.md`; the daemon does not use it.
+//!
+//! The deterministic rig that drives it against simulated joints is `rtd::rig`, outside the engine.
 
 mod admit;
 mod bus;
 mod command;
 #[allow(clippy::module_inception)]
 mod engine;
-pub mod experiment;
 mod foreign;
 pub mod joint;
 pub mod motion;

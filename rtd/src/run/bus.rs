@@ -2,7 +2,8 @@
 //!
 //! The engine takes one homogeneous `&mut [B: CanBus]`, so the transports are wrapped in [`AnyBus`], an
 //! enum that forwards every call (a `match`, no allocation, no dynamic dispatch in the cycle), and hands
-//! the statistics the transport's own counters ([`AnyBus::transport_counters`]).
+//! the statistics the transport's own counters ([`AnyBus::transport_counters`]). The RT loop waits for the
+//! buses through their [`CanBus::poll_fd`] (`super::wait`); `wait_rx` is forwarded for the startup listen.
 
 use core::time::Duration;
 use std::sync::Arc;
@@ -61,6 +62,14 @@ impl CanBus for AnyBus {
             Self::SocketCan(b) => b.wait_rx(timeout),
             Self::Udp(b) => b.wait_rx(timeout),
             Self::Sim(b) => b.wait_rx(timeout),
+        }
+    }
+
+    fn poll_fd(&self) -> Option<std::os::fd::BorrowedFd<'_>> {
+        match self {
+            Self::SocketCan(b) => b.poll_fd(),
+            Self::Udp(b) => b.poll_fd(),
+            Self::Sim(b) => b.poll_fd(),
         }
     }
 

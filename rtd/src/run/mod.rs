@@ -18,6 +18,7 @@ pub mod info;
 pub mod rt_loop;
 pub mod signal;
 pub mod stats;
+pub mod wait;
 
 use core::time::Duration;
 use std::sync::Arc;
@@ -171,7 +172,7 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<(), RunError> {
     let mut buses = bus::open_buses(cfg, &clock)?;
     bus::listen_for_other_master(cfg, &mut buses, bus::FOREIGN_MASTER_LISTEN)?;
     let settings = cfg.engine_settings();
-    let mut engine = Engine::new(&settings, Arc::clone(&clock))?;
+    let mut engine = Engine::new(&settings)?;
     let state = state_target(cfg, &opts.instance)?;
     let identities = joint_identities(cfg);
     let stored = load_homing(&state, &identities, &mut engine)?;

@@ -1,8 +1,8 @@
 //! The RT thread: RT setup, then one control cycle per period, then the safe stop.
 //!
 //! Per cycle ([`RtCycle::step`], in this order; issue 3, "Real time"): commands from the IPC ring into
-//! the engine, replies back → `Engine::cycle` (SYNC, the boards' frames within the receive window,
-//! control, command frames, joint states) → timing fields → the state sample into the IPC ring → homing
+//! the engine, replies back → [`super::wait::cycle`] (SYNC, the wait for the boards' frames within the
+//! receive window in one `ppoll` over the buses, control, command frames, joint states) → timing fields → the state sample into the IPC ring → homing
 //! changes to the state-file writer, mode/fault changes to the log ring → statistics (a snapshot a few
 //! times a second) → heartbeat for the watchdog feeder. [`run`] wraps it in the absolute-deadline timer
 //! and the overrun bookkeeping ([`RtCycle::end`]: each overrun goes to the statistics, the log and the
@@ -214,7 +214,7 @@ impl RtCycle {
 
         let n = self.joint_count;
         let joints = self.sample.joints.get_mut(..n).unwrap_or(&mut []);
-        let report = self.engine.cycle(now, &mut self.buses, joints);
+        let report = super::wait::cycle(&mut self.engine, now, &mut self.buses, joints);
         self.events
             .log_changes(self.seq, joints, &self.engine, &mut self.log);
         let mut changed = report.homing_changed;
@@ -303,7 +303,7 @@ impl RtCycle {
         let n = self.joint_count;
         if let Some(joints) = self.sample.joints.get_mut(..n) {
             // A cycle after shutdown reads the boards once more and re-sends disable + 0 A.
-            self.engine.cycle(now, &mut self.buses, joints);
+            super::wait::cycle(&mut self.engine, now, &mut self.buses, joints);
         }
         self.seq += 1;
         self.sample.seq = self.seq;
@@ -387,7 +387,7 @@ mod tests {
         let manual = Arc::new(ManualClock::new(Nanos(1_000_000_000)));
         let clock: Arc<dyn Clock> = manual.clone();
         let buses = super::super::bus::open_buses(&cfg, &clock).unwrap();
-        let engine = Engine::new(&cfg.engine_settings(), Arc::clone(&clock)).unwrap();
+        let engine = Engine::new(&cfg.engine_settings()).unwrap();
         let (rt_ipc, mut rings) = ipc::rings(&RingCapacities::default()).unwrap();
         let (log, mut drain) = logging::ring(256);
         let dir = std::env::temp_dir().join(format!("rtd-noalloc-{}", std::process::id()));

@@ -13,7 +13,7 @@ use std::hint::black_box;
 use std::time::Duration;
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
-use rtd::engine::experiment::PAPER_MOVE_RAD;
+use rtd::rig::PAPER_MOVE_RAD;
 use rtd_bench::cost::Recording;
 use rtd_can::CanFrame;
 use rtd_can::protocol::{

@@ -14,8 +14,8 @@
 use std::sync::Arc;
 use std::time::Duration;
 
-use rtd::engine::experiment::{OilCase, PAPER_MOVE_RAD, wrist_settings, wrist_sim};
 use rtd::engine::{Engine, EngineSettings};
+use rtd::rig::{OilCase, PAPER_MOVE_RAD, wrist_settings, wrist_sim};
 use rtd::rt::monotonic_now;
 use rtd_can::time::{Clock, ManualClock, Nanos};
 use rtd_ipc_types::{Command, JointState, MoveTarget};
@@ -148,8 +148,7 @@ fn run<B: rtd_can::bus::CanBus>(
     buses: &mut [B],
     cycles: usize,
 ) -> anyhow::Result<(Samples, usize)> {
-    let dyn_clock: Arc<dyn Clock> = clock.clone();
-    let mut engine = Engine::new(settings, dyn_clock)?;
+    let mut engine = Engine::new(settings)?;
     let n = settings.joints.len();
     let mut states = vec![JointState::ZERO; n];
     let mut samples = Samples::with_capacity(cycles);
@@ -259,9 +258,8 @@ impl Recording {
     /// # Errors
     /// The engine refused the settings.
     pub fn replay(&self, cycles: usize) -> anyhow::Result<(Duration, u64)> {
-        let clock = Arc::new(ManualClock::new(self.start));
-        let dyn_clock: Arc<dyn Clock> = clock.clone();
-        let mut engine = Engine::new(&self.settings, dyn_clock)?;
+        let clock = ManualClock::new(self.start);
+        let mut engine = Engine::new(&self.settings)?;
         let mut buses = self.replay.clone();
         let n = self.settings.joints.len();
         let mut states = vec![JointState::ZERO; n];

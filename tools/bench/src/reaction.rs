@@ -6,10 +6,11 @@
 //! motor status per joint (valid frames from `rtd-can`'s codecs, rolling counters advanced per SYNC), and
 //! stamps `CLOCK_MONOTONIC` right before it writes the last answer: from then on, the frames are available
 //! as fast as the transport delivers them (the last frame's transfer is inside the figure). The engine
-//! runs rtd's periodic loop ([`rtd::rt::Periodic`]) and `Engine::cycle` on the near end on a thread set up
-//! by rtd's RT code; its bus is wrapped so the time right after the last motor command is written is
-//! kept. Reaction = command written − frames available, per cycle. The transport's delivery time and the
-//! engine's way of waiting ([`rtd_can::bus::CanBus::wait_rx`]) are inside it, on purpose.
+//! runs rtd's periodic loop ([`rtd::rt::Periodic`]) and the daemon's cycle ([`rtd::run::wait::cycle`]) on
+//! the near end on a thread set up by rtd's RT code; its bus is wrapped so the time right after the last
+//! motor command is written is kept. Reaction = command written − frames available, per cycle. The
+//! transport's delivery time and the loop's way of waiting (one `ppoll` on the buses' descriptors) are
+//! inside it, on purpose.
 //!
 //! Buses: rtd-can's in-process [`loopback`] pair (its `wait_rx` polls with short sleeps) and
 //! [`UdpBus`] (CAN over UDP in cannelloni's format) on 127.0.0.1, the board side sending one datagram
@@ -31,7 +32,7 @@ use rtd_can::bus::{BusError, BusEvent, CanBus};
 use rtd_can::protocol::{
     self, Message, MessageKind, MotorFaults, MotorState, MotorStatus, NodeId, ResolverFaults, ResolverSample,
 };
-use rtd_can::time::{Clock, MonotonicClock, Nanos};
+use rtd_can::time::Nanos;
 use rtd_ipc_types::JointState;
 use serde::Serialize;
 
@@ -95,6 +96,10 @@ impl<B: CanBus> CanBus for Stamp<B> {
     fn wait_rx(&mut self, timeout: Duration) -> Result<bool, BusError> {
         self.inner.wait_rx(timeout)
     }
+    fn poll_fd(&self) -> Option<std::os::fd::BorrowedFd<'_>> {
+        self.inner.poll_fd()
+    }
+
     fn name(&self) -> &str {
         self.inner.name()
     }
@@ -236,8 +241,7 @@ fn run_bus<B: CanBus + 'static>(
     let period_ns = u64::try_from(period.as_nanos())?;
     let (a3, s3) = (available.clone(), stop.clone());
     let result = run_on(sched, move || -> anyhow::Result<(Samples, u64)> {
-        let clock: Arc<dyn Clock> = Arc::new(MonotonicClock);
-        let mut engine = Engine::new(&settings, clock)?;
+        let mut engine = Engine::new(&settings)?;
         let mut buses = [Stamp {
             inner: near,
             last_command_ns: 0,
@@ -249,7 +253,7 @@ fn run_bus<B: CanBus + 'static>(
         for c in 0..cycles + 10 {
             let w = timer.wait().map_err(|e| anyhow!("clock_nanosleep: {e}"))?;
             let before = a3.load(Ordering::Acquire);
-            engine.cycle(Nanos(w.now_ns), &mut buses, &mut states);
+            rtd::run::wait::cycle(&mut engine, Nanos(w.now_ns), &mut buses, &mut states);
             let avail = a3.load(Ordering::Acquire);
             let cmd = buses[0].last_command_ns;
             // The first cycles connect; afterwards a cycle whose answers were not all in time has no

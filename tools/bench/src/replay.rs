@@ -78,6 +78,10 @@ impl<B: CanBus> CanBus for RecordBus<B> {
         r
     }
 
+    fn poll_fd(&self) -> Option<std::os::fd::BorrowedFd<'_>> {
+        self.inner.poll_fd()
+    }
+
     fn name(&self) -> &str {
         self.inner.name()
     }
@@ -135,6 +139,10 @@ impl CanBus for ReplayBus {
                 Ok(false)
             }
         }
+    }
+
+    fn poll_fd(&self) -> Option<std::os::fd::BorrowedFd<'_>> {
+        None
     }
 
     fn name(&self) -> &str {

@@ -10,16 +10,20 @@
 //! ([`BusErrorEvent`]) and puts that end bus-off. It does not drop, delay or corrupt frames: those
 //! knobs belong to the simulator's bus, which models the devices as well.
 //!
-//! `wait_rx` polls the ring with short sleeps (there is no file descriptor to `poll(2)`); it is meant
-//! for non-RT callers and tests.
+//! Each end has an `eventfd` ([`CanBus::poll_fd`]) that becomes readable when a frame or an event is
+//! queued for it, so a caller can wait for a loopback end in one `ppoll` with its other buses (one
+//! `write(2)` per send; if the kernel refuses the eventfd, the end has no descriptor). `wait_rx` polls the
+//! ring with short sleeps; it is meant for non-RT callers and tests.
 
 use super::{BusError, BusErrorEvent, BusEvent, CanBus};
 use crate::frame::CanFrame;
 use crate::time::{Clock, MonotonicClock, Nanos};
 use core::sync::atomic::{AtomicBool, AtomicU32, Ordering};
 use core::time::Duration;
+use nix::sys::eventfd::{EfdFlags, EventFd};
 use ringbuf::traits::{Consumer, Observer, Producer, Split};
 use ringbuf::{HeapCons, HeapProd, HeapRb};
+use std::os::fd::{AsFd, BorrowedFd};
 use std::sync::Arc;
 
 /// Sleep between checks in [`LoopbackBus::wait_rx`].
@@ -64,14 +68,44 @@ fn event_bit(ev: BusErrorEvent) -> u32 {
 }
 
 /// State of one end shared with its injector and its peer.
-#[derive(Debug, Default)]
+#[derive(Debug)]
 struct EndState {
+    /// Readable while something may be queued for this end (`None`: the kernel refused an eventfd).
+    ready: Option<EventFd>,
     /// Pending injected error events of this end, one bit per [`EVENT_ORDER`] entry.
     pending: AtomicU32,
     /// This end's controller is bus-off: sends fail.
     bus_off: AtomicBool,
     /// Set when this end is dropped.
     closed: AtomicBool,
+}
+
+impl EndState {
+    fn new() -> Self {
+        Self {
+            ready: EventFd::from_flags(EfdFlags::EFD_NONBLOCK | EfdFlags::EFD_CLOEXEC).ok(),
+            pending: AtomicU32::new(0),
+            bus_off: AtomicBool::new(false),
+            closed: AtomicBool::new(false),
+        }
+    }
+
+    /// Something was queued for this end: make its descriptor readable.
+    fn signal(&self) {
+        if let Some(fd) = &self.ready {
+            // Fails only if the counter would overflow (it is then readable anyway).
+            let _ = fd.write(1);
+        }
+    }
+
+    /// The end found nothing queued: make the descriptor unreadable again (before looking once more, so a
+    /// frame queued meanwhile leaves it readable).
+    fn reset(&self) {
+        if let Some(fd) = &self.ready {
+            // EAGAIN: already unreadable.
+            let _ = fd.read();
+        }
+    }
 }
 
 /// One end of an in-process bus. Create a connected pair with [`pair`].
@@ -100,8 +134,8 @@ pub fn pair(capacity: usize) -> (LoopbackBus, LoopbackBus) {
     let capacity = capacity.max(1);
     let (a_tx, b_rx) = HeapRb::<CanFrame>::new(capacity).split();
     let (b_tx, a_rx) = HeapRb::<CanFrame>::new(capacity).split();
-    let a_state = Arc::new(EndState::default());
-    let b_state = Arc::new(EndState::default());
+    let a_state = Arc::new(EndState::new());
+    let b_state = Arc::new(EndState::new());
     let a = LoopbackBus {
         name: "loopback-a",
         tx: a_tx,
@@ -162,6 +196,8 @@ impl LoopbackBus {
 impl Drop for LoopbackBus {
     fn drop(&mut self) {
         self.own.closed.store(true, Ordering::Release);
+        // Wake a peer waiting on its descriptor: its next send reports the close.
+        self.peer.signal();
     }
 }
 
@@ -173,7 +209,9 @@ impl CanBus for LoopbackBus {
         if self.peer.closed.load(Ordering::Acquire) {
             return Err(BusError::Closed);
         }
-        self.tx.try_push(*frame).map_err(|_| BusError::TxFull)
+        self.tx.try_push(*frame).map_err(|_| BusError::TxFull)?;
+        self.peer.signal();
+        Ok(())
     }
 
     fn try_recv(&mut self) -> Result<Option<BusEvent>, BusError> {
@@ -181,7 +219,18 @@ impl CanBus for LoopbackBus {
         if let Some(ev) = self.take_pending_event() {
             return Ok(Some(BusEvent::Error(ev)));
         }
+        if let Some(frame) = self.rx.try_pop() {
+            return Ok(Some(BusEvent::Frame(frame)));
+        }
+        self.own.reset();
+        if let Some(ev) = self.take_pending_event() {
+            return Ok(Some(BusEvent::Error(ev)));
+        }
         Ok(self.rx.try_pop().map(BusEvent::Frame))
+    }
+
+    fn poll_fd(&self) -> Option<BorrowedFd<'_>> {
+        self.own.ready.as_ref().map(AsFd::as_fd)
     }
 
     fn wait_rx(&mut self, timeout: Duration) -> Result<bool, BusError> {
@@ -221,6 +270,7 @@ impl LoopbackInjector {
     /// twice before it is received delivers it once, like a controller state that is reported, not counted.
     pub fn inject(&self, event: BusErrorEvent) {
         self.state.pending.fetch_or(event_bit(event), Ordering::AcqRel);
+        self.state.signal();
     }
 
     /// Put the end bus-off (`true`: sends fail with [`BusError::BusOff`] and a

@@ -2,12 +2,14 @@
 //!
 //! [`CanBus`] is deliberately small and transport-agnostic (SocketCAN, the in-process [`loopback`] for
 //! tests, CAN over [`udp`] in cannelloni's format): non-blocking send, an explicit flush for transports
-//! that batch frames, non-blocking receive, and a bounded wait for the next received event so a non-RT
-//! caller need not spin. Backends move bytes and report controller errors; they do **not** time out
-//! replies, retry, check counters or CRCs, or decide what a bus-off means for the joints. That policy
-//! belongs to the daemon.
+//! that batch frames, non-blocking receive, the file descriptor to wait on ([`CanBus::poll_fd`]: the RT
+//! loop waits for all its buses in one `ppoll`), and a bounded wait for the next received event so a non-RT
+//! caller (tools, the joint simulator) need not spin. Backends move bytes and report controller errors; they
+//! do **not** time out replies, retry, check counters or CRCs, or decide what a bus-off means for the
+//! joints. That policy belongs to the daemon.
 //!
-//! Every method is callable from the RT thread: no allocation, no locks, no logging. Errors are `Copy`.
+//! Every method but [`CanBus::wait_rx`] is callable from the RT thread: no allocation, no locks, no logging,
+//! no blocking. Errors are `Copy`.
 
 pub mod loopback;
 pub mod socketcan;
@@ -18,6 +20,7 @@ pub mod conformance;
 
 use crate::frame::CanFrame;
 use core::time::Duration;
+use std::os::fd::BorrowedFd;
 
 /// Something the bus delivered: a data frame, or a report from the CAN controller.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -101,7 +104,7 @@ pub enum BusError {
     Os(i32),
 }
 
-/// A CAN transport. Implementations are non-blocking except [`CanBus::wait_rx`].
+/// A CAN transport. Implementations are non-blocking except [`CanBus::wait_rx`] (meant for non-RT callers).
 pub trait CanBus: Send {
     /// Queue `frame` for transmission without blocking.
     ///
@@ -138,6 +141,14 @@ pub trait CanBus: Send {
     /// As the transport reports them.
     fn wait_rx(&mut self, timeout: Duration) -> Result<bool, BusError>;
 
+    /// The descriptor that becomes readable (`POLLIN`) when [`CanBus::try_recv`] may have an event, for a
+    /// caller that waits on several buses in one `poll(2)`/`ppoll(2)`; `None` for a transport without one
+    /// (the in-process simulated bus, whose events are pending at once or not at
+    /// all, so a caller drains them and does not wait for them). Events may also be pending while it is not
+    /// readable (a datagram holds several frames): drain with `try_recv` before waiting. No default: a
+    /// wrapper that forgot to forward it would make the RT loop stop waiting for its bus.
+    fn poll_fd(&self) -> Option<BorrowedFd<'_>>;
+
     /// A human-readable name of the bus (interface name, or a label), for logs and statistics.
     fn name(&self) -> &str;
 }
@@ -154,6 +165,9 @@ impl<B: CanBus + ?Sized> CanBus for Box<B> {
     }
     fn wait_rx(&mut self, timeout: Duration) -> Result<bool, BusError> {
         (**self).wait_rx(timeout)
+    }
+    fn poll_fd(&self) -> Option<BorrowedFd<'_>> {
+        (**self).poll_fd()
     }
     fn name(&self) -> &str {
         (**self).name()

@@ -377,6 +377,10 @@ impl CanBus for SocketCanBus {
         }
     }
 
+    fn poll_fd(&self) -> Option<std::os::fd::BorrowedFd<'_>> {
+        Some(self.sock.as_fd())
+    }
+
     fn name(&self) -> &str {
         self.name.as_str()
     }

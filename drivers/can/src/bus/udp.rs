@@ -8,13 +8,12 @@
 //! # Sending and flushing
 //! A datagram holds several frames. With [`Batching::UntilFlush`], [`CanBus::send`] appends the frame to
 //! the datagram being built and the datagram goes out when
-//! - the caller calls [`CanBus::flush`] — meant once per cycle after the cycle's sends (for the daemon:
-//!   `engine.cycle(..)`, then `flush()` on every bus, so the commands leave in this cycle),
+//! - the caller calls [`CanBus::flush`] — meant after each burst of sends (the daemon's engine flushes
+//!   after the SYNC and after the cycle's commands, so both leave in this cycle),
 //! - the next frame would not fit [`UdpOptions::max_datagram`] (default 1472 bytes, cannelloni's
 //!   `UDP_PAYLOAD_SIZE`), or
 //! - [`CanBus::wait_rx`] is about to wait: waiting for an answer to a request that is still queued is
-//!   never meant, so the engine's SYNC leaves before it waits for the boards' replies without a flush
-//!   inside the engine. `try_recv` never sends.
+//!   never meant. `try_recv` never sends; a caller that waits on [`CanBus::poll_fd`] itself flushes first.
 //!
 //! With [`Batching::PerFrame`] (the default, so a caller that never flushes is still correct) every
 //! `send` is one datagram and `flush` does nothing. Sequence numbers start at 0, +1 per datagram sent.
@@ -561,6 +560,10 @@ impl CanBus for UdpBus {
                 Err(errno) => return Err(BusError::Os(errno as i32)),
             }
         }
+    }
+
+    fn poll_fd(&self) -> Option<std::os::fd::BorrowedFd<'_>> {
+        Some(self.sock.as_fd())
     }
 
     fn name(&self) -> &str {

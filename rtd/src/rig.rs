@@ -1,9 +1,16 @@
 //! A deterministic closed-loop rig: the engine driving simulated joints over [`SimBus`] on a [`ManualClock`],
 //! and the paper's experiment (a 3π/2 rad move) measured on it.
 //!
-//! This is not part of the daemon's cycle: it exists so the engine tests, the `plant_sweep` example and the
-//! figures in `docs/robustness.md` all run the very same experiment. Building a rig allocates; stepping it
-//! runs exactly what the daemon runs per cycle ([`Engine::cycle`]) plus a clock advance.
+//! This is not part of the daemon's cycle, and it sits outside `engine` so that the production engine never
+//! imports the simulator: it exists so the engine tests, the `plant_sweep` example and the figures in
+//! `docs/robustness.md` all run the very same experiment. It is a module of `rtd` rather than a crate because
+//! `rtd` already depends on `rtd-joint-sim` (for `--sim`), while a rig crate would depend on `rtd` and be a
+//! dev-dependency of `rtd` itself (a cycle cargo allows for integration tests only).
+//!
+//! Building a rig allocates; a step runs the engine's four cycle steps as the daemon's RT loop does, but instead
+//! of waiting it jumps the clock: while the engine awaits frames before its deadline and a simulated frame is in
+//! flight, to that frame's release ([`SimBus::next_event_at`]); otherwise the wait is over at once (the engine's
+//! deadline would pass with nothing due). Nothing sleeps, so a second of control runs in milliseconds.
 
 use core::time::Duration;
 use std::sync::Arc;
@@ -16,8 +23,8 @@ use rtd_ipc_types::{Command, FaultBits, JointState, MoveTarget, RejectReason};
 use rtd_joint_sim::{SimBus, SimConfigError, SimJoint, SimJointConfig};
 use rtd_model::JointParams;
 
-use super::engine::{CycleReport, Engine, EngineError};
-use super::settings::{EngineSettings, JointSettings};
+use crate::engine::settings::{EngineSettings, JointSettings, OverrunBudget};
+use crate::engine::{CycleReport, Engine, EngineError};
 
 /// The paper's experiment: a reference of 3π/2 rad.
 pub const PAPER_MOVE_RAD: f64 = 3.0 * core::f64::consts::FRAC_PI_2;
@@ -97,7 +104,11 @@ impl CanBus for TapBus {
     }
 
     fn wait_rx(&mut self, timeout: Duration) -> Result<bool, BusError> {
-        self.sim.wait_rx(timeout)
+        Ok(!self.inject_rx.is_empty() || self.sim.wait_rx(timeout)?)
+    }
+
+    fn poll_fd(&self) -> Option<std::os::fd::BorrowedFd<'_>> {
+        None
     }
 
     fn name(&self) -> &str {
@@ -128,7 +139,7 @@ impl Rig {
     pub fn new(settings: &EngineSettings, sims: Vec<Vec<SimJointConfig>>) -> Result<Self, RigError> {
         let clock = Arc::new(ManualClock::new(Nanos::from_secs(1)));
         let dyn_clock: Arc<dyn Clock> = clock.clone();
-        let engine = Engine::new(settings, dyn_clock.clone())?;
+        let engine = Engine::new(settings)?;
         let mut buses = Vec::with_capacity(sims.len());
         for (b, joints) in sims.into_iter().enumerate() {
             let joints = joints
@@ -161,7 +172,7 @@ impl Rig {
             period,
             rx_window,
             joints: vec![joint],
-            overrun_budget: super::settings::OverrunBudget::DEFAULT,
+            overrun_budget: OverrunBudget::DEFAULT,
         };
         Self::new(&settings, vec![vec![sim]])
     }
@@ -172,12 +183,44 @@ impl Rig {
         self.clock.now()
     }
 
-    /// Run one cycle at the current time, then advance the clock by one period.
+    /// Run one cycle at the current time, then move the clock to the next period.
     pub fn step(&mut self) -> CycleReport {
         let now = self.clock.now();
-        let report = self.engine.cycle(now, &mut self.buses, &mut self.states);
-        self.clock.advance_by(self.period);
+        let report = self.cycle(now);
+        self.clock.set(now.saturating_add_duration(self.period));
         report
+    }
+
+    /// One cycle at `now`, as the daemon's RT loop runs it, with the wait replaced by clock jumps (see the
+    /// module docs); the clock ends where the cycle's receive ended.
+    fn cycle(&mut self, now: Nanos) -> CycleReport {
+        self.engine.begin(now, &mut self.buses);
+        let mut at = now;
+        // Bounded like the RT loop: a bus that keeps delivering cannot hold the cycle.
+        for _ in 0..self.engine.expected_frames() + 8 {
+            let mut got = 0;
+            for (b, bus) in self.buses.iter_mut().enumerate() {
+                got += self.engine.read_bus(at, b, bus);
+            }
+            let Some(deadline) = self.engine.poll_deadline() else {
+                break;
+            };
+            let next = self.buses.iter().filter_map(|b| b.sim.next_event_at()).min();
+            match next {
+                Some(t) if t > at && t <= deadline => {
+                    self.clock.set(t);
+                    at = t;
+                }
+                // Nothing due later in the window: the wait would run to the deadline. More pending now
+                // (beyond one drain's bound): drain again.
+                _ if got > 0 => {}
+                _ => {
+                    at = deadline;
+                    break;
+                }
+            }
+        }
+        self.engine.finish(at, &mut self.buses, &mut self.states)
     }
 
     /// A late wake-up, as the daemon's cycle timer reports it: the thread wakes `periods` periods after the
@@ -187,10 +230,10 @@ impl Rig {
         let late = self.period * periods;
         self.clock.advance_by(late);
         let woke = self.clock.now();
-        let report = self.engine.cycle(woke, &mut self.buses, &mut self.states);
+        let report = self.cycle(woke);
         let late_ns = u64::try_from(late.as_nanos()).unwrap_or(u64::MAX);
         self.engine.record_overrun(woke, late_ns, u64::from(periods));
-        self.clock.advance_by(self.period);
+        self.clock.set(woke.saturating_add_duration(self.period));
         report
     }
 
