@@ -80,3 +80,101 @@ fn wait<B: CanBus>(engine: &Engine, buses: &[B], left: Nanos) -> bool {
         Err(_) => false,
     }
 }
+
+#[cfg(test)]
+mod tests {
+    //! The wait against a board on another thread, over rtd-can's loopback pair (its eventfd is the
+    //! descriptor): answers that come 2 ms after the SYNC are waited for and used; a silent board ends the
+    //! wait at the window's end, not earlier and not much later. Generous margins: the VM stalls threads.
+
+    use super::*;
+    use crate::engine::{EngineSettings, JointSettings, OverrunBudget};
+    use core::time::Duration;
+    use rtd_can::bus::loopback::{self, LoopbackBus};
+    use rtd_joint_sim::{SimJoint, SimJointConfig};
+    use std::sync::Arc;
+    use std::sync::atomic::{AtomicBool, Ordering};
+
+    const PERIOD: Duration = Duration::from_millis(20);
+    const WINDOW: Duration = Duration::from_millis(10);
+    const ANSWER_AFTER: Duration = Duration::from_millis(2);
+
+    fn engine() -> Engine {
+        let mut joint = JointSettings::paper_wrist("j");
+        // Slow enough for the turn counting at a 20 ms period.
+        joint.limits.velocity_rad_s = 0.5;
+        joint.observer = crate::engine::settings::ObserverSettings::off();
+        let settings = EngineSettings {
+            period: PERIOD,
+            rx_window: WINDOW,
+            joints: vec![joint],
+            overrun_budget: OverrunBudget::DEFAULT,
+        };
+        Engine::new(&settings).unwrap()
+    }
+
+    /// The boards on the far end: each frame goes to a simulated joint; its answers leave `ANSWER_AFTER`
+    /// later, unless `silent`.
+    fn board(mut far: LoopbackBus, silent: Arc<AtomicBool>, stop: Arc<AtomicBool>) {
+        let mut joint = SimJoint::new(SimJointConfig::default()).unwrap();
+        while !stop.load(Ordering::Acquire) {
+            if !far.wait_rx(Duration::from_millis(1)).unwrap_or(false) {
+                continue;
+            }
+            while let Ok(Some(rtd_can::bus::BusEvent::Frame(f))) = far.try_recv() {
+                joint.handle_frame(Nanos(monotonic_now()), &f);
+            }
+            std::thread::sleep(ANSWER_AFTER);
+            joint.advance_to(Nanos(monotonic_now()));
+            while let Some(f) = joint.poll_transmit() {
+                if !silent.load(Ordering::Acquire) {
+                    let _ = far.send(&f);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn waits_for_answers_on_the_descriptor_and_gives_up_at_the_deadline() {
+        let (near, far) = loopback::pair(64);
+        assert!(near.poll_fd().is_some(), "the loopback end has a descriptor");
+        let (silent, stop) = (Arc::new(AtomicBool::new(false)), Arc::new(AtomicBool::new(false)));
+        let thread = {
+            let (silent, stop) = (silent.clone(), stop.clone());
+            std::thread::spawn(move || board(far, silent, stop))
+        };
+        let mut engine = engine();
+        let mut buses = [near];
+        let mut states = [JointState::ZERO];
+        let mut answered = 0;
+        let mut allocations = 0;
+        for _ in 0..20 {
+            let now = Nanos(monotonic_now());
+            let before = rtd_alloc_count::this_thread();
+            let r = cycle(&mut engine, now, &mut buses, &mut states);
+            allocations += (rtd_alloc_count::this_thread() - before).allocations;
+            answered += u32::from(r.missed_frames == 0);
+            assert!(r.rx_wait_ns < 2 * WINDOW.as_nanos() as u64, "{r:?}");
+            std::thread::sleep(PERIOD - WINDOW);
+            // What came after the window (a stalled board thread) is drained as late at the next begin.
+        }
+        // The answers come 2 ms after the SYNC, inside the 10 ms window: waited for, not missed (a few may
+        // miss when the VM stalls the board thread).
+        assert!(answered >= 15, "{answered} of 20 cycles had every frame");
+        // The counting allocator of `rt_loop`'s tests is this test binary's global allocator.
+        assert!(rtd_alloc_count::is_installed());
+        assert_eq!(allocations, 0, "the ppoll wait allocates nothing");
+
+        silent.store(true, Ordering::Release);
+        std::thread::sleep(PERIOD);
+        let now = Nanos(monotonic_now());
+        let r = cycle(&mut engine, now, &mut buses, &mut states);
+        assert_eq!(r.missed_frames, 2, "{r:?}");
+        assert!(
+            r.rx_wait_ns >= WINDOW.as_nanos() as u64,
+            "waited out the window: {r:?}"
+        );
+        stop.store(true, Ordering::Release);
+        thread.join().unwrap();
+    }
+}

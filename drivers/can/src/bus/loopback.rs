@@ -301,6 +301,35 @@ mod tests {
         CanFrame::new(id, &[id as u8]).unwrap()
     }
 
+    /// Whether `bus`'s descriptor is readable now.
+    fn readable(bus: &LoopbackBus) -> bool {
+        use nix::poll::{PollFd, PollFlags, PollTimeout, poll};
+        let mut fds = [PollFd::new(bus.poll_fd().unwrap(), PollFlags::POLLIN)];
+        poll(&mut fds, PollTimeout::ZERO).unwrap() == 1
+    }
+
+    #[test]
+    fn the_descriptor_is_readable_exactly_while_something_is_queued() {
+        let (mut a, mut b) = pair(4);
+        assert!(!readable(&b));
+        a.send(&f(1)).unwrap();
+        a.send(&f(2)).unwrap();
+        assert!(readable(&b) && !readable(&a));
+        assert!(matches!(b.try_recv(), Ok(Some(BusEvent::Frame(_)))));
+        assert!(matches!(b.try_recv(), Ok(Some(BusEvent::Frame(_)))));
+        // Drained: the next look that finds nothing makes it unreadable.
+        assert_eq!(b.try_recv(), Ok(None));
+        assert!(!readable(&b));
+        b.injector().inject(BusErrorEvent::ErrorPassive);
+        assert!(readable(&b));
+        assert_eq!(
+            b.try_recv(),
+            Ok(Some(BusEvent::Error(BusErrorEvent::ErrorPassive)))
+        );
+        assert_eq!(b.try_recv(), Ok(None));
+        assert!(!readable(&b));
+    }
+
     #[test]
     fn event_order_and_index_agree() {
         for (i, ev) in EVENT_ORDER.iter().enumerate() {
