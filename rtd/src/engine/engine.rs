@@ -419,6 +419,7 @@ impl Engine {
 
     /// Step 2: one event received at `now` on bus `bus`. Outside a cycle (before [`Self::begin`] or after
     /// [`Self::finish`]) a frame counts as late.
+    #[inline]
     pub fn handle_frame(&mut self, now: Nanos, bus: usize, event: BusEvent) {
         let late = self.cycle_now.is_none();
         match event {
