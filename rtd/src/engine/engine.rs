@@ -28,9 +28,8 @@
 
 use core::time::Duration;
 
-use rtd_can::CanFrame;
 use rtd_can::bus::{BusEvent, CanBus};
-use rtd_can::protocol::{self, DecodeError, Message, MessageKind, NodeId};
+use rtd_can::protocol::{self, MessageKind, NodeId};
 use rtd_can::time::Nanos;
 use rtd_ipc_types::{
     BusCounters, Command, CommandReply, CommandRequest, JointCanCounters, JointState, MAX_BUSES, MAX_JOINTS,
@@ -38,6 +37,7 @@ use rtd_ipc_types::{
 };
 
 use super::bus::BusSlot;
+use super::dispatch;
 use super::joint::{JointLoop, LoopBuildError};
 use super::safety::{Fault, FaultPolicy};
 use super::settings::EngineSettings;
@@ -423,7 +423,11 @@ impl Engine {
     pub fn handle_frame(&mut self, now: Nanos, bus: usize, event: BusEvent) {
         let late = self.cycle_now.is_none();
         match event {
-            BusEvent::Frame(frame) => self.on_frame(bus, &frame, now, late),
+            BusEvent::Frame(frame) => {
+                if let Some(slot) = self.buses.get_mut(bus) {
+                    dispatch::frame(slot, &mut self.joints, &frame, now, late);
+                }
+            }
             BusEvent::Error(e) => {
                 if let Some(slot) = self.buses.get_mut(bus) {
                     slot.on_error(e);
@@ -556,64 +560,6 @@ impl Engine {
             }
         }
         self.flush(buses);
-    }
-
-    fn on_frame(&mut self, b: usize, frame: &CanFrame, now: Nanos, late: bool) {
-        let Some(bus) = self.buses.get_mut(b) else { return };
-        bus.counters.rx_frames = bus.counters.rx_frames.wrapping_add(1);
-        match protocol::decode(frame) {
-            Ok(Message::ResolverSample(node, sample)) => {
-                match bus
-                    .owner(MessageKind::ResolverSample, node)
-                    .and_then(|j| self.joints.get_mut(j))
-                {
-                    Some(joint) => joint.on_resolver(now, sample, late),
-                    None => bus.counters.rx_unclaimed = bus.counters.rx_unclaimed.wrapping_add(1),
-                }
-            }
-            Ok(Message::MotorStatus(node, status)) => {
-                match bus
-                    .owner(MessageKind::MotorStatus, node)
-                    .and_then(|j| self.joints.get_mut(j))
-                {
-                    Some(joint) => joint.on_motor_status(now, status, late),
-                    None => bus.counters.rx_unclaimed = bus.counters.rx_unclaimed.wrapping_add(1),
-                }
-            }
-            Ok(Message::MotorHealth(node, health)) => {
-                match bus
-                    .owner(MessageKind::MotorStatus, node)
-                    .and_then(|j| self.joints.get_mut(j))
-                {
-                    Some(joint) => joint.on_motor_health(health),
-                    None => bus.counters.rx_unclaimed = bus.counters.rx_unclaimed.wrapping_add(1),
-                }
-            }
-            Err(DecodeError::BadCrc { id, .. }) => {
-                let owner = MessageKind::from_id(id).and_then(|(kind, node)| {
-                    let kind = if kind == MessageKind::MotorHealth {
-                        MessageKind::MotorStatus
-                    } else {
-                        kind
-                    };
-                    node.and_then(|n| bus.owner(kind, n))
-                });
-                match owner.and_then(|j| self.joints.get_mut(j)) {
-                    Some(joint) => joint.on_crc_error(),
-                    None => bus.counters.rx_unclaimed = bus.counters.rx_unclaimed.wrapping_add(1),
-                }
-            }
-            // Another master's SYNC or command (no transport hands us our own): the joints it concerns see it
-            // in their bus condition.
-            Ok(Message::Sync(_) | Message::MotorCommand(..)) => {
-                bus.foreign.observe(frame.id(), now);
-                bus.counters.rx_unclaimed = bus.counters.rx_unclaimed.wrapping_add(1);
-            }
-            // Foreign ids, bad lengths or states.
-            Err(_) => {
-                bus.counters.rx_unclaimed = bus.counters.rx_unclaimed.wrapping_add(1);
-            }
-        }
     }
 
     fn missing_on(&self, b: usize) -> usize {

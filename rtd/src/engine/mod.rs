@@ -15,8 +15,9 @@
 //! - [`profile`], [`motion`]: the reference generator (moves, jog, streams, stop ramps, soft limits).
 //! - [`timing`]: the overruns the shell reports, counted in a window against the budget (the `timing` fault).
 //! - [`joint`]: the position loop of one joint (K_r, feedforward, saturation, anti-windup, bumpless reset).
-//! - `slot`, `bus`, `command`, `admit` (private): one joint's and one bus's run-time state, command handling, the
-//!   checks commanded values pass on their way into the reference.
+//! - `slot`, `bus`, `dispatch`, `command`, `admit` (private): one joint's and one bus's run-time state, a
+//!   received frame routed to its joint, command handling, the checks commanded values pass on their way into
+//!   the reference.
 //! - [`Engine`] itself: N joints on M buses, one cycle.
 //!
 //! The deterministic rig that drives it against simulated joints is `rtd::rig`, outside the engine.
@@ -24,6 +25,7 @@
 mod admit;
 mod bus;
 mod command;
+mod dispatch;
 #[allow(clippy::module_inception)]
 mod engine;
 mod foreign;
