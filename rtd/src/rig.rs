@@ -123,7 +123,7 @@ pub struct Rig {
     pub engine: Engine,
     /// One simulated bus per engine bus.
     pub buses: Vec<TapBus>,
-    /// The clock both read.
+    /// The clock the simulated buses read (the engine reads none: the rig hands it every time).
     pub clock: Arc<ManualClock>,
     /// The states of the last cycle.
     pub states: Vec<JointState>,
