@@ -47,6 +47,8 @@ pub fn run_all<A: CanBus, B: CanBus>(backpressure: Backpressure, mut make_pair: 
     let (mut a, mut b) = make_pair();
     wait_rx_reports_a_pending_frame(&mut a, &mut b);
     let (mut a, mut b) = make_pair();
+    poll_fd_becomes_readable_for_a_frame(&mut a, &mut b);
+    let (mut a, mut b) = make_pair();
     match backpressure {
         Backpressure::Lossless => tx_full_loses_nothing_that_was_accepted(&mut a, &mut b),
         Backpressure::ReceiverMayDrop => a_burst_arrives_complete_and_in_order(&mut a, &mut b),
@@ -119,6 +121,27 @@ pub fn wait_rx_reports_a_pending_frame<A: CanBus, B: CanBus>(a: &mut A, b: &mut 
         b.name()
     );
     assert_eq!(b.try_recv().unwrap(), Some(BusEvent::Frame(f)));
+}
+
+/// The end's descriptor (every backend of this suite has one: the RT loop waits on it in one `ppoll`) becomes
+/// readable when a frame was sent to it, and the frame is then there.
+pub fn poll_fd_becomes_readable_for_a_frame<A: CanBus, B: CanBus>(a: &mut A, b: &mut B) {
+    use nix::poll::{PollFd, PollFlags, PollTimeout, poll};
+    let f = CanFrame::new(0x101, &[7, 7]).unwrap();
+    a.send(&f).unwrap();
+    a.flush().unwrap();
+    let fd = b
+        .poll_fd()
+        .unwrap_or_else(|| panic!("{}: no descriptor to wait on", b.name()));
+    let mut fds = [PollFd::new(fd, PollFlags::POLLIN)];
+    let ms = u16::try_from(ARRIVAL_TIMEOUT.as_millis()).unwrap();
+    assert_eq!(
+        poll(&mut fds, PollTimeout::from(ms)).unwrap(),
+        1,
+        "{}: not readable",
+        b.name()
+    );
+    assert_eq!(recv_frame(b), f);
 }
 
 /// Sending into a receiver that does not read eventually fails with `TxFull` (never blocks), and
