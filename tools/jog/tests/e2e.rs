@@ -20,19 +20,6 @@ use std::time::{Duration, Instant};
 
 use support::{JOG, example_path, jog, json, stderr, stdout, unique_instance};
 
-fn rtd_binary() -> PathBuf {
-    if let Some(p) = std::env::var_os("RTD_BIN") {
-        return PathBuf::from(p);
-    }
-    let sibling = PathBuf::from(JOG).with_file_name("rtd");
-    assert!(
-        sibling.exists(),
-        "{} not found: build the daemon first (`cargo build -p rtd --bin rtd`) or set RTD_BIN",
-        sibling.display()
-    );
-    sibling
-}
-
 /// `rtd --sim` on its own instance and state file; killed on drop.
 struct Sim {
     child: Child,
@@ -46,7 +33,7 @@ impl Sim {
         let dir = std::env::temp_dir().join(format!("jog-e2e-{instance}"));
         let _ = std::fs::remove_dir_all(&dir);
         std::fs::create_dir_all(&dir).unwrap();
-        let child = Command::new(rtd_binary())
+        let child = Command::new(rtd_test_support::daemon::rtd_binary(JOG))
             .args([
                 "--sim",
                 "--rt-strictness",
@@ -263,19 +250,7 @@ fn paper_move(sim: &Sim) -> serde_json::Value {
 
 impl Drop for Sim {
     fn drop(&mut self) {
-        let _ = Command::new("kill")
-            .args(["-TERM", &self.child.id().to_string()])
-            .status();
-        let deadline = Instant::now() + Duration::from_secs(5);
-        while Instant::now() < deadline {
-            if let Ok(Some(_)) = self.child.try_wait() {
-                let _ = std::fs::remove_dir_all(&self.dir);
-                return;
-            }
-            std::thread::sleep(Duration::from_millis(20));
-        }
-        let _ = self.child.kill();
-        let _ = self.child.wait();
+        rtd_test_support::daemon::stop(&mut self.child, &self.dir);
     }
 }
 
