@@ -18,10 +18,10 @@ use std::sync::Arc;
 use rtd_can::CanFrame;
 use rtd_can::bus::{BusError, BusEvent, CanBus};
 use rtd_can::protocol::{self, Message, MotorCommand};
-use rtd_can::time::{Clock, ManualClock, Nanos};
 use rtd_ipc_types::{Command, FaultBits, JointState, MoveTarget, RejectReason};
 use rtd_joint_sim::{SimBus, SimConfigError, SimJoint, SimJointConfig};
 use rtd_model::JointParams;
+use rtd_time::{Clock, ManualClock, Nanos};
 
 use crate::engine::settings::{EngineSettings, JointSettings, OverrunBudget};
 use crate::engine::{CycleReport, Engine, EngineError};

@@ -8,9 +8,9 @@ use std::time::Instant;
 use rtd::engine::{Engine, EngineSettings, JointSettings};
 use rtd::rig::Rig;
 use rtd_can::bus::CanBus;
-use rtd_can::time::{ManualClock, Nanos};
 use rtd_ipc_types::{Command, JointMode, JointState, MoveTarget};
 use rtd_joint_sim::{SimBus, SimJoint, SimJointConfig};
+use rtd_time::{ManualClock, Nanos};
 use std::sync::Arc;
 
 const PERIOD: Duration = Duration::from_millis(1);

@@ -143,7 +143,7 @@ fn iceoryx2_loan_uninit_allocates_once_per_loan() {
 
 #[test]
 fn ring_to_subscriber_latency() {
-    use rtd_can::time::{Clock, MonotonicClock};
+    use rtd_time::{Clock, MonotonicClock};
     let mut config = ipc_support::unique_config("lat");
     config.poll_interval = rtd::ipc::IpcConfig::DEFAULT_POLL_INTERVAL;
     let (handle, mut rt) = ipc_support::daemon_manual(&config, 1, &RingCapacities::default());

@@ -8,7 +8,6 @@
 //!
 //! | module        | what                                                                           |
 //! |---------------|--------------------------------------------------------------------------------|
-//! | [`time`]      | [`time::Nanos`], [`time::Clock`], `CLOCK_MONOTONIC` and a hand-moved test clock |
 //! | [`frame`]     | [`CanFrame`]: 11-bit id, 0..=8 bytes, `Copy`                                    |
 //! | [`protocol`]  | sans-I/O codecs of the five messages, scaling, CRC-8, the bus bit budget         |
 //! | [`bus`]       | [`bus::CanBus`] and its backends: SocketCAN, in-process loopback, CAN over UDP   |
@@ -74,6 +73,5 @@
 pub mod bus;
 pub mod frame;
 pub mod protocol;
-pub mod time;
 
 pub use frame::{CanFrame, FrameError};

@@ -12,7 +12,7 @@ use rtd_can::protocol::{
     self, Message, MotorCommand, MotorFaults, MotorHealth, MotorState, MotorStatus, NodeId, ResolverFaults,
     ResolverSample, Sync,
 };
-use rtd_can::time::{Clock, ManualClock, MonotonicClock};
+use rtd_time::{Clock, ManualClock, MonotonicClock};
 use std::os::fd::OwnedFd;
 use std::os::unix::net::UnixDatagram;
 use std::time::Duration;

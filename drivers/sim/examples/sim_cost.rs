@@ -5,8 +5,8 @@
 
 use rtd_can::bus::{BusEvent, CanBus};
 use rtd_can::protocol::{self, MotorCommand, NodeId};
-use rtd_can::time::{ManualClock, Nanos};
 use rtd_joint_sim::{SimBus, SimJoint, SimJointConfig};
+use rtd_time::{ManualClock, Nanos};
 use std::sync::Arc;
 use std::time::Instant;
 

@@ -3,8 +3,8 @@
 //! The daemon (or a test) is the only other node. Every frame it sends is seen by every joint at the
 //! clock's `now`; a SYNC makes each joint advance its physics to `now` and queue its replies, which
 //! [`CanBus::try_recv`] hands out once due (immediately, unless a latency or delay knob holds them).
-//! The clock is injected: [`rtd_can::time::MonotonicClock`] for `rtd --sim`,
-//! [`rtd_can::time::ManualClock`] for deterministic tests. The bus never sleeps, not even in
+//! The clock is injected: [`rtd_time::MonotonicClock`] for `rtd --sim`,
+//! [`rtd_time::ManualClock`] for deterministic tests. The bus never sleeps, not even in
 //! [`CanBus::wait_rx`]: a frame in flight is released by the clock ([`SimBus::next_event_at`] says when).
 //!
 //! Frames are delivered joint by joint in the order the joints were added, each joint's in release
@@ -15,7 +15,7 @@
 use crate::joint::SimJoint;
 use rtd_can::CanFrame;
 use rtd_can::bus::{BusError, BusErrorEvent, BusEvent, CanBus};
-use rtd_can::time::{Clock, Nanos};
+use rtd_time::{Clock, Nanos};
 use std::collections::VecDeque;
 use std::sync::Arc;
 use std::time::Duration;
@@ -195,7 +195,7 @@ impl CanBus for SimBus {
 
     /// Never sleeps: `Ok(true)` if an event is pending at the bus clock's `now`, else `Ok(false)` at once,
     /// whatever `timeout` (a delayed frame is released by the clock, not by waiting: a caller with a
-    /// [`rtd_can::time::ManualClock`] moves it to [`SimBus::next_event_at`], one with a real clock calls
+    /// [`rtd_time::ManualClock`] moves it to [`SimBus::next_event_at`], one with a real clock calls
     /// again later). The bus has no [`CanBus::poll_fd`]: the RT loop never waits for it.
     fn wait_rx(&mut self, _timeout: Duration) -> Result<bool, BusError> {
         if !self.errors.is_empty() {

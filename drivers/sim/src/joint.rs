@@ -29,10 +29,10 @@ use rtd_can::protocol::{
     self, DecodeError, Message, MessageKind, MotorCommand, MotorFaults, MotorHealth, MotorState, MotorStatus,
     NodeId, ResolverFaults, ResolverSample, scaling,
 };
-use rtd_can::time::Nanos;
 use rtd_model::JointModel;
 use rtd_model::plant::{DisturbanceTorques, PlantState};
 use rtd_model::resolver::Resolver;
+use rtd_time::Nanos;
 
 /// PCG stream of the fault RNG (the resolver noise uses its own generator).
 const FAULT_RNG_STREAM: u128 = 0xFA17;

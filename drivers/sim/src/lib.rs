@@ -21,7 +21,7 @@
 //! use std::sync::Arc;
 //! use rtd_can::bus::{BusEvent, CanBus};
 //! use rtd_can::protocol::{self, Message};
-//! use rtd_can::time::{ManualClock, Nanos};
+//! use rtd_time::{ManualClock, Nanos};
 //! use rtd_joint_sim::{SimBus, SimJoint, SimJointConfig};
 //!
 //! let clock = Arc::new(ManualClock::new(Nanos::ZERO));

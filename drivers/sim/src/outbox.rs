@@ -5,7 +5,7 @@
 
 use crate::config::OUTBOX_CAPACITY;
 use rtd_can::CanFrame;
-use rtd_can::time::Nanos;
+use rtd_time::Nanos;
 
 #[derive(Clone, Copy, Debug)]
 struct Slot {

@@ -4,8 +4,8 @@ mod common;
 
 use common::{Rig, samples, statuses};
 use rtd_can::protocol::{self, DecodeError, Message, MotorFaults, MotorState, ResolverFaults};
-use rtd_can::time::{Clock, Nanos};
 use rtd_joint_sim::{FaultKnobs, SimJointConfig};
+use rtd_time::{Clock, Nanos};
 
 fn with(faults: FaultKnobs) -> SimJointConfig {
     SimJointConfig {

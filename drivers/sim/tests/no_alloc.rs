@@ -6,9 +6,9 @@
 
 use rtd_can::bus::{BusEvent, CanBus};
 use rtd_can::protocol::{self, MotorCommand, NodeId};
-use rtd_can::time::{ManualClock, Nanos};
 use rtd_joint_sim::{FaultKnobs, SimBus, SimJoint, SimJointConfig};
 use rtd_model::resolver::ResolverConfig;
+use rtd_time::{ManualClock, Nanos};
 use std::sync::Arc;
 
 #[global_allocator]

@@ -11,7 +11,7 @@ use rtd_can::protocol::{MessageKind, NodeId};
 use rtd_ipc_types::BusCounters;
 
 use super::foreign::ForeignMaster;
-use rtd_can::time::Nanos;
+use rtd_time::Nanos;
 
 /// Node ids are 7 bits.
 const NODES: usize = 128;

@@ -21,8 +21,8 @@
 
 use core::time::Duration;
 
-use rtd_can::time::Nanos;
 use rtd_ipc_types::{Command, CommandField, MAX_DEADMAN_MS, MAX_STREAM_TIMEOUT_MS, MoveTarget, RejectReason};
+use rtd_time::Nanos;
 
 use super::bus::BusCondition;
 use super::motion::Reference;

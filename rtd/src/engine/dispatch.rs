@@ -4,7 +4,7 @@
 
 use rtd_can::CanFrame;
 use rtd_can::protocol::{self, DecodeError, Message, MessageKind};
-use rtd_can::time::Nanos;
+use rtd_time::Nanos;
 
 use super::bus::BusSlot;
 use super::slot::JointSlot;

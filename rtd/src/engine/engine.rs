@@ -30,11 +30,11 @@ use core::time::Duration;
 
 use rtd_can::bus::{BusEvent, CanBus};
 use rtd_can::protocol::{self, MessageKind, NodeId};
-use rtd_can::time::Nanos;
 use rtd_ipc_types::{
     BusCounters, Command, CommandReply, CommandRequest, JointCanCounters, JointState, MAX_BUSES, MAX_JOINTS,
     RejectReason,
 };
+use rtd_time::Nanos;
 
 use super::bus::BusSlot;
 use super::dispatch;

@@ -13,7 +13,7 @@
 //! ([`super::slot`]) like every other bus condition. Fixed arrays, no allocation.
 
 use rtd_can::protocol::{MessageKind, NodeId};
-use rtd_can::time::Nanos;
+use rtd_time::Nanos;
 
 /// How long after another master's last frame its condition still holds, ns: longer than any sane master's
 /// period (a 100 Hz master sends every 10 ms), short enough for an operator's `jog clear` once it is gone.

@@ -17,8 +17,8 @@
 //!
 //! All state is `Copy` and fixed-size; nothing here allocates. Time is `now` from the caller.
 
-use rtd_can::time::Nanos;
 use rtd_ipc_types::{CommandField, MotionKind, RejectReason, WarningBits};
+use rtd_time::Nanos;
 
 use super::admit::{admit_bound, admit_position, admit_rate, outside};
 use super::profile::MoveProfile;

@@ -5,8 +5,8 @@
 //! keeps every fault until an explicit clear). The IPC representation is `rtd_ipc_types::FaultBits`; a
 //! [`Fault`] maps to exactly one bit. Everything here is `Copy` and allocation-free: it runs in the RT cycle.
 
-use rtd_can::time::Nanos;
 use rtd_ipc_types::FaultBits;
+use rtd_time::Nanos;
 
 use super::timing::OverrunWindow;
 

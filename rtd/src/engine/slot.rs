@@ -8,8 +8,8 @@ use rtd_can::CanFrame;
 use rtd_can::protocol::{
     MotorCommand, MotorFaults, MotorHealth, MotorState, MotorStatus, NodeId, ResolverFaults, ResolverSample,
 };
-use rtd_can::time::Nanos;
 use rtd_ipc_types::{JointCanCounters, JointMode, JointState, MotionKind, WarningBits};
+use rtd_time::Nanos;
 
 use super::bus::BusCondition;
 use super::joint::JointLoop;

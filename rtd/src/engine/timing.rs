@@ -10,7 +10,7 @@
 
 use core::time::Duration;
 
-use rtd_can::time::Nanos;
+use rtd_time::Nanos;
 
 /// How many overruns within how long the loop tolerates before its joints fault (`[rt]` `overrun_budget`,
 /// `overrun_window_ms`).

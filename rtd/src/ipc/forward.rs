@@ -15,8 +15,8 @@ use core::time::Duration;
 
 use ringbuf::traits::{Consumer, Producer};
 use ringbuf::{HeapCons, HeapProd};
-use rtd_can::time::Nanos;
 use rtd_ipc_types::{CommandReply, CommandRequest, RejectReason};
+use rtd_time::Nanos;
 
 use super::ring::{CommandTicket, ReplyTicket};
 

@@ -26,9 +26,9 @@ use iceoryx2::service::builder::publish_subscribe::PublishSubscribeOpenOrCreateE
 use iceoryx2::service::builder::request_response::RequestResponseOpenOrCreateError;
 use iceoryx2::service::port_factory::server::ServerCreateError;
 use iceoryx2::service::service_name::ServiceNameError;
-use rtd_can::time::{Clock, MonotonicClock};
 use rtd_ipc_types::service::{DAEMON_NODE_NAME, qos};
 use rtd_ipc_types::{CommandReply, CommandRequest, DaemonInfo, MAX_JOINTS};
+use rtd_time::{Clock, MonotonicClock};
 use tracing::{debug, info, warn};
 
 use super::config::{DaemonSetupError, InstanceNameError, IpcConfig};

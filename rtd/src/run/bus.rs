@@ -13,11 +13,11 @@ use rtd_can::bus::udp::{OpenUdpError, UdpBus};
 use rtd_can::bus::{BusError, BusEvent, CanBus};
 use rtd_can::frame::CanFrame;
 use rtd_can::protocol::{self, Message};
-use rtd_can::time::Clock;
 use rtd_ipc_types::BusCounters;
 use rtd_joint_sim::{SimBus, SimConfigError, SimJoint, SimJointConfig};
 use rtd_model::JointParams;
 use rtd_model::resolver::ResolverConfig;
+use rtd_time::Clock;
 
 use crate::config::{Config, JointConfig, OilLoss, SimJointConfig as SimPlant, Transport};
 

@@ -25,7 +25,7 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicI32, AtomicU64, Ordering};
 use std::sync::mpsc;
 
-use rtd_can::time::{Clock, MonotonicClock};
+use rtd_time::{Clock, MonotonicClock};
 
 use crate::config::Config;
 use crate::engine::{Engine, EngineError};

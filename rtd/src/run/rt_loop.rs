@@ -17,8 +17,8 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::mpsc::SyncSender;
 
-use rtd_can::time::Nanos;
 use rtd_ipc_types::{JointState, MAX_JOINTS, StateSample};
+use rtd_time::Nanos;
 
 use super::bus::AnyBus;
 use super::stats::StatsAccumulator;
@@ -368,8 +368,8 @@ mod tests {
     use crate::logging;
     use crate::persist;
     use ringbuf::traits::{Consumer, Producer};
-    use rtd_can::time::{Clock, ManualClock};
     use rtd_ipc_types::{CommandRequest, JointCommand, JointMode, MoveTarget};
+    use rtd_time::{Clock, ManualClock};
 
     #[global_allocator]
     static GLOBAL: rtd_alloc_count::CountingAllocator = rtd_alloc_count::CountingAllocator;

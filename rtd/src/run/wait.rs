@@ -15,8 +15,8 @@
 use nix::poll::{PollFd, PollFlags, ppoll};
 use nix::sys::time::TimeSpec;
 use rtd_can::bus::CanBus;
-use rtd_can::time::Nanos;
 use rtd_ipc_types::{JointState, MAX_BUSES};
+use rtd_time::Nanos;
 
 use crate::engine::{CycleReport, Engine};
 use crate::rt::monotonic_now;

@@ -17,9 +17,9 @@ use std::time::Duration;
 use rtd::engine::{Engine, EngineSettings};
 use rtd::rig::{OilCase, PAPER_MOVE_RAD, wrist_settings, wrist_sim};
 use rtd::rt::monotonic_now;
-use rtd_can::time::{Clock, ManualClock, Nanos};
 use rtd_ipc_types::{Command, JointState, MoveTarget};
 use rtd_joint_sim::{SimBus, SimJoint};
+use rtd_time::{Clock, ManualClock, Nanos};
 use serde::Serialize;
 
 use crate::hist::{Samples, Summary};

@@ -32,8 +32,8 @@ use rtd_can::bus::{BusError, BusEvent, CanBus};
 use rtd_can::protocol::{
     self, Message, MessageKind, MotorFaults, MotorState, MotorStatus, NodeId, ResolverFaults, ResolverSample,
 };
-use rtd_can::time::Nanos;
 use rtd_ipc_types::JointState;
+use rtd_time::Nanos;
 use serde::Serialize;
 
 use crate::hist::{Samples, Summary};

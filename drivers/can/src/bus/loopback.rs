@@ -17,12 +17,12 @@
 
 use super::{BusError, BusErrorEvent, BusEvent, CanBus};
 use crate::frame::CanFrame;
-use crate::time::{Clock, MonotonicClock, Nanos};
 use core::sync::atomic::{AtomicBool, AtomicU32, Ordering};
 use core::time::Duration;
 use nix::sys::eventfd::{EfdFlags, EventFd};
 use ringbuf::traits::{Consumer, Observer, Producer, Split};
 use ringbuf::{HeapCons, HeapProd, HeapRb};
+use rtd_time::{Clock, MonotonicClock, Nanos};
 use std::os::fd::{AsFd, BorrowedFd};
 use std::sync::Arc;
 

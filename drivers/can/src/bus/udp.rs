@@ -47,9 +47,9 @@ pub mod wire;
 
 use super::{BusError, BusEvent, CanBus};
 use crate::frame::CanFrame;
-use crate::time::{Clock, MonotonicClock, Nanos};
 use core::fmt;
 use core::time::Duration;
+use rtd_time::{Clock, MonotonicClock, Nanos};
 use sequence::{Arrival, SequenceCounters, SequenceTracker};
 use std::io;
 use std::net::{SocketAddr, UdpSocket};

@@ -4,8 +4,8 @@
 use rtd_can::CanFrame;
 use rtd_can::bus::{BusEvent, CanBus};
 use rtd_can::protocol::{self, Message, MotorCommand, NodeId};
-use rtd_can::time::{ManualClock, Nanos};
 use rtd_joint_sim::{SimBus, SimJoint, SimJointConfig};
+use rtd_time::{ManualClock, Nanos};
 use std::sync::Arc;
 
 pub const PERIOD_NS: u64 = 1_000_000;

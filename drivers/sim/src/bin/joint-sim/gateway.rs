@@ -14,7 +14,7 @@
 
 use rtd_can::bus::udp::wire::{HEADER_LEN, MAX_CLASSIC_RECORD_LEN};
 use rtd_can::frame::CanFrame;
-use rtd_can::time::Nanos;
+use rtd_time::Nanos;
 use std::time::Duration;
 
 /// Replies held until cannelloni's timer would send them.

@@ -36,9 +36,9 @@ use control::ControlCommand;
 use gateway::SendBuffer;
 use rtd_can::bus::udp::Batching;
 use rtd_can::bus::{BusError, BusEvent};
-use rtd_can::time::{Clock, MonotonicClock};
 use rtd_cli_support::escape_lines;
 use rtd_joint_sim::{FaultKnobs, SimFileConfig, SimJoint, SimTransport};
+use rtd_time::{Clock, MonotonicClock};
 use std::net::SocketAddr;
 use std::process::ExitCode;
 use std::sync::mpsc::Receiver;
@@ -255,7 +255,7 @@ fn transmit(
     transport: &mut Transport,
     joints: &mut [SimJoint],
     mut buffer: Option<&mut SendBuffer>,
-    now: rtd_can::time::Nanos,
+    now: rtd_time::Nanos,
 ) -> anyhow::Result<()> {
     let mut sent = false;
     let mut send =

@@ -1,9 +1,20 @@
-//! Monotonic time for logic code.
+//! rtd-time: monotonic time for logic code, at the bottom of the workspace (it depends on no other crate of it).
 //!
 //! Logic (codecs, links, the daemon engine, the simulator) never reads a clock itself: the shell reads a
-//! [`Clock`] once per cycle and passes the resulting [`Nanos`] down. [`MonotonicClock`] reads
+//! [`Clock`] once per cycle (or per wake-up) and passes the resulting [`Nanos`] down. [`MonotonicClock`] reads
 //! `CLOCK_MONOTONIC`; [`ManualClock`] is owned by a test and moved by hand, so tests never need a global
-//! mock. This module does not sleep: absolute sleeps (`clock_nanosleep`) belong to the daemon's `rt` module.
+//! mock. This crate does not sleep: absolute sleeps (`clock_nanosleep`) belong to the daemon's `rt` module.
+//! It used to be `rtd_time`; time is no more the CAN crate's than the engine's or the simulator's.
+#![cfg_attr(
+    not(test),
+    deny(
+        clippy::unwrap_used,
+        clippy::expect_used,
+        clippy::panic,
+        clippy::indexing_slicing
+    )
+)]
+#![deny(missing_docs)]
 
 use core::ops::{Add, AddAssign, Sub};
 use core::sync::atomic::{AtomicU64, Ordering};
