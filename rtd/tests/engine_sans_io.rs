@@ -68,7 +68,7 @@ fn ten_thousand_simulated_cycles_run_without_sleeping() {
 #[test]
 fn the_caller_owns_the_times_and_the_deadline() {
     let settings = EngineSettings::paper_sim();
-    let mut engine = Engine::new(&settings).unwrap();
+    let mut engine = Engine::new(&settings.validate().unwrap());
     let clock = Arc::new(ManualClock::new(Nanos::from_secs(1)));
     let sim = SimJoint::new(SimJointConfig::default()).unwrap();
     let mut buses = [SimBus::new(clock.clone(), vec![sim])];

@@ -110,7 +110,7 @@ mod tests {
             joints: vec![joint],
             overrun_budget: OverrunBudget::DEFAULT,
         };
-        Engine::new(&settings).unwrap()
+        Engine::new(&settings.validate().unwrap())
     }
 
     /// The boards on the far end: each frame goes to a simulated joint; its answers leave `ANSWER_AFTER`

@@ -148,7 +148,7 @@ fn run<B: rtd_can::bus::CanBus>(
     buses: &mut [B],
     cycles: usize,
 ) -> anyhow::Result<(Samples, usize)> {
-    let mut engine = Engine::new(settings)?;
+    let mut engine = Engine::new(&settings.validate()?);
     let n = settings.joints.len();
     let mut states = vec![JointState::ZERO; n];
     let mut samples = Samples::with_capacity(cycles);
@@ -259,7 +259,7 @@ impl Recording {
     /// The engine refused the settings.
     pub fn replay(&self, cycles: usize) -> anyhow::Result<(Duration, u64)> {
         let clock = ManualClock::new(self.start);
-        let mut engine = Engine::new(&self.settings)?;
+        let mut engine = Engine::new(&self.settings.validate()?);
         let mut buses = self.replay.clone();
         let n = self.settings.joints.len();
         let mut states = vec![JointState::ZERO; n];

@@ -241,7 +241,7 @@ fn run_bus<B: CanBus + 'static>(
     let period_ns = u64::try_from(period.as_nanos())?;
     let (a3, s3) = (available.clone(), stop.clone());
     let result = run_on(sched, move || -> anyhow::Result<(Samples, u64)> {
-        let mut engine = Engine::new(&settings)?;
+        let mut engine = Engine::new(&settings.validate()?);
         let mut buses = [Stamp {
             inner: near,
             last_command_ns: 0,
