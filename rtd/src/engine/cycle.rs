@@ -14,8 +14,8 @@
 //!
 //! The command frame and the state follow in [`JointRuntime::command_frame`] and [`JointRuntime::fill_state`].
 
-use rtd_can::time::Nanos;
 use rtd_ipc_types::{MotionKind, WarningBits};
+use rtd_time::Nanos;
 
 use super::bus::BusCondition;
 use super::detectors::FaultSet;

@@ -5,8 +5,8 @@
 //! warnings; what happens then is one policy decision and one action (`super::cycle`).
 
 use rtd_can::protocol::{MotorFaults, MotorState, ResolverFaults};
-use rtd_can::time::Nanos;
 use rtd_ipc_types::{FaultBits, WarningBits};
+use rtd_time::Nanos;
 
 use super::bus::BusCondition;
 use super::detectors::FaultSet;

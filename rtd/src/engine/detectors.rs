@@ -2,7 +2,7 @@
 //! faults one cycle found ([`FaultSet`]). The checks that use them are `super::detect`'s; the decision and the
 //! action `super::cycle`'s.
 
-use rtd_can::time::Nanos;
+use rtd_time::Nanos;
 
 use super::safety::{Fault, FrameErrorScore, HoldTimer, LimitCrossing, SpeedEnvelope};
 

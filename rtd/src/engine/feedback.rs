@@ -5,7 +5,7 @@
 //! missing frame means, and the multi-turn position lives in [`super::multiturn::PositionTracker`].
 
 use rtd_can::protocol::{MotorFaults, MotorHealth, MotorState, MotorStatus, ResolverFaults, ResolverSample};
-use rtd_can::time::Nanos;
+use rtd_time::Nanos;
 
 /// One joint's latest feedback.
 #[derive(Clone, Copy, Debug, PartialEq)]

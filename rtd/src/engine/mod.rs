@@ -1,9 +1,11 @@
 //! The control engine: sans-I/O, per-cycle control of N joints on M CAN buses.
 //!
-//! The shell (`rtd::run`) builds an [`Engine`] from validated [`EngineSettings`] at startup, then calls
-//! `Engine::cycle` once per period with the time and the buses, and feeds it commands. The engine does no
-//! I/O of its own beyond the buses it is handed, never sleeps past its receive window, and does not allocate,
-//! lock, log or format inside a cycle. It does not parse configuration, own threads or talk IPC, and it holds
+//! The shell (`rtd::run`) builds an [`Engine`] from validated [`EngineSettings`] at startup, then drives one
+//! cycle per period (`begin` → `handle_frame` per received event → `poll_deadline` → `finish`, every time an
+//! argument) and feeds it commands; the shell owns the waiting (`rtd::run::wait`). The engine does no I/O of its
+//! own beyond non-blocking sends and receives on the buses it is handed, never reads a clock, never sleeps or
+//! waits, and does not allocate, lock, log or format inside a cycle. It does not parse configuration, own
+//! threads or talk IPC, and it holds
 //! no control math or physics of its own (those are `rtd-control`'s and `rtd-model`'s).
 //!
 //! Modules, from the bottom up:
@@ -22,11 +24,11 @@
 //!   decision and one action, rest) with `detect`, the checks; `command` (one function per command), `admit`
 //!   (the checks commanded values pass on their way into the reference), `reference` (the reference's and the
 //!   limits' plain types).
-//! - `bus` (private): one bus's run-time state.
+//! - `bus`, `dispatch` (private): one bus's run-time state, a received frame routed to its joint.
 //! - [`Engine`] itself: N joints on M buses, one cycle; `requests` (private): what reaches it between cycles
 //!   (command requests, setpoint samples, stop events).
-//! - [`experiment`]: a deterministic rig (SimBus + ManualClock) and the paper's experiment, for tests, the
-//!   `plant_sweep` example and `docs/robustness.md`; the daemon does not use it.
+//!
+//! The deterministic rig that drives it against simulated joints is `rtd::rig`, outside the engine.
 
 mod admit;
 mod bus;
@@ -34,9 +36,9 @@ mod command;
 mod cycle;
 mod detect;
 mod detectors;
+mod dispatch;
 #[allow(clippy::module_inception)]
 mod engine;
-pub mod experiment;
 mod feedback;
 mod foreign;
 pub mod joint;

@@ -8,7 +8,7 @@ use core::time::Duration;
 
 use rtd_can::CanFrame;
 use rtd_can::protocol::{MotorCommand, NodeId};
-use rtd_can::time::Nanos;
+use rtd_time::Nanos;
 
 /// Command frames that carry `clear_faults` after a clear, during which the board's (not yet cleared) fault
 /// bits are not re-latched: the command of the next cycle asks, the status of the one after shows the result.

@@ -28,8 +28,8 @@
 
 use core::time::Duration;
 
-use rtd_can::time::Nanos;
 use rtd_ipc_types::{JointCanCounters, JointSetpoint, MAX_STREAM_TIMEOUT_MS, RejectReason};
+use rtd_time::Nanos;
 
 /// A setpoint taken from a sample, waiting for the control step of this cycle.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -2,8 +2,8 @@
 //!
 //! Per cycle ([`RtCycle::step`], in this order; issues 3 and 12): the stop events (`rtd/stop`) → the
 //! command requests (`rtd/command`, each answered at once) → the planners' setpoints (`rtd/setpoint`) →
-//! `Engine::cycle` (SYNC, the boards' frames within the receive window, control, command frames, joint
-//! states) → homing changes to the state-file writer, mode/fault changes to the log ring → timing fields →
+//! [`super::wait::cycle`] (SYNC, the wait for the boards' frames within the receive window in one `ppoll`
+//! over the buses, control, command frames, joint states) → homing changes to the state-file writer, mode/fault changes to the log ring → timing fields →
 //! **the state sample published on `rtd/state`, right after `busy_ns` is taken** → statistics (a snapshot
 //! a few times a second, into the stats ring) → heartbeat for the watchdog feeder. The RT thread owns its
 //! iceoryx2 ports ([`RtPorts`], made on this thread before the loop: they are `!Send`). [`run`] wraps it in the absolute-deadline timer
@@ -21,9 +21,9 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::mpsc::SyncSender;
 
-use rtd_can::time::Nanos;
 use rtd_ipc::{DaemonSetup, IpcError, RtPorts};
 use rtd_ipc_types::{JointState, MAX_JOINTS, StateSample};
+use rtd_time::Nanos;
 
 use super::bus::AnyBus;
 use super::stats::StatsAccumulator;
@@ -288,7 +288,7 @@ impl RtCycle {
 
         let n = self.joint_count;
         let joints = self.sample.joints.get_mut(..n).unwrap_or(&mut []);
-        let report = self.engine.cycle(now, &mut self.buses, joints);
+        let report = super::wait::cycle(&mut self.engine, now, &mut self.buses, joints);
         self.events
             .log_changes(self.seq, joints, &self.engine, &mut self.log);
         let mut changed = report.homing_changed;
@@ -382,7 +382,7 @@ impl RtCycle {
         let n = self.joint_count;
         if let Some(joints) = self.sample.joints.get_mut(..n) {
             // A cycle after shutdown reads the boards once more and re-sends disable + 0 A.
-            self.engine.cycle(now, &mut self.buses, joints);
+            super::wait::cycle(&mut self.engine, now, &mut self.buses, joints);
         }
         self.seq += 1;
         self.sample.seq = self.seq;

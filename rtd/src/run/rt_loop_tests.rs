@@ -15,11 +15,11 @@ use crate::persist;
 use crate::rt::Wake;
 use crate::rt::periodic::CycleEnd;
 use ringbuf::traits::Consumer;
-use rtd_can::time::{Clock, ManualClock};
 use rtd_ipc::{Client, IpcConfig, SidePorts};
 use rtd_ipc_types::{
     CommandRequest, DaemonInfo, JointCommand, JointMode, JointSetpoint, MoveTarget, SetpointSample,
 };
+use rtd_time::{Clock, ManualClock};
 
 #[global_allocator]
 static GLOBAL: rtd_rt_alloc::RtAlloc<rtd_alloc_count::CountingAllocator> =
@@ -57,7 +57,7 @@ fn ten_thousand_publishing_cycles_allocate_nothing_past_the_pool() {
     let manual = Arc::new(ManualClock::new(Nanos(1_000_000_000)));
     let clock: Arc<dyn Clock> = manual.clone();
     let buses = super::super::bus::open_buses(&cfg, &clock).unwrap();
-    let engine = Engine::new(cfg.engine_settings(), Arc::clone(&clock));
+    let engine = Engine::new(cfg.engine_settings());
     let (stats_tx, mut stats_rx) = crate::ipc::stats_ring(4);
     let (log, mut drain) = logging::ring(256);
     let stop = Arc::new(AtomicBool::new(false));
