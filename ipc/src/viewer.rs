@@ -349,7 +349,11 @@ mod tests {
         let rt = RtPorts::create(&setup).unwrap();
         let client = Viewer::connect(&config).unwrap();
         assert_eq!(client.root().path, std::fs::canonicalize(&dir).unwrap());
-        assert_eq!(client.info(Duration::from_secs(2)).unwrap().pid, 4242);
+        // The daemon's stats thread refreshes its ports every few ms; here the test does, once the viewer
+        // subscribed, so the history-1 info reaches it.
+        let infos = client.subscribe::<DaemonInfo>().unwrap();
+        side.refresh();
+        assert_eq!(infos.recv_timeout(Duration::from_secs(2)).unwrap().pid, 4242);
         // Another instance in the same root is another daemon: not found.
         let other = IpcConfig::new("explicit-other").unwrap().with_root(&dir);
         let err = Viewer::connect(&other).unwrap_err();

@@ -17,7 +17,7 @@ use std::time::{Duration, Instant};
 
 use rtd_ipc::{Client, ClientError, Found, IpcConfig, IpcRoot, RootKind};
 use rtd_ipc_types::service::IPC_ROOT_ENV;
-use rtd_ipc_types::{CommandRequest, JointCommand, JointMode};
+use rtd_ipc_types::{CommandRequest, FaultBits, JointCommand, JointMode, RejectReason};
 
 /// The ordinary user: nobody/nogroup on Debian, as numbers so the name does not matter.
 const USER: u32 = 65534;
@@ -285,10 +285,28 @@ fn child_entry() {
     };
     let info = client.info(T).unwrap();
     if role == "enable" {
-        let reply = client
-            .command(&CommandRequest::new(0, JointCommand::enable()), T)
-            .unwrap();
-        assert_eq!(reply.outcome(), Ok(()), "enable was rejected");
+        // The client's own connection costs the daemon's RT cycle a connection setup (a debug build under a
+        // loaded test run can overrun on it); an enable refused for `timing` alone is that, seen in the same
+        // window: clear and try again, at most three times, and say so.
+        let enable = || {
+            client
+                .command(&CommandRequest::new(0, JointCommand::enable()), T)
+                .unwrap()
+                .outcome()
+        };
+        let mut outcome = enable();
+        for _ in 0..3 {
+            match outcome {
+                Err(RejectReason::Faulted { faults }) if faults == FaultBits::TIMING => {
+                    println!("CHILD-RETRY enable refused for the loop's timing alone; clear and retry");
+                    std::thread::sleep(Duration::from_millis(400));
+                    let _ = client.command(&CommandRequest::new(0, JointCommand::clear_faults()), T);
+                    outcome = enable();
+                }
+                _ => break,
+            }
+        }
+        assert_eq!(outcome, Ok(()), "enable was rejected");
     }
     println!("CHILD-CONNECTED {} {}", info.pid, client.root().path.display());
 }

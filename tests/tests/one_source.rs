@@ -119,14 +119,8 @@ fn the_papers_parameters_and_kr_are_written_once() {
         wrong.join("\n")
     );
     // The one place is the owner's.
-    assert!(
-        found["173.7"][0].starts_with("rtd/control/src/tf.rs"),
-        "{found:?}"
-    );
-    assert!(
-        found["9.6e-6"][0].starts_with("drivers/model/src/params.rs"),
-        "{found:?}"
-    );
+    assert!(found["173.7"][0].starts_with("control/src/tf.rs"), "{found:?}");
+    assert!(found["9.6e-6"][0].starts_with("model/src/params.rs"), "{found:?}");
 }
 
 /// The check can fail: a tree with a planted twin is reported, while copies in comments, docs and test

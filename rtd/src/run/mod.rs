@@ -257,6 +257,12 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<(), RunError> {
         });
     }
 
+    tracing::info!(
+        instance = ipc_config.instance(),
+        "iceoryx2 services up: rtd/state, rtd/command, rtd/setpoint, rtd/stop on the RT thread; rtd/stats, rtd/info \
+         on the statistics thread"
+    );
+
     let notifier = Arc::new(Notifier::from_env().unwrap_or_else(|e| {
         tracing::warn!("{e}; systemd notifications disabled");
         Notifier::disabled()
