@@ -37,6 +37,10 @@
 //! at the bottom of `rtd/src/run/rt_loop.rs` runs ≥ 10 000 publishing cycles with real ports and proves no
 //! call reaches past the pool.
 //!
+//! Measured (`rtd-bench e2e`, release, the 2-core VM, `docs/benchmarks.md`): cycle end → subscriber 9–29 µs at
+//! the median for 1–16 subscribers (was 128–193 µs), 0.7–1.7× bare iceoryx2 in the same run; command request →
+//! reply 0.43–0.53 ms (was 1.19 ms).
+//!
 //! The other route, an IPC thread at SCHED_FIFO below the RT thread woken by an eventfd, was not taken: a
 //! wake-up of another thread costs tens of µs on this VM, against a target of p50 ≤ 1.5× bare iceoryx2.
 //! Statistics and info stay off the RT thread (the stats ring and [`SidePorts`]): they come a few times a
