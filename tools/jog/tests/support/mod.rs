@@ -12,6 +12,8 @@ use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::Duration;
 
+pub mod sim;
+
 use rtd_ipc::{DaemonSetup, IpcConfig, RtPorts, SidePorts};
 use rtd_ipc_types::{
     Command as Cmd, CommandField, CommandKind, CommandReply, DaemonInfo, DaemonStats, FaultBits, FixedStr,
