@@ -74,6 +74,13 @@ pub enum JogCommand {
         )]
         at: f64,
     },
+    /// Play a trajectory file through the setpoint service at the loop's rate (joints enabled and homed).
+    ///
+    /// CSV: a header `t,<joint>,...` (each joint by name or index, as --joint), then rows of t (s, increasing)
+    /// and one position (rad) per joint; positions are interpolated linearly to each cycle, velocities are the
+    /// finite differences. Every position is checked against the soft limits and every segment against the
+    /// velocity limit before anything is sent.
+    Stream(StreamArgs),
     /// Print a shell completion script (e.g. `jog completions bash > /etc/bash_completion.d/jog`).
     Completions {
         /// The shell.
@@ -126,6 +133,14 @@ pub struct JogArgs {
     /// Stop after this many seconds (default: until Ctrl-C).
     #[arg(long = "for", value_name = "S", value_parser = parse_seconds)]
     pub for_: Option<Duration>,
+}
+
+/// Arguments of `jog stream`.
+#[derive(Debug, Args)]
+pub struct StreamArgs {
+    /// The trajectory file (CSV: `t,<joint>,...`; see `jog stream --help`).
+    #[arg(value_name = "FILE.csv")]
+    pub file: std::path::PathBuf,
 }
 
 /// Shells with completion scripts.

@@ -24,6 +24,7 @@ pub mod metrics;
 pub mod render;
 pub mod session;
 pub mod stop;
+pub mod stream;
 mod wait;
 mod watch;
 
@@ -67,13 +68,14 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         JogCommand::Home { at } => commands::home(g, *at),
         JogCommand::Move(m) => commands::move_to(g, m),
         JogCommand::Jog(j) => commands::jog(g, j),
+        JogCommand::Stream(s) => stream::stream(g, s),
     }
 }
 
-/// The exit code for an error returned by [`run`]: [`EXIT_USAGE`] for [`UsageError`]s, else
-/// [`EXIT_FAILED`].
+/// The exit code for an error returned by [`run`]: [`EXIT_USAGE`] for [`UsageError`]s and bad trajectory
+/// files ([`stream::FileError`]), else [`EXIT_FAILED`].
 pub fn exit_code(e: &anyhow::Error) -> ExitCode {
-    if e.downcast_ref::<UsageError>().is_some() {
+    if e.downcast_ref::<UsageError>().is_some() || e.downcast_ref::<stream::FileError>().is_some() {
         ExitCode::from(EXIT_USAGE)
     } else {
         ExitCode::from(EXIT_FAILED)
