@@ -27,10 +27,10 @@ fn monotonic_ns() -> u64 {
 fn next_state(sub: &Subscription<StateSample>, after: u64) -> StateSample {
     let deadline = Instant::now() + T;
     loop {
-        if let Some(s) = sub.latest().unwrap() {
-            if s.seq > after {
-                return s;
-            }
+        if let Some(s) = sub.latest().unwrap()
+            && s.seq > after
+        {
+            return s;
         }
         assert!(Instant::now() < deadline, "no state after seq {after}");
         std::thread::sleep(Duration::from_micros(20));
@@ -41,10 +41,10 @@ fn next_state(sub: &Subscription<StateSample>, after: u64) -> StateSample {
 fn counters_after(stats: &Subscription<DaemonStats>, seq: u64) -> JointCanCounters {
     let deadline = Instant::now() + Duration::from_secs(5);
     loop {
-        if let Some(s) = stats.latest().unwrap() {
-            if s.cycles > seq + 2 {
-                return s.joints()[0];
-            }
+        if let Some(s) = stats.latest().unwrap()
+            && s.cycles > seq + 2
+        {
+            return s.joints()[0];
         }
         assert!(Instant::now() < deadline, "no statistics after seq {seq}");
         std::thread::sleep(Duration::from_millis(5));

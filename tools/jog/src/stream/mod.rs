@@ -107,7 +107,9 @@ pub fn stream(g: &GlobalArgs, args: &StreamArgs) -> anyhow::Result<ExitCode> {
             Err(e) => anyhow::bail!("{name} ({j}) is in an unknown mode: {e}"),
         }
         if !state.homed() {
-            anyhow::bail!("{name} ({j}) is not homed: home it first (`jog home`); a stream needs a homed joint");
+            anyhow::bail!(
+                "{name} ({j}) is not homed: home it first (`jog home`); a stream needs a homed joint"
+            );
         }
         let (line, value) = trajectory.start(column);
         let floor = info.joints()[usize::from(j)].following_error_min_rad;
@@ -246,10 +248,10 @@ fn play(
         last = s.seq;
         let t0 = first.get_or_insert(s);
         played.cycles = s.seq - t0.seq + 1;
-        if let Some(&j) = joints
-            .iter()
-            .find(|&&j| s.joint(usize::from(j)).is_none_or(|js| js.mode() != Ok(JointMode::Enabled)))
-        {
+        if let Some(&j) = joints.iter().find(|&&j| {
+            s.joint(usize::from(j))
+                .is_none_or(|js| js.mode() != Ok(JointMode::Enabled))
+        }) {
             let mode = s
                 .joint(usize::from(j))
                 .and_then(|js| js.mode().ok())

@@ -197,14 +197,7 @@ impl Trajectory {
             if let Some(prev) = rows.last()
                 && t <= prev.t
             {
-                return Err(at(
-                    line,
-                    1,
-                    Problem::TimeNotIncreasing {
-                        t,
-                        previous: prev.t,
-                    },
-                ));
+                return Err(at(line, 1, Problem::TimeNotIncreasing { t, previous: prev.t }));
             }
             values.remove(0);
             rows.push(Row {
@@ -234,11 +227,7 @@ impl Trajectory {
             let j = resolve_single(info, Some(name))
                 .map_err(|e| at(self.header_line, c + 2, Problem::UnknownJoint(e.to_string())))?;
             if joints.contains(&j) {
-                return Err(at(
-                    self.header_line,
-                    c + 2,
-                    Problem::DuplicateJoint(name.clone()),
-                ));
+                return Err(at(self.header_line, c + 2, Problem::DuplicateJoint(name.clone())));
             }
             joints.push(j);
         }
@@ -361,7 +350,8 @@ mod tests {
 
     #[test]
     fn a_good_file_parses_resolves_and_interpolates() {
-        let t = Trajectory::parse("# a comment\nt, wrist ,1\n0,0,0\n\n0.5,0.5,-0.25\n1.0,0.5,-0.5\n").unwrap();
+        let t =
+            Trajectory::parse("# a comment\nt, wrist ,1\n0,0,0\n\n0.5,0.5,-0.25\n1.0,0.5,-0.5\n").unwrap();
         assert_eq!(t.check(&info()).unwrap(), vec![0, 1]);
         assert_eq!(t.duration_s(), 1.0);
         let mut s = t.sampler();
@@ -400,6 +390,10 @@ mod tests {
             e.to_string(),
             "line 3, column 2: position 1.5 rad is outside joint wrist's soft limits [-1, 1] rad"
         );
-        assert!(err("t,wrist\n0,0\n0.1,0.3\n").to_string().contains("3.000000 rad/s"));
+        assert!(
+            err("t,wrist\n0,0\n0.1,0.3\n")
+                .to_string()
+                .contains("3.000000 rad/s")
+        );
     }
 }

@@ -278,6 +278,7 @@ fn info(joints: &[&str]) -> DaemonInfo {
         slot.velocity_max_rad_s = VMAX;
         slot.acceleration_max_rad_s2 = 10.0;
         slot.current_max_a = 10.0;
+        slot.following_error_min_rad = 0.05;
     }
     info
 }
