@@ -1,13 +1,13 @@
 //! Setpoint streams and stops, engine side (issue 12): who holds a joint's stream (claim, take-over, release,
 //! lapse), how the setpoint service's samples are taken (refused, superseded, applied, late, all counted), the
 //! torque feedforward, and the stop events that no client reason refuses. Deterministic: SimBus + ManualClock
-//! through `rtd::engine::experiment::Rig`; samples are handed in before the cycle that applies them, as the RT
+//! through `rtd::rig::Rig`; samples are handed in before the cycle that applies them, as the RT
 //! loop does.
 
 use core::time::Duration;
 
 use rtd::engine::JointSettings;
-use rtd::engine::experiment::Rig;
+use rtd::rig::Rig;
 use rtd_ipc_types::{
     Command, CommandRequest, JointCommand, JointMode, JointSetpoint, MotionKind, RejectReason,
     SetpointSample, StopAction, StopEvent, StopTarget,

@@ -7,11 +7,8 @@
 //! Input: the TOML text (non-UTF-8 inputs are skipped: the daemon reads the file with `read_to_string`,
 //! which refuses them before parsing).
 
-use std::sync::Arc;
-
 use rtd::config::{Config, ConfigError, Mode, Violation};
 use rtd::engine::Engine;
-use rtd_can::time::{Clock, ManualClock, Nanos};
 
 /// The top-level keys of a configuration file (`rtd::config::raw::RawConfig`).
 const TOP_KEYS: [&str; 6] = ["period_us", "rx_window_us", "state_file", "rt", "bus", "joint"];
@@ -54,8 +51,7 @@ fn check_valid(cfg: &Config) {
     if let Err(e) = cfg.engine_settings().settings().validate() {
         panic!("a configuration that validates breaks the engine's rules: {e}\n{summary}");
     }
-    let clock: Arc<dyn Clock> = Arc::new(ManualClock::new(Nanos::from_secs(1)));
-    let engine = Engine::new(cfg.engine_settings(), clock);
+    let engine = Engine::new(cfg.engine_settings());
     assert_eq!(engine.joint_count(), cfg.joints().len(), "{summary}");
 }
 

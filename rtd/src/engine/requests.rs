@@ -3,11 +3,11 @@
 //! for (`super::command`, `super::stream`); nothing here waits, allocates or runs the loop. The cycle itself is
 //! `super::engine`'s.
 
-use rtd_can::time::Nanos;
 use rtd_ipc_types::{
     Command, CommandReply, CommandRequest, RejectReason, SCHEMA_VERSION, SetpointSample, StopEvent,
     StopTarget,
 };
+use rtd_time::Nanos;
 
 use super::command::CommandContext;
 use super::engine::Engine;

@@ -6,8 +6,8 @@
 
 use rtd_can::CanFrame;
 use rtd_can::protocol::{MotorHealth, MotorStatus, NodeId, ResolverSample};
-use rtd_can::time::Nanos;
 use rtd_ipc_types::{JointCanCounters, JointMode, JointSetpoint, JointState, MotionKind, WarningBits};
+use rtd_time::Nanos;
 
 use super::detectors::{Detectors, FaultSet};
 use super::feedback::Feedback;

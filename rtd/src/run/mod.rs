@@ -21,13 +21,14 @@ pub mod info;
 pub mod rt_loop;
 pub mod signal;
 pub mod stats;
+pub mod wait;
 
 use core::time::Duration;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicI32, AtomicU64, Ordering};
 use std::sync::mpsc;
 
-use rtd_can::time::{Clock, MonotonicClock};
+use rtd_time::{Clock, MonotonicClock};
 
 use crate::config::Config;
 use crate::engine::Engine;
@@ -186,7 +187,7 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<(), RunError> {
     let clock: Arc<dyn Clock> = Arc::new(MonotonicClock);
     let mut buses = bus::open_buses(cfg, &clock)?;
     bus::listen_for_other_master(cfg, &mut buses, bus::FOREIGN_MASTER_LISTEN)?;
-    let mut engine = Engine::new(cfg.engine_settings(), Arc::clone(&clock));
+    let mut engine = Engine::new(cfg.engine_settings());
     let state = state_target(cfg, &opts.instance)?;
     let identities = joint_identities(cfg);
     let stored = load_homing(&state, &identities, &mut engine)?;
