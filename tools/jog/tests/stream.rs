@@ -7,10 +7,11 @@
 mod support;
 
 use std::path::PathBuf;
+use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 use rtd_ipc::{IpcConfig, Subscription, Viewer};
-use rtd_ipc_types::{DaemonStats, JointCanCounters};
+use rtd_ipc_types::{DaemonStats, JointCanCounters, MotionKind, StateSample};
 use support::sim::Sim;
 use support::{FakeDaemon, jog, json, stderr, unique_instance};
 
@@ -203,4 +204,74 @@ fn a_good_file_played_against_rtd_sim_ends_at_its_last_position() {
         j.position_rad,
         j.setpoint_position_rad
     );
+}
+
+/// Waits until joint 0 of the state shows `motion`.
+fn wait_for_motion(states: &Subscription<StateSample>, motion: MotionKind) {
+    let deadline = Instant::now() + Duration::from_secs(5);
+    while states
+        .latest()
+        .unwrap()
+        .is_none_or(|s| s.joints()[0].motion() != Ok(motion))
+    {
+        assert!(Instant::now() < deadline, "the joint never showed {motion:?}");
+        std::thread::sleep(Duration::from_millis(2));
+    }
+}
+
+#[test]
+fn a_stream_the_daemon_stops_taking_ends_early_with_exit_1() {
+    let sim = Sim::start("broken");
+    let config = IpcConfig::new(&sim.instance).unwrap();
+    let viewer = Viewer::connect(&config).unwrap();
+    let states = viewer.subscribe_state().unwrap();
+    sim.ok(&["enable"]);
+    sim.ok(&["home"]);
+    let path = file("hold", "t,wrist\n0,0\n20,0\n");
+    let spawn = || {
+        Command::new(support::JOG)
+            .args(["stream", path.to_str().unwrap(), "--instance", &sim.instance])
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap()
+    };
+
+    // jog is away longer than the stream timeout (100 ms): the joint ramps to rest, and jog says so when it
+    // is back instead of streaming on as if it were followed.
+    let child = spawn();
+    wait_for_motion(&states, MotionKind::Stream);
+    let pid = child.id().to_string();
+    assert!(
+        Command::new("kill")
+            .args(["-STOP", &pid])
+            .status()
+            .unwrap()
+            .success()
+    );
+    std::thread::sleep(Duration::from_millis(400));
+    assert!(
+        Command::new("kill")
+            .args(["-CONT", &pid])
+            .status()
+            .unwrap()
+            .success()
+    );
+    let o = child.wait_with_output().unwrap();
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("does not follow the stream"),
+        "{}",
+        stderr(&o)
+    );
+
+    // A quick-stop while streaming: the joint leaves enabled, jog ends and says so.
+    sim.ok(&["enable"]);
+    let child = spawn();
+    wait_for_motion(&states, MotionKind::Stream);
+    sim.ok(&["stop"]);
+    let o = child.wait_with_output().unwrap();
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(stderr(&o).contains("left enabled"), "{}", stderr(&o));
+    let _ = std::fs::remove_file(&path);
 }

@@ -108,8 +108,11 @@ fn one_planner_holds_the_stream_a_take_over_moves_it_and_a_streaming_planner_los
     assert_eq!(after.setpoints_applied, before.setpoints_applied);
 
     // The holder streams every cycle for about 3 s: p0 + A (1 - cos ωt) / 2, two whole turns, starting and
-    // ending at rest at p0.
-    let (amplitude, turn_s, turns) = (0.05, 1.5, 2.0);
+    // ending at rest at p0. While no sample comes the daemon extrapolates the last one (first-order hold), and
+    // takes the next only within the following-error floor (0.05 rad) of that: A = 0.01 rad keeps a stall of
+    // this thread or of the VM of up to about 1 s within it (with 0.05 rad a 0.5 s stall made every later
+    // sample a refused jump).
+    let (amplitude, turn_s, turns) = (0.01, 1.5, 2.0);
     let omega = core::f64::consts::TAU / turn_s;
     let mut publisher = second.setpoint_publisher().unwrap();
     let start = next_state(&states, 0);

@@ -24,7 +24,7 @@ use std::time::Instant;
 
 use rtd_cli_support::outln;
 use rtd_ipc::{Client, Subscription};
-use rtd_ipc_types::{CommandKind, JointMode, JointSetpoint, SetpointSample, StateSample};
+use rtd_ipc_types::{CommandKind, JointMode, JointSetpoint, MotionKind, SetpointSample, StateSample};
 use serde_json::json;
 
 use crate::cli::{GlobalArgs, StreamArgs};
@@ -59,6 +59,9 @@ fn bad(path: &Path) -> impl FnOnce(TrajectoryError) -> FileError + '_ {
         error,
     }
 }
+
+/// Cycles after the first sample within which every joint must be seen following the stream.
+const NEVER_FOLLOWED: u64 = 100;
 
 /// What a played stream did.
 #[derive(Debug, Default)]
@@ -240,6 +243,7 @@ fn play(
     let end = trajectory.duration_s();
     let mut last = states.latest()?.map_or(0, |s| s.seq);
     let mut first: Option<StateSample> = None;
+    let mut following = vec![false; joints.len()];
     loop {
         let s = next_state(states, last, session)?;
         if first.is_some() {
@@ -258,6 +262,29 @@ fn play(
                 .map_or("unknown", JointMode::as_str);
             played.ended_early = Some(format!(
                 "{} ({j}) left enabled: {mode} at seq {}",
+                render::joint_name(&session.info, j),
+                s.seq
+            ));
+            return Ok(played);
+        }
+        // Once a joint follows the stream, anything else means the daemon stopped taking the samples (this
+        // process was away longer than the stream timeout and the joint ramped to rest, or a sample was refused
+        // as a jump from the joint's reference); one that never follows within `NEVER_FOLLOWED` cycles refuses them.
+        for (column, &j) in joints.iter().enumerate() {
+            let streaming = s
+                .joint(usize::from(j))
+                .is_some_and(|js| js.motion() == Ok(MotionKind::Stream));
+            following[column] |= streaming;
+            if streaming || (!following[column] && s.seq - t0.seq < NEVER_FOLLOWED) {
+                continue;
+            }
+            let motion = s
+                .joint(usize::from(j))
+                .and_then(|js| js.motion().ok())
+                .map_or("unknown", MotionKind::as_str);
+            played.ended_early = Some(format!(
+                "{} ({j}) does not follow the stream: motion {motion} at seq {} (jog was away longer than the \
+                 stream timeout, or a sample was refused: see setpoints_refused in `jog status --json`)",
                 render::joint_name(&session.info, j),
                 s.seq
             ));
