@@ -349,7 +349,20 @@ mod tests {
         let rt = RtPorts::create(&setup).unwrap();
         let client = Viewer::connect(&config).unwrap();
         assert_eq!(client.root().path, std::fs::canonicalize(&dir).unwrap());
-        assert_eq!(client.info(Duration::from_secs(2)).unwrap().pid, 4242);
+        // The info reaches a subscriber that joined after it was published on the side ports' refresh (the
+        // daemon's statistics thread makes it every poll): this thread plays that part while another asks.
+        let asking = config.clone();
+        let asker = std::thread::spawn(move || {
+            Viewer::connect(&asking)
+                .unwrap()
+                .info(Duration::from_secs(2))
+                .unwrap()
+        });
+        while !asker.is_finished() {
+            side.refresh();
+            std::thread::sleep(Duration::from_millis(1));
+        }
+        assert_eq!(asker.join().unwrap().pid, 4242);
         // Another instance in the same root is another daemon: not found.
         let other = IpcConfig::new("explicit-other").unwrap().with_root(&dir);
         let err = Viewer::connect(&other).unwrap_err();
