@@ -108,22 +108,35 @@ fn a_late_joiner_gets_the_newest_state_and_the_info() {
 #[test]
 fn a_slow_subscriber_never_holds_up_the_publisher() {
     let scratch = Scratch::new("slow");
-    let (_side, mut rt) = daemon(&scratch.config, 1);
+    let n = 20 * qos::STATE_SUBSCRIBER_MAX_BUFFER_SIZE as u64;
+    // The daemon side in a thread of its own (its ports are born there), so that a publisher that waited for
+    // the full subscriber fails this test within a bound instead of hanging it.
+    let (subscribed_tx, subscribed_rx) = std::sync::mpsc::channel::<()>();
+    let (ready_tx, ready_rx) = std::sync::mpsc::channel::<()>();
+    let (done_tx, done) = std::sync::mpsc::channel();
+    let config = scratch.config.clone();
+    let publisher = std::thread::spawn(move || {
+        let (_side, mut rt) = daemon(&config, 1);
+        ready_tx.send(()).unwrap();
+        subscribed_rx.recv().unwrap();
+        let t0 = Instant::now();
+        for seq in 0..n {
+            if !rt.publish_state(&sample(seq, 1)) {
+                break;
+            }
+        }
+        done_tx.send((rt.counters(), t0.elapsed())).unwrap();
+        // Keep the ports (and the samples) until the subscriber has read them.
+        subscribed_rx.recv().ok();
+    });
+    ready_rx.recv().unwrap();
     let client = Viewer::connect(&scratch.config).unwrap();
     let sub = client.subscribe_state().unwrap(); // not read until the end
-    let n = 20 * qos::STATE_SUBSCRIBER_MAX_BUFFER_SIZE as u64;
-    let t0 = Instant::now();
-    for seq in 0..n {
-        assert!(
-            rt.publish_state(&sample(seq, 1)),
-            "publish {seq} failed with a full subscriber"
-        );
-    }
-    let spent = t0.elapsed();
-    assert_eq!(
-        (rt.counters().state_published, rt.counters().publish_errors),
-        (n, 0)
-    );
+    subscribed_tx.send(()).unwrap();
+    let (counters, spent) = done
+        .recv_timeout(Duration::from_secs(20))
+        .expect("the publisher was held up by the full subscriber");
+    assert_eq!((counters.state_published, counters.publish_errors), (n, 0));
     println!("{n} publishes into a full subscriber: {spent:?}");
 
     // The subscriber kept only the newest `buffer` samples, oldest overwritten, in order.
@@ -141,6 +154,8 @@ fn a_slow_subscriber_never_holds_up_the_publisher() {
         got.windows(2).all(|w| w[1] == w[0] + 1),
         "not the contiguous tail: {got:?}"
     );
+    drop(subscribed_tx);
+    publisher.join().unwrap();
 }
 
 #[test]
