@@ -12,6 +12,8 @@ use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::Duration;
 
+pub mod sim;
+
 use rtd_ipc::{DaemonSetup, IpcConfig, RtPorts, SidePorts};
 use rtd_ipc_types::{
     Command as Cmd, CommandField, CommandKind, CommandReply, DaemonInfo, DaemonStats, FaultBits, FixedStr,
@@ -276,6 +278,7 @@ fn info(joints: &[&str]) -> DaemonInfo {
         slot.velocity_max_rad_s = VMAX;
         slot.acceleration_max_rad_s2 = 10.0;
         slot.current_max_a = 10.0;
+        slot.following_error_min_rad = 0.05;
     }
     info
 }
