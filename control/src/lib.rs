@@ -7,6 +7,7 @@
 //!   anti-windup, [`DiscreteController::step_limited`] / [`DiscreteController::step_clamped`].
 //! - [`profile`]: trapezoidal and jerk-limited moves from the current position and velocity, braking to rest,
 //!   velocity ramps.
+//! - [`spline::Segment`]: cubic Hermite and quintic segments through a trajectory's waypoints.
 //! - [`feedforward::Feedforward`]: the nominal model's current for a reference velocity and acceleration.
 //! - [`observer::DisturbanceObserver`]: extended-state observer of the lumped disturbance (issue 8).
 //! - [`ss`]: state-space realizations, ZOH, interconnections: closed loops for analysis and tests.
@@ -63,6 +64,7 @@ pub mod feedforward;
 pub mod observer;
 mod poly;
 pub mod profile;
+pub mod spline;
 pub mod ss;
 pub mod tf;
 

@@ -14,7 +14,7 @@ pub const BUS_NAME_LEN: usize = 16;
 
 /// One configured joint, as tools need it. Joint-side units.
 #[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
-#[type_name("rtd.JointInfo.v1")]
+#[type_name("rtd.JointInfo.v2")]
 #[repr(C)]
 pub struct JointInfo {
     /// Joint name from the configuration (unique within the daemon).
@@ -41,9 +41,11 @@ pub struct JointInfo {
     pub current_max_a: f64,
     /// Following-error threshold floor (at rest), rad.
     pub following_error_min_rad: f64,
+    /// Motor torque constant k_t, N·m/A (motor side): the joint's output torque is k_t · i_q · `gear_ratio`.
+    pub torque_constant_nm_per_a: f64,
 }
 
-const _: () = assert!(core::mem::size_of::<JointInfo>() == 96);
+const _: () = assert!(core::mem::size_of::<JointInfo>() == 104);
 
 impl JointInfo {
     /// Unnamed, all zero.
@@ -60,6 +62,7 @@ impl JointInfo {
         acceleration_max_rad_s2: 0.0,
         current_max_a: 0.0,
         following_error_min_rad: 0.0,
+        torque_constant_nm_per_a: 0.0,
     };
 }
 
@@ -71,7 +74,7 @@ impl Default for JointInfo {
 
 /// What a running daemon is: schema, period, buses and joints.
 #[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
-#[type_name("rtd.DaemonInfo.v1")]
+#[type_name("rtd.DaemonInfo.v2")]
 #[repr(C)]
 pub struct DaemonInfo {
     /// The daemon's [`SCHEMA_VERSION`].
@@ -94,7 +97,7 @@ pub struct DaemonInfo {
     pub joints: [JointInfo; MAX_JOINTS],
 }
 
-const _: () = assert!(core::mem::size_of::<DaemonInfo>() == 32 + BUS_NAME_LEN * MAX_BUSES + 96 * MAX_JOINTS);
+const _: () = assert!(core::mem::size_of::<DaemonInfo>() == 32 + BUS_NAME_LEN * MAX_BUSES + 104 * MAX_JOINTS);
 
 impl DaemonInfo {
     /// This schema, no buses, no joints.

@@ -66,7 +66,7 @@ pub use stop::{StopAction, StopEvent, StopTarget};
 /// Schema generation of every message in this crate. Bump it (and the `.vN` suffix of the changed
 /// type names) whenever any layout or meaning changes; `tests/layout.rs` pins the current one.
 /// Carried in [`CommandRequest::schema_version`] and [`DaemonInfo::schema_version`].
-pub const SCHEMA_VERSION: u32 = 3;
+pub const SCHEMA_VERSION: u32 = 4;
 
 /// Most joints one daemon controls (array capacity of [`StateSample`], [`DaemonInfo`], [`DaemonStats`]).
 pub const MAX_JOINTS: usize = 64;

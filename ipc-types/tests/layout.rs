@@ -16,7 +16,7 @@ fn type_name<T: ZeroCopySend>() -> &'static str {
 
 #[test]
 fn schema_version_and_capacities() {
-    assert_eq!(SCHEMA_VERSION, 3);
+    assert_eq!(SCHEMA_VERSION, 4);
     assert_eq!(MAX_JOINTS, 64);
     assert_eq!(MAX_BUSES, 8);
     assert_eq!(stats::HISTOGRAM_BUCKETS, 194);
@@ -29,8 +29,8 @@ fn type_names_are_versioned_and_stable() {
     assert_eq!(type_name::<JointCommand>(), "rtd.JointCommand.v1");
     assert_eq!(type_name::<CommandRequest>(), "rtd.CommandRequest.v2");
     assert_eq!(type_name::<CommandReply>(), "rtd.CommandReply.v1");
-    assert_eq!(type_name::<DaemonInfo>(), "rtd.DaemonInfo.v1");
-    assert_eq!(type_name::<JointInfo>(), "rtd.JointInfo.v1");
+    assert_eq!(type_name::<DaemonInfo>(), "rtd.DaemonInfo.v2");
+    assert_eq!(type_name::<JointInfo>(), "rtd.JointInfo.v2");
     assert_eq!(type_name::<DaemonStats>(), "rtd.DaemonStats.v3");
     assert_eq!(type_name::<LatencyHistogram>(), "rtd.LatencyHistogram.v1");
     assert_eq!(type_name::<BusCounters>(), "rtd.BusCounters.v2");
@@ -121,7 +121,7 @@ fn command_layout() {
 
 #[test]
 fn info_layout() {
-    assert_eq!((size_of::<JointInfo>(), align_of::<JointInfo>()), (96, 8));
+    assert_eq!((size_of::<JointInfo>(), align_of::<JointInfo>()), (104, 8));
     assert_eq!(offset_of!(JointInfo, name), 0);
     assert_eq!(offset_of!(JointInfo, bus), 32);
     assert_eq!(offset_of!(JointInfo, resolver_node), 33);
@@ -133,7 +133,8 @@ fn info_layout() {
     assert_eq!(offset_of!(JointInfo, acceleration_max_rad_s2), 72);
     assert_eq!(offset_of!(JointInfo, current_max_a), 80);
     assert_eq!(offset_of!(JointInfo, following_error_min_rad), 88);
-    assert_eq!((size_of::<DaemonInfo>(), align_of::<DaemonInfo>()), (6304, 8));
+    assert_eq!(offset_of!(JointInfo, torque_constant_nm_per_a), 96);
+    assert_eq!((size_of::<DaemonInfo>(), align_of::<DaemonInfo>()), (6816, 8));
     assert_eq!(offset_of!(DaemonInfo, schema_version), 0);
     assert_eq!(offset_of!(DaemonInfo, pid), 4);
     assert_eq!(offset_of!(DaemonInfo, period_ns), 8);

@@ -30,6 +30,7 @@ pub fn daemon_info(cfg: &Config, start_ns: u64) -> Box<DaemonInfo> {
             acceleration_max_rad_s2: s.limits.acceleration_rad_s2,
             current_max_a: s.limits.current_a,
             following_error_min_rad: s.following_error.floor_rad,
+            torque_constant_nm_per_a: s.model.torque_constant_nm_per_a,
             ..JointInfo::ZERO
         };
     }
@@ -51,8 +52,8 @@ mod tests {
         assert_eq!(info.joint_index("wrist"), Some(0));
         let j = &info.joints()[0];
         assert_eq!(
-            (j.resolver_node, j.motor_node, j.gear_ratio, j.current_max_a),
-            (1, 2, 80.0, 10.0)
+            (j.resolver_node, j.motor_node, j.gear_ratio, j.current_max_a, j.torque_constant_nm_per_a),
+            (1, 2, 80.0, 10.0, 0.132)
         );
         assert_eq!(info.bus_names()[0].to_string(), "sim0");
     }
