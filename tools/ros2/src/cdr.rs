@@ -47,7 +47,7 @@ pub enum CdrError {
 }
 
 /// Writes one CDR_LE payload (header included).
-#[derive(Debug, Default)]
+#[derive(Debug)]
 pub struct CdrWriter {
     buf: Vec<u8>,
 }

@@ -28,6 +28,61 @@ use rtd_ros2::status::{TrajectoryVerdict, diagnostics};
 
 use player::{Player, Step};
 
+/// The ROS 2 side's command-line options (flattened into rtd-bridge's).
+#[derive(Clone, Debug, clap::Args)]
+pub struct Ros2Args {
+    /// Also speak ROS 2 (rmw_zenoh's conventions): /joint_states, /diagnostics, a JointTrajectory topic.
+    #[arg(long)]
+    pub ros2: bool,
+    /// ROS_DOMAIN_ID of the ROS 2 side.
+    #[arg(long, default_value_t = 0, value_name = "N")]
+    pub ros_domain: u32,
+    /// /joint_states rate, Hz (the daemon's state decimated; at most its rate).
+    #[arg(long, default_value_t = 100.0, value_name = "HZ")]
+    pub ros_rate: f64,
+    /// The ROS node's name (default rtd_<instance>, '-' written '_').
+    #[arg(long, value_name = "NAME")]
+    pub ros_node: Option<String>,
+    /// The ROS node's namespace.
+    #[arg(long, default_value = "/", value_name = "NS")]
+    pub ros_namespace: String,
+    /// The topic trajectories come on.
+    #[arg(long, default_value = "/joint_trajectory", value_name = "TOPIC")]
+    pub ros_trajectory_topic: String,
+}
+
+impl Ros2Args {
+    /// The options, `None` without `--ros2`.
+    ///
+    /// # Errors
+    /// A rate that is not a finite number > 0, or a node name ROS does not take.
+    pub fn options(&self, instance: &str, timeout: Duration) -> anyhow::Result<Option<Ros2Options>> {
+        if !self.ros2 {
+            return Ok(None);
+        }
+        anyhow::ensure!(
+            self.ros_rate.is_finite() && self.ros_rate > 0.0,
+            "--ros-rate {}: must be a number of Hz > 0 (e.g. 100)",
+            self.ros_rate
+        );
+        let node = self.ros_node.clone().unwrap_or_else(|| format!("rtd_{}", instance.replace('-', "_")));
+        anyhow::ensure!(
+            node.chars().next().is_some_and(|c| c.is_ascii_alphabetic() || c == '_')
+                && node.chars().all(|c| c.is_ascii_alphanumeric() || c == '_'),
+            "--ros-node {node}: a ROS node name is letters, digits and '_', not starting with a digit"
+        );
+        Ok(Some(Ros2Options {
+            domain: self.ros_domain,
+            namespace: self.ros_namespace.clone(),
+            node,
+            rate_hz: self.ros_rate,
+            trajectory_topic: self.ros_trajectory_topic.clone(),
+            instance: instance.to_owned(),
+            timeout,
+        }))
+    }
+}
+
 /// The ROS 2 side's settings.
 #[derive(Clone, Debug)]
 pub struct Ros2Options {
