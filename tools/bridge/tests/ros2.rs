@@ -167,8 +167,9 @@ fn record(client: &Client, stop: &AtomicBool) -> HashMap<u64, StateSample> {
     seen
 }
 
+/// The peer's floats: IEEE 754 bit patterns (exact through JSON).
 fn floats(v: &Value) -> Vec<f64> {
-    v.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect()
+    v.as_array().unwrap().iter().map(|x| f64::from_bits(x.as_u64().unwrap())).collect()
 }
 
 fn command(client: &Client, cmd: JointCommand) {
@@ -208,7 +209,7 @@ fn a_ros2_peer_sees_the_joints_and_drives_them_by_trajectory() {
     };
     let watcher = {
         let endpoint = r.endpoint.clone();
-        std::thread::spawn(move || peer(&["joint-states", &endpoint, "0", "100", "20"], ""))
+        std::thread::spawn(move || peer(&["joint-states", &endpoint, "0", "250", "20"], ""))
     };
     std::thread::sleep(Duration::from_millis(500));
     let trajectory = r#"{"joint_names": ["wrist"], "points": [{"positions": [1.0], "velocities": [0.0], "time": [2, 0]}]}"#;
@@ -251,13 +252,14 @@ fn a_ros2_peer_sees_the_joints_and_drives_them_by_trajectory() {
     let s = r.client.subscribe_state().unwrap().recv_timeout(TIMEOUT).unwrap();
     assert!((s.joints[0].setpoint_position_rad - 1.0).abs() < 1e-9, "ended at {}", s.joints[0].setpoint_position_rad);
 
-    // Over the velocity limit (3 rad in 0.2 s): rejected on /diagnostics, the joint stays where it is.
+    // Over the velocity limit (1 -> 9 rad in 1 s: 12 rad/s at the middle, 8 allowed; 48 of 200 rad/s² at the
+    // ends): rejected on /diagnostics, the joint stays where it is.
     let watcher = {
         let endpoint = r.endpoint.clone();
         std::thread::spawn(move || peer(&["diagnostics", &endpoint, "0", "3", "10"], ""))
     };
     std::thread::sleep(Duration::from_millis(500));
-    let fast = r#"{"joint_names": ["wrist"], "points": [{"positions": [4.0], "velocities": [0.0], "time": [0, 200000000]}]}"#;
+    let fast = r#"{"joint_names": ["wrist"], "points": [{"positions": [9.0], "velocities": [0.0], "time": [1, 0]}]}"#;
     peer(&["send-trajectory", &r.endpoint, "0", "/joint_trajectory"], fast);
     let diagnostics = lines(&watcher.join().unwrap());
     let verdicts: Vec<&str> = diagnostics

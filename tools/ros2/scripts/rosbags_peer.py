@@ -8,6 +8,7 @@
 Exit 3 when rosbags is missing (the Rust test skips outside CI and fails under CI).
 """
 import json
+import struct
 import sys
 
 try:
@@ -26,18 +27,23 @@ TYPES = [
 ts = get_typestore(Stores.ROS2_JAZZY)
 
 
+def bits(x):
+    """A float as its IEEE 754 bit pattern (an unsigned integer), so that JSON carries it exactly."""
+    return struct.unpack("<Q", struct.pack("<d", x))[0]
+
+
 def plain(value):
     """A rosbags message as JSON-able Python values."""
     if isinstance(value, np.ndarray):
-        return [float(x) for x in value]
+        return [bits(float(x)) for x in value]
     if isinstance(value, (list, tuple)):
         return [plain(v) for v in value]
     if hasattr(value, "__dataclass_fields__"):
         return {k: plain(getattr(value, k)) for k in value.__dataclass_fields__ if k != "__msgtype__"}
     if isinstance(value, (np.integer,)):
         return int(value)
-    if isinstance(value, (np.floating,)):
-        return float(value)
+    if isinstance(value, (np.floating, float)):
+        return bits(float(value))
     return value
 
 

@@ -46,17 +46,22 @@ def open_session(endpoint):
     return zenoh.open(conf)
 
 
+def bits(x):
+    """A float as its IEEE 754 bit pattern (an unsigned integer), so that JSON carries it exactly."""
+    return struct.unpack("<Q", struct.pack("<d", x))[0]
+
+
 def plain(value):
     if isinstance(value, np.ndarray):
-        return [float(x) for x in value]
+        return [bits(float(x)) for x in value]
     if isinstance(value, (list, tuple)):
         return [plain(v) for v in value]
     if hasattr(value, "__dataclass_fields__"):
         return {k: plain(getattr(value, k)) for k in value.__dataclass_fields__ if k != "__msgtype__"}
     if isinstance(value, np.integer):
         return int(value)
-    if isinstance(value, np.floating):
-        return float(value)
+    if isinstance(value, (np.floating, float)):
+        return bits(float(value))
     return value
 
 

@@ -39,6 +39,11 @@ fn peer(test: &str, args: &[&str], stdin: Option<&str>) -> Option<String> {
     Some(String::from_utf8(out.stdout).unwrap())
 }
 
+/// The peer's floats: IEEE 754 bit patterns (exact through JSON).
+fn bits(v: &Value) -> Vec<f64> {
+    v.as_array().unwrap().iter().map(|x| f64::from_bits(x.as_u64().unwrap())).collect()
+}
+
 fn decode(test: &str, typename: &str, payload: &[u8]) -> Option<Value> {
     let dir = std::env::temp_dir().join(format!("rtd-ros2-{test}-{}", std::process::id()));
     std::fs::write(&dir, payload).unwrap();
@@ -90,9 +95,7 @@ fn rosbags_reads_our_joint_state() {
     assert_eq!(theirs["header"]["stamp"], json!({"sec": 1_766_000_000, "nanosec": 123_456_789}));
     assert_eq!(theirs["header"]["frame_id"], "");
     assert_eq!(theirs["name"], json!(["a", "wrïst", "elbow_123"]));
-    let floats = |k: &str| -> Vec<f64> {
-        theirs[k].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect()
-    };
+    let floats = |k: &str| -> Vec<f64> { bits(&theirs[k]) };
     assert_eq!(floats("position"), ours.position);
     assert_eq!(floats("velocity"), ours.velocity);
     // effort = k_t · i_q · ratio, exact to the bit as written.

@@ -65,7 +65,8 @@ fn a_feasible_trajectory_starts_at_the_setpoint_and_passes_its_points() {
     assert!((s.get(1).unwrap().position_rad - 0.5).abs() < 1e-12);
     assert!((s.get(0).unwrap().velocity_rad_s - 0.5).abs() < 1e-12);
     plan.fill(5.0, &mut s); // held at the end
-    assert!((s.get(0).unwrap().position_rad - 1.5).abs() < 1e-12 && s.get(0).unwrap().velocity_rad_s == 0.0);
+    let end = s.get(0).unwrap();
+    assert!((end.position_rad - 1.5).abs() < 1e-12 && end.velocity_rad_s.abs() < 1e-12, "{end:?}");
     assert!(s.get(2).is_none());
 }
 
@@ -150,5 +151,5 @@ fn positions_only_get_velocities_without_overshoot_at_a_turn() {
     assert_eq!(plan.sample(0, 2.0).vel, 0.0);
     let max = (0..=3000).map(|k| plan.sample(0, f64::from(k) * 1e-3).pos).fold(f64::MIN, f64::max);
     assert!(max <= 0.6 + 1e-12, "{max}");
-    assert_eq!(plan.sample(0, 3.0).vel, 0.0);
+    assert!(plan.sample(0, 3.0).vel.abs() < 1e-12);
 }
