@@ -78,8 +78,16 @@ impl Segment {
     /// [`SplineError`] for a bad duration or a non-finite boundary value.
     pub fn quintic(h: f64, start: Sample, end: Sample) -> Result<Self, SplineError> {
         let h = duration(h)?;
-        let (p0, v0, a0) = (finite("p0", start.pos)?, finite("v0", start.vel)?, finite("a0", start.acc)?);
-        let (p1, v1, a1) = (finite("p1", end.pos)?, finite("v1", end.vel)?, finite("a1", end.acc)?);
+        let (p0, v0, a0) = (
+            finite("p0", start.pos)?,
+            finite("v0", start.vel)?,
+            finite("a0", start.acc)?,
+        );
+        let (p1, v1, a1) = (
+            finite("p1", end.pos)?,
+            finite("v1", end.vel)?,
+            finite("a1", end.acc)?,
+        );
         // What the quadratic part (p0, v0, a0) leaves to the cubic, quartic and quintic terms at t = h.
         let dp = p1 - p0 - v0 * h - 0.5 * a0 * h * h;
         let dv = v1 - v0 - a0 * h;
@@ -131,8 +139,14 @@ mod tests {
     fn hermite_meets_its_boundary_positions_and_velocities() {
         let seg = Segment::hermite(0.8, s(0.2, -0.5, 9.0), s(1.4, 2.0, -9.0)).unwrap();
         let (a, b) = (seg.sample(0.0), seg.sample(0.8));
-        assert!((a.pos - 0.2).abs() < 1e-12 && (a.vel + 0.5).abs() < 1e-12, "{a:?}");
-        assert!((b.pos - 1.4).abs() < 1e-12 && (b.vel - 2.0).abs() < 1e-12, "{b:?}");
+        assert!(
+            (a.pos - 0.2).abs() < 1e-12 && (a.vel + 0.5).abs() < 1e-12,
+            "{a:?}"
+        );
+        assert!(
+            (b.pos - 1.4).abs() < 1e-12 && (b.vel - 2.0).abs() < 1e-12,
+            "{b:?}"
+        );
         // Linear acceleration inside a cubic: the midpoint's is the mean of the ends'.
         let mid = seg.sample(0.4).acc;
         assert!((mid - 0.5 * (a.acc + b.acc)).abs() < 1e-9);

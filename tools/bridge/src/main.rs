@@ -34,10 +34,16 @@ fn main() -> anyhow::Result<()> {
     let ros2 = args.ros2.options(&args.instance, timeout)?;
     let mut config = zenoh::Config::default();
     let json = |v: &[String]| serde_json::to_string(v).unwrap_or_default();
-    config.insert_json5("listen/endpoints", &json(&args.listen)).map_err(anyhow::Error::msg)?;
-    config.insert_json5("connect/endpoints", &json(&args.connect)).map_err(anyhow::Error::msg)?;
+    config
+        .insert_json5("listen/endpoints", &json(&args.listen))
+        .map_err(anyhow::Error::msg)?;
+    config
+        .insert_json5("connect/endpoints", &json(&args.connect))
+        .map_err(anyhow::Error::msg)?;
     // Discovery through the configured endpoints only (rmw_zenoh's default too): no multicast on a vehicle's LAN.
-    config.insert_json5("scouting/multicast/enabled", "false").map_err(anyhow::Error::msg)?;
+    config
+        .insert_json5("scouting/multicast/enabled", "false")
+        .map_err(anyhow::Error::msg)?;
     let session = zenoh::open(config).wait().map_err(anyhow::Error::msg)?;
     let stop = Arc::new(AtomicBool::new(false));
     {

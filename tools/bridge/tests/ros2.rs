@@ -48,7 +48,9 @@ impl Proc {
 
 impl Drop for Proc {
     fn drop(&mut self) {
-        let _ = Command::new("kill").args(["-TERM", &self.child.id().to_string()]).status();
+        let _ = Command::new("kill")
+            .args(["-TERM", &self.child.id().to_string()])
+            .status();
         let deadline = Instant::now() + Duration::from_secs(5);
         while Instant::now() < deadline {
             if let Ok(Some(_)) = self.child.try_wait() {
@@ -63,11 +65,19 @@ impl Drop for Proc {
 }
 
 fn peer_available(test: &str) -> bool {
-    let probe = Command::new("python3").args(["-c", "import zenoh, rosbags"]).output();
+    let probe = Command::new("python3")
+        .args(["-c", "import zenoh, rosbags"])
+        .output();
     match probe {
         Ok(o) if o.status.success() => true,
         Ok(o) => {
-            rtd_test_support::skip(test, &format!("eclipse-zenoh or rosbags missing: {}", String::from_utf8_lossy(&o.stderr)));
+            rtd_test_support::skip(
+                test,
+                &format!(
+                    "eclipse-zenoh or rosbags missing: {}",
+                    String::from_utf8_lossy(&o.stderr)
+                ),
+            );
             false
         }
         Err(e) => {
@@ -88,16 +98,27 @@ fn peer(args: &[&str], stdin: &str) -> Output {
         .unwrap();
     child.stdin.take().unwrap().write_all(stdin.as_bytes()).unwrap();
     let out = child.wait_with_output().unwrap();
-    assert!(out.status.success(), "peer {args:?}: {}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "peer {args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     out
 }
 
 fn lines(out: &Output) -> Vec<Value> {
-    String::from_utf8_lossy(&out.stdout).lines().map(|l| serde_json::from_str(l).unwrap()).collect()
+    String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect()
 }
 
 fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port()
+    std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port()
 }
 
 struct Rig {
@@ -115,7 +136,15 @@ fn rig(tag: &str) -> Rig {
     std::fs::create_dir_all(&dir).unwrap();
     let rtd = Proc::spawn(
         Command::new(rtd_test_support::daemon::rtd_binary(BRIDGE))
-            .args(["--sim", "--rt-strictness", "warn", "--duration", "120", "--instance", &instance])
+            .args([
+                "--sim",
+                "--rt-strictness",
+                "warn",
+                "--duration",
+                "120",
+                "--instance",
+                &instance,
+            ])
             .arg("--state-file")
             .arg(dir.join("state.toml"))
             .env("RUST_LOG", "warn"),
@@ -123,7 +152,9 @@ fn rig(tag: &str) -> Rig {
     );
     let deadline = Instant::now() + Duration::from_secs(20);
     let client = loop {
-        if let Ok(c) = IpcConfig::new(&instance).map_err(|e| e.to_string()).and_then(|cfg| Client::connect(&cfg).map_err(|e| e.to_string()))
+        if let Ok(c) = IpcConfig::new(&instance)
+            .map_err(|e| e.to_string())
+            .and_then(|cfg| Client::connect(&cfg).map_err(|e| e.to_string()))
             && c.info(TIMEOUT).is_ok()
         {
             break c;
@@ -135,21 +166,44 @@ fn rig(tag: &str) -> Rig {
     let endpoint = format!("tcp/127.0.0.1:{}", free_port());
     let bridge = Proc::spawn(
         Command::new(BRIDGE)
-            .args(["--instance", &instance, "--listen", &endpoint, "--ros2", "--ros-rate", "50"])
+            .args([
+                "--instance",
+                &instance,
+                "--listen",
+                &endpoint,
+                "--ros2",
+                "--ros-rate",
+                "50",
+            ])
             .env("RUST_LOG", "warn"),
         dir.join("bridge.log"),
     );
     // The bridge is up once its node's token can be seen.
     let deadline = Instant::now() + Duration::from_secs(20);
     loop {
-        let out = Command::new("python3").arg(PEER).args(["tokens", &endpoint, "0"]).output().unwrap();
+        let out = Command::new("python3")
+            .arg(PEER)
+            .args(["tokens", &endpoint, "0"])
+            .output()
+            .unwrap();
         if out.status.success() && String::from_utf8_lossy(&out.stdout).contains("/NN/") {
             break;
         }
-        assert!(Instant::now() < deadline, "no node token from the bridge:\n{}", bridge.log());
+        assert!(
+            Instant::now() < deadline,
+            "no node token from the bridge:\n{}",
+            bridge.log()
+        );
         std::thread::sleep(Duration::from_millis(200));
     }
-    Rig { _bridge: bridge, _rtd: rtd, client, info, endpoint, instance }
+    Rig {
+        _bridge: bridge,
+        _rtd: rtd,
+        client,
+        info,
+        endpoint,
+        instance,
+    }
 }
 
 /// Records every state the daemon publishes until `stop`, by seq.
@@ -169,7 +223,11 @@ fn record(client: &Client, stop: &AtomicBool) -> HashMap<u64, StateSample> {
 
 /// The peer's floats: IEEE 754 bit patterns (exact through JSON).
 fn floats(v: &Value) -> Vec<f64> {
-    v.as_array().unwrap().iter().map(|x| f64::from_bits(x.as_u64().unwrap())).collect()
+    v.as_array()
+        .unwrap()
+        .iter()
+        .map(|x| f64::from_bits(x.as_u64().unwrap()))
+        .collect()
 }
 
 fn command(client: &Client, cmd: JointCommand) {
@@ -187,12 +245,34 @@ fn a_ros2_peer_sees_the_joints_and_drives_them_by_trajectory() {
     let node = format!("rtd_{}", r.instance.replace('-', "_"));
 
     // The graph: the node, its two publishers and its subscription, as rmw_zenoh_cpp announces them.
-    let tokens: Vec<String> = serde_json::from_slice(&peer(&["tokens", &r.endpoint, "0"], "").stdout).unwrap();
-    let has = |kind: &str, tail: &str| tokens.iter().any(|t| t.contains(&format!("/{kind}/%/%/{node}")) && t.ends_with(tail));
+    let tokens: Vec<String> =
+        serde_json::from_slice(&peer(&["tokens", &r.endpoint, "0"], "").stdout).unwrap();
+    let has = |kind: &str, tail: &str| {
+        tokens
+            .iter()
+            .any(|t| t.contains(&format!("/{kind}/%/%/{node}")) && t.ends_with(tail))
+    };
     assert!(has("NN", &node), "{tokens:?}");
-    assert!(has("MP", "%joint_states/sensor_msgs::msg::dds_::JointState_/RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e/::,10:,:,:,,"), "{tokens:?}");
-    assert!(has("MP", "/::,10:,:,:,,") && tokens.iter().any(|t| t.contains("%diagnostics/diagnostic_msgs::msg::dds_::DiagnosticArray_/")), "{tokens:?}");
-    assert!(has("MS", "/::,10:,:,:,,") && tokens.iter().any(|t| t.contains("/MS/") && t.contains("%joint_trajectory/trajectory_msgs::msg::dds_::JointTrajectory_/")), "{tokens:?}");
+    assert!(
+        has(
+            "MP",
+            "%joint_states/sensor_msgs::msg::dds_::JointState_/RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e/::,10:,:,:,,"
+        ),
+        "{tokens:?}"
+    );
+    assert!(
+        has("MP", "/::,10:,:,:,,")
+            && tokens
+                .iter()
+                .any(|t| t.contains("%diagnostics/diagnostic_msgs::msg::dds_::DiagnosticArray_/")),
+        "{tokens:?}"
+    );
+    assert!(
+        has("MS", "/::,10:,:,:,,")
+            && tokens.iter().any(|t| t.contains("/MS/")
+                && t.contains("%joint_trajectory/trajectory_msgs::msg::dds_::JointTrajectory_/")),
+        "{tokens:?}"
+    );
 
     // Enabled and homed at 0, so that a trajectory can be played and the states change every cycle.
     command(&r.client, JointCommand::enable());
@@ -213,7 +293,10 @@ fn a_ros2_peer_sees_the_joints_and_drives_them_by_trajectory() {
     };
     std::thread::sleep(Duration::from_millis(500));
     let trajectory = r#"{"joint_names": ["wrist"], "points": [{"positions": [1.0], "velocities": [0.0], "time": [2, 0]}]}"#;
-    peer(&["send-trajectory", &r.endpoint, "0", "/joint_trajectory"], trajectory);
+    peer(
+        &["send-trajectory", &r.endpoint, "0", "/joint_trajectory"],
+        trajectory,
+    );
     let messages = lines(&watcher.join().unwrap());
     stop.store(true, Ordering::Relaxed);
     let states = recorder.join().unwrap();
@@ -224,19 +307,40 @@ fn a_ros2_peer_sees_the_joints_and_drives_them_by_trajectory() {
     let mut moving = 0;
     for m in &messages {
         let a = &m["attachment"];
-        assert_eq!((a["len"].as_u64(), a["gid_len"].as_u64()), (Some(33), Some(16)), "{m}");
-        assert!(m["key"].as_str().unwrap().starts_with("0/joint_states/sensor_msgs::msg::dds_::JointState_/RIHS01_"));
+        assert_eq!(
+            (a["len"].as_u64(), a["gid_len"].as_u64()),
+            (Some(33), Some(16)),
+            "{m}"
+        );
+        assert!(
+            m["key"]
+                .as_str()
+                .unwrap()
+                .starts_with("0/joint_states/sensor_msgs::msg::dds_::JointState_/RIHS01_")
+        );
         let msg = &m["msg"];
         assert_eq!(msg["name"], serde_json::json!(["wrist"]));
-        let (p, v, e) = (floats(&msg["position"])[0], floats(&msg["velocity"])[0], floats(&msg["effort"])[0]);
+        let (p, v, e) = (
+            floats(&msg["position"])[0],
+            floats(&msg["velocity"])[0],
+            floats(&msg["effort"])[0],
+        );
         // The state it came from: equal to the bit, effort = k_t · i_q · ratio from the daemon's info.
-        let found = states.values().filter(|s| {
-            let j = &s.joints[0];
-            j.position_rad == p && j.velocity_rad_s == v
-                && e == wrist.torque_constant_nm_per_a * j.iq_measured_a * wrist.gear_ratio
-        }).map(|s| s.seq).min();
+        let found = states
+            .values()
+            .filter(|s| {
+                let j = &s.joints[0];
+                j.position_rad == p
+                    && j.velocity_rad_s == v
+                    && e == wrist.torque_constant_nm_per_a * j.iq_measured_a * wrist.gear_ratio
+            })
+            .map(|s| s.seq)
+            .min();
         if let Some(seq) = found {
-            assert!(seq >= last_seq, "messages out of order: seq {seq} after {last_seq}");
+            assert!(
+                seq >= last_seq,
+                "messages out of order: seq {seq} after {last_seq}"
+            );
             last_seq = seq;
             matched += 1;
         }
@@ -248,9 +352,17 @@ fn a_ros2_peer_sees_the_joints_and_drives_them_by_trajectory() {
         messages.len(),
         states.len()
     );
-    assert!(moving >= 20, "the joint moved in only {moving} of {} messages", messages.len());
+    assert!(
+        moving >= 20,
+        "the joint moved in only {moving} of {} messages",
+        messages.len()
+    );
     let s = r.client.subscribe_state().unwrap().recv_timeout(TIMEOUT).unwrap();
-    assert!((s.joints[0].setpoint_position_rad - 1.0).abs() < 1e-9, "ended at {}", s.joints[0].setpoint_position_rad);
+    assert!(
+        (s.joints[0].setpoint_position_rad - 1.0).abs() < 1e-9,
+        "ended at {}",
+        s.joints[0].setpoint_position_rad
+    );
 
     // Over the velocity limit (1 -> 9 rad in 1 s: 12 rad/s at the middle, 8 allowed; 48 of 200 rad/s² at the
     // ends): rejected on /diagnostics, the joint stays where it is.
@@ -269,9 +381,15 @@ fn a_ros2_peer_sees_the_joints_and_drives_them_by_trajectory() {
         .map(|s| s["message"].as_str().unwrap())
         .collect();
     assert!(
-        verdicts.iter().any(|v| v.contains("trajectory rejected") && v.contains("velocity")),
+        verdicts
+            .iter()
+            .any(|v| v.contains("trajectory rejected") && v.contains("velocity")),
         "{verdicts:?}"
     );
     let s = r.client.subscribe_state().unwrap().recv_timeout(TIMEOUT).unwrap();
-    assert!((s.joints[0].setpoint_position_rad - 1.0).abs() < 1e-9, "moved to {}", s.joints[0].setpoint_position_rad);
+    assert!(
+        (s.joints[0].setpoint_position_rad - 1.0).abs() < 1e-9,
+        "moved to {}",
+        s.joints[0].setpoint_position_rad
+    );
 }

@@ -154,11 +154,14 @@ impl<'a> CdrReader<'a> {
     fn take(&mut self, field: &'static str, align: usize, n: usize) -> Result<&'a [u8], CdrError> {
         let body = self.pos - 4;
         let start = self.pos + (align - body % align) % align;
-        let end = start.checked_add(n).filter(|&e| e <= self.buf.len()).ok_or(CdrError::Truncated {
-            field,
-            need: start.saturating_add(n).saturating_sub(self.buf.len()),
-            len: self.buf.len(),
-        })?;
+        let end = start
+            .checked_add(n)
+            .filter(|&e| e <= self.buf.len())
+            .ok_or(CdrError::Truncated {
+                field,
+                need: start.saturating_add(n).saturating_sub(self.buf.len()),
+                len: self.buf.len(),
+            })?;
         self.pos = end;
         Ok(self.buf.get(start..end).unwrap_or(&[]))
     }
@@ -285,7 +288,10 @@ mod tests {
         let buf = [0, 1, 0, 0, 0, 0, 0, 0x80, 0, 0, 0, 0];
         assert!(matches!(
             CdrReader::new(&buf).unwrap().f64_seq("position"),
-            Err(CdrError::Count { field: "position", .. })
+            Err(CdrError::Count {
+                field: "position",
+                ..
+            })
         ));
         // A string whose last byte is not NUL.
         let buf = [0, 1, 0, 0, 2, 0, 0, 0, b'a', b'b'];

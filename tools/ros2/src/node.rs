@@ -157,7 +157,10 @@ impl Subscription {
     /// # Errors
     /// Zenoh's (the session closed).
     pub fn try_recv(&self) -> zenoh::Result<Option<Vec<u8>>> {
-        Ok(self.inner.try_recv()?.map(|s| s.payload().to_bytes().into_owned()))
+        Ok(self
+            .inner
+            .try_recv()?
+            .map(|s| s.payload().to_bytes().into_owned()))
     }
 
     /// The key expression it listens on.

@@ -123,7 +123,11 @@ pub struct NodeId {
 
 impl NodeId {
     fn prefix(&self, entity: u32, kind: EntityKind) -> String {
-        let ns = if self.namespace == "/" { "" } else { self.namespace.as_str() };
+        let ns = if self.namespace == "/" {
+            ""
+        } else {
+            self.namespace.as_str()
+        };
         format!(
             "{ADMIN_SPACE}/{}/{}/{}/{entity}/{}/%/{}/{}",
             self.domain,
@@ -238,7 +242,10 @@ mod tests {
             format!("0/robot1/chatter/std_msgs::msg::dds_::String_/{STRING_HASH}")
         );
         let listener = talker("aac3178e146ba6f1fc6e6a4085e77f21", "listener", "/");
-        assert_eq!(node_token(&listener), "@ros2_lv/2/aac3178e146ba6f1fc6e6a4085e77f21/0/0/NN/%/%/listener");
+        assert_eq!(
+            node_token(&listener),
+            "@ros2_lv/2/aac3178e146ba6f1fc6e6a4085e77f21/0/0/NN/%/%/listener"
+        );
         assert_eq!(
             entity_token(
                 &listener,
@@ -254,7 +261,10 @@ mod tests {
                  std_msgs::msg::dds_::String_/{STRING_HASH}/::,10:,:,:,,"
             )
         );
-        let depth7 = Qos { depth: 7, ..Qos::DEFAULT_10 };
+        let depth7 = Qos {
+            depth: 7,
+            ..Qos::DEFAULT_10
+        };
         let t = talker("8b20917502ee955ac4476e0266340d5c", "talker", "/");
         assert!(
             entity_token(&t, 10, EntityKind::Publisher, "/chatter", "T", "H", depth7)

@@ -87,7 +87,9 @@ pub fn diagnostics(
         .collect();
     let (level, message) = match verdict {
         TrajectoryVerdict::None => (Level::Ok, "no trajectory received".to_owned()),
-        TrajectoryVerdict::Playing { duration_s } => (Level::Ok, format!("playing a {duration_s} s trajectory")),
+        TrajectoryVerdict::Playing { duration_s } => {
+            (Level::Ok, format!("playing a {duration_s} s trajectory"))
+        }
         TrajectoryVerdict::Done => (Level::Ok, "last trajectory played to its end".to_owned()),
         TrajectoryVerdict::Rejected(reason) => (Level::Error, format!("trajectory rejected: {reason}")),
     };
@@ -127,9 +129,19 @@ mod tests {
         let verdict = TrajectoryVerdict::Rejected("joint 'x' is not one of the daemon's joints".into());
         let d = diagnostics(&info, &state, "arm", &verdict, Time::default());
         assert_eq!(d.status.len(), 3);
-        assert_eq!((d.status[0].level, d.status[0].name.as_str()), (Level::Error, "rtd/arm/wrist"));
-        assert!(d.status[0].message.contains(FaultBits::NAMED[0].1), "{}", d.status[0].message);
-        assert_eq!((d.status[1].level, d.status[1].message.as_str()), (Level::Ok, "enabled, idle"));
+        assert_eq!(
+            (d.status[0].level, d.status[0].name.as_str()),
+            (Level::Error, "rtd/arm/wrist")
+        );
+        assert!(
+            d.status[0].message.contains(FaultBits::NAMED[0].1),
+            "{}",
+            d.status[0].message
+        );
+        assert_eq!(
+            (d.status[1].level, d.status[1].message.as_str()),
+            (Level::Ok, "enabled, idle")
+        );
         assert_eq!(d.status[2].level, Level::Error);
         assert!(d.status[2].message.contains("not one of the daemon's joints"));
     }

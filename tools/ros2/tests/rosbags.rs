@@ -35,13 +35,21 @@ fn peer(test: &str, args: &[&str], stdin: Option<&str>) -> Option<String> {
         rtd_test_support::skip(test, &String::from_utf8_lossy(&out.stderr));
         return None;
     }
-    assert!(out.status.success(), "peer failed: {}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "peer failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     Some(String::from_utf8(out.stdout).unwrap())
 }
 
 /// The peer's floats: IEEE 754 bit patterns (exact through JSON).
 fn bits(v: &Value) -> Vec<f64> {
-    v.as_array().unwrap().iter().map(|x| f64::from_bits(x.as_u64().unwrap())).collect()
+    v.as_array()
+        .unwrap()
+        .iter()
+        .map(|x| f64::from_bits(x.as_u64().unwrap()))
+        .collect()
 }
 
 fn decode(test: &str, typename: &str, payload: &[u8]) -> Option<Value> {
@@ -54,7 +62,9 @@ fn decode(test: &str, typename: &str, payload: &[u8]) -> Option<Value> {
 
 #[test]
 fn embedded_type_hashes_are_rosbags_rihs01() {
-    let Some(out) = peer("embedded_type_hashes_are_rosbags_rihs01", &["hashes"], None) else { return };
+    let Some(out) = peer("embedded_type_hashes_are_rosbags_rihs01", &["hashes"], None) else {
+        return;
+    };
     let hashes: Value = serde_json::from_str(&out).unwrap();
     for t in msg::ALL {
         assert_eq!(hashes[t.name], t.hash, "{}", t.name);
@@ -65,9 +75,13 @@ fn three_joints() -> (DaemonInfo, StateSample) {
     let mut info = DaemonInfo::EMPTY;
     info.joint_count = 3;
     // Names of 1, 5 and 9 bytes (one of them not ASCII) move every following field's alignment.
-    for (i, (name, kt, ratio)) in [("a", 0.132, 80.0), ("wrïst", 0.2, 100.0), ("elbow_123", 0.05, 50.0)]
-        .into_iter()
-        .enumerate()
+    for (i, (name, kt, ratio)) in [
+        ("a", 0.132, 80.0),
+        ("wrïst", 0.2, 100.0),
+        ("elbow_123", 0.05, 50.0),
+    ]
+    .into_iter()
+    .enumerate()
     {
         info.joints[i].name = FixedStr::new(name).unwrap();
         info.joints[i].torque_constant_nm_per_a = kt;
@@ -87,19 +101,32 @@ fn three_joints() -> (DaemonInfo, StateSample) {
 #[test]
 fn rosbags_reads_our_joint_state() {
     let (info, state) = three_joints();
-    let stamp = Time { sec: 1_766_000_000, nanosec: 123_456_789 };
+    let stamp = Time {
+        sec: 1_766_000_000,
+        nanosec: 123_456_789,
+    };
     let ours = JointState::from_state(&info, &state, stamp);
-    let Some(theirs) = decode("rosbags_reads_our_joint_state", msg::JOINT_STATE.name, &ours.to_cdr()) else {
+    let Some(theirs) = decode(
+        "rosbags_reads_our_joint_state",
+        msg::JOINT_STATE.name,
+        &ours.to_cdr(),
+    ) else {
         return;
     };
-    assert_eq!(theirs["header"]["stamp"], json!({"sec": 1_766_000_000, "nanosec": 123_456_789}));
+    assert_eq!(
+        theirs["header"]["stamp"],
+        json!({"sec": 1_766_000_000, "nanosec": 123_456_789})
+    );
     assert_eq!(theirs["header"]["frame_id"], "");
     assert_eq!(theirs["name"], json!(["a", "wrïst", "elbow_123"]));
     let floats = |k: &str| -> Vec<f64> { bits(&theirs[k]) };
     assert_eq!(floats("position"), ours.position);
     assert_eq!(floats("velocity"), ours.velocity);
     // effort = k_t · i_q · ratio, exact to the bit as written.
-    assert_eq!(floats("effort"), vec![0.132 * 1.25 * 80.0, 0.2 * 2.5 * 100.0, 0.05 * 3.75 * 50.0]);
+    assert_eq!(
+        floats("effort"),
+        vec![0.132 * 1.25 * 80.0, 0.2 * 2.5 * 100.0, 0.05 * 3.75 * 50.0]
+    );
 }
 
 #[test]
@@ -119,30 +146,55 @@ fn we_read_rosbags_joint_trajectories() {
         json!({"stamp": [0, 0], "frame_id": "x", "joint_names": [], "points": []}),
     ];
     for spec in specs {
-        let Some(hex) = peer("we_read_rosbags_joint_trajectories", &["encode-trajectory"], Some(&spec.to_string()))
-        else {
+        let Some(hex) = peer(
+            "we_read_rosbags_joint_trajectories",
+            &["encode-trajectory"],
+            Some(&spec.to_string()),
+        ) else {
             return;
         };
         let hex = hex.trim();
-        let bytes: Vec<u8> = (0..hex.len()).step_by(2).map(|i| u8::from_str_radix(&hex[i..i + 2], 16).unwrap()).collect();
+        let bytes: Vec<u8> = (0..hex.len())
+            .step_by(2)
+            .map(|i| u8::from_str_radix(&hex[i..i + 2], 16).unwrap())
+            .collect();
         let t = JointTrajectory::from_cdr(&bytes).unwrap_or_else(|e| panic!("{spec}: {e}"));
         assert_eq!(t.header.stamp.sec, spec["stamp"][0].as_i64().unwrap() as i32);
-        assert_eq!(u64::from(t.header.stamp.nanosec), spec["stamp"][1].as_u64().unwrap());
+        assert_eq!(
+            u64::from(t.header.stamp.nanosec),
+            spec["stamp"][1].as_u64().unwrap()
+        );
         assert_eq!(t.header.frame_id, spec["frame_id"].as_str().unwrap());
-        let names: Vec<&str> = spec["joint_names"].as_array().unwrap().iter().map(|v| v.as_str().unwrap()).collect();
+        let names: Vec<&str> = spec["joint_names"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_str().unwrap())
+            .collect();
         assert_eq!(t.joint_names, names);
         let points = spec["points"].as_array().unwrap();
         assert_eq!(t.points.len(), points.len());
         for (ours, theirs) in t.points.iter().zip(points) {
             let f = |k: &str| -> Vec<f64> {
-                theirs[k].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect()
+                theirs[k]
+                    .as_array()
+                    .unwrap()
+                    .iter()
+                    .map(|v| v.as_f64().unwrap())
+                    .collect()
             };
             assert_eq!(ours.positions, f("positions"));
             assert_eq!(ours.velocities, f("velocities"));
             assert_eq!(ours.accelerations, f("accelerations"));
             assert_eq!(ours.effort, f("effort"));
-            assert_eq!(i64::from(ours.time_from_start.sec), theirs["time"][0].as_i64().unwrap());
-            assert_eq!(u64::from(ours.time_from_start.nanosec), theirs["time"][1].as_u64().unwrap());
+            assert_eq!(
+                i64::from(ours.time_from_start.sec),
+                theirs["time"][0].as_i64().unwrap()
+            );
+            assert_eq!(
+                u64::from(ours.time_from_start.nanosec),
+                theirs["time"][1].as_u64().unwrap()
+            );
         }
     }
 }
@@ -153,7 +205,11 @@ fn rosbags_reads_our_diagnostics() {
     state.joints[1].set_mode(rtd_ipc_types::JointMode::Enabled);
     let verdict = TrajectoryVerdict::Rejected("joint 'x' is not one of the daemon's joints".into());
     let ours: DiagnosticArray = diagnostics(&info, &state, "arm", &verdict, Time { sec: 5, nanosec: 6 });
-    let Some(theirs) = decode("rosbags_reads_our_diagnostics", msg::DIAGNOSTIC_ARRAY.name, &ours.to_cdr()) else {
+    let Some(theirs) = decode(
+        "rosbags_reads_our_diagnostics",
+        msg::DIAGNOSTIC_ARRAY.name,
+        &ours.to_cdr(),
+    ) else {
         return;
     };
     let status = theirs["status"].as_array().unwrap();
@@ -166,7 +222,10 @@ fn rosbags_reads_our_diagnostics() {
         let values = t["values"].as_array().unwrap();
         assert_eq!(values.len(), o.values.len());
         for (kv, tv) in o.values.iter().zip(values) {
-            assert_eq!((tv["key"].as_str().unwrap(), tv["value"].as_str().unwrap()), (kv.key.as_str(), kv.value.as_str()));
+            assert_eq!(
+                (tv["key"].as_str().unwrap(), tv["value"].as_str().unwrap()),
+                (kv.key.as_str(), kv.value.as_str())
+            );
         }
     }
     assert_eq!(status[1]["message"], "enabled, idle");

@@ -65,9 +65,14 @@ impl Ros2Args {
             "--ros-rate {}: must be a number of Hz > 0 (e.g. 100)",
             self.ros_rate
         );
-        let node = self.ros_node.clone().unwrap_or_else(|| format!("rtd_{}", instance.replace('-', "_")));
+        let node = self
+            .ros_node
+            .clone()
+            .unwrap_or_else(|| format!("rtd_{}", instance.replace('-', "_")));
         anyhow::ensure!(
-            node.chars().next().is_some_and(|c| c.is_ascii_alphabetic() || c == '_')
+            node.chars()
+                .next()
+                .is_some_and(|c| c.is_ascii_alphabetic() || c == '_')
                 && node.chars().all(|c| c.is_ascii_alphanumeric() || c == '_'),
             "--ros-node {node}: a ROS node name is letters, digits and '_', not starting with a digit"
         );
@@ -128,10 +133,16 @@ pub fn run(
     let info = client.info(options.timeout)?;
     let states = client.subscribe_state()?;
     let mut setpoints = client.setpoint_publisher()?;
-    let mut node = z(Node::new(session, options.domain, &options.namespace, &options.node))?;
+    let mut node = z(Node::new(
+        session,
+        options.domain,
+        &options.namespace,
+        &options.node,
+    ))?;
     let joint_states = z(node.publisher("/joint_states", msg::JOINT_STATE, Qos::DEFAULT_10))?;
     let diagnostics = z(node.publisher("/diagnostics", msg::DIAGNOSTIC_ARRAY, Qos::DEFAULT_10))?;
-    let trajectories = z(node.subscription(&options.trajectory_topic, msg::JOINT_TRAJECTORY, Qos::DEFAULT_10))?;
+    let trajectories =
+        z(node.subscription(&options.trajectory_topic, msg::JOINT_TRAJECTORY, Qos::DEFAULT_10))?;
     let mut ros = Ros2 {
         options,
         info,
@@ -152,7 +163,9 @@ pub fn run(
             }
             ros.verdict = match start(client, &ros, latest.as_ref(), &payload) {
                 Ok(p) => {
-                    let verdict = TrajectoryVerdict::Playing { duration_s: p.duration_s() };
+                    let verdict = TrajectoryVerdict::Playing {
+                        duration_s: p.duration_s(),
+                    };
                     player = Some(p);
                     verdict
                 }
@@ -196,7 +209,12 @@ fn z<T>(r: zenoh::Result<T>) -> anyhow::Result<T> {
 }
 
 /// Decodes and checks a trajectory, then claims its joints.
-fn start(client: &Client, ros: &Ros2, latest: Option<&StateSample>, payload: &[u8]) -> Result<Player, String> {
+fn start(
+    client: &Client,
+    ros: &Ros2,
+    latest: Option<&StateSample>,
+    payload: &[u8],
+) -> Result<Player, String> {
     let traj = JointTrajectory::from_cdr(payload).map_err(|e| format!("not a JointTrajectory: {e}"))?;
     let state = latest.ok_or("no state from the daemon yet")?;
     let plan = Plan::new(&traj, &ros.info, state).map_err(|e| e.to_string())?;
@@ -206,7 +224,10 @@ fn start(client: &Client, ros: &Ros2, latest: Option<&StateSample>, payload: &[u
 impl Ros2 {
     fn on_state(&mut self, s: &StateSample) -> anyhow::Result<()> {
         let period_ns = (1e9 / self.options.rate_hz) as u64;
-        if self.last_joint_states_ns.is_none_or(|t| s.t_ns >= t.saturating_add(period_ns)) {
+        if self
+            .last_joint_states_ns
+            .is_none_or(|t| s.t_ns >= t.saturating_add(period_ns))
+        {
             // Keep the grid: a late cycle does not shift the following ones.
             let t = self.last_joint_states_ns.map_or(s.t_ns, |t| {
                 let behind = (s.t_ns - t) / period_ns.max(1);

@@ -56,7 +56,10 @@ impl Player {
                 .and_then(|r| r.outcome().map_err(|reason| reason.to_string()));
             if let Err(reason) = outcome {
                 release(client, &claimed, timeout);
-                return Err(format!("stream claim of joint '{}' refused: {reason}", joint_name(info, j)));
+                return Err(format!(
+                    "stream claim of joint '{}' refused: {reason}",
+                    joint_name(info, j)
+                ));
             }
             claimed.push(j);
         }
@@ -111,13 +114,21 @@ impl Player {
         for (column, &j) in self.claimed.iter().enumerate() {
             let js = s.joint(usize::from(j));
             if js.is_none_or(|js| js.mode() != Ok(JointMode::Enabled)) {
-                let mode = js.and_then(|js| js.mode().ok()).map_or("unknown", JointMode::as_str);
-                return Some(format!("joint '{}' left enabled ({mode}) at seq {}", joint_name(info, j), s.seq));
+                let mode = js
+                    .and_then(|js| js.mode().ok())
+                    .map_or("unknown", JointMode::as_str);
+                return Some(format!(
+                    "joint '{}' left enabled ({mode}) at seq {}",
+                    joint_name(info, j),
+                    s.seq
+                ));
             }
             let streaming = js.is_some_and(|js| js.motion() == Ok(MotionKind::Stream));
             self.following[column] |= streaming;
             if !streaming && (self.following[column] || since >= NEVER_FOLLOWED) {
-                let motion = js.and_then(|js| js.motion().ok()).map_or("unknown", MotionKind::as_str);
+                let motion = js
+                    .and_then(|js| js.motion().ok())
+                    .map_or("unknown", MotionKind::as_str);
                 return Some(format!(
                     "joint '{}' does not follow the stream (motion {motion} at seq {}): the bridge was away longer \
                      than the stream timeout, or a sample was refused (setpoints_refused in the daemon's stats)",

@@ -43,7 +43,8 @@ impl JointState {
             msg.name.push(j.name.as_str().unwrap_or("?").to_owned());
             msg.position.push(s.position_rad);
             msg.velocity.push(s.velocity_rad_s);
-            msg.effort.push(j.torque_constant_nm_per_a * s.iq_measured_a * j.gear_ratio);
+            msg.effort
+                .push(j.torque_constant_nm_per_a * s.iq_measured_a * j.gear_ratio);
         }
         msg
     }
@@ -70,7 +71,10 @@ mod tests {
     fn effort_is_kt_times_iq_times_the_ratio_of_each_joint() {
         let mut info = DaemonInfo::EMPTY;
         info.joint_count = 2;
-        for (i, (name, kt, ratio)) in [("wrist", 0.132, 80.0), ("elbow", 0.2, 100.0)].into_iter().enumerate() {
+        for (i, (name, kt, ratio)) in [("wrist", 0.132, 80.0), ("elbow", 0.2, 100.0)]
+            .into_iter()
+            .enumerate()
+        {
             info.joints[i].name = FixedStr::new(name).unwrap();
             info.joints[i].torque_constant_nm_per_a = kt;
             info.joints[i].gear_ratio = ratio;
@@ -86,6 +90,12 @@ mod tests {
         assert_eq!(msg.position, [0.0, 0.5]);
         assert!((msg.effort[0] - 0.132 * 2.0 * 80.0).abs() < 1e-12);
         assert!((msg.effort[1] + 0.2 * 1.5 * 100.0).abs() < 1e-12);
-        assert_eq!(msg.header.stamp, Time { sec: 1, nanosec: 500_000_000 });
+        assert_eq!(
+            msg.header.stamp,
+            Time {
+                sec: 1,
+                nanosec: 500_000_000
+            }
+        );
     }
 }

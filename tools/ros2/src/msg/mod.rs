@@ -64,9 +64,17 @@ mod tests {
     fn dds_names_follow_the_ros_names() {
         for t in ALL {
             let mut parts = t.name.split('/');
-            let (pkg, kind, ty) = (parts.next().unwrap(), parts.next().unwrap(), parts.next().unwrap());
+            let (pkg, kind, ty) = (
+                parts.next().unwrap(),
+                parts.next().unwrap(),
+                parts.next().unwrap(),
+            );
             assert_eq!(t.dds_name, format!("{pkg}::{kind}::dds_::{ty}_"));
-            assert!(t.hash.starts_with("RIHS01_") && t.hash.len() == 7 + 64, "{}", t.hash);
+            assert!(
+                t.hash.starts_with("RIHS01_") && t.hash.len() == 7 + 64,
+                "{}",
+                t.hash
+            );
         }
     }
 }

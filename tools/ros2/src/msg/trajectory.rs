@@ -73,6 +73,9 @@ mod tests {
         bytes.extend_from_slice(&[1, 0, 0, 0, 0, 0, 0, 0]); // frame_id "" (length 1, NUL, pad)
         bytes.extend_from_slice(&[1, 0, 0, 0, 2, 0, 0, 0, b'j', 0]); // ["j"]
         let err = JointTrajectory::from_cdr(&bytes).unwrap_err();
-        assert!(matches!(err, CdrError::Truncated { field: "points", .. }), "{err}");
+        assert!(
+            matches!(err, CdrError::Truncated { field: "points", .. }),
+            "{err}"
+        );
     }
 }

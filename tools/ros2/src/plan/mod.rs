@@ -90,14 +90,24 @@ fn check_points(traj: &JointTrajectory, n: usize) -> Result<(bool, bool), Reject
         let v = point_field(&p.velocities, i, "velocities", n)?;
         let a = point_field(&p.accelerations, i, "accelerations", n)?;
         if *with_vel.get_or_insert(v) != v {
-            return Err(Rejection::Mixed { point: i, field: "velocities" });
+            return Err(Rejection::Mixed {
+                point: i,
+                field: "velocities",
+            });
         }
         if *with_acc.get_or_insert(a) != a || (a && !v) {
-            return Err(Rejection::Mixed { point: i, field: "accelerations" });
+            return Err(Rejection::Mixed {
+                point: i,
+                field: "accelerations",
+            });
         }
         let t_s = p.time_from_start.as_secs_f64();
         if !(t_s > previous_s || (i == 0 && t_s == 0.0)) {
-            return Err(Rejection::Time { point: i, t_s, previous_s });
+            return Err(Rejection::Time {
+                point: i,
+                t_s,
+                previous_s,
+            });
         }
         previous_s = t_s;
     }
@@ -112,11 +122,19 @@ fn estimated_velocity(times: &[f64], pos: &[f64], k: usize, v_start: f64) -> f64
     if k == 0 {
         return v_start;
     }
-    let (Some(&t), Some(&p)) = (times.get(k), pos.get(k)) else { return 0.0 };
-    let (Some(&t_next), Some(&p_next)) = (times.get(k + 1), pos.get(k + 1)) else { return 0.0 };
+    let (Some(&t), Some(&p)) = (times.get(k), pos.get(k)) else {
+        return 0.0;
+    };
+    let (Some(&t_next), Some(&p_next)) = (times.get(k + 1), pos.get(k + 1)) else {
+        return 0.0;
+    };
     let (t_prev, p_prev) = (times[k - 1], pos[k - 1]);
     let (before, after) = ((p - p_prev) / (t - t_prev), (p_next - p) / (t_next - t));
-    if before * after > 0.0 { 0.5 * (before + after) } else { 0.0 }
+    if before * after > 0.0 {
+        0.5 * (before + after)
+    } else {
+        0.0
+    }
 }
 
 impl Plan {
@@ -152,7 +170,11 @@ impl Plan {
         for (column, &j) in joints.iter().enumerate() {
             let ji = &info.joints()[usize::from(j)];
             let js = state.joint(usize::from(j)).copied().unwrap_or_default();
-            let setpoint = Sample { pos: js.setpoint_position_rad, vel: js.setpoint_velocity_rad_s, acc: 0.0 };
+            let setpoint = Sample {
+                pos: js.setpoint_position_rad,
+                vel: js.setpoint_velocity_rad_s,
+                acc: 0.0,
+            };
             let name = || ji.name.as_str().unwrap_or("?").to_owned();
             let mut samples: Vec<Sample> = Vec::with_capacity(knots.len());
             if starts_at_zero {
@@ -184,20 +206,34 @@ impl Plan {
             if let Some(last) = samples.last()
                 && (last.vel != 0.0 || last.acc != 0.0)
             {
-                return Err(Rejection::EndsMoving { joint: name(), velocity_rad_s: last.vel });
+                return Err(Rejection::EndsMoving {
+                    joint: name(),
+                    velocity_rad_s: last.vel,
+                });
             }
             let joint_segments = knots
                 .windows(2)
                 .zip(samples.windows(2))
                 .map(|(t, s)| {
                     let h = t[1] - t[0];
-                    if with_acc { Segment::quintic(h, s[0], s[1]) } else { Segment::hermite(h, s[0], s[1]) }
+                    if with_acc {
+                        Segment::quintic(h, s[0], s[1])
+                    } else {
+                        Segment::hermite(h, s[0], s[1])
+                    }
                 })
                 .collect::<Result<Vec<_>, _>>()
-                .map_err(|e| Rejection::Interpolation { joint: name(), reason: e.to_string() })?;
+                .map_err(|e| Rejection::Interpolation {
+                    joint: name(),
+                    reason: e.to_string(),
+                })?;
             segments.push(joint_segments);
         }
-        let plan = Self { joints, knots, segments };
+        let plan = Self {
+            joints,
+            knots,
+            segments,
+        };
         plan.check(info, info.period_ns)?;
         Ok(plan)
     }
@@ -229,8 +265,14 @@ impl Plan {
 
     /// Joint `column`'s (in the message's order) position, velocity and acceleration at `t` s.
     pub fn sample(&self, column: usize, t: f64) -> Sample {
-        let Some(segments) = self.segments.get(column) else { return Sample::default() };
-        let interval = self.knots.partition_point(|&k| k <= t).saturating_sub(1).min(segments.len() - 1);
+        let Some(segments) = self.segments.get(column) else {
+            return Sample::default();
+        };
+        let interval = self
+            .knots
+            .partition_point(|&k| k <= t)
+            .saturating_sub(1)
+            .min(segments.len() - 1);
         segments[interval].sample(t - self.knots[interval])
     }
 
@@ -240,7 +282,10 @@ impl Plan {
             let s = self.sample(column, t);
             sample.set(
                 usize::from(j),
-                JointSetpoint { acceleration_rad_s2: s.acc, ..JointSetpoint::new(s.pos, s.vel) },
+                JointSetpoint {
+                    acceleration_rad_s2: s.acc,
+                    ..JointSetpoint::new(s.pos, s.vel)
+                },
             );
         }
     }
@@ -261,7 +306,13 @@ fn check_limits(ji: &JointInfo, t_s: f64, s: Sample) -> Result<(), Rejection> {
         None
     };
     match limit {
-        Some((quantity, value, limit)) => Err(Rejection::Limit { joint: joint(), quantity, t_s, value, limit }),
+        Some((quantity, value, limit)) => Err(Rejection::Limit {
+            joint: joint(),
+            quantity,
+            t_s,
+            value,
+            limit,
+        }),
         None => Ok(()),
     }
 }

@@ -55,7 +55,9 @@ pub enum Rejection {
         expected: usize,
     },
     /// Some points give velocities (or accelerations) and others do not, or accelerations come without velocities.
-    #[error("point {point}: {field} must be given for every point or for none (and accelerations only with velocities)")]
+    #[error(
+        "point {point}: {field} must be given for every point or for none (and accelerations only with velocities)"
+    )]
     Mixed {
         /// Point index.
         point: usize,
