@@ -137,6 +137,14 @@ bit_set! {
         /// Another master drives the joint's bus: a SYNC or a command to its motor board that this daemon
         /// did not send.
         FOREIGN_MASTER = 15, "foreign-master";
+        /// A CiA 402 drive's heartbeat was not seen within its consumer timeout.
+        DRIVE_HEARTBEAT_LOST = 16, "drive-heartbeat-lost";
+        /// A CiA 402 drive sent an EMCY message (its error code and register are in the fault record).
+        DRIVE_EMCY = 17, "drive-emcy";
+        /// A CiA 402 drive reports its fault state, or is not in "operation enabled" while the joint is.
+        DRIVE_STATE = 18, "drive-state";
+        /// A CiA 402 drive's TPDO did not arrive in the cycle's receive window.
+        PDO_MISSING = 19, "pdo-missing";
 }
 
 bit_set! {

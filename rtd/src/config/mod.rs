@@ -37,6 +37,8 @@ use rtd_can::bus::udp::UdpConfig;
 use rtd_cli_support::escape;
 pub use rtd_model::oil::OilCase;
 
+#[cfg(test)]
+use crate::engine::{Cia402Mode, DriveSettings};
 use crate::engine::{JointSettings, OverrunBudget, ValidSettings};
 use crate::rt::{RtThreadSettings, Strictness};
 
@@ -119,6 +121,8 @@ pub struct JointConfig {
     pub settings: JointSettings,
     /// The simulated plant; `Some` exactly for joints on a sim bus.
     pub sim: Option<SimJointConfig>,
+    /// A CiA 402 drive's EDS file (checked: it lists the mapped objects as mappable).
+    pub eds: Option<PathBuf>,
 }
 
 /// The simulated plant of one joint.

@@ -120,10 +120,13 @@ pub struct RawJoint {
     pub name: String,
     /// Name of the joint's bus.
     pub bus: String,
-    /// Resolver board node id, 1..=127.
-    pub resolver_node: i64,
-    /// Motor board node id, 1..=127.
-    pub motor_node: i64,
+    /// Resolver board node id, 1..=127 (the paper's boards; not with a `cia402` drive).
+    pub resolver_node: Option<i64>,
+    /// Motor board node id, 1..=127 (the paper's boards; not with a `cia402` drive).
+    pub motor_node: Option<i64>,
+    /// What drives the joint: `{ kind = "boards" }` (the default: `resolver_node`, `motor_node`) or
+    /// `{ kind = "cia402", node = 5, ... }`.
+    pub drive: Option<RawDrive>,
     /// Gear ratio I (motor turns per joint turn).
     pub gear_ratio: f64,
     /// Resolver mounting offset on the motor shaft, rad. Default 0.
@@ -155,6 +158,33 @@ pub struct RawJoint {
     pub observer: Option<RawObserver>,
     /// The simulated plant, for joints on a `sim` bus only.
     pub sim: Option<RawSimJoint>,
+}
+
+/// `joint.drive`.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum RawDrive {
+    /// The paper's resolver board and motor board (`resolver_node`, `motor_node`).
+    Boards,
+    /// A CANopen CiA 402 servo drive.
+    Cia402 {
+        /// CANopen node id, 1..=127.
+        node: i64,
+        /// `"cst"` (default: rtd's loop sends target torque) or `"csp"` (the drive closes the loop).
+        mode: Option<String>,
+        /// The drive's EDS file: the mapped objects must exist there and be mappable.
+        eds: Option<String>,
+        /// Position actual value counts per motor turn.
+        counts_per_turn: i64,
+        /// Motor rated torque (0x6076), N·m: torques are per mille of it.
+        rated_torque_nm: f64,
+        /// Heartbeat producer time written to the drive, ms. Default 10.
+        heartbeat_ms: Option<i64>,
+        /// No heartbeat for this long latches `drive-heartbeat-lost`, ms. Default 5 × heartbeat_ms.
+        heartbeat_timeout_ms: Option<f64>,
+        /// Consecutive cycles a TPDO may miss before `pdo-missing` latches. Default 1.
+        pdo_miss_cycles: Option<i64>,
+    },
 }
 
 /// `[joint.limits]`.

@@ -28,6 +28,7 @@ use crate::rt::{RtThreadSettings, Strictness};
 mod budgets;
 mod buses;
 mod control;
+mod drive;
 mod engine;
 mod joints;
 

@@ -40,6 +40,9 @@ pub(super) struct BusSlot {
     pub expected: usize,
     /// Counter of the next SYNC.
     pub sync_counter: u8,
+    /// Joints on the paper's boards and on CiA 402 drives on this bus (a bus of drives only gets CANopen's SYNC).
+    pub boards: usize,
+    pub drives: usize,
     condition: BusCondition,
     /// Cumulative counters.
     pub counters: BusCounters,
@@ -54,6 +57,8 @@ impl BusSlot {
             motor_owner: [None; NODES],
             expected: 0,
             sync_counter: 0,
+            boards: 0,
+            drives: 0,
             condition: BusCondition::default(),
             counters: BusCounters::ZERO,
             foreign: ForeignMaster::new(),

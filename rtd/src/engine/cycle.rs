@@ -18,7 +18,9 @@ use rtd_ipc_types::{MotionKind, WarningBits};
 use rtd_time::Nanos;
 
 use super::bus::BusCondition;
+use super::cia402::Cia402Mode;
 use super::detectors::FaultSet;
+use super::joint::LoopOutput;
 use super::runtime::JointRuntime;
 use super::safety::{Fault, FaultPolicy, Reaction};
 use super::timing::OverrunWindow;
@@ -100,7 +102,14 @@ impl JointRuntime {
         } else {
             0.0
         };
-        let out = self.control.step_with_current(&reference, position, torque_a);
+        let out = match self.cia402.as_mut() {
+            // CSP: the drive closes the loop on the reference; rtd's K_r does not run.
+            Some(link) if link.settings.mode == Cia402Mode::Csp => {
+                link.position_error_rad = reference.position_rad - position;
+                LoopOutput::idle(reference.is_finite())
+            }
+            _ => self.control.step_with_current(&reference, position, torque_a),
+        };
         self.output.iq_a = out.iq_a;
         self.detect_loop(now, &reference, position, &out, faults, warnings);
     }

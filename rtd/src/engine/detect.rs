@@ -69,6 +69,11 @@ impl JointRuntime {
             FaultBits::FRAME_ERRORS,
             self.detectors.frame_errors.tripped(),
         );
+        fault_if(
+            &mut bits,
+            FaultBits::DRIVE_HEARTBEAT_LOST,
+            self.drive_heartbeat_silent_ns(now, started).is_some(),
+        );
         bits
     }
 
@@ -147,6 +152,7 @@ impl JointRuntime {
         if let Some(id) = bus.foreign_master {
             faults.push(Fault::ForeignMaster { id });
         }
+        self.detect_drive(now, started, faults);
         missed
     }
 
@@ -156,7 +162,8 @@ impl JointRuntime {
     /// shows after a cycle or two, well inside the timeout.
     fn state_mismatch(&mut self) -> Option<Fault> {
         let fb = self.feedback;
-        if !fb.motor_fresh {
+        // A CiA 402 drive's power state is `detect_drive`'s (the `drive-state` fault).
+        if !fb.motor_fresh || self.cia402.is_some() {
             return None;
         }
         let reported_enabled = match fb.motor_state {

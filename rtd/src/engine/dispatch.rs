@@ -1,5 +1,5 @@
 //! Routing one received frame to the joint that owns its node id: decode, count, and hand it to the joint's
-//! slot (resolver sample, motor status or health, a CRC error), or note another master's SYNC or command in
+//! slot (resolver sample, motor status or health, a CRC error; a CiA 402 drive's TPDO, EMCY or heartbeat), or note another master's SYNC or command in
 //! the bus's foreign-master record. It decides nothing about timeouts or faults: the joints' checks do.
 
 use rtd_can::CanFrame;
@@ -7,6 +7,7 @@ use rtd_can::protocol::{self, DecodeError, Message, MessageKind};
 use rtd_time::Nanos;
 
 use super::bus::BusSlot;
+use super::cia402::wire::{self as cia402_wire, DriveFrameError};
 use super::runtime::JointRuntime;
 
 /// Frame `frame` received on `bus` at `now` (`late`: after its cycle's window), for the joints of the engine.
@@ -19,6 +20,9 @@ pub(super) fn frame(
     late: bool,
 ) {
     bus.counters.rx_frames = bus.counters.rx_frames.wrapping_add(1);
+    if bus.drives > 0 && cia402_frame(bus, joints, frame, now, late) {
+        return;
+    }
     match protocol::decode(frame) {
         Ok(Message::ResolverSample(node, sample)) => {
             match bus
@@ -72,4 +76,43 @@ pub(super) fn frame(
             bus.counters.rx_unclaimed = bus.counters.rx_unclaimed.wrapping_add(1);
         }
     }
+}
+
+/// A frame from a CiA 402 drive of this bus (TPDO, EMCY, heartbeat), or another master's CANopen SYNC: handled
+/// here (true), else left to the boards' protocol (false: the node is a board's, or the function is not one of
+/// a drive's cyclic frames).
+fn cia402_frame(
+    bus: &mut BusSlot,
+    joints: &mut [JointRuntime],
+    frame: &CanFrame,
+    now: Nanos,
+    late: bool,
+) -> bool {
+    if frame.id() == cia402_wire::SYNC_ID {
+        // The paper's SYNC (DLC 2, CRC) is the boards' decoder's; a CANopen SYNC (DLC 0 or 1) is another master's.
+        if frame.len() <= 1 {
+            bus.foreign.observe(frame.id(), now);
+            bus.counters.rx_unclaimed = bus.counters.rx_unclaimed.wrapping_add(1);
+            return true;
+        }
+        return false;
+    }
+    let Some(node) = protocol::NodeId::new(cia402_wire::node_of(frame.id())) else {
+        return false;
+    };
+    let Some(joint) = bus
+        .owner(MessageKind::MotorStatus, node)
+        .and_then(|j| joints.get_mut(j))
+        .filter(|j| j.cia402.is_some())
+    else {
+        return false;
+    };
+    match cia402_wire::decode(frame) {
+        Ok(decoded) => joint.on_drive_frame(now, decoded, late),
+        // An SDO reply, a heartbeat of the wrong length: not the cycle's.
+        Err(DriveFrameError::NotCyclic | DriveFrameError::Length) => {
+            bus.counters.rx_unclaimed = bus.counters.rx_unclaimed.wrapping_add(1);
+        }
+    }
+    true
 }

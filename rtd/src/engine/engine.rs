@@ -34,6 +34,7 @@ use rtd_ipc_types::{BusCounters, JointCanCounters, JointState};
 use rtd_time::Nanos;
 
 use super::bus::BusSlot;
+use super::cia402;
 use super::cycle::CycleInputs;
 use super::dispatch;
 use super::multiturn::{HomingRecord, RestoreOutcome};
@@ -103,8 +104,14 @@ impl Engine {
             }
             if let (Some(bus), Ok(index)) = (buses.get_mut(js.bus), u8::try_from(j)) {
                 // Validation claimed the same ids on the same buses: both claims succeed.
-                bus.claim(MessageKind::ResolverSample, built.resolver, index);
-                bus.claim(MessageKind::MotorStatus, built.motor, index);
+                if js.drive.cia402().is_some() {
+                    bus.claim(MessageKind::MotorStatus, built.motor, index);
+                    bus.drives += 1;
+                } else {
+                    bus.claim(MessageKind::ResolverSample, built.resolver, index);
+                    bus.claim(MessageKind::MotorStatus, built.motor, index);
+                    bus.boards += 1;
+                }
             }
             joints.push(JointRuntime::new(
                 js.clone(),
@@ -225,12 +232,20 @@ impl Engine {
             if slot.expected == 0 {
                 continue;
             }
-            let frame = protocol::Sync {
-                counter: slot.sync_counter,
-            }
-            .encode();
+            let frame = if slot.boards == 0 {
+                cia402::wire::sync()
+            } else {
+                Some(
+                    protocol::Sync {
+                        counter: slot.sync_counter,
+                    }
+                    .encode(),
+                )
+            };
             slot.sync_counter = slot.sync_counter.wrapping_add(1);
-            slot.send(bus, &frame);
+            if let Some(frame) = frame {
+                slot.send(bus, &frame);
+            }
             // A batching transport (CAN over UDP) sends the SYNC now: the answers are awaited next.
             slot.flush(bus);
         }

@@ -73,6 +73,20 @@ pub struct LoopOutput {
     pub non_finite: bool,
 }
 
+impl LoopOutput {
+    /// No current (a drive that closes the loop itself, CiA 402 CSP); `non_finite` unless `finite`.
+    #[must_use]
+    pub const fn idle(finite: bool) -> Self {
+        Self {
+            iq_a: 0.0,
+            feedforward_a: 0.0,
+            compensation_a: 0.0,
+            saturated: false,
+            non_finite: !finite,
+        }
+    }
+}
+
 /// The observer and what it needs between cycles.
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct ObserverState {

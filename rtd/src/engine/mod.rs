@@ -32,6 +32,7 @@
 
 mod admit;
 mod bus;
+pub mod cia402;
 mod command;
 mod cycle;
 mod detect;
@@ -57,6 +58,7 @@ pub mod timing;
 pub mod valid;
 
 pub use bus::BusCondition;
+pub use cia402::{Cia402Mode, Cia402Settings, DriveSettings};
 pub use engine::{CycleReport, Engine};
 pub use foreign::FOREIGN_MASTER_HOLD;
 pub use multiturn::{HomingRecord, PositionTracker, RestoreOutcome};

@@ -9,6 +9,8 @@ use rtd_can::protocol::{MotorHealth, MotorStatus, NodeId, ResolverSample};
 use rtd_ipc_types::{JointCanCounters, JointMode, JointSetpoint, JointState, MotionKind, WarningBits};
 use rtd_time::Nanos;
 
+use super::cia402::Cia402Link;
+use super::cia402::wire::DriveFrame;
 use super::detectors::{Detectors, FaultSet};
 use super::feedback::Feedback;
 use super::joint::JointLoop;
@@ -47,6 +49,8 @@ pub(super) struct JointRuntime {
     /// This cycle's time and the loop's overruns within the window then (kept with a fault that latches).
     pub cycle_at: Nanos,
     pub overruns: OverrunWindow,
+    /// The joint's CiA 402 drive (`None`: the paper's boards).
+    pub cia402: Option<Cia402Link>,
 }
 
 impl JointRuntime {
@@ -66,7 +70,15 @@ impl JointRuntime {
         };
         let tracker = PositionTracker::new(settings.model.gear_ratio, settings.resolver_offset_rad);
         let stream = StreamHold::new(settings.command_timeout);
+        let cia402 = settings.drive.cia402().map(|d| {
+            Cia402Link::new(
+                *d,
+                settings.model.gear_ratio,
+                settings.model.torque_constant_nm_per_a,
+            )
+        });
         Self {
+            cia402,
             settings,
             limits,
             motor_node,
@@ -132,7 +144,12 @@ impl JointRuntime {
             .feedback
             .on_resolver(now, &sample, late, self.settings.model.gear_ratio);
         self.count_rx(late, skipped);
-        if let Some(mut outcome) = self.tracker.update(sample.angle_raw) {
+        self.on_motor_angle(sample.angle_raw);
+    }
+
+    /// A new motor angle (16 bits per motor turn) for the multi-turn position, and the homing restore's outcome.
+    fn on_motor_angle(&mut self, angle_raw: u16) {
+        if let Some(mut outcome) = self.tracker.update(angle_raw) {
             // A record that puts the joint outside its soft limits (another joint's, a planted or stale file, changed
             // limits) is refused like one whose motor angle disagrees.
             let (min, max) = (self.limits.position_min_rad, self.limits.position_max_rad);
@@ -144,6 +161,36 @@ impl JointRuntime {
             }
             self.restore_outcome = Some(outcome);
             self.homing_changed = true;
+        }
+    }
+
+    /// A decoded frame of the joint's CiA 402 drive: TPDO1 is the position feedback (the resolver's place),
+    /// TPDO2 the velocity and torque (the motor status's), EMCY and heartbeat the drive's supervision.
+    pub(super) fn on_drive_frame(&mut self, now: Nanos, frame: DriveFrame, late: bool) {
+        let Some(link) = self.cia402.as_mut() else {
+            return;
+        };
+        link.on_frame(now, frame);
+        let link = *link;
+        match frame {
+            DriveFrame::Tpdo1 { position_counts, .. } => {
+                self.feedback.on_drive_position(now, late);
+                self.count_rx(late, false);
+                self.on_motor_angle(link.tracker_angle(position_counts));
+            }
+            DriveFrame::Tpdo2 {
+                velocity_counts_s,
+                torque_permille,
+            } => {
+                let velocity = link.joint_velocity_rad_s(velocity_counts_s);
+                self.feedback
+                    .on_drive_motion(now, late, velocity, link.current_a(torque_permille));
+                self.count_rx(late, false);
+            }
+            DriveFrame::Emcy { .. } | DriveFrame::Heartbeat { .. } => {
+                self.detectors.frame_errors.on_good();
+                self.counters.rx_frames = self.counters.rx_frames.wrapping_add(1);
+            }
         }
     }
 
@@ -174,6 +221,13 @@ impl JointRuntime {
     /// The command frame of this cycle (zero current and disabled unless closed loop).
     pub(super) fn command_frame(&mut self) -> Option<CanFrame> {
         let closed_loop = self.drive.is_closed_loop();
+        if let Some(link) = self.cia402.as_mut() {
+            let out = &mut self.output;
+            out.commanded_enable = closed_loop;
+            let clearing = out.board_clear_cycles > 0;
+            out.board_clear_cycles = out.board_clear_cycles.saturating_sub(1);
+            return link.rpdo(self.cycle_at, closed_loop, clearing, out.iq_a);
+        }
         self.output
             .command_frame(self.motor_node, closed_loop, self.settings.watchdog_ms)
     }

@@ -98,6 +98,31 @@ pub enum Fault {
         /// How long the mismatch has lasted, ns.
         for_ns: u64,
     },
+    /// A CiA 402 drive's heartbeat was not seen for longer than its consumer timeout.
+    DriveHeartbeatLost {
+        /// Time since the last heartbeat (or since start), ns.
+        silent_ns: u64,
+    },
+    /// A CiA 402 drive sent an EMCY message.
+    DriveEmcy {
+        /// The emergency error code (CiA 301/402, e.g. 0x2310 over-current).
+        code: u16,
+        /// The error register (0x1001).
+        register: u8,
+    },
+    /// A CiA 402 drive reports fault, or is not in "operation enabled" while the joint is enabled (it dropped
+    /// out, or did not get there within the feedback timeout).
+    DriveState {
+        /// The drive's statusword (0x6041).
+        statusword: u16,
+    },
+    /// A CiA 402 drive's TPDO missed the receive window in consecutive cycles.
+    PdoMissing {
+        /// The TPDO (1 or 2) missing last.
+        tpdo: u8,
+        /// Consecutive cycles it has been missing.
+        cycles: u8,
+    },
     /// The control loop overran more often than its budget allows within the window.
     Timing {
         /// Overruns within the window.
@@ -137,6 +162,10 @@ impl Fault {
             Self::MotorStateMismatch { .. } => FaultBits::MOTOR_STATE_MISMATCH,
             Self::Timing { .. } => FaultBits::TIMING,
             Self::ForeignMaster { .. } => FaultBits::FOREIGN_MASTER,
+            Self::DriveHeartbeatLost { .. } => FaultBits::DRIVE_HEARTBEAT_LOST,
+            Self::DriveEmcy { .. } => FaultBits::DRIVE_EMCY,
+            Self::DriveState { .. } => FaultBits::DRIVE_STATE,
+            Self::PdoMissing { .. } => FaultBits::PDO_MISSING,
         }
     }
 }
@@ -176,7 +205,11 @@ impl FaultPolicy {
             | Fault::Watchdog
             | Fault::MotorStateMismatch { .. }
             | Fault::Timing { .. }
-            | Fault::ForeignMaster { .. } => Reaction::Disable,
+            | Fault::ForeignMaster { .. }
+            | Fault::DriveHeartbeatLost { .. }
+            | Fault::DriveEmcy { .. }
+            | Fault::DriveState { .. }
+            | Fault::PdoMissing { .. } => Reaction::Disable,
         }
     }
 }

@@ -12,6 +12,7 @@ use core::time::Duration;
 use rtd_control::TransferFunction;
 use rtd_model::JointParams;
 
+pub use super::cia402::DriveSettings;
 pub use super::timing::OverrunBudget;
 
 /// The lumped-disturbance observer (issue 8): an extended-state observer on the joint's nominal model
@@ -149,6 +150,8 @@ pub struct JointSettings {
     /// The motor board's nominal DC bus voltage range, V (`min < max`): a health frame outside it sets
     /// `WarningBits::BUS_VOLTAGE`. The board protects itself (under/over-voltage faults); this is the early sign.
     pub bus_voltage_range_v: (f64, f64),
+    /// What drives the joint: the paper's boards (the default) or a CiA 402 drive.
+    pub drive: DriveSettings,
 }
 
 impl JointSettings {
@@ -191,6 +194,7 @@ impl JointSettings {
             profile: ProfileShape::Trapezoid,
             watchdog_ms: 20,
             bus_voltage_range_v: (40.0, 56.0),
+            drive: DriveSettings::Boards,
         }
     }
 }

@@ -14,6 +14,7 @@ use rtd_can::protocol::{MessageKind, NodeId};
 use rtd_ipc_types::{MAX_BUSES, MAX_JOINTS};
 
 use super::bus::BusSlot;
+use super::cia402::Cia402Problem;
 use super::joint::{JointLoop, LoopBuildError};
 use super::multiturn;
 use super::settings::{EngineSettings, JointSettings};
@@ -76,6 +77,8 @@ pub enum JointField {
     Controller,
     /// `observer.bandwidth_rad_s`.
     Observer,
+    /// `drive` (a CiA 402 drive's settings).
+    Drive,
 }
 
 impl JointField {
@@ -100,6 +103,7 @@ impl JointField {
             Self::Watchdog => "watchdog_ms",
             Self::Controller => "controller",
             Self::Observer => "observer.bandwidth_rad_s",
+            Self::Drive => "drive",
         }
     }
 }
@@ -146,6 +150,9 @@ pub enum Problem {
         /// The fastest limit allowed ([`multiturn::check_velocity_limit`]), rad/s.
         max_rad_s: f64,
     },
+    /// A CiA 402 drive's settings break a rule.
+    #[error("{0}")]
+    Drive(Cia402Problem),
     /// The joint's loop (controller, feedforward model, observer, current limit) cannot be built.
     #[error("{0}")]
     Loop(LoopBuildError),
@@ -342,6 +349,9 @@ fn check_joint(js: &JointSettings, period_s: f64, at: &mut impl FnMut(JointField
     if js.watchdog_ms == 0 {
         at(JointField::Watchdog, Problem::NotPositive);
     }
+    if let Some(d) = js.drive.cia402() {
+        d.check(|p| at(JointField::Drive, Problem::Drive(p)));
+    }
 }
 
 /// Node ids valid (rtd-can's [`NodeId`]) and unique per bus (the bus's claims, as the engine keeps them).
@@ -369,6 +379,14 @@ fn claim_nodes(
     let bus = buses.get_mut(js.bus)?;
     let index = u8::try_from(index).ok()?;
     let mut ok = true;
+    if js.drive.cia402().is_some() {
+        // One node id for the drive's every frame: both fields hold it.
+        if resolver != motor || !bus.claim(MessageKind::MotorStatus, motor, index) {
+            at(JointField::MotorNode, Problem::NodeId(js.motor_node));
+            return None;
+        }
+        return Some((resolver, motor));
+    }
     if !bus.claim(MessageKind::ResolverSample, resolver, index) {
         at(JointField::ResolverNode, Problem::NodeId(js.resolver_node));
         ok = false;

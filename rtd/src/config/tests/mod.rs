@@ -6,6 +6,7 @@ use super::*;
 use toml::{Table, Value};
 
 mod buses;
+mod cia402;
 mod control;
 mod joints;
 

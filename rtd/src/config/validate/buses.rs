@@ -14,6 +14,7 @@ use super::super::raw::{RawBus, RawTransport};
 use super::super::{BusConfig, JointConfig, Transport};
 use super::{BITRATE, Checker, DEFAULT_BITRATE, MAX_IFNAME_BYTES, NOISE_RAD};
 use crate::engine::JointSettings;
+use crate::engine::cia402::budget as cia402_budget;
 
 pub(super) fn buses(c: &mut Checker, raw: &[RawBus]) -> Vec<BusConfig> {
     if raw.is_empty() {
@@ -181,7 +182,8 @@ fn udp_transport(
 }
 
 /// Every bus must carry one cycle of its joints' frames within the period (worst case: bit stuffing, and
-/// as many health frames in one cycle as motor boards share a health slot).
+/// as many health frames in one cycle as motor boards share a health slot; a CiA 402 drive's TPDOs, RPDO and a
+/// heartbeat, `engine::cia402::budget`).
 ///
 /// The replies (everything but the motor commands) must also arrive within the receive window.
 pub(super) fn bus_budget(
@@ -200,8 +202,20 @@ pub(super) fn bus_budget(
         if on_bus.is_empty() || !BITRATE.contains(&b.bitrate_bit_s) {
             continue;
         }
-        let motor_nodes = on_bus.iter().filter_map(|s| protocol::NodeId::new(s.motor_node));
-        let bits = protocol::cycle_bits_for_nodes(on_bus.len(), motor_nodes);
+        let (drives, boards): (Vec<&&JointSettings>, Vec<&&JointSettings>) =
+            on_bus.iter().partition(|s| s.drive.cia402().is_some());
+        let motor_nodes = boards.iter().filter_map(|s| protocol::NodeId::new(s.motor_node));
+        let board_bits = protocol::cycle_bits_for_nodes(boards.len(), motor_nodes);
+        // The boards' cycle includes their SYNC; a bus of drives only has CANopen's instead.
+        let sync_bits = if boards.is_empty() {
+            cia402_budget::sync_bits()
+        } else {
+            board_bits
+        };
+        let drive_modes = drives.iter().filter_map(|s| s.drive.cia402()).map(|d| d.mode);
+        let drive_bits: u32 = drive_modes.clone().map(cia402_budget::drive_bits).sum();
+        let bits = sync_bits.saturating_add(drive_bits);
+        let drive_rpdo_bits: u32 = drive_modes.map(cia402_budget::rpdo_bits).sum();
         let needed_ns = protocol::bits_to_ns(bits, u32::try_from(b.bitrate_bit_s).unwrap_or(u32::MAX));
         let period_ns = u64::try_from(period.as_nanos()).unwrap_or(u64::MAX);
         if needed_ns > period_ns {
@@ -218,7 +232,7 @@ pub(super) fn bus_budget(
             );
         }
         let reply_ns = protocol::bits_to_ns(
-            protocol::reply_bits(bits, on_bus.len()),
+            protocol::reply_bits(bits, boards.len()).saturating_sub(drive_rpdo_bits),
             u32::try_from(b.bitrate_bit_s).unwrap_or(u32::MAX),
         );
         let window_ns = u64::try_from(rx_window.as_nanos()).unwrap_or(u64::MAX);

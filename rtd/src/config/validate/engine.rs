@@ -34,6 +34,7 @@ fn key(path: FieldPath) -> String {
         JointField::Watchdog => "watchdog_ms",
         JointField::Controller => "controller",
         JointField::Observer => "observer.bandwidth_rad_s",
+        JointField::Drive => "drive",
     };
     format!("joint[{index}].{field}")
 }

@@ -5,14 +5,14 @@
 use core::time::Duration;
 use std::collections::HashMap;
 
-use super::super::raw::{RawBus, RawJoint, RawOilLoss, RawProfile, RawSimJoint};
+use super::super::raw::{RawBus, RawDrive, RawJoint, RawOilLoss, RawProfile, RawSimJoint};
 use super::super::{BusConfig, JointConfig, OilCase, SimJointConfig, Transport};
 use super::{
     ACCEL_RAD_S2, BUS_VOLTAGE_V, CURRENT_A, Checker, FOLLOWING_FLOOR_RAD, FOLLOWING_PER_SPEED_S, GEAR_RATIO,
     JERK_RAD_S3, MAX_NAME_BYTES, NODE_ID, OFFSET_RAD, POSITION_RAD, TIMEOUT_MS, UNCERTAINTY_REL,
-    VELOCITY_RAD_S, WATCHDOG_MS, budgets, control,
+    VELOCITY_RAD_S, WATCHDOG_MS, budgets, control, drive,
 };
-use crate::engine::{FollowingErrorSettings, JointLimits, JointSettings, ProfileShape};
+use crate::engine::{DriveSettings, FollowingErrorSettings, JointLimits, JointSettings, ProfileShape};
 use rtd_ipc_types::MAX_JOINTS;
 
 pub(super) fn joints(
@@ -83,8 +83,57 @@ pub(super) fn joints(
             }
             u8::try_from(id).unwrap_or(1)
         };
-        let resolver_node = node(c, "resolver_node", j.resolver_node);
-        let motor_node = node(c, "motor_node", j.motor_node);
+        let (resolver_node, motor_node, drive, eds) = match &j.drive {
+            None | Some(RawDrive::Boards) => {
+                let mut board = |c: &mut Checker, field: &str, id: Option<i64>| match id {
+                    Some(id) => node(c, field, id),
+                    None => {
+                        c.report(
+                            key(field),
+                            "(missing)",
+                            "the paper's boards need resolver_node and motor_node (1..=127); for a CiA 402 drive set \
+                             drive = { kind = \"cia402\", node = .. } instead",
+                        );
+                        1
+                    }
+                };
+                let resolver_node = board(c, "resolver_node", j.resolver_node);
+                let motor_node = board(c, "motor_node", j.motor_node);
+                (resolver_node, motor_node, DriveSettings::Boards, None)
+            }
+            Some(RawDrive::Cia402 {
+                node: id,
+                mode,
+                eds,
+                counts_per_turn,
+                rated_torque_nm,
+                heartbeat_ms,
+                heartbeat_timeout_ms,
+                pdo_miss_cycles,
+            }) => {
+                for (field, v) in [("resolver_node", j.resolver_node), ("motor_node", j.motor_node)] {
+                    if let Some(v) = v {
+                        c.report(
+                            key(field),
+                            v,
+                            "a cia402 drive has one node id, drive.node: remove resolver_node and motor_node",
+                        );
+                    }
+                }
+                let n = node(c, "drive.node", *id);
+                let raw = drive::RawCia402 {
+                    mode: mode.as_deref(),
+                    eds: eds.as_deref(),
+                    counts_per_turn: *counts_per_turn,
+                    rated_torque_nm: *rated_torque_nm,
+                    heartbeat_ms: *heartbeat_ms,
+                    heartbeat_timeout_ms: *heartbeat_timeout_ms,
+                    pdo_miss_cycles: *pdo_miss_cycles,
+                };
+                let (settings, eds) = drive::cia402(c, &key("drive"), n, &raw, period);
+                (n, n, DriveSettings::Cia402(settings), eds)
+            }
+        };
 
         let gear_ratio = c.f64_in(
             &key("gear_ratio"),
@@ -240,8 +289,10 @@ pub(super) fn joints(
                 profile,
                 watchdog_ms,
                 bus_voltage_range_v,
+                drive,
             },
             sim,
+            eds,
         });
     }
     out

@@ -1,0 +1,219 @@
+//! `joint.drive = { kind = "cia402", ... }`: its keys, node ids shared with the boards' on a bus, its EDS, and
+//! the bus budget of its PDOs.
+
+use super::*;
+
+/// Joint 0 becomes a CiA 402 drive at `node` (CST, 4096 counts, 0.5 N·m).
+fn make_drive(t: &mut Table, node: i64) -> &mut Table {
+    let j = joint0(t);
+    j.remove("resolver_node");
+    j.remove("motor_node");
+    let mut d = Table::new();
+    d.insert("kind".into(), "cia402".into());
+    d.insert("node".into(), node.into());
+    d.insert("counts_per_turn".into(), 4096.into());
+    d.insert("rated_torque_nm".into(), 0.5.into());
+    j.insert("drive".into(), Value::Table(d));
+    j["drive"].as_table_mut().unwrap()
+}
+
+fn write_eds(name: &str, text: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("rtd-cia402-eds-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+const FULL_EDS: &str = "[6040]\nPDOMapping=1\n[6041]\nPDOMapping=1\n[6060]\nPDOMapping=0\n[6064]\nPDOMapping=1\n\
+                        [606C]\nPDOMapping=1\n[6071]\nPDOMapping=1\n[6077]\nPDOMapping=1\n";
+
+#[test]
+fn a_cia402_joint_loads_with_its_defaults() {
+    let mut t = base();
+    make_drive(&mut t, 5);
+    let c = validate_table(&t, Mode::Sim).unwrap();
+    let s = &c.joints()[0].settings;
+    let DriveSettings::Cia402(d) = s.drive else {
+        panic!("{:?}", s.drive)
+    };
+    assert_eq!((d.node, d.mode, d.counts_per_turn), (5, Cia402Mode::Cst, 4096));
+    assert_eq!((s.resolver_node, s.motor_node), (5, 5));
+    assert_eq!(d.heartbeat_producer_ms, 10);
+    assert_eq!(d.heartbeat_timeout, Duration::from_millis(50));
+    assert_eq!(d.pdo_miss_cycles, 1);
+    // The boards' kind is the default, and may be written out.
+    let mut t = base();
+    let mut d = Table::new();
+    d.insert("kind".into(), "boards".into());
+    joint0(&mut t).insert("drive".into(), Value::Table(d));
+    let c = validate_table(&t, Mode::Sim).unwrap();
+    assert_eq!(c.joints()[0].settings.drive, DriveSettings::Boards);
+}
+
+#[test]
+fn rule_cia402_keys_in_range_with_key_value_and_fix() {
+    let v = one_violation("joint[0].drive.mode", |t| {
+        make_drive(t, 5).insert("mode".into(), "cyclic".into());
+    });
+    assert!(v.value.contains("cyclic") && v.message.contains("\"csp\""), "{v}");
+    let v = one_violation("joint[0].drive.counts_per_turn", |t| {
+        make_drive(t, 5).insert("counts_per_turn".into(), 0.into());
+    });
+    assert_eq!(v.value, "0");
+    one_violation("joint[0].drive.rated_torque_nm", |t| {
+        make_drive(t, 5).insert("rated_torque_nm".into(), (-1.0).into());
+    });
+    one_violation("joint[0].drive.heartbeat_timeout_ms", |t| {
+        make_drive(t, 5).insert("heartbeat_timeout_ms".into(), 5.0.into());
+    });
+    one_violation("joint[0].drive.pdo_miss_cycles", |t| {
+        make_drive(t, 5).insert("pdo_miss_cycles".into(), 0.into());
+    });
+    one_violation("joint[0].drive.node", |t| {
+        make_drive(t, 128);
+    });
+    let v = one_violation("joint[0].resolver_node", |t| {
+        make_drive(t, 5);
+        joint0(t).insert("resolver_node".into(), 1.into());
+    });
+    assert!(v.message.contains("drive.node"), "{v}");
+    let v = one_violation("joint[0].motor_node", |t| {
+        joint0(t).remove("motor_node");
+    });
+    assert!(v.message.contains("cia402"), "{v}");
+}
+
+#[test]
+fn rule_node_ids_unique_per_bus_across_both_protocols() {
+    let v = one_violation("joint[1].drive.node", |t| {
+        second_joint(t);
+        let j = t["joint"].as_array_mut().unwrap()[1].as_table_mut().unwrap();
+        j.remove("resolver_node");
+        j.remove("motor_node");
+        let mut d = Table::new();
+        d.insert("kind".into(), "cia402".into());
+        d.insert("node".into(), 2.into());
+        d.insert("counts_per_turn".into(), 4096.into());
+        d.insert("rated_torque_nm".into(), 0.5.into());
+        j.insert("drive".into(), Value::Table(d));
+    });
+    assert!(v.message.contains("joint[0].motor_node"), "{v}");
+}
+
+#[test]
+fn rule_the_eds_lists_every_mapped_object_as_mappable() {
+    let mut t = base();
+    let ok = write_eds("full.eds", FULL_EDS);
+    make_drive(&mut t, 5).insert("eds".into(), ok.display().to_string().into());
+    let c = validate_table(&t, Mode::Sim).unwrap();
+    assert_eq!(c.joints()[0].eds.as_deref(), Some(ok.as_path()));
+
+    let no_torque = write_eds("no-torque.eds", &FULL_EDS.replace("[6071]\nPDOMapping=1\n", ""));
+    let v = one_violation("joint[0].drive.eds", |t| {
+        make_drive(t, 5).insert("eds".into(), no_torque.display().to_string().into());
+    });
+    assert!(v.message.contains("0x6071") && v.message.contains("cst"), "{v}");
+    // CSP maps the target position instead: this EDS lacks it.
+    let v = one_violation("joint[0].drive.eds", |t| {
+        let d = make_drive(t, 5);
+        d.insert("mode".into(), "csp".into());
+        d.insert("eds".into(), ok.display().to_string().into());
+    });
+    assert!(v.message.contains("0x607A"), "{v}");
+    let unmappable = write_eds(
+        "unmappable.eds",
+        &FULL_EDS.replace("[6077]\nPDOMapping=1", "[6077]\nPDOMapping=0"),
+    );
+    let v = one_violation("joint[0].drive.eds", |t| {
+        make_drive(t, 5).insert("eds".into(), unmappable.display().to_string().into());
+    });
+    assert!(
+        v.message.contains("0x6077") && v.message.contains("not PDO-mappable"),
+        "{v}"
+    );
+    let v = one_violation("joint[0].drive.eds", |t| {
+        make_drive(t, 5).insert("eds".into(), "/nonexistent/drive.eds".into());
+    });
+    assert!(v.message.contains("cannot be read"), "{v}");
+}
+
+/// Drives `nodes` on the one bus, at `period_us`.
+fn drives_on_one_bus(t: &mut Table, period_us: i64, nodes: &[i64]) {
+    t.insert("period_us".into(), period_us.into());
+    t.insert("rx_window_us".into(), (period_us * 7 / 10).into());
+    make_drive(t, nodes[0]);
+    for (i, n) in nodes.iter().enumerate().skip(1) {
+        let mut j = joint0(t).clone();
+        j.insert("name".into(), format!("drive{i}").into());
+        j["drive"]
+            .as_table_mut()
+            .unwrap()
+            .insert("node".into(), (*n).into());
+        t["joint"].as_array_mut().unwrap().push(Value::Table(j));
+    }
+}
+
+#[test]
+fn rule_the_bus_budget_counts_the_pdo_traffic() {
+    // A drive in CST: SYNC 55 + TPDO1 115 + TPDO2 115 + heartbeat 65 + RPDO 95 bits; two fit 1 kHz at 1 Mbit/s
+    // (835 us), three do not (1225 us).
+    let mut t = base();
+    drives_on_one_bus(&mut t, 1000, &[5, 6]);
+    validate_table(&t, Mode::Sim).unwrap();
+    let v = violations(|t| drives_on_one_bus(t, 1000, &[5, 6, 7]));
+    let budget = v.iter().find(|v| v.key == "bus[0]").expect("bus budget");
+    assert!(budget.message.contains("1225 us"), "{budget}");
+    // At 500 Hz, four fit (1615 us), five do not (2005 us).
+    let mut t = base();
+    drives_on_one_bus(&mut t, 2000, &[5, 6, 7, 8]);
+    validate_table(&t, Mode::Sim).unwrap();
+    let v = violations(|t| drives_on_one_bus(t, 2000, &[5, 6, 7, 8, 9]));
+    assert!(
+        v.iter()
+            .any(|v| v.key == "bus[0]" && v.message.contains("2005 us")),
+        "{v:#?}"
+    );
+}
+
+/// The wrist on its boards (node 1, 2) and `drives` CST drives at nodes 5.. on the same bus, at `period_us`.
+fn wrist_and_drives(t: &mut Table, period_us: i64, drives: i64) {
+    t.insert("period_us".into(), period_us.into());
+    t.insert("rx_window_us".into(), (period_us * 7 / 10).into());
+    let mut j = joint0(t).clone();
+    j.remove("resolver_node");
+    j.remove("motor_node");
+    let mut d = Table::new();
+    d.insert("kind".into(), "cia402".into());
+    d.insert("counts_per_turn".into(), 4096.into());
+    d.insert("rated_torque_nm".into(), 0.5.into());
+    for n in 0..drives {
+        let mut j = j.clone();
+        j.insert("name".into(), format!("drive{n}").into());
+        let mut d = d.clone();
+        d.insert("node".into(), (5 + n).into());
+        j.insert("drive".into(), Value::Table(d));
+        t["joint"].as_array_mut().unwrap().push(Value::Table(j));
+    }
+}
+
+#[test]
+fn a_drive_beside_the_boards_adds_its_pdos_to_their_cycle() {
+    // The wrist's boards take 615 us with their SYNC, a CST drive 390 us more: 1005 us, over a 1 ms period.
+    let v = violations(|t| wrist_and_drives(t, 1000, 1));
+    assert!(
+        v.iter()
+            .any(|v| v.key == "bus[0]" && v.message.contains("1005 us")),
+        "{v:#?}"
+    );
+    // At 500 Hz the wrist and three drives fit (1785 us), four do not (2175 us).
+    let mut t = base();
+    wrist_and_drives(&mut t, 2000, 3);
+    validate_table(&t, Mode::Sim).unwrap();
+    let v = violations(|t| wrist_and_drives(t, 2000, 4));
+    assert!(
+        v.iter()
+            .any(|v| v.key == "bus[0]" && v.message.contains("2175 us")),
+        "{v:#?}"
+    );
+}
