@@ -1,16 +1,16 @@
 //! The engine's CiA 402 joint against a simulated drive (`cia402_support`): the power state machine walked by
 //! enable, the paper's 3π/2 move in CST meeting the paper's goal, CSP, and each drive fault injected: it latches,
-//! the RPDO of the detecting cycle carries zero torque and `shutdown`, and so does every RPDO until the clear.
+//! the RPDO of the detecting cycle carries zero torque and `disable voltage`, and so does every RPDO until the clear.
 
 mod cia402_support;
 
 use core::time::Duration;
 
 use cia402_support::{DriveBus, TestDrive};
-use rtd::engine::cia402::wire::{self, PowerState};
 use rtd::engine::safety::Fault;
 use rtd::engine::{Cia402Mode, Cia402Settings, DriveSettings, Engine, EngineSettings, JointSettings};
 use rtd::rig::{self, PAPER_MOVE_RAD};
+use rtd_canopen::cia402::{Command as Cw, State as PowerState};
 use rtd_ipc_types::{Command, FaultBits, JointMode, JointState, MoveTarget, RejectReason};
 use rtd_time::Nanos;
 
@@ -82,43 +82,32 @@ impl DriveRig {
         r.command(Command::Enable).unwrap();
         r.command(Command::SetZero { position_rad: 0.0 }).unwrap();
         r.run(10);
-        assert_eq!(r.drive().state, PowerState::OperationEnabled);
+        assert_eq!(r.drive().state(), PowerState::OperationEnabled);
         r
     }
 }
 
 #[test]
-fn enable_walks_shutdown_switch_on_enable_operation_and_disable_shuts_down() {
+fn enable_walks_shutdown_switch_on_enable_operation_and_disable_disables_voltage() {
     let mut r = DriveRig::new(Cia402Settings::cst(NODE));
     r.run(5);
-    assert_eq!(r.drive().state, PowerState::ReadyToSwitchOn, "disabled: shutdown");
-    assert!(
-        r.drive()
-            .rpdos
-            .iter()
-            .all(|&(cw, t)| cw == wire::CW_SHUTDOWN && t == 0)
-    );
+    assert_eq!(r.drive().state(), PowerState::SwitchOnDisabled, "disabled");
+    let off = Cw::DisableVoltage.word();
+    assert!(r.drive().rpdos.iter().all(|&(cw, t)| cw == off && t == 0));
     r.command(Command::Enable).unwrap();
     let before = r.drive().rpdos.len();
     r.run(4);
     let words: Vec<u16> = r.drive().rpdos[before..].iter().map(|&(cw, _)| cw).collect();
-    assert_eq!(
-        words,
-        [
-            wire::CW_SWITCH_ON,
-            wire::CW_ENABLE_OPERATION,
-            wire::CW_ENABLE_OPERATION,
-            wire::CW_ENABLE_OPERATION
-        ]
-    );
-    assert_eq!(r.drive().state, PowerState::OperationEnabled);
+    let [shutdown, switch_on, enable] = [Cw::Shutdown, Cw::SwitchOn, Cw::EnableOperation].map(Cw::word);
+    assert_eq!(words, [shutdown, switch_on, enable, enable]);
+    assert_eq!(r.drive().state(), PowerState::OperationEnabled);
     assert_eq!(r.state().mode(), Ok(JointMode::Enabled));
     assert!(r.state().faults.is_empty(), "{}", r.state().faults);
     r.command(Command::Disable).unwrap();
     r.step();
-    assert_eq!(r.last_rpdo(), (wire::CW_SHUTDOWN, 0));
+    assert_eq!(r.last_rpdo(), (off, 0));
     r.step();
-    assert_eq!(r.drive().state, PowerState::ReadyToSwitchOn);
+    assert_eq!(r.drive().state(), PowerState::SwitchOnDisabled);
 }
 
 /// The paper's experiment through the drive: enable, home at 0, move 3π/2, 3 s.
@@ -203,7 +192,7 @@ fn latches_with_zero_torque(
     assert_eq!(r.state().mode(), Ok(JointMode::Fault));
     assert_eq!(
         r.last_rpdo(),
-        (wire::CW_SHUTDOWN, 0),
+        (Cw::DisableVoltage.word(), 0),
         "the detecting cycle's RPDO"
     );
     assert_eq!(r.state().iq_command_a, 0.0);
@@ -239,7 +228,7 @@ fn latches_with_zero_torque(
     let d = r.drive();
     let recent = &d.rpdos[d.rpdos.len() - 12..];
     assert_eq!(
-        d.state,
+        d.state(),
         PowerState::OperationEnabled,
         "re-enabled: {mode:?} {faults} {recent:?}"
     );

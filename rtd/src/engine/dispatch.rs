@@ -110,7 +110,7 @@ fn cia402_frame(
     match cia402_wire::decode(frame) {
         Ok(decoded) => joint.on_drive_frame(now, decoded, late),
         // An SDO reply, a heartbeat of the wrong length: not the cycle's.
-        Err(DriveFrameError::NotCyclic | DriveFrameError::Length) => {
+        Err(DriveFrameError::NotCyclic | DriveFrameError::Malformed) => {
             bus.counters.rx_unclaimed = bus.counters.rx_unclaimed.wrapping_add(1);
         }
     }

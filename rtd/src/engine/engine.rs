@@ -235,17 +235,13 @@ impl Engine {
             let frame = if slot.boards == 0 {
                 cia402::wire::sync()
             } else {
-                Some(
-                    protocol::Sync {
-                        counter: slot.sync_counter,
-                    }
-                    .encode(),
-                )
+                protocol::Sync {
+                    counter: slot.sync_counter,
+                }
+                .encode()
             };
             slot.sync_counter = slot.sync_counter.wrapping_add(1);
-            if let Some(frame) = frame {
-                slot.send(bus, &frame);
-            }
+            slot.send(bus, &frame);
             // A batching transport (CAN over UDP) sends the SYNC now: the answers are awaited next.
             slot.flush(bus);
         }

@@ -1,8 +1,8 @@
 //! What one joint's boards last reported: the resolver's angle word, fault register and velocity, the motor
 //! board's state, fault bits, measured current and health, when each arrived, and whether this cycle's frames came.
 //!
-//! A CiA 402 drive's TPDO1 stands where the resolver sample does (the position of the cycle) and its TPDO2
-//! where the motor status does (velocity, torque actual as a current).
+//! A CiA 402 drive's TPDO1 stands where the resolver sample does (the position of the cycle, and its torque
+//! actual as the measured current) and its TPDO2 where the motor status does (the velocity).
 //!
 //! It records; it does not judge. The detectors (`super::detect`) decide what a silence, a fault bit or a
 //! missing frame means, and the multi-turn position lives in [`super::multiturn::PositionTracker`].
@@ -93,18 +93,19 @@ impl Feedback {
         skipped
     }
 
-    /// A CiA 402 drive's TPDO1 (statusword, position actual) at `now`: the position feedback of the cycle.
-    pub(super) fn on_drive_position(&mut self, now: Nanos, late: bool) {
+    /// A CiA 402 drive's TPDO1 (statusword, position and torque actual) at `now`: the position feedback of the
+    /// cycle, and the torque actual as a current, A.
+    pub(super) fn on_drive_position(&mut self, now: Nanos, late: bool, current_a: f64) {
         self.resolver_fresh |= !late;
         self.last_resolver_at = Some(now);
+        self.iq_measured_a = current_a;
     }
 
-    /// A CiA 402 drive's TPDO2 at `now`: the joint's velocity, rad/s, and the torque actual as a current, A.
-    pub(super) fn on_drive_motion(&mut self, now: Nanos, late: bool, velocity_rad_s: f64, current_a: f64) {
+    /// A CiA 402 drive's TPDO2 (velocity actual) at `now`: the joint's velocity, rad/s.
+    pub(super) fn on_drive_velocity(&mut self, now: Nanos, late: bool, velocity_rad_s: f64) {
         self.motor_fresh |= !late;
         self.last_motor_at = Some(now);
         self.velocity_rad_s = velocity_rad_s;
-        self.iq_measured_a = current_a;
     }
 
     /// A motor health frame.

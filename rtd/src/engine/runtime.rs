@@ -173,18 +173,15 @@ impl JointRuntime {
         link.on_frame(now, frame);
         let link = *link;
         match frame {
-            DriveFrame::Tpdo1 { position_counts, .. } => {
-                self.feedback.on_drive_position(now, late);
-                self.count_rx(late, false);
-                self.on_motor_angle(link.tracker_angle(position_counts));
-            }
-            DriveFrame::Tpdo2 {
-                velocity_counts_s,
-                torque_permille,
-            } => {
-                let velocity = link.joint_velocity_rad_s(velocity_counts_s);
+            DriveFrame::Tpdo1(t) => {
                 self.feedback
-                    .on_drive_motion(now, late, velocity, link.current_a(torque_permille));
+                    .on_drive_position(now, late, link.current_a(t.torque));
+                self.count_rx(late, false);
+                self.on_motor_angle(link.tracker_angle(t.position));
+            }
+            DriveFrame::Tpdo2(t) => {
+                self.feedback
+                    .on_drive_velocity(now, late, link.joint_velocity_rad_s(t.velocity));
                 self.count_rx(late, false);
             }
             DriveFrame::Emcy { .. } | DriveFrame::Heartbeat { .. } => {

@@ -1,50 +1,42 @@
 //! A CiA 402 drive for the engine's tests: a CanBus whose one drive answers each SYNC with TPDO1 and TPDO2 in
-//! rtd's PDO map, runs the drive side of the power state machine on the controlwords it receives, applies the
-//! target torque (CST) through an ideal torque loop to the paper's joint plant (rtd-model), or follows the
-//! target position (CSP), sends its heartbeat every producer period, and has fault knobs: a silent heartbeat,
-//! TPDOs dropped, an EMCY with a fault, a drop out of "operation enabled".
+//! rtd's PDO map, runs the drive side of the power state machine on the controlwords it receives (both from
+//! rtd-canopen), applies the target torque (CST) through an ideal torque loop to the paper's joint plant
+//! (rtd-model), or takes the target position (CSP), sends its heartbeat every producer period, and has fault
+//! knobs: a silent heartbeat, TPDOs dropped, an EMCY with a fault, a drop out of "operation enabled".
 //!
-//! Test-only, and deliberately small: the simulator's drive (rtd-joint-sim, rtd-canopen) is the full one.
+//! Test-only, and deliberately small: the simulator's drive (rtd-joint-sim) is the full one.
 
 #![allow(dead_code)]
 
-use core::f64::consts::TAU;
 use core::time::Duration;
 use std::collections::VecDeque;
 
-use rtd::engine::cia402::wire::{self, PowerState};
 use rtd::engine::{Cia402Mode, Cia402Settings};
 use rtd_can::CanFrame;
 use rtd_can::bus::{BusError, BusEvent, CanBus};
+use rtd_canopen::cia402::State;
+use rtd_canopen::cia402::drive::PowerStateMachine;
+use rtd_canopen::cia402::process::{Rpdo1, Target, Tpdo1, Tpdo2};
+use rtd_canopen::cia402::scaling::Scaling;
+use rtd_canopen::cob::{NodeId, SYNC_ID};
+use rtd_canopen::emcy::Emcy;
+use rtd_canopen::heartbeat;
+use rtd_canopen::nmt::NmtState;
 use rtd_model::JointParams;
 use rtd_model::plant::{JointPlant, PlantState};
 use rtd_time::Nanos;
-
-/// The statusword of each power state the drive reports.
-fn statusword(state: PowerState) -> u16 {
-    match state {
-        PowerState::NotReady => 0x0000,
-        PowerState::SwitchOnDisabled => 0x0240,
-        PowerState::ReadyToSwitchOn => 0x0221,
-        PowerState::SwitchedOn => 0x0223,
-        PowerState::OperationEnabled => 0x0227,
-        PowerState::QuickStopActive => 0x0207,
-        PowerState::FaultReactionActive => 0x020F,
-        PowerState::Fault => 0x0208,
-    }
-}
 
 /// The simulated drive.
 #[derive(Debug)]
 pub struct TestDrive {
     pub settings: Cia402Settings,
+    node: NodeId,
     pub params: JointParams,
+    scaling: Scaling,
     pub plant: JointPlant,
-    pub state: PowerState,
-    last_controlword: u16,
+    pub power: PowerStateMachine,
     /// The target received last (applied from the next SYNC).
-    pending_torque: i16,
-    pending_position: Option<i32>,
+    pending: Option<Target>,
     torque_permille: i16,
     last_t: Option<Nanos>,
     next_heartbeat: Nanos,
@@ -56,7 +48,6 @@ pub struct TestDrive {
     pub rpdos: Vec<(u16, i32)>,
     pub record: bool,
     pub last_rpdo: Option<(u16, i32)>,
-    pub syncs: u32,
 }
 
 impl TestDrive {
@@ -64,7 +55,13 @@ impl TestDrive {
         let params = JointParams::paper_nominal();
         Self {
             settings,
+            node: NodeId::new(settings.node).unwrap(),
             params,
+            scaling: Scaling {
+                increments_per_motor_rev: f64::from(settings.counts_per_turn),
+                gear_ratio: params.gear_ratio,
+                rated_torque_nm: settings.rated_torque_nm,
+            },
             plant: JointPlant::new(
                 &params,
                 PlantState {
@@ -72,10 +69,8 @@ impl TestDrive {
                     velocity_rad_s: 0.0,
                 },
             ),
-            state: PowerState::SwitchOnDisabled,
-            last_controlword: 0,
-            pending_torque: 0,
-            pending_position: None,
+            power: PowerStateMachine::new(),
+            pending: None,
             torque_permille: 0,
             last_t: None,
             next_heartbeat: Nanos::ZERO,
@@ -85,43 +80,39 @@ impl TestDrive {
             rpdos: Vec::new(),
             record: true,
             last_rpdo: None,
-            syncs: 0,
         }
     }
 
-    fn counts_per_joint_rad(&self) -> f64 {
-        self.params.gear_ratio / TAU * f64::from(self.settings.counts_per_turn)
-    }
-
-    fn position_counts(&self) -> i32 {
-        (self.plant.state().position_rad * self.counts_per_joint_rad()).round() as i32
+    pub fn state(&self) -> State {
+        self.power.state()
     }
 
     /// The drive faults (as after an over-current): fault state, an EMCY with `code` and `register`.
     pub fn fault(&mut self, code: u16, register: u8) {
-        self.state = PowerState::Fault;
+        self.power.fault();
         self.emcy(code, register);
     }
 
     /// An EMCY message now.
     pub fn emcy(&mut self, code: u16, register: u8) {
-        let [c0, c1] = code.to_le_bytes();
-        let id = wire::EMCY_BASE + u16::from(self.settings.node);
-        self.rx
-            .push_back(CanFrame::new(id, &[c0, c1, register, 0, 0, 0, 0, 0]).unwrap());
+        let e = Emcy {
+            error_code: code,
+            error_register: register,
+            manufacturer: [0; 5],
+        };
+        self.rx.push_back(e.encode(self.node));
     }
 
-    /// The drive leaves "operation enabled" by itself (e.g. its own quick stop input).
+    /// The drive leaves "operation enabled" by itself (e.g. its own enable input).
     pub fn drop_out(&mut self) {
-        self.state = PowerState::SwitchOnDisabled;
+        self.power.force(State::SwitchOnDisabled);
     }
 
     fn integrate(&mut self, now: Nanos) {
         if let Some(t) = self.last_t {
             let dt = now.saturating_sub(t).as_secs_f64();
-            let iq = if self.state == PowerState::OperationEnabled && self.settings.mode == Cia402Mode::Cst {
-                f64::from(self.torque_permille) / 1000.0 * self.settings.rated_torque_nm
-                    / self.params.torque_constant_nm_per_a
+            let iq = if self.power.torque_on() && self.settings.mode == Cia402Mode::Cst {
+                self.scaling.torque_nm(self.torque_permille) / self.params.torque_constant_nm_per_a
             } else {
                 0.0
             };
@@ -132,75 +123,60 @@ impl TestDrive {
 
     fn on_sync(&mut self, now: Nanos) {
         self.integrate(now);
-        self.syncs += 1;
         // The target received in the last cycle applies from this SYNC on.
-        self.torque_permille = self.pending_torque;
-        if let Some(p) = self.pending_position.take()
-            && self.state == PowerState::OperationEnabled
-        {
-            let rad = f64::from(p) / self.counts_per_joint_rad();
-            self.plant.set_state(PlantState {
-                position_rad: rad,
-                velocity_rad_s: 0.0,
-            });
+        match self.pending.take() {
+            Some(Target::Torque(t)) => self.torque_permille = t,
+            Some(Target::Position(p)) if self.power.torque_on() => {
+                let rad = self.scaling.position_rad(p);
+                self.plant.set_state(PlantState {
+                    position_rad: rad,
+                    velocity_rad_s: 0.0,
+                });
+            }
+            _ => {}
+        }
+        if !self.power.torque_on() {
+            self.torque_permille = 0;
         }
         if self.drop_tpdos > 0 {
             self.drop_tpdos -= 1;
         } else {
-            let node = u16::from(self.settings.node);
-            let [s0, s1] = statusword(self.state).to_le_bytes();
-            let [p0, p1, p2, p3] = self.position_counts().to_le_bytes();
-            self.rx
-                .push_back(CanFrame::new(wire::TPDO1_BASE + node, &[s0, s1, p0, p1, p2, p3]).unwrap());
-            let v = (self.plant.state().velocity_rad_s * self.counts_per_joint_rad()).round() as i32;
-            let [v0, v1, v2, v3] = v.to_le_bytes();
-            let [t0, t1] = self.torque_permille.to_le_bytes();
-            self.rx
-                .push_back(CanFrame::new(wire::TPDO2_BASE + node, &[v0, v1, v2, v3, t0, t1]).unwrap());
+            let s = self.plant.state();
+            let t1 = Tpdo1 {
+                statusword: self.power.statusword(),
+                position: self.scaling.position_increments(s.position_rad).unwrap(),
+                torque: self.torque_permille,
+            };
+            self.rx.push_back(t1.encode(self.node));
+            let t2 = Tpdo2 {
+                velocity: self.scaling.velocity_increments(s.velocity_rad_s).unwrap(),
+                mode_display: self.settings.mode.canopen().raw(),
+            };
+            self.rx.push_back(t2.encode(self.node));
         }
         if now >= self.next_heartbeat {
-            self.next_heartbeat = now.saturating_add_duration(Duration::from_millis(u64::from(
-                self.settings.heartbeat_producer_ms,
-            )));
+            let period = Duration::from_millis(u64::from(self.settings.heartbeat_producer_ms));
+            self.next_heartbeat = now.saturating_add_duration(period);
             if !self.heartbeat_silent {
-                let id = wire::HEARTBEAT_BASE + u16::from(self.settings.node);
                 self.rx
-                    .push_back(CanFrame::new(id, &[wire::NMT_OPERATIONAL]).unwrap());
+                    .push_back(heartbeat::encode(self.node, NmtState::Operational));
             }
         }
     }
 
-    fn on_rpdo(&mut self, data: &[u8]) {
-        let cw = u16::from_le_bytes([data[0], data[1]]);
-        let fault_reset = cw & 0x80 != 0 && self.last_controlword & 0x80 == 0;
-        self.last_controlword = cw;
-        let target = match self.settings.mode {
-            Cia402Mode::Cst => {
-                self.pending_torque = i16::from_le_bytes([data[2], data[3]]);
-                i32::from(self.pending_torque)
-            }
-            Cia402Mode::Csp => {
-                let p = i32::from_le_bytes([data[2], data[3], data[4], data[5]]);
-                self.pending_position = Some(p);
-                p
-            }
+    fn on_rpdo(&mut self, frame: &CanFrame) {
+        let Ok((_, rpdo)) = Rpdo1::decode(frame, self.settings.mode.canopen()) else {
+            return;
         };
-        self.last_rpdo = Some((cw, target));
+        self.power.apply(rpdo.controlword);
+        let target = match rpdo.target {
+            Target::Torque(t) => i32::from(t),
+            Target::Position(p) | Target::Velocity(p) => p,
+        };
+        self.pending = Some(rpdo.target);
+        self.last_rpdo = Some((rpdo.controlword, target));
         if self.record {
-            self.rpdos.push((cw, target));
-        }
-        use PowerState as S;
-        self.state = match (self.state, cw & 0x8F) {
-            (S::Fault, _) if fault_reset => S::SwitchOnDisabled,
-            (S::Fault | S::FaultReactionActive, _) => S::Fault,
-            (_, 0x06) => S::ReadyToSwitchOn,
-            (S::ReadyToSwitchOn | S::SwitchedOn | S::OperationEnabled, 0x07) => S::SwitchedOn,
-            (S::SwitchedOn | S::OperationEnabled, 0x0F) => S::OperationEnabled,
-            (_, 0x00) => S::SwitchOnDisabled,
-            (s, _) => s,
-        };
-        if self.state != S::OperationEnabled {
-            self.pending_torque = 0;
+            self.rpdos.push((rpdo.controlword, target));
         }
     }
 }
@@ -214,11 +190,10 @@ pub struct DriveBus {
 
 impl CanBus for DriveBus {
     fn send(&mut self, frame: &CanFrame) -> Result<(), BusError> {
-        let node = u16::from(self.drive.settings.node);
-        if frame.id() == wire::SYNC_ID {
+        if frame.id() == SYNC_ID {
             self.drive.on_sync(self.now);
-        } else if frame.id() == wire::RPDO1_BASE + node {
-            self.drive.on_rpdo(frame.data());
+        } else if frame.id() == 0x200 + u16::from(self.drive.settings.node) {
+            self.drive.on_rpdo(frame);
         }
         Ok(())
     }

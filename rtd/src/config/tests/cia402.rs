@@ -26,7 +26,7 @@ fn write_eds(name: &str, text: &str) -> std::path::PathBuf {
 }
 
 const FULL_EDS: &str = "[6040]\nPDOMapping=1\n[6041]\nPDOMapping=1\n[6060]\nPDOMapping=0\n[6064]\nPDOMapping=1\n\
-                        [606C]\nPDOMapping=1\n[6071]\nPDOMapping=1\n[6077]\nPDOMapping=1\n";
+                        [6061]\nPDOMapping=1\n[606C]\nPDOMapping=1\n[6071]\nPDOMapping=1\n[6077]\nPDOMapping=1\n";
 
 #[test]
 fn a_cia402_joint_loads_with_its_defaults() {
@@ -156,22 +156,22 @@ fn drives_on_one_bus(t: &mut Table, period_us: i64, nodes: &[i64]) {
 
 #[test]
 fn rule_the_bus_budget_counts_the_pdo_traffic() {
-    // A drive in CST: SYNC 55 + TPDO1 115 + TPDO2 115 + heartbeat 65 + RPDO 95 bits; two fit 1 kHz at 1 Mbit/s
-    // (835 us), three do not (1225 us).
+    // A drive in CST: SYNC 55 + TPDO1 135 + TPDO2 105 + heartbeat 65 + RPDO 95 bits; two fit 1 kHz at 1 Mbit/s
+    // (855 us), three do not (1255 us).
     let mut t = base();
     drives_on_one_bus(&mut t, 1000, &[5, 6]);
     validate_table(&t, Mode::Sim).unwrap();
     let v = violations(|t| drives_on_one_bus(t, 1000, &[5, 6, 7]));
     let budget = v.iter().find(|v| v.key == "bus[0]").expect("bus budget");
-    assert!(budget.message.contains("1225 us"), "{budget}");
-    // At 500 Hz, four fit (1615 us), five do not (2005 us).
+    assert!(budget.message.contains("1255 us"), "{budget}");
+    // At 500 Hz, four fit (1655 us), five do not (2055 us).
     let mut t = base();
     drives_on_one_bus(&mut t, 2000, &[5, 6, 7, 8]);
     validate_table(&t, Mode::Sim).unwrap();
     let v = violations(|t| drives_on_one_bus(t, 2000, &[5, 6, 7, 8, 9]));
     assert!(
         v.iter()
-            .any(|v| v.key == "bus[0]" && v.message.contains("2005 us")),
+            .any(|v| v.key == "bus[0]" && v.message.contains("2055 us")),
         "{v:#?}"
     );
 }
@@ -199,21 +199,21 @@ fn wrist_and_drives(t: &mut Table, period_us: i64, drives: i64) {
 
 #[test]
 fn a_drive_beside_the_boards_adds_its_pdos_to_their_cycle() {
-    // The wrist's boards take 615 us with their SYNC, a CST drive 390 us more: 1005 us, over a 1 ms period.
+    // The wrist's boards take 615 us with their SYNC, a CST drive 400 us more: 1015 us, over a 1 ms period.
     let v = violations(|t| wrist_and_drives(t, 1000, 1));
     assert!(
         v.iter()
-            .any(|v| v.key == "bus[0]" && v.message.contains("1005 us")),
+            .any(|v| v.key == "bus[0]" && v.message.contains("1015 us")),
         "{v:#?}"
     );
-    // At 500 Hz the wrist and three drives fit (1785 us), four do not (2175 us).
+    // At 500 Hz the wrist and three drives fit (1815 us), four do not (2215 us).
     let mut t = base();
     wrist_and_drives(&mut t, 2000, 3);
     validate_table(&t, Mode::Sim).unwrap();
     let v = violations(|t| wrist_and_drives(t, 2000, 4));
     assert!(
         v.iter()
-            .any(|v| v.key == "bus[0]" && v.message.contains("2175 us")),
+            .any(|v| v.key == "bus[0]" && v.message.contains("2215 us")),
         "{v:#?}"
     );
 }

@@ -6,8 +6,9 @@ use core::time::Duration;
 use std::path::PathBuf;
 
 use super::Checker;
-use crate::engine::cia402::wire::{self, Mapped};
 use crate::engine::{Cia402Mode, Cia402Settings};
+use rtd_canopen::cia402::process;
+use rtd_canopen::od::{self, Variable};
 
 /// What a `cia402` table holds besides its node id.
 pub(super) struct RawCia402<'a> {
@@ -101,18 +102,14 @@ pub(super) fn cia402(
     (s, eds)
 }
 
-/// The objects rtd maps in `mode`, and the ones it writes by SDO.
-fn objects(mode: Cia402Mode) -> impl Iterator<Item = (Mapped, bool)> {
-    let rpdo = match mode {
-        Cia402Mode::Cst => wire::RPDO1_MAP_CST,
-        Cia402Mode::Csp => wire::RPDO1_MAP_CSP,
-    };
-    wire::TPDO1_MAP
+/// The objects rtd maps in `mode` (rtd-canopen's PDO map; true), and the one it writes by SDO (false).
+fn objects(mode: Cia402Mode) -> impl Iterator<Item = (Variable, bool)> {
+    process::TPDO1
         .into_iter()
-        .chain(wire::TPDO2_MAP)
-        .chain(rpdo)
+        .chain(process::TPDO2)
+        .chain(process::rpdo1(mode.canopen()))
         .map(|m| (m, true))
-        .chain([(wire::MODES_OF_OPERATION, false)])
+        .chain([(od::MODES_OF_OPERATION, false)])
 }
 
 /// The EDS at `path` lists every object of `mode`'s PDO map with `PDOMapping=1` (and 0x6060).
@@ -129,21 +126,26 @@ fn check_eds(c: &mut Checker, key: &str, path: &std::path::Path, mode: Cia402Mod
         }
     };
     for (object, mapped) in objects(mode) {
-        match eds_object(&text, object.index) {
+        let index = object.addr.index;
+        match eds_object(&text, index) {
             None => c.report(
                 key,
                 path.display(),
                 format!(
-                    "has no object 0x{:04X}, which rtd maps in {} mode: this drive does not support it (use the drive's \
-                     own EDS, or another mode)",
-                    object.index,
+                    "has no object 0x{index:04X} ({}), which rtd uses in {} mode: this drive does not support it (use \
+                     the drive's own EDS, or another mode)",
+                    object.name,
                     mode.as_str()
                 ),
             ),
             Some(false) if mapped => c.report(
                 key,
                 path.display(),
-                format!("object 0x{:04X} is not PDO-mappable (PDOMapping=0): rtd maps it in {} mode", object.index, mode.as_str()),
+                format!(
+                    "object 0x{index:04X} ({}) is not PDO-mappable (PDOMapping=0): rtd maps it in {} mode",
+                    object.name,
+                    mode.as_str()
+                ),
             ),
             Some(_) => {}
         }

@@ -7,7 +7,7 @@ use rtd_time::Nanos;
 use super::super::detectors::FaultSet;
 use super::super::runtime::JointRuntime;
 use super::super::safety::Fault;
-use super::wire::PowerState;
+use super::wire::{self, PowerState};
 
 impl JointRuntime {
     /// The drive's heartbeat silent for longer than its consumer timeout (since `started` before the first).
@@ -46,7 +46,7 @@ impl JointRuntime {
                 || link
                     .enabled_since
                     .is_some_and(|since| now.saturating_sub(since).as_duration() > feedback_timeout));
-        if (judged && state.is_fault()) || out_of_operation {
+        if (judged && wire::is_fault(state)) || out_of_operation {
             faults.push(Fault::DriveState {
                 statusword: link.statusword,
             });

@@ -14,12 +14,12 @@ pub enum Cia402Mode {
 }
 
 impl Cia402Mode {
-    /// The value of object 0x6060 for this mode.
+    /// rtd-canopen's mode (its 0x6060 value, its PDO map).
     #[must_use]
-    pub const fn object_value(self) -> i8 {
+    pub const fn canopen(self) -> rtd_canopen::cia402::Mode {
         match self {
-            Self::Cst => 10,
-            Self::Csp => 8,
+            Self::Cst => rtd_canopen::cia402::Mode::CyclicSyncTorque,
+            Self::Csp => rtd_canopen::cia402::Mode::CyclicSyncPosition,
         }
     }
 
