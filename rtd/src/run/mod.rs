@@ -16,6 +16,7 @@
 //! sample showing it, and returns; the main thread sends `STOPPING=1`, stops the helper threads (each
 //! drains its ring first) and returns the outcome, which `cli` maps to the exit code.
 
+pub mod boot;
 pub mod bus;
 pub mod info;
 pub mod rt_loop;
@@ -81,6 +82,9 @@ pub enum RunError {
     /// A bus could not be opened.
     #[error(transparent)]
     Bus(#[from] bus::OpenError),
+    /// A CiA 402 drive did not boot (NMT, SDO configuration): the joint, the bus, the node and the object.
+    #[error(transparent)]
+    DriveBoot(#[from] boot::DriveBootError),
     /// The instance name is not usable for iceoryx2 (the command line checks it too).
     #[error("ipc: {0}")]
     Instance(#[from] rtd_ipc::InstanceNameError),
@@ -129,7 +133,7 @@ impl RunError {
                 | Self::State(_)
                 | Self::Ipc(IpcError::Root(_) | IpcError::Counter(_))
                 | Self::Bus(bus::OpenError::ForeignMaster { .. })
-        )
+        ) || matches!(self, Self::DriveBoot(e) if e.is_config())
     }
 }
 
@@ -187,6 +191,15 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<(), RunError> {
     let clock: Arc<dyn Clock> = Arc::new(MonotonicClock);
     let mut buses = bus::open_buses(cfg, &clock)?;
     bus::listen_for_other_master(cfg, &mut buses, bus::FOREIGN_MASTER_LISTEN)?;
+    let drives = boot::boot_drives(
+        cfg,
+        &mut buses,
+        clock.as_ref(),
+        rtd_canopen::boot::BootTimeouts::default(),
+    )?;
+    if drives > 0 {
+        tracing::info!("{drives} CiA 402 drive(s) booted: configured and operational");
+    }
     let mut engine = Engine::new(cfg.engine_settings());
     let state = state_target(cfg, &opts.instance)?;
     let identities = joint_identities(cfg);
