@@ -44,11 +44,13 @@
 #![deny(missing_docs)]
 
 pub mod bus;
+pub mod cia402;
 pub mod config;
 pub mod joint;
 mod outbox;
 
 pub use bus::{SimBus, SimBusStats};
+pub use cia402::{DriveFaultKnobs, SimDrive, SimDriveConfig, SimDriveStats};
 pub use config::{
     DisturbanceConfig, FaultKnobs, SimConfigError, SimFileConfig, SimFileError, SimJointConfig, SimTransport,
 };

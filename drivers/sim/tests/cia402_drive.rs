@@ -1,0 +1,293 @@
+//! The simulated CiA 402 drive against rtd-canopen's master: the boot sequence configures it, the
+//! power state machine enables it, a CST torque moves its joint, and each fault knob shows up as the
+//! master would see it (SDO abort naming the object, heartbeat lost, EMCY, drop out of "operation
+//! enabled", a missing TPDO).
+
+use rtd_can::CanFrame;
+use rtd_canopen::boot::{Boot, BootConfig, BootErrorKind, BootPoll, BootTimeouts};
+use rtd_canopen::cia402::master::{PowerMaster, Want};
+use rtd_canopen::cia402::process::{Rpdo1, Target, Tpdo1, Tpdo2};
+use rtd_canopen::cia402::{Mode, State};
+use rtd_canopen::emcy::Emcy;
+use rtd_canopen::heartbeat::{HeartbeatConsumer, HeartbeatStatus};
+use rtd_canopen::sdo::AbortCode;
+use rtd_canopen::sdo::client::SdoErrorKind;
+use rtd_canopen::{NodeId, sync};
+use rtd_joint_sim::{SimDrive, SimDriveConfig};
+use rtd_time::Nanos;
+
+
+struct Rig {
+    drive: SimDrive,
+    now: Nanos,
+    rx: Vec<CanFrame>,
+}
+
+impl Rig {
+    fn new(config: SimDriveConfig) -> Rig {
+        // Powered up before the master starts: its power-on boot-up is past.
+        let mut drive = SimDrive::new(config).unwrap();
+        drive.advance_to(Nanos::ZERO);
+        while drive.poll_transmit().is_some() {}
+        Rig {
+            drive,
+            now: Nanos::from_millis(1),
+            rx: vec![],
+        }
+    }
+
+    fn send(&mut self, f: &CanFrame) {
+        self.drive.handle_frame(self.now, f);
+        self.drain();
+    }
+
+    fn drain(&mut self) {
+        while let Some(f) = self.drive.poll_transmit() {
+            self.rx.push(f);
+        }
+    }
+
+    fn advance(&mut self, to: Nanos) {
+        while let Some(d) = self.drive.poll_deadline().filter(|d| *d <= to) {
+            self.now = d.max(self.now);
+            self.drive.advance_to(self.now);
+            self.drain();
+        }
+        self.now = to;
+        self.drive.advance_to(to);
+        self.drain();
+    }
+
+    fn boot(&mut self, config: BootConfig) -> BootPoll {
+        let mut boot = Boot::new(config);
+        for _ in 0..10_000 {
+            match boot.poll(self.now) {
+                BootPoll::Send(f) => {
+                    self.send(&f);
+                    self.now += Nanos::from_micros(200);
+                    self.drive.advance_to(self.now);
+                    self.drain();
+                    for f in std::mem::take(&mut self.rx) {
+                        boot.handle_frame(self.now, &f);
+                    }
+                }
+                BootPoll::Wait(t) => {
+                    let step = (self.now + Nanos::from_millis(1)).min(t);
+                    self.advance(step);
+                    for f in std::mem::take(&mut self.rx) {
+                        boot.handle_frame(self.now, &f);
+                    }
+                }
+                end => return end,
+            }
+        }
+        panic!("boot did not end");
+    }
+
+    /// One cycle: SYNC, the drive's replies, RPDO1. Returns the frames the drive sent.
+    fn cycle(&mut self, cw: u16, target: Target) -> Vec<CanFrame> {
+        self.send(&sync::encode(None));
+        let node = self.drive.node();
+        self.now += Nanos::from_micros(300);
+        self.drive.advance_to(self.now);
+        self.drain();
+        self.send(
+            &Rpdo1 {
+                controlword: cw,
+                target,
+            }
+            .encode(node),
+        );
+        let t = self.now + Nanos::from_micros(700);
+        self.advance(t);
+        std::mem::take(&mut self.rx)
+    }
+}
+
+fn boot_config(node: u8) -> BootConfig {
+    BootConfig {
+        node: NodeId::new(node).unwrap(),
+        mode: Mode::CyclicSyncTorque,
+        sync_period_us: 1000,
+        heartbeat_ms: 10,
+        timeouts: BootTimeouts::default(),
+    }
+}
+
+fn feedback(frames: &[CanFrame]) -> (Option<Tpdo1>, Option<Tpdo2>) {
+    let t1 = frames.iter().find_map(|f| Tpdo1::decode(f).ok()).map(|(_, t)| t);
+    let t2 = frames.iter().find_map(|f| Tpdo2::decode(f).ok()).map(|(_, t)| t);
+    (t1, t2)
+}
+
+fn booted() -> Rig {
+    let mut rig = Rig::new(SimDriveConfig::default());
+    assert_eq!(rig.boot(boot_config(5)), BootPoll::Done);
+    rig
+}
+
+/// Enables the drive with the master's state machine; returns the cycles it took.
+fn enable(rig: &mut Rig, master: &mut PowerMaster) -> usize {
+    let mut state = State::SwitchOnDisabled;
+    for k in 0..20 {
+        let cw = master.next(state, Want::Enabled);
+        let (t1, _) = feedback(&rig.cycle(cw, Target::Torque(0)));
+        state = State::from_statusword(t1.unwrap().statusword).unwrap();
+        if state == State::OperationEnabled {
+            return k;
+        }
+    }
+    panic!("not enabled: {state:?}");
+}
+
+#[test]
+fn the_master_boots_enables_and_moves_the_drive_in_cst() {
+    let mut rig = booted();
+    let od = rig.drive.od();
+    assert_eq!((od.mode, od.heartbeat_ms, od.cycle_period_us), (10, 10, 1000));
+    assert_eq!(od.tpdo[0].count, 3, "rtd's TPDO1 map replaced the default");
+    let mut master = PowerMaster::new();
+    let k = enable(&mut rig, &mut master);
+    // Three steps; each controlword acts at the next SYNC and shows in the TPDO sampled at the one after.
+    assert!(k <= 9, "enabled after {k} cycles");
+    // +200 ‰ of 132 mN·m = 0.2 A of i_q for 200 ms: the joint turns forward.
+    let mut last = None;
+    for _ in 0..200 {
+        let frames = rig.cycle(
+            master.next(State::OperationEnabled, Want::Enabled),
+            Target::Torque(200),
+        );
+        let (t1, t2) = feedback(&frames);
+        last = Some((t1.unwrap(), t2.unwrap()));
+    }
+    let (t1, t2) = last.unwrap();
+    assert!(rig.drive.state().position_rad > 0.05, "{:?}", rig.drive.state());
+    assert!(t1.position > 0 && t2.velocity > 0, "{t1:?} {t2:?}");
+    assert!(
+        (180..=200).contains(&t1.torque),
+        "torque actual {} ‰ follows 200 ‰",
+        t1.torque
+    );
+    assert_eq!(t2.mode_display, 10);
+    assert_eq!(
+        State::from_statusword(t1.statusword),
+        Some(State::OperationEnabled)
+    );
+}
+
+#[test]
+fn an_sdo_abort_names_the_object_and_the_code() {
+    let mut config = SimDriveConfig::default();
+    config.faults.sdo_abort_object = Some((0x6060, 0));
+    let mut rig = Rig::new(config);
+    let BootPoll::Failed(e) = rig.boot(boot_config(5)) else {
+        panic!()
+    };
+    assert!(
+        matches!(e.kind, BootErrorKind::Sdo(s) if s.kind == SdoErrorKind::Aborted(AbortCode::INVALID_VALUE))
+    );
+    assert!(e.to_string().contains("0x6060:00 (modes of operation)"), "{e}");
+    assert!(e.to_string().contains("invalid value for parameter"), "{e}");
+}
+
+#[test]
+fn the_drive_refuses_what_a_real_drive_refuses() {
+    // A wrong node id: no boot-up, the boot names the timeout.
+    let mut rig = Rig::new(SimDriveConfig::default());
+    let BootPoll::Failed(e) = rig.boot(boot_config(6)) else {
+        panic!()
+    };
+    assert!(matches!(e.kind, BootErrorKind::NoBootUp { .. }), "{e}");
+}
+
+#[test]
+fn heartbeat_loss_emcy_drop_out_and_a_missing_tpdo_are_seen() {
+    let mut rig = booted();
+    let mut master = PowerMaster::new();
+    enable(&mut rig, &mut master);
+    let node = rig.drive.node();
+    let mut hb = HeartbeatConsumer::new(node, Nanos::from_millis(25));
+    let cw = |m: &mut PowerMaster, s| m.next(s, Want::Enabled);
+
+    // Heartbeats arrive every 10 ms; stopping them is a loss after 25 ms.
+    for _ in 0..30 {
+        let c = cw(&mut master, State::OperationEnabled);
+        for f in rig.cycle(c, Target::Torque(0)) {
+            hb.handle_frame(rig.now, &f);
+        }
+    }
+    assert!(matches!(hb.check(rig.now), HeartbeatStatus::Alive(_)));
+    rig.drive.faults_mut().heartbeat_stopped = true;
+    for _ in 0..30 {
+        let c = cw(&mut master, State::OperationEnabled);
+        for f in rig.cycle(c, Target::Torque(0)) {
+            hb.handle_frame(rig.now, &f);
+        }
+    }
+    assert!(matches!(hb.check(rig.now), HeartbeatStatus::Lost { .. }));
+    rig.drive.faults_mut().heartbeat_stopped = false;
+
+    // A missing TPDO1 every 5th SYNC.
+    rig.drive.faults_mut().skip_tpdo_every_nth = 5;
+    let missing = (0..20)
+        .filter(|_| {
+            let c = cw(&mut master, State::OperationEnabled);
+            feedback(&rig.cycle(c, Target::Torque(0))).0.is_none()
+        })
+        .count();
+    assert_eq!(missing, 4);
+    rig.drive.faults_mut().skip_tpdo_every_nth = 0;
+
+    // EMCY: the drive faults, says why, and a fault reset clears it with EMCY 0000.
+    rig.drive.faults_mut().emcy_error_code = 0x2310;
+    let frames = rig.cycle(cw(&mut master, State::OperationEnabled), Target::Torque(100));
+    let (_, emcy) = frames.iter().find_map(Emcy::decode).unwrap();
+    assert_eq!((emcy.error_code, emcy.error_register), (0x2310, 0x03));
+    let (t1, _) = feedback(&frames);
+    assert_eq!(State::from_statusword(t1.unwrap().statusword), Some(State::Fault));
+    assert_eq!(
+        rig.drive.model().current_loop().command_a(),
+        0.0,
+        "torque off in the fault"
+    );
+    let reset = master.next(State::Fault, Want::FaultReset);
+    let frames = rig.cycle(reset, Target::Torque(0));
+    let frames = [
+        frames,
+        rig.cycle(master.next(State::Fault, Want::Enabled), Target::Torque(0)),
+    ]
+    .concat();
+    assert!(
+        frames.iter().filter_map(Emcy::decode).any(|(_, e)| e.is_reset()),
+        "EMCY error reset"
+    );
+    assert_eq!(rig.drive.power_state(), State::SwitchOnDisabled);
+    enable(&mut rig, &mut master);
+
+    // Dropping out of "operation enabled" on its own.
+    rig.drive.faults_mut().drop_out_of_operation = true;
+    let (t1, _) = feedback(&rig.cycle(cw(&mut master, State::OperationEnabled), Target::Torque(100)));
+    assert_eq!(
+        State::from_statusword(t1.unwrap().statusword),
+        Some(State::SwitchOnDisabled)
+    );
+}
+
+#[test]
+fn a_persistent_fault_refuses_the_reset() {
+    let mut rig = booted();
+    let mut master = PowerMaster::new();
+    enable(&mut rig, &mut master);
+    rig.drive.faults_mut().persistent_error_code = 0x4310;
+    for _ in 0..6 {
+        let c = master.next(State::Fault, Want::FaultReset);
+        rig.cycle(c, Target::Torque(0));
+    }
+    assert_eq!(rig.drive.power_state(), State::Fault);
+    rig.drive.faults_mut().persistent_error_code = 0;
+    for _ in 0..2 {
+        let c = master.next(rig.drive.power_state(), Want::FaultReset);
+        rig.cycle(c, Target::Torque(0));
+    }
+    assert_eq!(rig.drive.power_state(), State::SwitchOnDisabled);
+}
