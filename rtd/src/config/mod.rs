@@ -444,13 +444,21 @@ impl fmt::Display for Config {
         for j in &self.joints {
             let s = &j.settings;
             let bus = self.buses.get(s.bus).map_or("?", |b| b.name.as_str());
+            let drive = match s.drive.cia402() {
+                None => format!("resolver node {}, motor node {}", s.resolver_node, s.motor_node),
+                Some(d) => format!(
+                    "CiA 402 drive node {} ({}, {} counts/turn, rated {} N·m)",
+                    d.node,
+                    d.mode.as_str(),
+                    d.counts_per_turn,
+                    d.rated_torque_nm
+                ),
+            };
             writeln!(
                 f,
-                "joint {}: bus {bus}, resolver node {}, motor node {}, I = {}, position [{}, {}] rad, \
+                "joint {}: bus {bus}, {drive}, I = {}, position [{}, {}] rad, \
                  |v| <= {} rad/s, |a| <= {} rad/s^2, |i_q| <= {} A, feedforward {}",
                 s.name,
-                s.resolver_node,
-                s.motor_node,
                 s.model.gear_ratio,
                 s.limits.position_min_rad,
                 s.limits.position_max_rad,
