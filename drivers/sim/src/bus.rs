@@ -12,6 +12,7 @@
 //! allocated in [`SimBus::new`]; `send`/`try_recv` do not allocate. Bus-off is injected with
 //! [`SimBus::set_bus_off`] and shows up as [`BusEvent::Error`].
 
+use crate::cia402::SimDrive;
 use crate::joint::SimJoint;
 use rtd_can::CanFrame;
 use rtd_can::bus::{BusError, BusErrorEvent, BusEvent, CanBus};
@@ -43,6 +44,7 @@ pub struct SimBus {
     name: String,
     clock: Arc<dyn Clock>,
     joints: Vec<SimJoint>,
+    drives: Vec<SimDrive>,
     rx: VecDeque<CanFrame>,
     rx_capacity: usize,
     errors: VecDeque<BusErrorEvent>,
@@ -77,6 +79,7 @@ impl SimBus {
             name: name.to_owned(),
             clock,
             joints,
+            drives: Vec::new(),
             rx: VecDeque::with_capacity(rx_capacity),
             rx_capacity,
             errors: VecDeque::with_capacity(ERROR_QUEUE),
@@ -94,6 +97,25 @@ impl SimBus {
     /// The joints, mutable (fault knobs, disturbances).
     pub fn joints_mut(&mut self) -> &mut [SimJoint] {
         &mut self.joints
+    }
+
+    /// Puts a simulated CiA 402 drive on the bus (at setup: the receive queue grows by its share).
+    /// Drives see every frame after the joints, and their frames follow the joints'.
+    pub fn add_drive(&mut self, drive: SimDrive) {
+        self.drives.push(drive);
+        self.rx_capacity += RX_SLOTS_PER_JOINT;
+        self.rx.reserve(RX_SLOTS_PER_JOINT);
+    }
+
+    /// The simulated CiA 402 drives, in the order they were added.
+    #[must_use]
+    pub fn drives(&self) -> &[SimDrive] {
+        &self.drives
+    }
+
+    /// The drives, to change their fault knobs.
+    pub fn drives_mut(&mut self) -> &mut [SimDrive] {
+        &mut self.drives
     }
 
     /// Counters.
@@ -120,6 +142,9 @@ impl SimBus {
             for j in &mut self.joints {
                 j.clear_transmit_queue();
             }
+            for d in &mut self.drives {
+                d.clear_transmit_queue();
+            }
             self.inject_error(BusErrorEvent::BusOff);
         } else {
             self.inject_error(BusErrorEvent::Restarted);
@@ -137,13 +162,28 @@ impl SimBus {
     /// flight (only a send can produce one). A deterministic caller jumps its clock there instead of sleeping.
     #[must_use]
     pub fn next_event_at(&self) -> Option<Nanos> {
-        self.joints.iter().filter_map(SimJoint::next_release).min()
+        let joints = self.joints.iter().filter_map(SimJoint::next_release);
+        joints
+            .chain(self.drives.iter().filter_map(SimDrive::next_release))
+            .min()
     }
 
     /// Moves every joint's due frames into the receive queue.
     fn collect(&mut self) {
         for joint in &mut self.joints {
             while let Some(frame) = joint.poll_transmit() {
+                if self.bus_off {
+                    continue;
+                }
+                if self.rx.len() < self.rx_capacity {
+                    self.rx.push_back(frame);
+                } else {
+                    self.stats.rx_overflows += 1;
+                }
+            }
+        }
+        for drive in &mut self.drives {
+            while let Some(frame) = drive.poll_transmit() {
                 if self.bus_off {
                     continue;
                 }
@@ -163,6 +203,11 @@ impl SimBus {
                 joint.advance_to(now);
             }
         }
+        for drive in &mut self.drives {
+            if drive.poll_deadline().is_some_and(|d| d <= now) {
+                drive.advance_to(now);
+            }
+        }
         self.collect();
     }
 }
@@ -177,6 +222,9 @@ impl CanBus for SimBus {
         self.stats.tx_frames += 1;
         for joint in &mut self.joints {
             joint.handle_frame(now, frame);
+        }
+        for drive in &mut self.drives {
+            drive.handle_frame(now, frame);
         }
         self.collect();
         Ok(())

@@ -14,8 +14,7 @@ use rtd_canopen::sdo::AbortCode;
 use rtd_canopen::sdo::client::SdoErrorKind;
 use rtd_canopen::{NodeId, sync};
 use rtd_joint_sim::{SimDrive, SimDriveConfig};
-use rtd_time::Nanos;
-
+use rtd_time::{Clock, Nanos};
 
 struct Rig {
     drive: SimDrive,
@@ -290,4 +289,50 @@ fn a_persistent_fault_refuses_the_reset() {
         rig.cycle(c, Target::Torque(0));
     }
     assert_eq!(rig.drive.power_state(), State::SwitchOnDisabled);
+}
+
+/// A paper joint (resolver 1, motor 2) and a drive (node 5) on one `SimBus`: the drive boots over the
+/// `CanBus` interface and both answer the paper's SYNC (the drive takes any 0x080 frame as SYNC).
+#[test]
+fn a_drive_and_a_paper_joint_share_a_sim_bus() {
+    use rtd_can::bus::{BusEvent, CanBus};
+    use rtd_joint_sim::{SimBus, SimJoint, SimJointConfig};
+    use rtd_time::ManualClock;
+    use std::sync::Arc;
+
+    let clock = Arc::new(ManualClock::new(Nanos::from_millis(1)));
+    let mut bus = SimBus::new(
+        clock.clone(),
+        vec![SimJoint::new(SimJointConfig::default()).unwrap()],
+    );
+    bus.add_drive(SimDrive::new(SimDriveConfig::default()).unwrap());
+    while let Ok(Some(_)) = bus.try_recv() {}
+    let mut boot = Boot::new(boot_config(5));
+    let end = loop {
+        match boot.poll(clock.now()) {
+            BootPoll::Send(f) => bus.send(&f).unwrap(),
+            BootPoll::Wait(t) => {
+                clock.set(t.min(clock.now() + Nanos::from_millis(1)));
+                while let Ok(Some(BusEvent::Frame(f))) = bus.try_recv() {
+                    boot.handle_frame(clock.now(), &f);
+                }
+            }
+            end => break end,
+        }
+    };
+    assert_eq!(end, BootPoll::Done);
+    bus.send(&rtd_can::protocol::Sync { counter: 0 }.encode())
+        .unwrap();
+    let mut ids = vec![];
+    while let Ok(Some(BusEvent::Frame(f))) = bus.try_recv() {
+        ids.push(f.id());
+    }
+    assert!(
+        ids.contains(&0x101) && ids.contains(&0x182),
+        "the paper boards answered: {ids:x?}"
+    );
+    assert!(
+        ids.contains(&0x185) && ids.contains(&0x285),
+        "the drive's TPDOs: {ids:x?}"
+    );
 }

@@ -188,7 +188,12 @@ impl SimDrive {
 
     /// When to call [`Self::advance_to`] next without a frame arriving.
     #[must_use]
+    /// Before its first input the drive is "off": the deadline is at once, so a bus that advances due
+    /// devices powers it up (and sends its boot-up) before the master's first frame.
     pub fn poll_deadline(&self) -> Option<Nanos> {
+        if self.physics_time.is_none() {
+            return Some(Nanos::ZERO);
+        }
         match (self.outbox.next_release(), self.next_heartbeat) {
             (Some(a), Some(b)) => Some(a.min(b)),
             (a, b) => a.or(b),
