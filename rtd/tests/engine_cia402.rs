@@ -110,6 +110,44 @@ fn enable_walks_shutdown_switch_on_enable_operation_and_disable_disables_voltage
     assert_eq!(r.drive().state(), PowerState::SwitchOnDisabled);
 }
 
+/// A drive that takes 6 cycles per transition after the first needs 13 ms from enable to operation enabled: within the enable
+/// timeout (100 ms). With the feedback timeout (10 ms) as the bound, as before, it latched `drive-state`: the
+/// daemon test's joint at 500 Hz did (a synchronous RPDO takes two cycles per transition).
+#[test]
+fn a_slow_drive_is_given_the_enable_timeout_to_reach_operation_enabled() {
+    let mut r = DriveRig::new(Cia402Settings::cst(NODE));
+    r.drive().transition_lag = 5;
+    r.run(20);
+    r.command(Command::Enable).unwrap();
+    let mut cycles = 0;
+    while r.drive().state() != PowerState::OperationEnabled {
+        r.step();
+        cycles += 1;
+        assert!(
+            r.state().faults.is_empty(),
+            "after {cycles} cycles: {}",
+            r.state().faults
+        );
+        assert!(cycles < 50, "not enabled");
+    }
+    assert!(cycles >= 13, "{cycles}");
+    r.run(20);
+    assert!(r.state().faults.is_empty(), "{}", r.state().faults);
+    // A drive that never gets there latches once the timeout has passed.
+    let mut r = DriveRig::new(Cia402Settings::cst(NODE));
+    r.drive().transition_lag = 1000;
+    r.run(20);
+    r.command(Command::Enable).unwrap();
+    r.run(99);
+    assert!(r.state().faults.is_empty(), "{}", r.state().faults);
+    r.run(3);
+    assert!(
+        r.state().faults.contains(FaultBits::DRIVE_STATE),
+        "{}",
+        r.state().faults
+    );
+}
+
 /// The paper's experiment through the drive: enable, home at 0, move 3π/2, 3 s.
 fn paper_move(mode: Cia402Mode) -> (f64, Option<f64>, FaultBits, f64) {
     let mut r = DriveRig::enabled(Cia402Settings {

@@ -184,6 +184,8 @@ pub enum RawDrive {
         heartbeat_timeout_ms: Option<f64>,
         /// Consecutive cycles a TPDO may miss before `pdo-missing` latches. Default 1.
         pdo_miss_cycles: Option<i64>,
+        /// From enable to "operation enabled" at most, ms (else `drive-state`). Default 100, at least 8 periods.
+        enable_timeout_ms: Option<f64>,
     },
 }
 

@@ -14,12 +14,13 @@ use rtd_can::bus::{BusError, BusEvent, CanBus};
 use rtd_can::frame::CanFrame;
 use rtd_can::protocol::{self, Message};
 use rtd_ipc_types::BusCounters;
-use rtd_joint_sim::{SimBus, SimConfigError, SimJoint, SimJointConfig};
+use rtd_joint_sim::{SimBus, SimConfigError, SimDrive, SimDriveConfig, SimJoint, SimJointConfig};
 use rtd_model::JointParams;
 use rtd_model::resolver::ResolverConfig;
 use rtd_time::Clock;
 
 use crate::config::{Config, JointConfig, OilCase, SimJointConfig as SimPlant, Transport};
+use crate::engine::Cia402Settings;
 
 /// One bus of the daemon, whatever its transport.
 #[derive(Debug)]
@@ -236,25 +237,32 @@ pub fn open_buses(cfg: &Config, clock: &Arc<dyn Clock>) -> Result<Vec<AnyBus>, O
                 resolver_noise_rad,
             } => {
                 let mut joints = Vec::new();
+                let mut drives = Vec::new();
                 for (i, j) in cfg
                     .joints()
                     .iter()
                     .enumerate()
                     .filter(|(_, j)| j.settings.bus == index)
                 {
-                    let sim_cfg = sim_joint_config(j, seed.wrapping_add(i as u64), *resolver_noise_rad);
-                    let joint = SimJoint::new(sim_cfg).map_err(|source| OpenError::Sim {
+                    let sim_error = |source| OpenError::Sim {
                         bus: bus.name.clone(),
                         joint: j.settings.name.clone(),
                         source,
-                    })?;
-                    joints.push(joint);
+                    };
+                    // A CiA 402 joint gets a simulated CiA 402 drive on the same physics; the boards' joints
+                    // their two boards.
+                    if let Some(d) = j.settings.drive.cia402() {
+                        drives.push(SimDrive::new(sim_drive_config(j, d)).map_err(sim_error)?);
+                        continue;
+                    }
+                    let sim_cfg = sim_joint_config(j, seed.wrapping_add(i as u64), *resolver_noise_rad);
+                    joints.push(SimJoint::new(sim_cfg).map_err(sim_error)?);
                 }
-                out.push(AnyBus::Sim(Box::new(SimBus::with_name(
-                    &bus.name,
-                    Arc::clone(clock),
-                    joints,
-                ))));
+                let mut sim = SimBus::with_name(&bus.name, Arc::clone(clock), joints);
+                for drive in drives {
+                    sim.add_drive(drive);
+                }
+                out.push(AnyBus::Sim(Box::new(sim)));
             }
         }
     }
@@ -273,13 +281,32 @@ pub fn sim_params(plant: &SimPlant, gear_ratio: f64) -> JointParams {
     base.with_oil_damping(plant.oil_loss.oil_damping(gear_ratio))
 }
 
-fn sim_joint_config(j: &JointConfig, seed: u64, resolver_noise_rad: f64) -> SimJointConfig {
-    let s = &j.settings;
-    let plant = j.sim.unwrap_or(SimPlant {
+fn sim_plant(j: &JointConfig) -> SimPlant {
+    j.sim.unwrap_or(SimPlant {
         oil_loss: OilCase::Dry,
         uncertainty: None,
         initial_position_rad: 0.0,
-    });
+    })
+}
+
+/// The simulated CiA 402 drive of joint `j` with drive settings `d`: its node, encoder, rated torque and plant.
+fn sim_drive_config(j: &JointConfig, d: &Cia402Settings) -> SimDriveConfig {
+    let plant = sim_plant(j);
+    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)] // validated: 0 < rated <= 1e4 N·m
+    let rated_torque_mnm = (d.rated_torque_nm * 1000.0).round() as u32;
+    SimDriveConfig {
+        node: d.node,
+        params: sim_params(&plant, j.settings.model.gear_ratio),
+        initial_position_rad: plant.initial_position_rad,
+        increments_per_motor_rev: d.counts_per_turn,
+        rated_torque_mnm,
+        ..SimDriveConfig::default()
+    }
+}
+
+fn sim_joint_config(j: &JointConfig, seed: u64, resolver_noise_rad: f64) -> SimJointConfig {
+    let s = &j.settings;
+    let plant = sim_plant(j);
     SimJointConfig {
         params: sim_params(&plant, s.model.gear_ratio),
         resolver_node: s.resolver_node,

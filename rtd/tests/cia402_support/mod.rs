@@ -44,6 +44,9 @@ pub struct TestDrive {
     /// Fault knobs.
     pub heartbeat_silent: bool,
     pub drop_tpdos: u32,
+    /// A slow drive: each power-state transition needs this many more RPDOs asking for it.
+    pub transition_lag: u32,
+    lag_left: u32,
     /// The controlwords and targets received, for the tests' checks (while `record`), and the last one.
     pub rpdos: Vec<(u16, i32)>,
     pub record: bool,
@@ -77,6 +80,8 @@ impl TestDrive {
             rx: VecDeque::with_capacity(16),
             heartbeat_silent: false,
             drop_tpdos: 0,
+            transition_lag: 0,
+            lag_left: 0,
             rpdos: Vec::new(),
             record: true,
             last_rpdo: None,
@@ -168,7 +173,17 @@ impl TestDrive {
         let Ok((_, rpdo)) = Rpdo1::decode(frame, self.settings.mode.canopen()) else {
             return;
         };
-        self.power.apply(rpdo.controlword);
+        let before = self.power;
+        let mut trial = self.power;
+        trial.apply(rpdo.controlword);
+        if trial.state() != before.state() && self.lag_left > 0 {
+            self.lag_left -= 1;
+        } else {
+            self.power.apply(rpdo.controlword);
+            if self.power.state() != before.state() {
+                self.lag_left = self.transition_lag;
+            }
+        }
         let target = match rpdo.target {
             Target::Torque(t) => i32::from(t),
             Target::Position(p) | Target::Velocity(p) => p,

@@ -73,6 +73,10 @@ fn rule_cia402_keys_in_range_with_key_value_and_fix() {
     one_violation("joint[0].drive.node", |t| {
         make_drive(t, 128);
     });
+    let v = one_violation("joint[0].drive.enable_timeout_ms", |t| {
+        make_drive(t, 5).insert("enable_timeout_ms".into(), 5.0.into());
+    });
+    assert!(v.message.contains("8 control periods (8 ms"), "{v}");
     let v = one_violation("joint[0].resolver_node", |t| {
         make_drive(t, 5);
         joint0(t).insert("resolver_node".into(), 1.into());

@@ -6,6 +6,7 @@ use core::time::Duration;
 use std::path::PathBuf;
 
 use super::Checker;
+use crate::engine::cia402::settings::MIN_ENABLE_PERIODS;
 use crate::engine::{Cia402Mode, Cia402Settings};
 use rtd_canopen::cia402::process;
 use rtd_canopen::od::{self, Variable};
@@ -19,6 +20,7 @@ pub(super) struct RawCia402<'a> {
     pub heartbeat_ms: Option<i64>,
     pub heartbeat_timeout_ms: Option<f64>,
     pub pdo_miss_cycles: Option<i64>,
+    pub enable_timeout_ms: Option<f64>,
 }
 
 /// The drive's settings for node `node` (already checked), and its EDS path; `key` is `joint[i].drive`.
@@ -94,6 +96,21 @@ pub(super) fn cia402(
             misses,
             "must be 1..=255 consecutive cycles (1: the first TPDO missing from a cycle latches pdo-missing)",
         ),
+    }
+    let shortest_ms = f64::from(MIN_ENABLE_PERIODS) * period_ms;
+    let default_ms = s.enable_timeout.as_secs_f64() * 1e3;
+    let enable_ms = raw.enable_timeout_ms.unwrap_or(default_ms.max(shortest_ms));
+    if enable_ms.is_finite() && enable_ms >= shortest_ms && enable_ms <= 60_000.0 {
+        s.enable_timeout = Duration::from_secs_f64(enable_ms / 1e3);
+    } else {
+        c.report(
+            k("enable_timeout_ms"),
+            enable_ms,
+            format!(
+                "must be at least {MIN_ENABLE_PERIODS} control periods ({shortest_ms} ms: shutdown, switch on and enable \
+                 operation each take two cycles) and at most 60000 ms (default {default_ms} ms)"
+            ),
+        );
     }
     let eds = raw.eds.map(PathBuf::from);
     if let Some(path) = &eds {

@@ -110,6 +110,7 @@ pub(super) fn joints(
                 heartbeat_ms,
                 heartbeat_timeout_ms,
                 pdo_miss_cycles,
+                enable_timeout_ms,
             }) => {
                 for (field, v) in [("resolver_node", j.resolver_node), ("motor_node", j.motor_node)] {
                     if let Some(v) = v {
@@ -129,6 +130,7 @@ pub(super) fn joints(
                     heartbeat_ms: *heartbeat_ms,
                     heartbeat_timeout_ms: *heartbeat_timeout_ms,
                     pdo_miss_cycles: *pdo_miss_cycles,
+                    enable_timeout_ms: *enable_timeout_ms,
                 };
                 let (settings, eds) = drive::cia402(c, &key("drive"), n, &raw, period);
                 (n, n, DriveSettings::Cia402(settings), eds)

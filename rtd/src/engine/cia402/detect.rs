@@ -29,7 +29,6 @@ impl JointRuntime {
         let closed_loop = self.drive.is_closed_loop();
         // The fault reset's cycles (a clear): the drive's fault is not judged until they are over.
         let judged = self.output.board_clear_cycles == 0;
-        let feedback_timeout = self.settings.feedback_timeout;
         let (resolver_fresh, motor_fresh) = (self.feedback.resolver_fresh, self.feedback.motor_fresh);
         let Some(link) = self.cia402.as_mut() else {
             return;
@@ -43,9 +42,9 @@ impl JointRuntime {
         let out_of_operation = closed_loop
             && state != PowerState::OperationEnabled
             && (link.reached_enabled
-                || link
-                    .enabled_since
-                    .is_some_and(|since| now.saturating_sub(since).as_duration() > feedback_timeout));
+                || link.enabled_since.is_some_and(|since| {
+                    now.saturating_sub(since).as_duration() > link.settings.enable_timeout
+                }));
         if (judged && wire::is_fault(state)) || out_of_operation {
             faults.push(Fault::DriveState {
                 statusword: link.statusword,

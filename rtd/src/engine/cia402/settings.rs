@@ -50,7 +50,14 @@ pub struct Cia402Settings {
     pub heartbeat_timeout: Duration,
     /// Consecutive cycles a TPDO may be missing before `pdo-missing` latches (>= 1; 1: the first missing one).
     pub pdo_miss_cycles: u8,
+    /// How long the drive may take from rtd's enable to "operation enabled" before `drive-state` latches: three
+    /// transitions (shutdown, switch on, enable operation), each an RPDO applied at the next SYNC and seen in the
+    /// TPDO after it, so at least [`MIN_ENABLE_PERIODS`] periods.
+    pub enable_timeout: Duration,
 }
+
+/// The fewest periods [`Cia402Settings::enable_timeout`] may be: 3 transitions × 2 cycles each, and 2 to spare.
+pub const MIN_ENABLE_PERIODS: u32 = 8;
 
 /// A rule a [`Cia402Settings`] breaks.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
@@ -67,11 +74,14 @@ pub enum Cia402Problem {
     /// `pdo_miss_cycles` is 0.
     #[error("pdo_miss_cycles must be >= 1")]
     PdoMissCycles,
+    /// The enable timeout is zero.
+    #[error("enable_timeout must be > 0")]
+    EnableTimeout,
 }
 
 impl Cia402Settings {
     /// A CST drive at `node` with the defaults: 4096 counts per turn, 0.5 N·m rated, heartbeat every 10 ms
-    /// and a 50 ms consumer timeout, a PDO missing in one cycle latches.
+    /// and a 50 ms consumer timeout, a PDO missing in one cycle latches, 100 ms to reach operation enabled.
     #[must_use]
     pub const fn cst(node: u8) -> Self {
         Self {
@@ -82,6 +92,7 @@ impl Cia402Settings {
             heartbeat_producer_ms: 10,
             heartbeat_timeout: Duration::from_millis(50),
             pdo_miss_cycles: 1,
+            enable_timeout: Duration::from_millis(100),
         }
     }
 
@@ -99,6 +110,9 @@ impl Cia402Settings {
         }
         if self.pdo_miss_cycles == 0 {
             report(Cia402Problem::PdoMissCycles);
+        }
+        if self.enable_timeout.is_zero() {
+            report(Cia402Problem::EnableTimeout);
         }
     }
 }
