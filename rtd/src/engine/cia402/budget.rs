@@ -50,4 +50,31 @@ mod tests {
         );
         assert_eq!(sync_bits(), 55);
     }
+
+    /// The table of docs/cia402.md: `cargo test -p rtd --lib cia402::budget -- --nocapture`.
+    #[test]
+    fn the_budget_per_joint_at_1_khz_and_500_hz() {
+        use rtd_can::protocol::{BITRATE_BPS, bits_to_ns, cycle_bits};
+        println!("| mode | bits per drive | us at 1 Mbit/s | drives per bus at 1 kHz | at 500 Hz | beside the wrist's boards at 1 kHz | at 500 Hz |");
+        println!("|---|---|---|---|---|---|---|");
+        for mode in [Cia402Mode::Cst, Cia402Mode::Csp] {
+            let per = drive_bits(mode);
+            let fit = |period_ns: u64, base: u32| {
+                (0..64u32)
+                    .take_while(|n| bits_to_ns(base + n * per, BITRATE_BPS) <= period_ns)
+                    .last()
+                    .unwrap_or(0)
+            };
+            println!(
+                "| {} | {per} | {} | {} | {} | {} | {} |",
+                mode.as_str(),
+                bits_to_ns(per, BITRATE_BPS) / 1000,
+                fit(1_000_000, sync_bits()),
+                fit(2_000_000, sync_bits()),
+                fit(1_000_000, cycle_bits(1)),
+                fit(2_000_000, cycle_bits(1)),
+            );
+        }
+        assert_eq!(drive_bits(Cia402Mode::Cst), 400);
+    }
 }
