@@ -143,7 +143,10 @@ pub struct JointState {
     mode: u8,
     motion: u8,
     homed: u8,
-    _reserved: [u8; 5],
+    /// A CiA 402 drive's latched EMCY: error code (little-endian) and error register; all zero for none. Taken
+    /// from bytes that were reserved (zero), so the layout and a v1 reader stay as they were.
+    drive_emcy: [u8; 3],
+    _reserved: [u8; 2],
 }
 
 const _: () = assert!(core::mem::size_of::<JointState>() == 88);
@@ -166,7 +169,8 @@ impl JointState {
         mode: JointMode::Disabled as u8,
         motion: MotionKind::Idle as u8,
         homed: 0,
-        _reserved: [0; 5],
+        drive_emcy: [0; 3],
+        _reserved: [0; 2],
     };
 
     /// The power mode.
@@ -204,6 +208,21 @@ impl JointState {
     /// Set the homed flag.
     pub fn set_homed(&mut self, homed: bool) {
         self.homed = u8::from(homed);
+    }
+
+    /// The EMCY a CiA 402 drive sent that latched `drive-emcy`: (error code, error register); `None` if none
+    /// is latched (error code 0).
+    pub fn drive_emcy(&self) -> Option<(u16, u8)> {
+        let [c0, c1, register] = self.drive_emcy;
+        let code = u16::from_le_bytes([c0, c1]);
+        (code != 0).then_some((code, register))
+    }
+
+    /// Set the latched EMCY (`None`: none).
+    pub fn set_drive_emcy(&mut self, emcy: Option<(u16, u8)>) {
+        let (code, register) = emcy.unwrap_or((0, 0));
+        let [c0, c1] = code.to_le_bytes();
+        self.drive_emcy = [c0, c1, register];
     }
 }
 

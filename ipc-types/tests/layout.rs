@@ -55,6 +55,12 @@ fn joint_state_layout() {
     assert_eq!(offset_of!(JointState, following_error_rad), 64);
     assert_eq!(offset_of!(JointState, faults), 72);
     assert_eq!(offset_of!(JointState, warnings), 76);
+    // The drive's EMCY sits in bytes 83..86, which were reserved (zero): a v1 reader ignores it.
+    let mut s = JointState::ZERO;
+    s.set_drive_emcy(Some((0x2310, 3)));
+    assert_eq!(s.drive_emcy(), Some((0x2310, 3)));
+    s.set_drive_emcy(None);
+    assert_eq!(s, JointState::ZERO);
     assert_eq!((size_of::<FaultBits>(), size_of::<WarningBits>()), (4, 4));
 }
 

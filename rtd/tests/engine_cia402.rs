@@ -260,6 +260,7 @@ fn latches_with_zero_torque(
         "after the clear: {}",
         r.state().faults
     );
+    assert_eq!(r.state().drive_emcy(), None, "the EMCY goes with the clear");
     r.command(Command::Enable).unwrap();
     r.run(10);
     let (mode, faults) = (r.state().mode(), r.state().faults);
@@ -296,7 +297,12 @@ fn a_lost_heartbeat_latches_and_clears_once_it_is_back() {
 
 #[test]
 fn an_emcy_latches_a_typed_fault_with_the_drives_code_and_register() {
-    let fault = latches_with_zero_torque(FaultBits::DRIVE_EMCY, |r| r.drive().fault(0x2310, 0x03), |_| {});
+    let fault = latches_with_zero_torque(
+        FaultBits::DRIVE_EMCY,
+        |r| r.drive().fault(0x2310, 0x03),
+        // Published with the state (jog status shows it) while latched; gone after the clear.
+        |r| assert_eq!(r.state().drive_emcy(), Some((0x2310, 0x03))),
+    );
     assert_eq!(
         fault,
         Fault::DriveEmcy {

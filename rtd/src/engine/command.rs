@@ -178,6 +178,9 @@ impl JointRuntime {
         }
         if self.drive == DriveState::Fault || !self.latch.is_empty() {
             self.latch.clear();
+            if let Some(link) = self.cia402.as_mut() {
+                link.latched_emcy = None;
+            }
             self.drive = self.drive.clear(true).map_err(|e| self.transition_error(e))?;
             self.output.board_clear_cycles = BOARD_CLEAR_CYCLES;
         }

@@ -6,7 +6,9 @@
 
 use rtd_can::CanFrame;
 use rtd_can::protocol::{MotorHealth, MotorStatus, NodeId, ResolverSample};
-use rtd_ipc_types::{JointCanCounters, JointMode, JointSetpoint, JointState, MotionKind, WarningBits};
+use rtd_ipc_types::{
+    FaultBits, JointCanCounters, JointMode, JointSetpoint, JointState, MotionKind, WarningBits,
+};
 use rtd_time::Nanos;
 
 use super::cia402::Cia402Link;
@@ -270,6 +272,8 @@ impl JointRuntime {
             MotionKind::Idle
         });
         s.set_homed(self.tracker.is_homed());
+        let emcy = self.cia402.and_then(|l| l.latched_emcy);
+        s.set_drive_emcy(emcy.filter(|_| self.latch.bits().contains(FaultBits::DRIVE_EMCY)));
     }
 }
 

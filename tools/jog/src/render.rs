@@ -57,6 +57,15 @@ fn motion_str(j: &JointState) -> String {
         .map_or_else(|e| format!("?{}", e.0), |m| m.as_str().to_owned())
 }
 
+/// The faults column: the fault names, and a CiA 402 drive's EMCY code and register with `drive-emcy`.
+fn faults_text(j: &JointState) -> String {
+    let names = list_or_dash(&fault_names(j.faults));
+    match j.drive_emcy() {
+        Some((code, register)) => format!("{names} (EMCY {code:#06x}, register {register:#04x})"),
+        None => names,
+    }
+}
+
 /// One joint as a JSON object.
 pub fn joint_json(info: &DaemonInfo, index: u16, j: &JointState) -> Value {
     json!({
@@ -73,6 +82,7 @@ pub fn joint_json(info: &DaemonInfo, index: u16, j: &JointState) -> Value {
         "iq_command_a": j.iq_command_a,
         "iq_measured_a": j.iq_measured_a,
         "faults": fault_names(j.faults),
+        "drive_emcy": j.drive_emcy().map(|(code, register)| json!({ "code": code, "register": register })),
         "warnings": warning_names(j.warnings),
     })
 }
@@ -187,7 +197,7 @@ pub fn status_text(info: &DaemonInfo, state: &StateSample, stats: Option<&Daemon
             j.setpoint_position_rad,
             j.following_error_rad,
             j.iq_measured_a,
-            list_or_dash(&fault_names(j.faults)),
+            faults_text(j),
             list_or_dash(&warning_names(j.warnings)),
         );
     }
@@ -331,6 +341,21 @@ mod tests {
         let lines: Vec<&str> = text.lines().collect();
         assert_eq!(lines.len(), 4, "{text}");
         assert!(lines[1].contains("wrist") && lines[1].contains("fault") && lines[1].contains("watchdog"));
+        // A CiA 402 drive's EMCY shows with its code and register, in the table and in JSON.
+        let mut e = s;
+        e.joints[0].faults = FaultBits::DRIVE_EMCY;
+        e.joints[0].set_drive_emcy(Some((0x2310, 0x03)));
+        let text = status_text(&info(), &e, Some(&stats));
+        assert!(text.contains("drive-emcy (EMCY 0x2310, register 0x03)"), "{text}");
+        let v = joint_json(&info(), 0, &e.joints[0]);
+        assert_eq!(
+            (
+                v["drive_emcy"]["code"].as_u64(),
+                v["drive_emcy"]["register"].as_u64()
+            ),
+            (Some(0x2310), Some(3))
+        );
+        assert!(joint_json(&info(), 1, &e.joints[1])["drive_emcy"].is_null());
         assert!(lines[2].contains("#1") && lines[2].contains("yes") && lines[2].contains("1.25000"));
         assert!(
             lines[3].contains("cycle 42") && lines[3].contains("lateness p99"),

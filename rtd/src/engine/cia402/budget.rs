@@ -55,7 +55,9 @@ mod tests {
     #[test]
     fn the_budget_per_joint_at_1_khz_and_500_hz() {
         use rtd_can::protocol::{BITRATE_BPS, bits_to_ns, cycle_bits};
-        println!("| mode | bits per drive | us at 1 Mbit/s | drives per bus at 1 kHz | at 500 Hz | beside the wrist's boards at 1 kHz | at 500 Hz |");
+        println!(
+            "| mode | bits per drive | us at 1 Mbit/s | drives per bus at 1 kHz | at 500 Hz | beside the wrist's boards at 1 kHz | at 500 Hz |"
+        );
         println!("|---|---|---|---|---|---|---|");
         for mode in [Cia402Mode::Cst, Cia402Mode::Csp] {
             let per = drive_bits(mode);

@@ -37,6 +37,7 @@ impl JointRuntime {
             && judged
         {
             faults.push(Fault::DriveEmcy { code, register });
+            link.latched_emcy.get_or_insert((code, register));
         }
         let state = link.power_state();
         let out_of_operation = closed_loop

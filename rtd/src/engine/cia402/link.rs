@@ -33,6 +33,8 @@ pub struct Cia402Link {
     pub last_heartbeat: Option<(Nanos, NmtState)>,
     /// An EMCY with a non-zero code not yet judged (the latest one wins).
     pub pending_emcy: Option<(u16, u8)>,
+    /// The EMCY that latched `drive-emcy` (published with the state until the clear).
+    pub latched_emcy: Option<(u16, u8)>,
     /// Consecutive cycles with a TPDO missing.
     pub missed_cycles: u8,
     /// rtd's joint has been closed loop since this cycle.
@@ -60,6 +62,7 @@ impl Cia402Link {
             position_counts: 0,
             last_heartbeat: None,
             pending_emcy: None,
+            latched_emcy: None,
             missed_cycles: 0,
             enabled_since: None,
             reached_enabled: false,
