@@ -21,6 +21,7 @@
 //! | [`cia402::process`] | rtd's PDO map: [`cia402::process::Tpdo1`] (statusword, position, torque), [`cia402::process::Tpdo2`] (velocity, mode display), [`cia402::process::Rpdo1`] (controlword, [`cia402::process::Target`]), `cycle_bits_per_drive(mode)` | each cycle, bus budget |
 //! | [`cia402::scaling`] | [`cia402::scaling::Scaling`]: increments ↔ rad, per mille ↔ N·m | each cycle |
 //! | [`boot`] | [`boot::Boot`]: `new(BootConfig)`, loop `poll(now)` → `Send(frame)` / `Wait(deadline)` / `Done` / `Failed(BootError)`, `handle_frame(now, f)` | startup |
+//! | [`eds`] | [`eds::Eds::parse`] a drive's EDS, [`eds::Eds::check`]`(&BootConfig)` → every [`eds::EdsProblem`] (missing, wrong type, not mappable, not writable), named | config validation |
 //! | [`od`] | the objects rtd uses (index, name, data type, mapping), [`od::Described`] for messages | errors, EDS check |
 //! | [`message`] | `message::decode(frame)` → [`message::Message`] for any CANopen frame (never panics) | traces, fuzzing |
 //!
@@ -59,6 +60,7 @@
 pub mod boot;
 pub mod cia402;
 pub mod cob;
+pub mod eds;
 pub mod emcy;
 pub mod heartbeat;
 pub mod message;

@@ -336,3 +336,40 @@ fn a_drive_and_a_paper_joint_share_a_sim_bus() {
         "the drive's TPDOs: {ids:x?}"
     );
 }
+
+/// The simulated drive's EDS (drivers/canopen/eds/rtd-sim-drive.eds) describes its dictionary: every
+/// object in the file reads with its type's length, read-only ones refuse a write, and nothing the
+/// drive serves is missing from the file.
+#[test]
+fn the_sim_drive_matches_its_eds() {
+    use rtd_canopen::eds::Eds;
+    use rtd_canopen::od::DataType;
+    use rtd_canopen::sdo::Addr;
+    use rtd_canopen::sdo::server::ObjectDictionary;
+
+    let eds = Eds::parse(include_str!("../../canopen/eds/rtd-sim-drive.eds")).unwrap();
+    let drive = SimDrive::new(SimDriveConfig::default()).unwrap();
+    let mut od = drive.od().clone();
+    let mut buf = [0u8; 64];
+    for (addr, e) in &eds.entries {
+        let len = od
+            .read(*addr, &mut buf)
+            .unwrap_or_else(|c| panic!("{addr} {}: {c}", e.name));
+        let t = DataType::from_code(e.data_type.unwrap()).unwrap();
+        assert_eq!(Some(len * 8), t.bits().map(usize::from), "{addr} {}", e.name);
+        if e.access == "ro" {
+            assert_eq!(od.write(*addr, &buf[..len]), Err(AbortCode::READ_ONLY), "{addr}");
+        }
+    }
+    for index in 0x1000..=0x6FFFu16 {
+        for sub in 0..=8 {
+            let addr = Addr::new(index, sub);
+            if od.read(addr, &mut buf).is_ok() {
+                assert!(
+                    eds.entries.contains_key(&addr),
+                    "{addr} is served but not in the EDS"
+                );
+            }
+        }
+    }
+}
