@@ -12,6 +12,7 @@
 //! | [`protocol`]  | sans-I/O codecs of the five messages, scaling, CRC-8, the bus bit budget         |
 //! | [`bus`]       | [`bus::CanBus`] and its backends: SocketCAN, in-process loopback, CAN over UDP   |
 //! | [`bus::udp`]  | cannelloni's UDP format: several frames per datagram, sequence checks, `flush`   |
+//! | [`bus::tcp`]  | cannelloni's TCP mode (banner, then a frame stream): python-can's `can-cannelloni` |
 //!
 //! # The protocol at a glance
 //! `COB-ID = function base + node id`; little-endian signals; in every frame the second-to-last byte

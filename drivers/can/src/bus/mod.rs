@@ -13,6 +13,7 @@
 
 pub mod loopback;
 pub mod socketcan;
+pub mod tcp;
 pub mod udp;
 
 #[cfg(any(test, feature = "conformance"))]
