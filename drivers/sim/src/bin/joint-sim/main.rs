@@ -27,17 +27,19 @@
 //! in use), 2 usage or configuration error (bad file, bad or unusable UDP addresses).
 
 mod control;
+mod device;
 mod gateway;
 mod transport;
 
 use anyhow::Context;
 use clap::Parser;
 use control::ControlCommand;
+use device::{Device, Protocol};
 use gateway::SendBuffer;
 use rtd_can::bus::udp::Batching;
 use rtd_can::bus::{BusError, BusEvent};
 use rtd_cli_support::escape_lines;
-use rtd_joint_sim::{FaultKnobs, SimFileConfig, SimJoint, SimTransport};
+use rtd_joint_sim::{FaultKnobs, SimDrive, SimDriveConfig, SimFileConfig, SimJoint, SimTransport};
 use rtd_time::{Clock, MonotonicClock};
 use std::net::SocketAddr;
 use std::process::ExitCode;
@@ -98,6 +100,10 @@ struct Args {
     /// Read fault commands from standard input while running (silent, drop-every N, normal, ...).
     #[arg(long)]
     control_stdin: bool,
+    /// The protocol: the paper's boards (default), or one CiA 402 drive per joint (CANopen node ids
+    /// 5, 6, ...; the drive's EDS is drivers/canopen/eds/rtd-sim-drive.eds).
+    #[arg(long, value_enum, default_value = "paper")]
+    protocol: Protocol,
 }
 
 impl Args {
@@ -145,8 +151,8 @@ impl Args {
     }
 }
 
-/// The joints and the bus to serve them on, from the file and the command line.
-fn build(args: &Args) -> anyhow::Result<(Vec<SimJoint>, TransportSpec)> {
+/// The devices and the bus to serve them on, from the file and the command line.
+fn build(args: &Args) -> anyhow::Result<(Vec<Device>, TransportSpec)> {
     let mut file = match &args.config {
         Some(path) => {
             let text = std::fs::read_to_string(path).with_context(|| format!("read {}", path.display()))?;
@@ -159,27 +165,48 @@ fn build(args: &Args) -> anyhow::Result<(Vec<SimJoint>, TransportSpec)> {
     }
     file.joint.faults = args.faults(file.joint.faults);
     let configs = file.joint_configs(args.joints)?;
-    let joints = configs.into_iter().map(SimJoint::new).collect::<Result<_, _>>()?;
-    Ok((joints, args.transport(file.transport.as_ref())?))
+    let devices = match args.protocol {
+        Protocol::Paper => configs
+            .into_iter()
+            .map(|c| SimJoint::new(c).map(|j| Device::Joint(Box::new(j))))
+            .collect::<Result<_, _>>()?,
+        // One drive per joint, on the joint's physics; node ids 5, 6, ...
+        Protocol::Cia402 => (0u8..)
+            .zip(configs)
+            .map(|(k, c)| {
+                let drive = SimDriveConfig {
+                    node: 5 + k,
+                    params: c.effective_params(),
+                    current_loop: c.current_loop,
+                    initial_position_rad: c.initial_position_rad,
+                    disturbance: c.disturbance,
+                    ..SimDriveConfig::default()
+                };
+                SimDrive::new(drive).map(|d| Device::Drive(Box::new(d)))
+            })
+            .collect::<Result<_, _>>()?,
+    };
+    Ok((devices, args.transport(file.transport.as_ref())?))
 }
 
 /// Serves the joints until a bus error (a link that goes down is waited for, not an error); `control`
 /// delivers run-time fault commands; `buffer` holds the replies as a cannelloni gateway would.
 fn serve(
     transport: &mut Transport,
-    joints: &mut [SimJoint],
+    joints: &mut [Device],
     control: Option<&Receiver<ControlCommand>>,
     mut buffer: Option<SendBuffer>,
 ) -> anyhow::Result<()> {
     let clock = MonotonicClock;
-    let start: Vec<FaultKnobs> = joints.iter().map(|j| j.config().faults).collect();
+    let start: Vec<FaultKnobs> = joints.iter().map(Device::start_faults).collect();
     let mut link = LinkNotice::default();
     loop {
         if let Some(rx) = control {
             for cmd in rx.try_iter() {
                 for (j, start) in joints.iter_mut().zip(&start) {
-                    let knobs = j.faults_mut();
-                    *knobs = cmd.apply(*knobs, *start);
+                    if let Some(knobs) = j.joint_faults() {
+                        *knobs = cmd.apply(*knobs, *start);
+                    }
                 }
             }
         }
@@ -253,7 +280,7 @@ impl LinkNotice {
 /// the replies wait there and only what its timer releases is sent.
 fn transmit(
     transport: &mut Transport,
-    joints: &mut [SimJoint],
+    joints: &mut [Device],
     mut buffer: Option<&mut SendBuffer>,
     now: rtd_time::Nanos,
 ) -> anyhow::Result<()> {
@@ -323,8 +350,9 @@ fn main() -> ExitCode {
         None
     };
     rtd_cli_support::errln!(
-        "joint-sim: serving {} joint(s) on {}",
+        "joint-sim: serving {} joint(s) ({:?} protocol) on {}",
         joints.len(),
+        args.protocol,
         transport.bus().name()
     );
     let buffer = args.udp_buffer_us.map(|us| {
