@@ -3,7 +3,7 @@
 //!
 //! What it does not do: node guarding (superseded by heartbeat; rtd does not use it) or LSS.
 
-use crate::cob::{NMT_ID, NodeId, frame};
+use crate::cob::{Function, NMT_ID, NodeId, frame};
 use rtd_can::CanFrame;
 
 /// An NMT command specifier.
@@ -144,7 +144,11 @@ impl NmtSlave {
     /// The boot-up message (0x700 + n, one byte 0x00); the node is Pre-operational from now on.
     pub fn boot_up(&mut self) -> CanFrame {
         self.state = NmtState::PreOperational;
-        crate::heartbeat::encode(self.node, NmtState::BootUp)
+        frame(
+            Function::Heartbeat.cob_id(self.node),
+            [NmtState::BootUp as u8, 0, 0, 0, 0, 0, 0, 0],
+            1,
+        )
     }
 
     /// Apply an NMT command frame (others are ignored).

@@ -4,8 +4,31 @@
 //!
 //! What it does not hold: values (a drive's dictionary holds those) or objects rtd never touches.
 
-use crate::sdo::Addr;
 use core::fmt;
+
+/// An object dictionary entry's address: index and sub-index.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub struct Addr {
+    /// The index (0x1000..=0x9FFF for the communication, manufacturer and profile areas).
+    pub index: u16,
+    /// The sub-index.
+    pub sub: u8,
+}
+
+impl Addr {
+    /// `index:sub`.
+    #[must_use]
+    pub const fn new(index: u16, sub: u8) -> Addr {
+        Addr { index, sub }
+    }
+}
+
+impl fmt::Display for Addr {
+    /// `0x6060:00`.
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{:#06x}:{:02x}", self.index, self.sub)
+    }
+}
 
 /// A CiA 301 data type, by its code (object 0x0001..=0x001B of the data-type area).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]

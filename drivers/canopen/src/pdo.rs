@@ -4,8 +4,8 @@
 //! What it does not do: dynamic PDO lengths beyond 8 bytes, bit-granular mappings (rtd maps whole
 //! bytes), or event timers and inhibit times (rtd's PDOs are synchronous).
 
+use crate::od::Addr;
 use crate::od::{DataType, Variable};
-use crate::sdo::Addr;
 
 /// COB-ID bit 31: the PDO does not exist / is not valid (disabled).
 pub const COB_ID_INVALID: u32 = 1 << 31;

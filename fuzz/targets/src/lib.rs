@@ -9,6 +9,7 @@
 //! | target            | code under test                                                            |
 //! |-------------------|----------------------------------------------------------------------------|
 //! | `can_frame`       | `rtd_can::protocol`: decode and encode of SYNC, resolver, motor command/status/health |
+//! | `canopen_frame`   | `rtd_canopen`: any frame's decode and re-encode, the SDO server and client fed any frames |
 //! | `udp_datagram`    | `rtd_can::bus::udp::wire`: cannelloni datagram validation, records, encoding |
 //! | `udp_sequence`    | `rtd_can::bus::udp::sequence`: the receiver's loss/reorder/duplicate tracker |
 //! | `config`          | `rtd::config`: TOML parse and validation                                    |
@@ -21,6 +22,7 @@
 //! integration tests.
 
 pub mod can;
+pub mod canopen;
 pub mod command;
 pub mod config;
 pub mod engine;
@@ -33,8 +35,9 @@ pub mod udp;
 pub type Target = fn(&[u8]);
 
 /// Every target by name (the name of its `fuzz/fuzz_targets/<name>.rs` and of its corpus directory).
-pub const TARGETS: [(&str, Target); 8] = [
+pub const TARGETS: [(&str, Target); 9] = [
     ("can_frame", can::can_frame),
+    ("canopen_frame", canopen::canopen_frame),
     ("udp_datagram", udp::udp_datagram),
     ("udp_sequence", udp::udp_sequence),
     ("config", config::config),

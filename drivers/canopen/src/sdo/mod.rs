@@ -13,40 +13,11 @@ pub mod abort;
 pub mod client;
 pub mod server;
 
+pub use crate::od::Addr;
 pub use abort::AbortCode;
 
 use crate::cob::{Function, NodeId, classify, frame};
-use core::fmt;
 use rtd_can::CanFrame;
-
-/// An object dictionary entry's address: index and sub-index.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
-pub struct Addr {
-    /// The index (0x1000..=0x9FFF for the communication, manufacturer and profile areas).
-    pub index: u16,
-    /// The sub-index.
-    pub sub: u8,
-}
-
-impl Addr {
-    /// `index:sub`.
-    #[must_use]
-    pub const fn new(index: u16, sub: u8) -> Addr {
-        Addr { index, sub }
-    }
-
-    fn to_bytes(self) -> [u8; 3] {
-        let [i0, i1] = self.index.to_le_bytes();
-        [i0, i1, self.sub]
-    }
-}
-
-impl fmt::Display for Addr {
-    /// `0x6060:00`.
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "{:#06x}:{:02x}", self.index, self.sub)
-    }
-}
 
 /// Up to 7 data bytes of one frame.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Default)]
@@ -134,6 +105,11 @@ pub enum SdoResponse {
 
 const CS_SHIFT: u8 = 5;
 
+fn addr_bytes(addr: Addr) -> [u8; 3] {
+    let [i0, i1] = addr.index.to_le_bytes();
+    [i0, i1, addr.sub]
+}
+
 fn addr_of(d: &[u8; 8]) -> Addr {
     let [_, i0, i1, sub, ..] = *d;
     Addr::new(u16::from_le_bytes([i0, i1]), sub)
@@ -164,7 +140,7 @@ fn initiate_value(d: &[u8; 8]) -> Result<Chunk, Option<u32>> {
 }
 
 fn initiate_bytes(cs: u8, addr: Addr, value: Result<Chunk, Option<u32>>) -> [u8; 8] {
-    let [i0, i1, sub] = addr.to_bytes();
+    let [i0, i1, sub] = addr_bytes(addr);
     let (flags, v) = match value {
         Ok(chunk) => {
             let len = chunk.len.clamp(1, 4);
@@ -205,7 +181,7 @@ fn segment_of(d: &[u8; 8]) -> (bool, Chunk, bool) {
 }
 
 fn abort_bytes(addr: Addr, code: AbortCode) -> [u8; 8] {
-    let [i0, i1, sub] = addr.to_bytes();
+    let [i0, i1, sub] = addr_bytes(addr);
     let [a, b, c, e] = code.0.to_le_bytes();
     [0x80, i0, i1, sub, a, b, c, e]
 }
@@ -270,7 +246,7 @@ impl SdoResponse {
     pub fn encode(&self, node: NodeId) -> CanFrame {
         let data = match *self {
             SdoResponse::DownloadAck(addr) => {
-                let [i0, i1, sub] = addr.to_bytes();
+                let [i0, i1, sub] = addr_bytes(addr);
                 [0x60, i0, i1, sub, 0, 0, 0, 0]
             }
             SdoResponse::DownloadSegmentAck { toggle } => {

@@ -21,7 +21,7 @@ pub mod od;
 
 pub use config::{DriveFaultKnobs, SimDriveConfig};
 
-use crate::SimConfigError;
+use crate::config::SimConfigError;
 use crate::outbox::Outbox;
 use od::{DriveOd, pack, unpack};
 use rtd_can::CanFrame;
