@@ -7,6 +7,8 @@
 //! - [`SimJoint`]: one joint's boards as a sans-I/O state machine (`handle_frame(now, &frame)`,
 //!   `advance_to(now)`, `poll_transmit()`), with [`FaultKnobs`] for tests (drop, delay, corrupt,
 //!   silence, board faults).
+//! - [`SimDrive`] (module [`cia402`]): a CiA 402 servo drive on the same physics, speaking CANopen
+//!   (`rtd-canopen`): object dictionary, SDO server, PDOs on SYNC, heartbeat, EMCY, fault knobs.
 //! - [`SimBus`]: an in-process [`rtd_can::bus::CanBus`] carrying several joints, driven by an injected
 //!   clock; bus-off injection.
 //! - the `joint-sim` binary serves the same boards on a SocketCAN interface or over CAN-over-UDP

@@ -5,6 +5,7 @@
 //! ```text
 //! joint-sim --iface vcan0 [--config sim.toml] [--joints N] [--seed S] [fault options]
 //! joint-sim --udp-bind 127.0.0.1:20001 --udp-remote 127.0.0.1:20000 [--udp-batching until-flush] ...
+//! joint-sim --protocol cia402 --udp-bind ... --udp-remote ...   # CiA 402 drives, CANopen nodes 5, 6, ...
 //! ```
 //! The TOML file ([`SimFileConfig`], annotated in `drivers/sim/joint-sim.example.toml`) holds a
 //! `[joint]` template; joint `k` (0-based) gets the template's node ids plus `2k` (by default
