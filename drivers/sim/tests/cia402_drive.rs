@@ -3,121 +3,19 @@
 //! master would see it (SDO abort naming the object, heartbeat lost, EMCY, drop out of "operation
 //! enabled", a missing TPDO).
 
-use rtd_can::CanFrame;
-use rtd_canopen::boot::{Boot, BootConfig, BootErrorKind, BootPoll, BootTimeouts};
+use rtd_canopen::boot::{Boot, BootErrorKind, BootPoll};
+use rtd_canopen::cia402::State;
 use rtd_canopen::cia402::master::{PowerMaster, Want};
-use rtd_canopen::cia402::process::{Rpdo1, Target, Tpdo1, Tpdo2};
-use rtd_canopen::cia402::{Mode, State};
+use rtd_canopen::cia402::process::Target;
 use rtd_canopen::emcy::Emcy;
 use rtd_canopen::heartbeat::{HeartbeatConsumer, HeartbeatStatus};
 use rtd_canopen::sdo::AbortCode;
 use rtd_canopen::sdo::client::SdoErrorKind;
-use rtd_canopen::{NodeId, sync};
 use rtd_joint_sim::{SimDrive, SimDriveConfig};
 use rtd_time::{Clock, Nanos};
 
-struct Rig {
-    drive: SimDrive,
-    now: Nanos,
-    rx: Vec<CanFrame>,
-}
-
-impl Rig {
-    fn new(config: SimDriveConfig) -> Rig {
-        // Powered up before the master starts: its power-on boot-up is past.
-        let mut drive = SimDrive::new(config).unwrap();
-        drive.advance_to(Nanos::ZERO);
-        while drive.poll_transmit().is_some() {}
-        Rig {
-            drive,
-            now: Nanos::from_millis(1),
-            rx: vec![],
-        }
-    }
-
-    fn send(&mut self, f: &CanFrame) {
-        self.drive.handle_frame(self.now, f);
-        self.drain();
-    }
-
-    fn drain(&mut self) {
-        while let Some(f) = self.drive.poll_transmit() {
-            self.rx.push(f);
-        }
-    }
-
-    fn advance(&mut self, to: Nanos) {
-        while let Some(d) = self.drive.poll_deadline().filter(|d| *d <= to) {
-            self.now = d.max(self.now);
-            self.drive.advance_to(self.now);
-            self.drain();
-        }
-        self.now = to;
-        self.drive.advance_to(to);
-        self.drain();
-    }
-
-    fn boot(&mut self, config: BootConfig) -> BootPoll {
-        let mut boot = Boot::new(config);
-        for _ in 0..10_000 {
-            match boot.poll(self.now) {
-                BootPoll::Send(f) => {
-                    self.send(&f);
-                    self.now += Nanos::from_micros(200);
-                    self.drive.advance_to(self.now);
-                    self.drain();
-                    for f in std::mem::take(&mut self.rx) {
-                        boot.handle_frame(self.now, &f);
-                    }
-                }
-                BootPoll::Wait(t) => {
-                    let step = (self.now + Nanos::from_millis(1)).min(t);
-                    self.advance(step);
-                    for f in std::mem::take(&mut self.rx) {
-                        boot.handle_frame(self.now, &f);
-                    }
-                }
-                end => return end,
-            }
-        }
-        panic!("boot did not end");
-    }
-
-    /// One cycle: SYNC, the drive's replies, RPDO1. Returns the frames the drive sent.
-    fn cycle(&mut self, cw: u16, target: Target) -> Vec<CanFrame> {
-        self.send(&sync::encode(None));
-        let node = self.drive.node();
-        self.now += Nanos::from_micros(300);
-        self.drive.advance_to(self.now);
-        self.drain();
-        self.send(
-            &Rpdo1 {
-                controlword: cw,
-                target,
-            }
-            .encode(node),
-        );
-        let t = self.now + Nanos::from_micros(700);
-        self.advance(t);
-        std::mem::take(&mut self.rx)
-    }
-}
-
-fn boot_config(node: u8) -> BootConfig {
-    BootConfig {
-        node: NodeId::new(node).unwrap(),
-        mode: Mode::CyclicSyncTorque,
-        sync_period_us: 1000,
-        heartbeat_ms: 10,
-        timeouts: BootTimeouts::default(),
-    }
-}
-
-fn feedback(frames: &[CanFrame]) -> (Option<Tpdo1>, Option<Tpdo2>) {
-    let t1 = frames.iter().find_map(|f| Tpdo1::decode(f).ok()).map(|(_, t)| t);
-    let t2 = frames.iter().find_map(|f| Tpdo2::decode(f).ok()).map(|(_, t)| t);
-    (t1, t2)
-}
+mod cia402_rig;
+use cia402_rig::{Rig, boot_config, feedback};
 
 fn booted() -> Rig {
     let mut rig = Rig::new(SimDriveConfig::default());
@@ -335,4 +233,41 @@ fn a_drive_and_a_paper_joint_share_a_sim_bus() {
         ids.contains(&0x185) && ids.contains(&0x285),
         "the drive's TPDOs: {ids:x?}"
     );
+}
+
+/// The simulated drive's EDS (drivers/canopen/eds/rtd-sim-drive.eds) describes its dictionary: every
+/// object in the file reads with its type's length, read-only ones refuse a write, and nothing the
+/// drive serves is missing from the file.
+#[test]
+fn the_sim_drive_matches_its_eds() {
+    use rtd_canopen::eds::Eds;
+    use rtd_canopen::od::DataType;
+    use rtd_canopen::sdo::Addr;
+    use rtd_canopen::sdo::server::ObjectDictionary;
+
+    let eds = Eds::parse(include_str!("../../canopen/eds/rtd-sim-drive.eds")).unwrap();
+    let drive = SimDrive::new(SimDriveConfig::default()).unwrap();
+    let mut od = drive.od().clone();
+    let mut buf = [0u8; 64];
+    for (addr, e) in &eds.entries {
+        let len = od
+            .read(*addr, &mut buf)
+            .unwrap_or_else(|c| panic!("{addr} {}: {c}", e.name));
+        let t = DataType::from_code(e.data_type.unwrap()).unwrap();
+        assert_eq!(Some(len * 8), t.bits().map(usize::from), "{addr} {}", e.name);
+        if e.access == "ro" {
+            assert_eq!(od.write(*addr, &buf[..len]), Err(AbortCode::READ_ONLY), "{addr}");
+        }
+    }
+    for index in 0x1000..=0x6FFFu16 {
+        for sub in 0..=8 {
+            let addr = Addr::new(index, sub);
+            if od.read(addr, &mut buf).is_ok() {
+                assert!(
+                    eds.entries.contains_key(&addr),
+                    "{addr} is served but not in the EDS"
+                );
+            }
+        }
+    }
 }
