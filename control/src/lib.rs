@@ -10,6 +10,7 @@
 //! - [`feedforward::Feedforward`]: the nominal model's current for a reference velocity and acceleration.
 //! - [`observer::DisturbanceObserver`]: extended-state observer of the lumped disturbance (issue 8).
 //! - [`ss`]: state-space realizations, ZOH, interconnections: closed loops for analysis and tests.
+//! - [`mu`]: the structured uncertainty of the joint and μ analysis (upper and lower bounds, D-scales).
 //!
 //! # The realization, and why
 //! K_r = (173.7 s² + 362.6 s + 95.88)/(s³ + 61.22 s² + 2430 s + 2.414) has a slow pole at −9.934e-4 rad/s
@@ -60,6 +61,7 @@
 
 pub mod discrete;
 pub mod feedforward;
+pub mod mu;
 pub mod observer;
 mod poly;
 pub mod profile;

@@ -459,6 +459,30 @@ impl StateSpace {
         Ok(y + d)
     }
 
+    /// Every transfer at the complex point `x` at once: `C (xI − A)⁻¹ B + D` (outputs × inputs). Non-finite
+    /// at a pole.
+    ///
+    /// # Errors
+    /// None today; `Result` like [`StateSpace::eval`].
+    pub fn response(&self, x: Complex64) -> Result<DMatrix<Complex64>, SsError> {
+        let to_c = |v: &f64| Complex64::new(*v, 0.0);
+        let d = self.d.map(|v| to_c(&v));
+        if self.states() == 0 {
+            return Ok(d);
+        }
+        let n = self.states();
+        let m = DMatrix::<Complex64>::identity(n, n) * x - self.a.map(|v| to_c(&v));
+        let b = self.b.map(|v| to_c(&v));
+        let Some(sol) = m.lu().solve(&b) else {
+            return Ok(DMatrix::from_element(
+                self.outputs(),
+                self.inputs(),
+                Complex64::new(f64::NAN, f64::NAN),
+            ));
+        };
+        Ok(self.c.map(|v| to_c(&v)) * sol + d)
+    }
+
     /// Simulates a discrete model from zero state; `inputs[k]` is the input vector at sample k. Returns the
     /// outputs at every sample.
     ///

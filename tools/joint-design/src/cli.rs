@@ -87,6 +87,12 @@ pub enum Command {
         #[arg(long)]
         seed: Option<u64>,
     },
+    /// Structured singular value of a controller's loop: robust stability and performance over frequency.
+    Mu {
+        /// Shared options.
+        #[command(flatten)]
+        common: Common,
+    },
     /// The controller discretized for a period, as rtd realizes it, plus a config snippet.
     Discretize {
         /// Shared options.
@@ -118,6 +124,7 @@ impl Command {
             | Self::Seal { common, .. }
             | Self::OilLoss { common, .. }
             | Self::Analyze { common, .. }
+            | Self::Mu { common }
             | Self::Discretize { common, .. } => common,
         }
     }

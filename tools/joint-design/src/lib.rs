@@ -112,6 +112,12 @@ pub fn run(cli: &Cli) -> anyhow::Result<ExitCode> {
             }
             emit(cli, &cmd::analyze::run(params)?)?;
         }
+        Command::Mu { .. } => {
+            let Some(params) = params::<cmd::mu::MuParams>(cli)? else {
+                return Ok(ExitCode::SUCCESS);
+            };
+            emit(cli, &cmd::mu::run(params)?)?;
+        }
         Command::Discretize { period_us, .. } => {
             let Some(mut params) = params::<cmd::discretize::DiscretizeParams>(cli)? else {
                 return Ok(ExitCode::SUCCESS);

@@ -2,20 +2,11 @@
 //! parameter files round-trip through `--print-params`; bad files are usage errors (exit 2); and
 //! the loop analysis agrees with an independent computation (python-control), when available.
 
-use std::path::{Path, PathBuf};
-use std::process::Command;
-
 use rtd_test_support::pipe::{self, Closed};
 
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_joint-design"))
-}
+mod common;
 
-fn temp_dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("joint-design-{name}-{}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
+use common::{assert_usage_error, bin, crosscheck, python_or_skip, temp_dir};
 
 fn json(args: &[&str]) -> serde_json::Value {
     let out = bin().arg("--json").args(args).output().unwrap();
@@ -58,6 +49,7 @@ fn print_params_round_trips_and_unknown_keys_are_usage_errors() {
         "oil-loss",
         "analyze",
         "discretize",
+        "mu",
     ] {
         let out = bin().args([cmd, "--print-params"]).output().unwrap();
         assert!(out.status.success(), "{cmd}");
@@ -74,23 +66,8 @@ fn print_params_round_trips_and_unknown_keys_are_usage_errors() {
         );
         assert_eq!(out.stdout, again.stdout, "{cmd}");
     }
-    let bad = dir.join("bad.toml");
-    std::fs::write(&bad, "no_such_key = 1\n").unwrap();
-    let out = bin()
-        .args(["compensator", "--params", bad.to_str().unwrap()])
-        .output()
-        .unwrap();
-    assert_eq!(out.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("no_such_key"));
+    assert_usage_error(&dir, "compensator", "no_such_key = 1\n", "no_such_key");
     std::fs::remove_dir_all(&dir).unwrap();
-}
-
-fn python_control_available() -> bool {
-    Command::new("python3")
-        .args(["-c", "import control, scipy, numpy"])
-        .output()
-        .map(|o| o.status.success())
-        .unwrap_or(false)
 }
 
 /// The figures of `analyze` (poles, margins, step metrics of the nominal plant and 20 random
@@ -99,12 +76,11 @@ fn python_control_available() -> bool {
 /// `CI` is set or `RTD_REQUIRE_PYCONTROL=1`, which turn a missing install into a failure (`rtd-test-support`).
 #[test]
 fn analyze_agrees_with_python_control() {
-    if !python_control_available() {
-        rtd_test_support::skip_unless_required(
-            &["RTD_REQUIRE_PYCONTROL"],
-            "analyze_agrees_with_python_control",
-            "`python3 -c 'import control, scipy, numpy'` fails: install them with `pip install control scipy numpy`",
-        );
+    if !python_or_skip(
+        "control, scipy, numpy",
+        "RTD_REQUIRE_PYCONTROL",
+        "analyze_agrees_with_python_control",
+    ) {
         return;
     }
     let dir = temp_dir("crosscheck");
@@ -122,18 +98,7 @@ fn analyze_agrees_with_python_control() {
         .unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     std::fs::write(&report, &out.stdout).unwrap();
-    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("crosscheck/check_analyze.py");
-    let check = Command::new("python3")
-        .arg(&script)
-        .arg(&report)
-        .output()
-        .unwrap();
-    let text = String::from_utf8_lossy(&check.stdout);
-    assert!(
-        check.status.success(),
-        "python-control disagrees:\n{text}{}",
-        String::from_utf8_lossy(&check.stderr)
-    );
+    let text = crosscheck("check_analyze.py", &report);
     assert!(text.contains("checked 42 loops: 0 mismatches"), "{text}");
     // K_r alone and with the observer on the nominal and the 8 corner plants: margins and load step.
     assert!(text.contains("checked 18 observer loops: 0 mismatches"), "{text}");

@@ -1,0 +1,20 @@
+//! Structured singular value (μ) analysis of the joint's loop, and its pieces.
+//!
+//! - [`structure`]: the block structure of Δ (real and complex scalars, full complex blocks);
+//! - [`joint`]: the ±20 % on J, k_t, k_b of the paper pulled out of the plant as an LFT, and the
+//!   generalized plant of robust performance with the paper's weights;
+//! - [`upper`]: the D-scaled upper bound at one frequency (Osborne, then descent on σ̄);
+//! - [`lower`]: lower bounds (Packard–Doyle power iteration; a real-parameter search);
+//! - [`analysis`]: μ for robust stability and robust performance over frequency for a controller.
+//!
+//! Everything here is offline design code on nalgebra (it allocates); nothing runs per cycle.
+//! Independent check: `tools/joint-design/crosscheck/check_mu.py` (an LMI per frequency in cvxpy).
+
+pub mod analysis;
+pub mod joint;
+pub mod lower;
+pub mod structure;
+pub mod upper;
+
+#[cfg(test)]
+mod tests;
