@@ -10,6 +10,7 @@
 //! - [`feedforward::Feedforward`]: the nominal model's current for a reference velocity and acceleration.
 //! - [`observer::DisturbanceObserver`]: extended-state observer of the lumped disturbance (issue 8).
 //! - [`ss`]: state-space realizations, ZOH, interconnections: closed loops for analysis and tests.
+//! - [`riccati`], [`sign`]: the continuous algebraic Riccati and Lyapunov equations (matrix sign function).
 //!
 //! # The realization, and why
 //! K_r = (173.7 s² + 362.6 s + 95.88)/(s³ + 61.22 s² + 2430 s + 2.414) has a slow pole at −9.934e-4 rad/s
@@ -63,6 +64,8 @@ pub mod feedforward;
 pub mod observer;
 mod poly;
 pub mod profile;
+pub mod riccati;
+pub mod sign;
 pub mod ss;
 pub mod tf;
 
