@@ -61,6 +61,7 @@
 
 pub mod discrete;
 pub mod feedforward;
+pub mod hinf;
 pub mod observer;
 mod poly;
 pub mod profile;

@@ -90,7 +90,7 @@ pub struct CareSolution {
 pub const RESIDUAL_LIMIT: f64 = 1e-8;
 
 /// An eigenvalue with `|Re λ| ≤ AXIS_REL · ‖H‖ + AXIS_IM_REL · |Im λ|` counts as on the imaginary axis.
-const AXIS_REL: f64 = 1e-11;
+const AXIS_REL: f64 = 1e-14;
 const AXIS_IM_REL: f64 = 1e-8;
 
 /// Eigenvalues of a real square matrix (nalgebra's real Schur form).
@@ -132,6 +132,13 @@ pub fn solve(a: &DMatrix<f64>, g: &DMatrix<f64>, q: &DMatrix<f64>) -> Result<Car
     check(a, n, "A")?;
     check(g, n, "G")?;
     check(q, n, "Q")?;
+    if n == 0 {
+        return Ok(CareSolution {
+            x: DMatrix::zeros(0, 0),
+            residual: 0.0,
+            closed_loop_max_real: f64::NEG_INFINITY,
+        });
+    }
     let g = (g + g.transpose()) * 0.5;
     let q = (q + q.transpose()) * 0.5;
     let mut h = DMatrix::zeros(2 * n, 2 * n);
@@ -172,7 +179,7 @@ pub fn solve(a: &DMatrix<f64>, g: &DMatrix<f64>, q: &DMatrix<f64>) -> Result<Car
             break;
         };
         let next_res = residual(a, &g, &q, &next);
-        if !(next_res < res) {
+        if next_res.is_nan() || next_res >= res {
             break;
         }
         x = next;
@@ -188,7 +195,7 @@ pub fn solve(a: &DMatrix<f64>, g: &DMatrix<f64>, q: &DMatrix<f64>) -> Result<Car
             im: worst.im,
         });
     }
-    if !(res <= RESIDUAL_LIMIT) {
+    if res.is_nan() || res > RESIDUAL_LIMIT {
         return Err(RiccatiError::Residual {
             relative: res,
             limit: RESIDUAL_LIMIT,

@@ -514,5 +514,6 @@ fn strictly_proper_part(tf: &TransferFunction) -> (Vec<f64>, f64) {
     (r, d0)
 }
 
+mod lft;
 #[cfg(test)]
 mod tests;

@@ -168,6 +168,36 @@ impl TransferFunction {
         }
     }
 
+    /// The paper's performance weight on the tracking error (Section 4), a low-pass with DC gain 100:
+    /// `W_e(s) = (0.1 s + 9.95e-2)/(s + 9.95e-4)`.
+    #[must_use]
+    pub fn paper_w_e() -> Self {
+        Self {
+            num: vec![0.1, 9.95e-2],
+            den: vec![1.0, 9.95e-4],
+        }
+    }
+
+    /// The paper's weight on the control i_q, a high-pass from 0.1 at DC to 1e4:
+    /// `W_u(s) = (1e4 s + 7.538e4)/(s + 7.538e5)`.
+    #[must_use]
+    pub fn paper_w_u() -> Self {
+        Self {
+            num: vec![1e4, 7.538e4],
+            den: vec![1.0, 7.538e5],
+        }
+    }
+
+    /// The paper's weight on the joint position (against overshoot), from 0.1 at DC to 10:
+    /// `W_y(s) = (10 s + 5)/(s + 50)`.
+    #[must_use]
+    pub fn paper_w_y() -> Self {
+        Self {
+            num: vec![10.0, 5.0],
+            den: vec![1.0, 50.0],
+        }
+    }
+
     /// A static gain `H(s) = k` (e.g. a pure proportional controller).
     ///
     /// # Errors
