@@ -59,6 +59,7 @@
 )]
 #![warn(missing_docs)]
 
+pub mod balred;
 pub mod discrete;
 pub mod feedforward;
 pub mod hinf;
