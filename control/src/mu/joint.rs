@@ -21,39 +21,14 @@
 use nalgebra::DMatrix;
 use rtd_model::params::JointParams;
 
+pub use crate::hinf::mixsens::Weights;
 use crate::ss::{Domain, SsError, StateSpace};
-use crate::tf::{TfError, TransferFunction};
 
 /// The paper's relative uncertainty on J, k_t and k_b (±20 %, Eq. 41).
 pub const PAPER_RELATIVE_UNCERTAINTY: f64 = 0.2;
 
 /// Number of uncertainty channels of [`UncertainJoint::lft`] (δ_J, δ_kt, δ_kb).
 pub const UNCERTAIN_PARAMETERS: usize = 3;
-
-/// The weights of the paper's design (Sec. 4.2): on the error, the control and the output.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Weights {
-    /// `W_e`, on `e = r − θ`: `(0.1 s + 9.95e-2)/(s + 9.95e-4)` (steady-state error).
-    pub error: TransferFunction,
-    /// `W_u`, on `u = i_q`: `(1e4 s + 7.538e4)/(s + 7.538e5)` (control energy).
-    pub control: TransferFunction,
-    /// `W_y`, on `θ`: `(10 s + 5)/(s + 50)` (overshoot).
-    pub output: TransferFunction,
-}
-
-impl Weights {
-    /// The paper's W_e, W_u, W_y.
-    ///
-    /// # Errors
-    /// Never for these coefficients; [`TfError`] if `TransferFunction` rejected them.
-    pub fn paper() -> Result<Self, TfError> {
-        Ok(Self {
-            error: TransferFunction::new(&[0.1, 9.95e-2], &[1.0, 9.95e-4])?,
-            control: TransferFunction::new(&[1e4, 7.538e4], &[1.0, 7.538e5])?,
-            output: TransferFunction::new(&[10.0, 5.0], &[1.0, 50.0])?,
-        })
-    }
-}
 
 /// The joint's nominal parameters and the relative ranges of J, k_t, k_b.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -125,9 +100,13 @@ impl UncertainJoint {
     /// [`SsError`] never for proper weights; kept for the interconnection's checks.
     pub fn generalized_plant(&self, weights: &Weights) -> Result<StateSpace, SsError> {
         let g = self.lft()?;
-        let we = StateSpace::controllable(&weights.error);
-        let wu = StateSpace::controllable(&weights.control);
-        let wy = StateSpace::controllable(&weights.output);
+        let we = StateSpace::controllable(&weights.w_e);
+        let wu = StateSpace::controllable(&weights.w_u);
+        // Without W_y the error W_y θ is 0 (kept, so the performance block keeps its shape).
+        let wy = weights.w_y.as_ref().map_or_else(
+            || StateSpace::gain_matrix(0.0, Domain::Continuous),
+            StateSpace::controllable,
+        );
         let (ng, ne, nu, ny) = (g.states(), we.states(), wu.states(), wy.states());
         let n = ng + ne + nu + ny;
         let m = UNCERTAIN_PARAMETERS + 3; // w, r, d, u

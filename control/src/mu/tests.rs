@@ -184,7 +184,7 @@ fn lft_at_sampled_delta_is_the_plant_built_with_those_parameters() {
 #[test]
 fn generalized_plant_at_zero_delta_gives_the_weighted_loop_functions() {
     let joint = paper_joint();
-    let weights = Weights::paper().unwrap();
+    let weights = Weights::paper();
     let p = joint.generalized_plant(&weights).unwrap();
     let kr = TransferFunction::paper_kr();
     let k = StateSpace::controllable(&kr);
@@ -197,12 +197,12 @@ fn generalized_plant_at_zero_delta_gives_the_weighted_loop_functions() {
         let sens = c(1.0, 0.0) / (c(1.0, 0.0) + gs * ks);
         // Columns r (3) and d (4); rows W_e e (3), W_u u (4), W_y θ (5).
         let want = [
-            (3, 3, weights.error.eval(s) * sens),
-            (4, 3, weights.control.eval(s) * ks * sens),
-            (5, 3, weights.output.eval(s) * gs * ks * sens),
-            (3, 4, -weights.error.eval(s) * gs * sens),
-            (4, 4, -weights.control.eval(s) * ks * gs * sens),
-            (5, 4, weights.output.eval(s) * gs * sens),
+            (3, 3, weights.w_e.eval(s) * sens),
+            (4, 3, weights.w_u.eval(s) * ks * sens),
+            (5, 3, weights.w_y.as_ref().unwrap().eval(s) * gs * ks * sens),
+            (3, 4, -weights.w_e.eval(s) * gs * sens),
+            (4, 4, -weights.w_u.eval(s) * ks * gs * sens),
+            (5, 4, weights.w_y.as_ref().unwrap().eval(s) * gs * sens),
         ];
         for (r, col, v) in want {
             assert!(

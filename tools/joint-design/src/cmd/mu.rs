@@ -52,16 +52,13 @@ fn tf_params(tf: &TransferFunction) -> ControllerTf {
 
 impl Default for MuParams {
     fn default() -> Self {
-        let w = Weights::paper().ok();
-        let pick =
-            |f: fn(&Weights) -> &TransferFunction| w.as_ref().map(|w| tf_params(f(w))).unwrap_or_default();
         Self {
             controller: ControllerTf::default(),
             joint: JointParams::paper_nominal(),
             uncertainty_rel: [0.2; 3],
-            weight_error: pick(|w| &w.error),
-            weight_control: pick(|w| &w.control),
-            weight_output: pick(|w| &w.output),
+            weight_error: tf_params(&TransferFunction::paper_w_e()),
+            weight_control: tf_params(&TransferFunction::paper_w_u()),
+            weight_output: tf_params(&TransferFunction::paper_w_y()),
             band_rad_s: (1e-3, 1e4),
             points: 61,
             real_grid: 9,
@@ -123,9 +120,9 @@ pub fn run(params: MuParams) -> anyhow::Result<MuReport> {
     }
     params.joint.validate()?;
     let weights = Weights {
-        error: params.weight_error.transfer_function()?,
-        control: params.weight_control.transfer_function()?,
-        output: params.weight_output.transfer_function()?,
+        w_e: params.weight_error.transfer_function()?,
+        w_u: params.weight_control.transfer_function()?,
+        w_y: Some(params.weight_output.transfer_function()?),
     };
     let joint = UncertainJoint {
         nominal: params.joint,
