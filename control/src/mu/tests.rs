@@ -223,3 +223,57 @@ fn lower_lft_of_a_scalar_loop_is_the_feedback_formula() {
     let want = p[(0, 0)] + p[(0, 1)] * k[(0, 0)] * p[(1, 0)] / (c(1.0, 0.0) - p[(1, 1)] * k[(0, 0)]);
     assert!((got - want).norm() < 1e-14);
 }
+
+/// The first K step of D-K (D = I): the H∞ controller of the nominal mixed-sensitivity plant (hinf),
+/// analysed against the parameter blocks. μ_RP is never below the nominal performance at any frequency,
+/// and the nominal performance peak is the controller's achieved H∞ norm (the performance block alone).
+#[test]
+fn hinf_controller_rp_mu_bounds_its_nominal_performance() {
+    use super::analysis::{log_grid, sweep};
+    use crate::hinf::{GeneralizedPlant, HinfOptions, mixsens, synthesize};
+    let joint = UncertainJoint::paper(JointParams::paper_nominal());
+    let g = joint.lft().unwrap();
+    // The nominal plant u → θ: the LFT's last channel at Δ = 0.
+    let nominal = StateSpace::new(
+        g.a().clone(),
+        g.b().columns(3, 1).into_owned(),
+        g.c().rows(3, 1).into_owned(),
+        g.d().view((3, 3), (1, 1)).into_owned(),
+        crate::ss::Domain::Continuous,
+    )
+    .unwrap();
+    let weights = Weights::paper();
+    let plant: GeneralizedPlant = mixsens::generalized_plant(&nominal, &weights, true).unwrap();
+    let hinf = synthesize(&plant, &HinfOptions::default()).unwrap();
+    let p = joint.generalized_plant(&weights).unwrap();
+    let omegas = log_grid(1e-2, 1e3, 31);
+    let kr = StateSpace::controllable(&TransferFunction::paper_kr());
+    for (name, k) in [("K_r", &kr), ("H∞", &hinf.controller)] {
+        let pts = sweep(&p, k, &omegas, 0).unwrap();
+        let max = |f: fn(&super::analysis::MuPoint) -> f64| pts.iter().map(f).fold(0.0, f64::max);
+        println!(
+            "{name} (order {}): RS μ ≤ {:.4}, RP μ ≤ {:.4} (lower {:.4}), nominal performance {:.4}",
+            k.states(),
+            max(|p| p.rs_upper),
+            max(|p| p.rp_upper),
+            max(|p| p.rp_lower),
+            max(|p| p.nominal_performance)
+        );
+        for pt in &pts {
+            assert!(
+                pt.rp_upper >= pt.nominal_performance * (1.0 - 1e-9),
+                "{name} at {}",
+                pt.omega_rad_s
+            );
+            assert!(pt.rp_lower <= pt.rp_upper * (1.0 + 1e-9));
+        }
+        if name == "H∞" {
+            let np = max(|p| p.nominal_performance);
+            assert!(
+                np <= hinf.gamma * 1.001,
+                "nominal performance {np} above γ {}",
+                hinf.gamma
+            );
+        }
+    }
+}
