@@ -10,6 +10,8 @@
 //! - [`feedforward::Feedforward`]: the nominal model's current for a reference velocity and acceleration.
 //! - [`observer::DisturbanceObserver`]: extended-state observer of the lumped disturbance (issue 8).
 //! - [`ss`]: state-space realizations, ZOH, interconnections: closed loops for analysis and tests.
+//! - [`mu`]: the structured uncertainty of the joint and μ analysis (upper and lower bounds, D-scales).
+//! - [`riccati`], [`sign`]: the continuous algebraic Riccati and Lyapunov equations (matrix sign function).
 //!
 //! # The realization, and why
 //! K_r = (173.7 s² + 362.6 s + 95.88)/(s³ + 61.22 s² + 2430 s + 2.414) has a slow pole at −9.934e-4 rad/s
@@ -58,11 +60,16 @@
 )]
 #![warn(missing_docs)]
 
+pub mod balred;
 pub mod discrete;
 pub mod feedforward;
+pub mod hinf;
+pub mod mu;
 pub mod observer;
 mod poly;
 pub mod profile;
+pub mod riccati;
+pub mod sign;
 pub mod ss;
 pub mod tf;
 
