@@ -197,7 +197,13 @@ fn have_systemd_analyze(test: &str) -> bool {
 /// 0.8; the bounds leave room for a small change and fail on a dropped group of protections (without
 /// `ProtectSystem=`, `ProtectHome=`, `PrivateTmp=` and `PrivateDevices=` rtd.service scores 2.7). A new unit
 /// needs its own line.
-const EXPOSURE_BOUNDS: &[(&str, f64)] = &[("rtd.service", 2.5), ("rtd-log.service", 1.5)];
+const EXPOSURE_BOUNDS: &[(&str, f64)] = &[
+    ("rtd.service", 2.5),
+    ("rtd-log.service", 1.5),
+    // Measured 1.4 (systemd 252): rtd-log's hardening, with the network the tether needs (no PrivateNetwork,
+    // AF_INET/AF_INET6/AF_NETLINK).
+    ("rtd-bridge.service", 2.0),
+];
 
 /// The figure of `→ Overall exposure level for <unit>: <N> <word> <emoji>`, the last line of
 /// `systemd-analyze security <unit>`.
