@@ -57,7 +57,7 @@ pub use fixed_str::{FixedStr, FixedStrError};
 pub use info::{BUS_NAME_LEN, DaemonInfo, JOINT_NAME_LEN, JointInfo};
 pub use joint::{JointMode, JointState, MotionKind};
 pub use kind::{CommandField, CommandKind};
-pub use reply::{CommandReply, RejectReason};
+pub use reply::{CommandReply, REPLY_BYTES, RejectReason};
 pub use setpoint::{JointSetpoint, SetpointSample};
 pub use state::StateSample;
 pub use stats::{BusCounters, DaemonStats, HistogramField, JointCanCounters, LatencyHistogram};

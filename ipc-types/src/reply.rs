@@ -424,6 +424,50 @@ impl CommandReply {
     }
 }
 
+/// Length of [`CommandReply::to_le_bytes`].
+pub const REPLY_BYTES: usize = 40;
+
+impl CommandReply {
+    /// The reply's fields as little-endian bytes in their layout order, for a transport that carries replies
+    /// beyond shared memory (rtd-bridge's tether): the reason codes stay defined here only.
+    pub fn to_le_bytes(&self) -> [u8; REPLY_BYTES] {
+        let mut b = [0u8; REPLY_BYTES];
+        b[0] = self.status;
+        b[1] = self.reason;
+        b[2] = self.arg_u8;
+        b[4..6].copy_from_slice(&self.joint.to_le_bytes());
+        b[6..8].copy_from_slice(&self.arg_u16.to_le_bytes());
+        for (i, w) in self.arg_u32.iter().enumerate() {
+            b[8 + 4 * i..12 + 4 * i].copy_from_slice(&w.to_le_bytes());
+        }
+        for (i, v) in self.arg_f64.iter().enumerate() {
+            b[16 + 8 * i..24 + 8 * i].copy_from_slice(&v.to_le_bytes());
+        }
+        b
+    }
+
+    /// The reply [`CommandReply::to_le_bytes`] wrote. Never fails: bytes that form no known reason read as
+    /// [`RejectReason::Malformed`] through [`CommandReply::outcome`], as in shared memory.
+    pub fn from_le_bytes(b: &[u8; REPLY_BYTES]) -> Self {
+        let u32_at = |i: usize| u32::from_le_bytes([b[i], b[i + 1], b[i + 2], b[i + 3]]);
+        let f64_at = |i: usize| {
+            let mut w = [0u8; 8];
+            w.copy_from_slice(&b[i..i + 8]);
+            f64::from_le_bytes(w)
+        };
+        Self {
+            status: b[0],
+            reason: b[1],
+            arg_u8: b[2],
+            _reserved: 0,
+            joint: u16::from_le_bytes([b[4], b[5]]),
+            arg_u16: u16::from_le_bytes([b[6], b[7]]),
+            arg_u32: [u32_at(8), u32_at(12)],
+            arg_f64: [f64_at(16), f64_at(24), f64_at(32)],
+        }
+    }
+}
+
 /// A client id in the two `u32` slots, low word first.
 const fn split(id: u64) -> [u32; 2] {
     [id as u32, (id >> 32) as u32]
@@ -464,6 +508,17 @@ mod tests {
             [14, 15, 16]
         );
         assert_eq!([R_STREAM_HELD, R_NOT_STREAM_HOLDER, R_NO_POSITION], [17, 18, 19]);
+    }
+
+    #[test]
+    fn the_byte_form_round_trips() {
+        for r in [
+            CommandReply::accepted(3),
+            CommandReply::rejected(1, RejectReason::StreamHeld { holder: 0x1234_5678_9abc_def0 }),
+            CommandReply::rejected(0, RejectReason::OutsideLimits { value: 9.0, min: -1.0, max: 7.0 }),
+        ] {
+            assert_eq!(CommandReply::from_le_bytes(&r.to_le_bytes()), r);
+        }
     }
 
     #[test]

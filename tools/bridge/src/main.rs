@@ -1,6 +1,81 @@
-//! rtd-bridge: carries rtd's iceoryx2 services to Zenoh (being built, issue 15).
+//! `rtd-bridge`: serve one daemon instance on Zenoh (see the library's docs and docs/topside.md).
 
-fn main() {
-    let config = zenoh::Config::default();
-    drop(config);
+use std::process::ExitCode;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Duration;
+
+use clap::Parser;
+use rtd_bridge::{Bridge, BridgeOptions, Rate, ZenohOpts};
+use rtd_ipc_types::service::{DEFAULT_INSTANCE, INSTANCE_ENV};
+
+/// rtd-bridge: the daemon's state, stats and info on Zenoh under rtd/<instance>/..., and remote commands,
+/// stops and setpoint streams into the daemon (commanding as the Zenoh ACL allows).
+#[derive(Debug, Parser)]
+#[command(name = "rtd-bridge", version, about, long_about)]
+struct Cli {
+    /// The daemon instance (as given to `rtd --instance`); also the key space rtd/<instance>/.
+    #[arg(long, env = INSTANCE_ENV, default_value = DEFAULT_INSTANCE)]
+    instance: String,
+    /// Which states cross the tether: full, every:N (seq a multiple of N), or on-change (with a 1 s heartbeat).
+    #[arg(long, default_value = "full")]
+    rate: Rate,
+    /// A setpoint answering a state older than this is dropped (a backlog after a link came back), ms.
+    #[arg(long, value_name = "MS", default_value_t = 50)]
+    setpoint_max_age_ms: u64,
+    /// A Zenoh configuration file (JSON5: transports, TLS, users, ACL; see config/zenoh/).
+    #[arg(long, value_name = "FILE")]
+    zenoh_config: Option<std::path::PathBuf>,
+    /// Zenoh endpoint to listen on (repeatable), e.g. tcp/0.0.0.0:7447.
+    #[arg(long, value_name = "ENDPOINT")]
+    listen: Vec<String>,
+    /// Zenoh endpoint to connect to (repeatable; retried for ever).
+    #[arg(long, value_name = "ENDPOINT")]
+    connect: Vec<String>,
+}
+
+fn run(cli: Cli) -> anyhow::Result<()> {
+    let session = rtd_bridge::zconf::open(&ZenohOpts {
+        config: cli.zenoh_config,
+        listen: cli.listen,
+        connect: cli.connect,
+    })?;
+    let mut bridge = Bridge::new(
+        &session,
+        BridgeOptions {
+            instance: cli.instance.clone(),
+            rate: cli.rate,
+            setpoint_max_age: Duration::from_millis(cli.setpoint_max_age_ms),
+        },
+    )?;
+    // A ROS 2 layer is added here, beside the rtd key space: bridge.add_layer(...).
+    let stop = Arc::new(AtomicBool::new(false));
+    let flag = Arc::clone(&stop);
+    ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed))?;
+    tracing::info!(
+        "rtd-bridge serving instance '{}' at rate {} (zenoh id {})",
+        cli.instance,
+        cli.rate,
+        session.zid()
+    );
+    bridge.run(&stop);
+    tracing::info!("rtd-bridge stopping: {:?}", bridge.counters());
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env()
+                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info,zenoh=warn")),
+        )
+        .with_writer(std::io::stderr)
+        .init();
+    match run(Cli::parse()) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("rtd-bridge: {e:#}");
+            ExitCode::from(1)
+        }
+    }
 }

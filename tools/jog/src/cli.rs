@@ -38,6 +38,12 @@ pub struct GlobalArgs {
     /// How long to wait for the daemon's reply or first sample, s.
     #[arg(long, global = true, value_name = "S", default_value = "2", value_parser = parse_seconds)]
     pub timeout: Duration,
+    /// Reach the daemon through its rtd-bridge at this Zenoh endpoint (e.g. tcp/10.0.0.2:7447), not locally.
+    #[arg(long, global = true, value_name = "ENDPOINT")]
+    pub remote: Option<String>,
+    /// With --remote: a Zenoh configuration file (JSON5: TLS, user/password; see config/zenoh/).
+    #[arg(long, global = true, value_name = "FILE", requires = "remote")]
+    pub zenoh_config: Option<std::path::PathBuf>,
 }
 
 /// The subcommands.

@@ -23,18 +23,17 @@ fn exit(ok: bool) -> ExitCode {
 
 /// The newest state sample, waiting up to the session's timeout for the first.
 pub(crate) fn latest_state(session: &Session) -> anyhow::Result<StateSample> {
-    let sub = session.viewer().subscribe_state()?;
+    let sub = session.subscribe_state()?;
     let first = sub.recv_timeout(session.timeout)?;
     Ok(sub.latest()?.unwrap_or(first))
 }
 
 /// `jog status` (a viewer: no command slot).
 pub fn status(g: &GlobalArgs) -> anyhow::Result<ExitCode> {
-    let session = Session::view(&g.instance, g.timeout)?;
+    let session = Session::view(g)?;
     let state = latest_state(&session)?;
     // Stats are published a few times a second with history 1: the latest arrives at once if there is one.
     let stats = session
-        .viewer()
         .subscribe_stats()?
         .recv_timeout(Duration::from_millis(500).min(g.timeout))
         .ok();
@@ -67,7 +66,7 @@ fn print_outcome(
 /// clear-faults) to one joint, or to every joint. A stop or a disable that finds every command slot taken
 /// goes by the stop event service instead ([`crate::stop`]).
 pub fn simple(g: &GlobalArgs, joint: &JointArg, cmd: Command) -> anyhow::Result<ExitCode> {
-    let session = match Session::connect(&g.instance, g.timeout) {
+    let session = match Session::connect(g) {
         Ok(session) => session,
         Err(e) => {
             let slots_taken = matches!(
@@ -107,7 +106,7 @@ pub fn simple(g: &GlobalArgs, joint: &JointArg, cmd: Command) -> anyhow::Result<
 
 /// `jog home [--at POS]`.
 pub fn home(g: &GlobalArgs, at: f64) -> anyhow::Result<ExitCode> {
-    let session = Session::connect(&g.instance, g.timeout)?;
+    let session = Session::connect(g)?;
     let index = resolve_single(&session.info, g.joint.as_deref())?;
     let outcome = session.command(index, JointCommand::set_zero(at))?;
     print_outcome(&session, g, index, CommandKind::SetZero, outcome)?;
@@ -116,7 +115,7 @@ pub fn home(g: &GlobalArgs, at: f64) -> anyhow::Result<ExitCode> {
 
 /// `jog move POS [--rel] [--vel V] [--acc A] [--wait]`.
 pub fn move_to(g: &GlobalArgs, m: &MoveArgs) -> anyhow::Result<ExitCode> {
-    let session = Session::connect(&g.instance, g.timeout)?;
+    let session = Session::connect(g)?;
     let index = resolve_single(&session.info, g.joint.as_deref())?;
     let target = if m.rel {
         MoveTarget::Relative(m.position)
@@ -138,7 +137,7 @@ pub fn move_to(g: &GlobalArgs, m: &MoveArgs) -> anyhow::Result<ExitCode> {
 /// joint within [`JOG_DEADMAN_MS`].
 pub fn jog(g: &GlobalArgs, a: &JogArgs) -> anyhow::Result<ExitCode> {
     interrupt::install()?;
-    let session = Session::connect(&g.instance, g.timeout)?;
+    let session = Session::connect(g)?;
     let index = resolve_single(&session.info, g.joint.as_deref())?;
     let acc = a.acc.unwrap_or(0.0);
     let run = JointCommand::jog(a.velocity, acc, JOG_DEADMAN_MS);

@@ -20,7 +20,9 @@
 pub mod cli;
 mod commands;
 mod interrupt;
+pub mod link;
 pub mod metrics;
+mod remote;
 pub mod render;
 pub mod session;
 pub mod stop;

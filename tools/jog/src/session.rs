@@ -8,7 +8,9 @@
 use std::time::Duration;
 
 use rtd_ipc::{Client, IpcConfig, Viewer};
-use rtd_ipc_types::{CommandReply, CommandRequest, DaemonInfo, JointCommand, RejectReason};
+use rtd_ipc_types::{DaemonInfo, JointCommand, RejectReason, StopEvent};
+
+use crate::cli::GlobalArgs;
 
 /// Mistakes on the command line that only the daemon's info reveals (exit code 2).
 #[derive(Debug, thiserror::Error, PartialEq, Eq)]
@@ -83,19 +85,13 @@ fn known(info: &DaemonInfo) -> String {
     }
 }
 
-/// How a session reaches the daemon.
-#[derive(Debug)]
-pub enum Link {
-    /// Read-only: state, stats, info, the stop event; no command slot taken.
-    View(Viewer),
-    /// Commanding: one of the daemon's command slots.
-    Command(Client),
-}
+pub use crate::link::Link;
+use crate::link::{Setpoints, States, StatsStream};
 
 /// A connected viewer or client and what the daemon said about itself.
 #[derive(Debug)]
 pub struct Session {
-    /// The IPC connection.
+    /// The connection.
     pub link: Link,
     /// The daemon's info (names, limits, period).
     pub info: DaemonInfo,
@@ -111,49 +107,86 @@ fn config(instance: &str, timeout: Duration) -> anyhow::Result<IpcConfig> {
 }
 
 impl Session {
-    /// Connect to `instance` as a command client and read its info.
+    /// Connect to `g.instance` as a command client (locally, or through the bridge at `--remote`) and read
+    /// its info.
     ///
     /// # Errors
     /// The client's error (a daemon that is not running is reported at once, with how to start one;
     /// `rtd_ipc::ClientError::CommandSlotsTaken` when every command slot is taken).
-    pub fn connect(instance: &str, timeout: Duration) -> anyhow::Result<Self> {
-        let client = Client::connect(&config(instance, timeout)?)?;
-        let info = client.info(timeout)?;
+    pub fn connect(g: &GlobalArgs) -> anyhow::Result<Self> {
+        if let Some((link, info)) = crate::remote::open(g)? {
+            return Ok(Self {
+                link,
+                info,
+                timeout: g.timeout,
+            });
+        }
+        let client = Client::connect(&config(&g.instance, g.timeout)?)?;
+        let info = client.info(g.timeout)?;
         Ok(Self {
             link: Link::Command(client),
             info,
-            timeout,
+            timeout: g.timeout,
         })
     }
 
-    /// Connect to `instance` as a viewer (no command port) and read its info.
+    /// Connect to `g.instance` as a viewer (no command port; through the bridge at `--remote`) and read its
+    /// info.
     ///
     /// # Errors
     /// The viewer's error (a daemon that is not running is reported at once).
-    pub fn view(instance: &str, timeout: Duration) -> anyhow::Result<Self> {
-        let viewer = Viewer::connect(&config(instance, timeout)?)?;
-        let info = viewer.info(timeout)?;
+    pub fn view(g: &GlobalArgs) -> anyhow::Result<Self> {
+        if let Some((link, info)) = crate::remote::open(g)? {
+            return Ok(Self {
+                link,
+                info,
+                timeout: g.timeout,
+            });
+        }
+        let viewer = Viewer::connect(&config(&g.instance, g.timeout)?)?;
+        let info = viewer.info(g.timeout)?;
         Ok(Self {
             link: Link::View(viewer),
             info,
-            timeout,
+            timeout: g.timeout,
         })
     }
 
-    /// The read-only side of the connection.
-    pub fn viewer(&self) -> &Viewer {
-        match &self.link {
-            Link::View(v) => v,
-            Link::Command(c) => c.viewer(),
-        }
+    /// The state stream.
+    ///
+    /// # Errors
+    /// The transport's.
+    pub fn subscribe_state(&self) -> anyhow::Result<States> {
+        self.link.subscribe_state()
     }
 
-    /// The command client, if this session took a command slot.
-    pub fn client(&self) -> Option<&Client> {
-        match &self.link {
-            Link::View(_) => None,
-            Link::Command(c) => Some(c),
-        }
+    /// The statistics stream.
+    ///
+    /// # Errors
+    /// The transport's.
+    pub fn subscribe_stats(&self) -> anyhow::Result<StatsStream> {
+        self.link.subscribe_stats()
+    }
+
+    /// Send a stop event (no reply: its effect shows in the state).
+    ///
+    /// # Errors
+    /// The transport's.
+    pub fn send_stop(&self, stop: StopEvent) -> anyhow::Result<()> {
+        self.link.send_stop(stop, self.timeout)
+    }
+
+    /// The id the daemon knows this session by, if it commands.
+    pub fn client_id(&self) -> Option<u64> {
+        self.link.client_id()
+    }
+
+    /// A setpoint publisher naming this session's client.
+    ///
+    /// # Errors
+    /// The transport's; a viewer session.
+    pub fn setpoint_publisher(&self) -> anyhow::Result<Setpoints> {
+        self.link.setpoint_publisher()
     }
 
     /// Send `command` to joint `index` and return the daemon's verdict.
@@ -162,11 +195,7 @@ impl Session {
     /// IPC failures (daemon gone, no reply in time); a viewer session (a bug of the caller); a rejection is
     /// `Ok(Err(reason))`.
     pub fn command(&self, index: u16, command: JointCommand) -> anyhow::Result<Result<(), RejectReason>> {
-        let client = self
-            .client()
-            .ok_or_else(|| anyhow::anyhow!("internal: a viewer session cannot send commands"))?;
-        let reply: CommandReply = client.command(&CommandRequest::new(index, command), self.timeout)?;
-        Ok(reply.outcome())
+        Ok(self.link.command(index, command, self.timeout)?.outcome())
     }
 }
 

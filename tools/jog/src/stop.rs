@@ -42,17 +42,17 @@ pub fn shows(action: StopAction, state: &JointState) -> bool {
 /// IPC failures (no daemon, no state within the timeout), usage errors (an unknown joint).
 pub fn by_event(g: &GlobalArgs, joint: &JointArg, cmd: Command) -> anyhow::Result<ExitCode> {
     let action = action(cmd).ok_or_else(|| anyhow::anyhow!("internal: {cmd:?} has no stop event"))?;
-    let session = Session::view(&g.instance, g.timeout)?;
+    let session = Session::view(g)?;
     let given = joint.joint.as_deref().or(g.joint.as_deref());
     let joints = resolve_joints(&session.info, given)?;
     let target = match (given, joints.first()) {
         (Some(_), Some(&j)) => StopTarget::Joint(u8::try_from(j)?),
         _ => StopTarget::All,
     };
-    let states = session.viewer().subscribe_state()?;
+    let states = session.subscribe_state()?;
     let first = states.recv_timeout(session.timeout)?;
     let sent_after = states.latest()?.unwrap_or(first).seq;
-    session.viewer().send_stop(StopEvent { target, action })?;
+    session.send_stop(StopEvent { target, action })?;
     let deadline = Instant::now() + session.timeout;
     let mut shown_at = None;
     let mut last = None;

@@ -112,7 +112,7 @@ pub fn move_and_wait(
     wait_timeout: Duration,
 ) -> anyhow::Result<ExitCode> {
     interrupt::install()?;
-    let sub = session.viewer().subscribe_state()?;
+    let sub = session.subscribe_state()?;
     let first = sub.recv_timeout(session.timeout)?;
     let before = sub.latest()?.unwrap_or(first);
     let outcome = session.command(index, cmd)?;

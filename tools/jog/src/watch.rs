@@ -128,9 +128,9 @@ impl Drop for Screen {
 pub fn watch(g: &GlobalArgs, for_: Option<Duration>) -> anyhow::Result<ExitCode> {
     interrupt::install()?;
     // A viewer: `jog watch` takes no command slot.
-    let session = Session::view(&g.instance, g.timeout)?;
-    let states = session.viewer().subscribe_state()?;
-    let stats_sub = session.viewer().subscribe_stats()?;
+    let session = Session::view(g)?;
+    let states = session.subscribe_state()?;
+    let stats_sub = session.subscribe_stats()?;
     let mut state = states.recv_timeout(g.timeout)?;
     let start_ns = state.t_ns;
     let mut stats = None;

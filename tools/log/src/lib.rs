@@ -32,6 +32,7 @@ pub mod plot;
 pub mod reader;
 pub mod record;
 pub mod schema;
+pub mod source;
 pub mod stats_schema;
 pub mod writer;
 
@@ -118,6 +119,10 @@ fn record_command(args: &RecordArgs, json_out: bool) -> anyhow::Result<ExitCode>
         timeout: args.timeout,
         idle_timeout: args.idle_timeout,
         priority: (args.priority > 0).then_some(args.priority),
+        remote: args.remote.clone().map(|endpoint| source::RemoteSource {
+            endpoint,
+            zenoh_config: args.zenoh_config.clone(),
+        }),
     };
     let report = record::record(&config, &opts, &STOP)?;
     if let Some(e) = &report.priority_error {

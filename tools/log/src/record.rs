@@ -25,10 +25,11 @@ use std::thread::JoinHandle;
 use std::time::{Duration, Instant, SystemTime};
 
 use anyhow::Context;
-use rtd_ipc::{IpcConfig, Viewer};
+use rtd_ipc::IpcConfig;
 use rtd_ipc_types::{DaemonStats, StateSample};
 
 use crate::gap::SequenceTracker;
+use crate::source::{RemoteSource, Source};
 use crate::writer::{self, FileSummary, RecordingWriter, Rotation};
 
 /// How long the main thread sleeps when the subscriptions are empty (the subscriber's queue holds
@@ -57,6 +58,8 @@ pub struct RecordOptions {
     pub idle_timeout: Duration,
     /// SCHED_FIFO priority (1..=99) of the draining thread, `None` for ordinary scheduling.
     pub priority: Option<u8>,
+    /// Record from this bridge instead of the local daemon ([`crate::source`]).
+    pub remote: Option<RemoteSource>,
 }
 
 /// Why recording ended.
@@ -212,13 +215,11 @@ fn writer_thread(
 /// No daemon ([`rtd_ipc::ClientError::NotRunning`] in the chain), no info within the timeout, a
 /// file that cannot be created or written.
 pub fn record(config: &IpcConfig, opts: &RecordOptions, stop: &AtomicBool) -> anyhow::Result<RecordReport> {
-    // A viewer: the recorder takes no command slot.
-    let client = Viewer::connect(config)?;
-    let info = client
+    // A viewer (or the bridge's watcher): the recorder takes no command slot.
+    let source = Source::connect(config, opts.remote.as_ref())?;
+    let info = source
         .info(opts.timeout)
         .context("waiting for the daemon's info")?;
-    let states = client.subscribe_state()?;
-    let stats = client.subscribe_stats()?;
     let path = output_path(opts.out.as_deref(), config.instance(), SystemTime::now());
     let w = RecordingWriter::create(
         &path,
@@ -257,7 +258,7 @@ pub fn record(config: &IpcConfig, opts: &RecordOptions, stop: &AtomicBool) -> an
             break StopReason::Duration;
         }
         let mut got = false;
-        while let Some(s) = states.try_recv()? {
+        while let Some(s) = source.try_state()? {
             got = true;
             let mut b = free_rx.try_recv().unwrap_or_else(|_| Box::new(StateSample::ZERO));
             *b = s;
@@ -268,7 +269,7 @@ pub fn record(config: &IpcConfig, opts: &RecordOptions, stop: &AtomicBool) -> an
                 }
             }
         }
-        while let Some(s) = stats.try_recv()? {
+        while let Some(s) = source.try_stats()? {
             match tx.try_send(Item::Stats(Box::new(s))) {
                 Ok(()) | Err(TrySendError::Full(_)) => {}
                 Err(TrySendError::Disconnected(_)) => {

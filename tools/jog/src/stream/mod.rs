@@ -23,11 +23,11 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 use rtd_cli_support::outln;
-use rtd_ipc::{Client, Subscription};
-use rtd_ipc_types::{CommandKind, JointMode, JointSetpoint, MotionKind, SetpointSample, StateSample};
+use rtd_ipc_types::{CommandKind, JointCommand, JointMode, JointSetpoint, MotionKind, SetpointSample, StateSample};
 use serde_json::json;
 
 use crate::cli::{GlobalArgs, StreamArgs};
+use crate::link::{Link, States};
 use crate::session::Session;
 use crate::{EXIT_FAILED, EXIT_OK, interrupt, render};
 use trajectory::{Problem, Trajectory, TrajectoryError};
@@ -87,13 +87,11 @@ pub fn stream(g: &GlobalArgs, args: &StreamArgs) -> anyhow::Result<ExitCode> {
         source,
     })?;
     let trajectory = Trajectory::parse(&text).map_err(bad(path))?;
-    let session = Session::connect(&g.instance, g.timeout)?;
+    let session = Session::connect(g)?;
     let info = &session.info;
     let joints = trajectory.check(info).map_err(bad(path))?;
-    let client = session
-        .client()
-        .ok_or_else(|| anyhow::anyhow!("internal: stream needs a command client"))?;
-    let states = client.subscribe_state()?;
+    let client = &session.link;
+    let states = session.subscribe_state()?;
     let first = states.recv_timeout(session.timeout)?;
     let now = states.latest()?.unwrap_or(first);
     for (column, &j) in joints.iter().enumerate() {
@@ -135,7 +133,9 @@ pub fn stream(g: &GlobalArgs, args: &StreamArgs) -> anyhow::Result<ExitCode> {
 
     let mut claimed = Vec::with_capacity(joints.len());
     for &j in &joints {
-        let outcome = client.claim_stream(j, false, session.timeout)?.outcome();
+        let outcome = client
+            .command(j, JointCommand::stream_claim(false), session.timeout)?
+            .outcome();
         if outcome.is_err() {
             print_refusal(&session, g, j, outcome)?;
             release(client, &claimed, &session);
@@ -203,15 +203,15 @@ fn print_refusal(
 }
 
 /// Gives back every stream in `joints` (errors are ignored: a lapsed claim is given back already).
-fn release(client: &Client, joints: &[u16], session: &Session) {
+fn release(client: &Link, joints: &[u16], session: &Session) {
     for &j in joints {
-        let _ = client.release_stream(j, session.timeout);
+        let _ = client.command(j, JointCommand::stream_release(), session.timeout);
     }
 }
 
 /// The next state after `after`, polling briefly (a cycle is one period).
 fn next_state(
-    states: &Subscription<StateSample>,
+    states: &States,
     after: u64,
     session: &Session,
 ) -> anyhow::Result<StateSample> {
@@ -231,8 +231,8 @@ fn next_state(
 
 /// Publishes one sample per new state until the trajectory's end, then waits for the cycle that takes the last.
 fn play(
-    client: &Client,
-    states: &Subscription<StateSample>,
+    client: &Link,
+    states: &States,
     trajectory: &Trajectory,
     joints: &[u16],
     session: &Session,
@@ -297,7 +297,7 @@ fn play(
         // The sample answering state `s` is the setpoint of the cycle after it; the trajectory's time runs from
         // the first state answered (its first row is where the joint's setpoint is).
         let t = s.t_ns.saturating_sub(t0.t_ns) as f64 * 1e-9;
-        let mut sample = SetpointSample::new(client.id(), s.seq);
+        let mut sample = SetpointSample::new(client.client_id().unwrap_or(0), s.seq);
         for (column, &j) in joints.iter().enumerate() {
             let (p, v) = sampler.at(t, column);
             sample.set(usize::from(j), JointSetpoint::new(p, v));

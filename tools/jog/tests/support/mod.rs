@@ -12,6 +12,8 @@ use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::Duration;
 
+pub mod netns;
+pub mod paper;
 pub mod sim;
 
 use rtd_ipc::{DaemonSetup, IpcConfig, RtPorts, SidePorts};
