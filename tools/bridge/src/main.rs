@@ -1,65 +1,103 @@
-//! rtd-bridge: carries rtd's iceoryx2 services to Zenoh (issue 15). This main is the ROS 2 side's
-//! (`--ros2`, `src/ros2/`) until the topside part (rtd's own topics, commands, setpoints: helper bridge's)
-//! lands; that main takes over this file and keeps the two `ros2` lines.
+//! `rtd-bridge`: serve one daemon instance on Zenoh (see the library's docs and docs/topside.md), and with
+//! `--ros2` also as a ROS 2 node in rmw_zenoh's conventions (docs/ros2.md), on its own thread.
 
-mod ros2;
-
+use std::process::ExitCode;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
 use clap::Parser;
-use zenoh::Wait;
+use rtd_bridge::ros2::Ros2Args;
+use rtd_bridge::{Bridge, BridgeOptions, Rate, ZenohOpts};
+use rtd_ipc_types::service::{DEFAULT_INSTANCE, INSTANCE_ENV};
 
-/// rtd-bridge: rtd's joints on Zenoh.
+/// rtd-bridge: the daemon's state, stats and info on Zenoh under rtd/<instance>/..., and remote commands,
+/// stops and setpoint streams into the daemon (commanding as the Zenoh ACL allows).
 #[derive(Debug, Parser)]
-#[command(version)]
-struct Args {
-    /// The daemon's instance.
-    #[arg(long, env = "RTD_INSTANCE", default_value = "default")]
+#[command(name = "rtd-bridge", version, about, long_about)]
+struct Cli {
+    /// The daemon instance (as given to `rtd --instance`); also the key space rtd/<instance>/.
+    #[arg(long, env = INSTANCE_ENV, default_value = DEFAULT_INSTANCE)]
     instance: String,
-    /// Zenoh endpoints to listen on (e.g. tcp/0.0.0.0:7447).
+    /// Which states cross the tether: full, every:N (seq a multiple of N), or on-change (with a 1 s heartbeat).
+    #[arg(long, default_value = "full")]
+    rate: Rate,
+    /// A setpoint answering a state older than this is dropped (a backlog after a link came back), ms.
+    #[arg(long, value_name = "MS", default_value_t = 50)]
+    setpoint_max_age_ms: u64,
+    /// A Zenoh configuration file (JSON5: transports, TLS, users, ACL; see config/zenoh/).
+    #[arg(long, value_name = "FILE")]
+    zenoh_config: Option<std::path::PathBuf>,
+    /// Zenoh endpoint to listen on (repeatable), e.g. tcp/0.0.0.0:7447.
     #[arg(long, value_name = "ENDPOINT")]
     listen: Vec<String>,
-    /// Zenoh endpoints to connect to (e.g. a zenoh router: tcp/127.0.0.1:7447).
+    /// Zenoh endpoint to connect to (repeatable; retried for ever).
     #[arg(long, value_name = "ENDPOINT")]
     connect: Vec<String>,
     #[command(flatten)]
-    ros2: ros2::Ros2Args,
+    ros2: Ros2Args,
 }
 
-fn main() -> anyhow::Result<()> {
-    let args = Args::parse();
-    let timeout = Duration::from_secs(2);
-    let ros2 = args.ros2.options(&args.instance, timeout)?;
-    let mut config = zenoh::Config::default();
-    let json = |v: &[String]| serde_json::to_string(v).unwrap_or_default();
-    config
-        .insert_json5("listen/endpoints", &json(&args.listen))
-        .map_err(anyhow::Error::msg)?;
-    config
-        .insert_json5("connect/endpoints", &json(&args.connect))
-        .map_err(anyhow::Error::msg)?;
-    // Discovery through the configured endpoints only (rmw_zenoh's default too): no multicast on a vehicle's LAN.
-    config
-        .insert_json5("scouting/multicast/enabled", "false")
-        .map_err(anyhow::Error::msg)?;
-    let session = zenoh::open(config).wait().map_err(anyhow::Error::msg)?;
+fn run(cli: Cli) -> anyhow::Result<()> {
+    let session = rtd_bridge::zconf::open(&ZenohOpts {
+        config: cli.zenoh_config,
+        listen: cli.listen,
+        connect: cli.connect,
+    })?;
+    let mut bridge = Bridge::new(
+        &session,
+        BridgeOptions {
+            instance: cli.instance.clone(),
+            rate: cli.rate,
+            setpoint_max_age: Duration::from_millis(cli.setpoint_max_age_ms),
+        },
+    )?;
     let stop = Arc::new(AtomicBool::new(false));
-    {
-        let stop = Arc::clone(&stop);
-        ctrlc::set_handler(move || stop.store(true, Ordering::Relaxed))?;
+    let flag = Arc::clone(&stop);
+    ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed))?;
+    // The ROS 2 side plays trajectories one setpoint per cycle: on its own thread (and its own daemon
+    // client: iceoryx2 ports are !Send), so the bridge's wait for a command reply never holds it.
+    let ros2 = match cli.ros2.options(&cli.instance, Duration::from_secs(2))? {
+        Some(options) => {
+            let (session, stop, instance) = (session.clone(), Arc::clone(&stop), cli.instance.clone());
+            Some(
+                std::thread::Builder::new()
+                    .name("ros2".into())
+                    .spawn(move || rtd_bridge::ros2::serve(&session, &instance, options, &stop))?,
+            )
+        }
+        None => None,
+    };
+    tracing::info!(
+        "rtd-bridge serving instance '{}' at rate {} (zenoh id {})",
+        cli.instance,
+        cli.rate,
+        session.zid()
+    );
+    bridge.run(&stop);
+    tracing::info!("rtd-bridge stopping: {:?}", bridge.counters());
+    if let Some(thread) = ros2 {
+        thread
+            .join()
+            .map_err(|_| anyhow::anyhow!("the ROS 2 side panicked"))?
+            .map_err(|e| e.context("the ROS 2 side"))?;
     }
-    let config = rtd_ipc::IpcConfig::new(&args.instance)?;
-    let client = rtd_ipc::Client::connect(&config)?;
-    match ros2 {
-        Some(options) => ros2::run(&session, &client, options, &stop)?,
-        None => {
-            while !stop.load(Ordering::Relaxed) {
-                std::thread::sleep(Duration::from_millis(100));
-            }
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env()
+                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info,zenoh=warn")),
+        )
+        .with_writer(std::io::stderr)
+        .init();
+    match run(Cli::parse()) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("rtd-bridge: {e:#}");
+            ExitCode::from(1)
         }
     }
-    session.close().wait().map_err(anyhow::Error::msg)?;
-    Ok(())
 }

@@ -120,6 +120,39 @@ struct Ros2 {
     last_diagnostics: Option<(Instant, Vec<(u8, u32)>, TrajectoryVerdict)>,
 }
 
+/// How long the ROS 2 side waits before it looks for the daemon again.
+const RETRY: Duration = Duration::from_secs(1);
+
+/// Serves the ROS 2 side of daemon `instance` until `stop` is set: waits for the daemon, runs, and after
+/// an error (the daemon gone, a publish refused) logs it and starts over.
+///
+/// # Errors
+/// Only an instance name the IPC layer refuses; everything later is logged and retried.
+pub fn serve(
+    session: &zenoh::Session,
+    instance: &str,
+    options: Ros2Options,
+    stop: &Arc<AtomicBool>,
+) -> anyhow::Result<()> {
+    let config = rtd_ipc::IpcConfig::new(instance)?;
+    while !stop.load(Ordering::Relaxed) {
+        let result = Client::connect(&config)
+            .map_err(anyhow::Error::from)
+            .and_then(|client| run(session, &client, options.clone(), stop));
+        match result {
+            Ok(()) => break,
+            Err(e) => {
+                tracing::warn!("ROS 2 side of '{instance}': {e:#}; retrying in {RETRY:?}");
+                let until = Instant::now() + RETRY;
+                while Instant::now() < until && !stop.load(Ordering::Relaxed) {
+                    std::thread::sleep(Duration::from_millis(50));
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
 /// Runs the ROS 2 side until `stop` is set.
 ///
 /// # Errors
