@@ -9,8 +9,7 @@
 use core::time::Duration;
 
 use rtd_can::bus::{BusEvent, CanBus};
-use rtd_canopen::boot::{Boot, BootConfig, BootError, BootErrorKind, BootPoll, BootTimeouts};
-use rtd_canopen::cob::NodeId;
+use rtd_canopen::boot::{Boot, BootError, BootErrorKind, BootPoll, BootTimeouts};
 use rtd_canopen::sdo::client::SdoErrorKind;
 use rtd_time::{Clock, Nanos};
 
@@ -66,21 +65,12 @@ pub fn boot_drives<B: CanBus>(
     clock: &dyn Clock,
     timeouts: BootTimeouts,
 ) -> Result<usize, DriveBootError> {
-    let period_us = u32::try_from(cfg.period().as_micros()).unwrap_or(u32::MAX);
     let mut boots: Vec<Booting> = cfg
         .joints()
         .iter()
         .enumerate()
         .filter_map(|(joint, j)| {
-            let d = j.settings.drive.cia402()?;
-            let node = NodeId::new(d.node)?;
-            let config = BootConfig {
-                node,
-                mode: d.mode.canopen(),
-                sync_period_us: period_us,
-                heartbeat_ms: d.heartbeat_producer_ms,
-                timeouts,
-            };
+            let config = j.settings.drive.cia402()?.boot_config(cfg.period(), timeouts)?;
             Some(Booting {
                 joint,
                 bus: j.settings.bus,

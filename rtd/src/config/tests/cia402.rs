@@ -25,8 +25,45 @@ fn write_eds(name: &str, text: &str) -> std::path::PathBuf {
     p
 }
 
-const FULL_EDS: &str = "[6040]\nPDOMapping=1\n[6041]\nPDOMapping=1\n[6060]\nPDOMapping=0\n[6064]\nPDOMapping=1\n\
-                        [6061]\nPDOMapping=1\n[606C]\nPDOMapping=1\n[6071]\nPDOMapping=1\n[6077]\nPDOMapping=1\n";
+/// rtd-canopen's EDS of the simulated drive: every object rtd maps and writes, typed and mappable as rtd needs.
+const FULL_EDS: &str = include_str!("../../../../drivers/canopen/eds/rtd-sim-drive.eds");
+
+/// `text` without the section `[index]` (up to the next section).
+fn drop_section(text: &str, index: &str) -> String {
+    let header = format!("[{index}]");
+    let mut skip = false;
+    let mut out = String::new();
+    for line in text.lines() {
+        if line.starts_with('[') {
+            skip = line.eq_ignore_ascii_case(&header);
+        }
+        if !skip {
+            out.push_str(line);
+            out.push('\n');
+        }
+    }
+    out
+}
+
+/// `text` with `key = value` in the section `[index]`.
+fn set_key(text: &str, index: &str, key: &str, value: &str) -> String {
+    let header = format!("[{index}]");
+    let mut inside = false;
+    let mut out = String::new();
+    for line in text.lines() {
+        if line.starts_with('[') {
+            inside = line.eq_ignore_ascii_case(&header);
+        }
+        match line.split_once('=') {
+            Some((k, _)) if inside && k.trim().eq_ignore_ascii_case(key) => {
+                out.push_str(&format!("{key}={value}"))
+            }
+            _ => out.push_str(line),
+        }
+        out.push('\n');
+    }
+    out
+}
 
 #[test]
 fn a_cia402_joint_loads_with_its_defaults() {
@@ -113,33 +150,59 @@ fn rule_the_eds_lists_every_mapped_object_as_mappable() {
     let c = validate_table(&t, Mode::Sim).unwrap();
     assert_eq!(c.joints()[0].eds.as_deref(), Some(ok.as_path()));
 
-    let no_torque = write_eds("no-torque.eds", &FULL_EDS.replace("[6071]\nPDOMapping=1\n", ""));
+    let no_torque = write_eds("no-torque.eds", &drop_section(FULL_EDS, "6071"));
     let v = one_violation("joint[0].drive.eds", |t| {
         make_drive(t, 5).insert("eds".into(), no_torque.display().to_string().into());
     });
     assert!(v.message.contains("0x6071") && v.message.contains("cst"), "{v}");
     // CSP maps the target position instead: this EDS lacks it.
+    let no_position = write_eds("no-position.eds", &drop_section(FULL_EDS, "607A"));
     let v = one_violation("joint[0].drive.eds", |t| {
         let d = make_drive(t, 5);
         d.insert("mode".into(), "csp".into());
-        d.insert("eds".into(), ok.display().to_string().into());
+        d.insert("eds".into(), no_position.display().to_string().into());
     });
-    assert!(v.message.contains("0x607A"), "{v}");
-    let unmappable = write_eds(
-        "unmappable.eds",
-        &FULL_EDS.replace("[6077]\nPDOMapping=1", "[6077]\nPDOMapping=0"),
-    );
+    assert!(v.message.contains("0x607a"), "{v}");
+    let unmappable = write_eds("unmappable.eds", &set_key(FULL_EDS, "6077", "PDOMapping", "0"));
     let v = one_violation("joint[0].drive.eds", |t| {
         make_drive(t, 5).insert("eds".into(), unmappable.display().to_string().into());
     });
     assert!(
-        v.message.contains("0x6077") && v.message.contains("not PDO-mappable"),
+        v.message.contains("0x6077") && v.message.contains("PDOMapping=0"),
         "{v}"
     );
     let v = one_violation("joint[0].drive.eds", |t| {
         make_drive(t, 5).insert("eds".into(), "/nonexistent/drive.eds".into());
     });
     assert!(v.message.contains("cannot be read"), "{v}");
+}
+
+#[test]
+fn rule_the_eds_types_and_access_are_what_rtd_maps_and_writes() {
+    // Target torque as INTEGER32 (rtd maps 16 bits), modes of operation read-only (rtd writes it at boot): the
+    // drive would take the PDO's bytes wrongly or refuse the boot's SDO.
+    let wrong_type = write_eds("wrong-type.eds", &set_key(FULL_EDS, "6071", "DataType", "0x0004"));
+    let v = one_violation("joint[0].drive.eds", |t| {
+        make_drive(t, 5).insert("eds".into(), wrong_type.display().to_string().into());
+    });
+    assert!(v.value.contains("wrong-type.eds"), "{v}");
+    assert!(
+        v.message.contains("0x6071") && v.message.contains("INTEGER16"),
+        "{v}"
+    );
+    let read_only = write_eds("read-only.eds", &set_key(FULL_EDS, "6060", "AccessType", "ro"));
+    let v = one_violation("joint[0].drive.eds", |t| {
+        make_drive(t, 5).insert("eds".into(), read_only.display().to_string().into());
+    });
+    assert!(
+        v.message.contains("0x6060") && v.message.contains("AccessType=ro"),
+        "{v}"
+    );
+    let not_ini = write_eds("not-ini.eds", "[6040\nPDOMapping=1\n");
+    let v = one_violation("joint[0].drive.eds", |t| {
+        make_drive(t, 5).insert("eds".into(), not_ini.display().to_string().into());
+    });
+    assert!(v.message.contains("not an EDS"), "{v}");
 }
 
 /// Drives `nodes` on the one bus, at `period_us`.

@@ -1,6 +1,6 @@
 //! `joint.drive = { kind = "cia402", ... }`: a CiA 402 drive's keys (mode, scalings, heartbeat, PDO misses) and
-//! its EDS, which must list every object rtd maps (the PDO map of `engine::cia402::wire`) as mappable. Defaults
-//! are the engine's (`Cia402Settings::cst`).
+//! its EDS, read and checked by rtd-canopen's `eds` against the drive's boot (every object mapped or written
+//! exists, with rtd's type, mappable or writable). Defaults are the engine's (`Cia402Settings::cst`).
 
 use core::time::Duration;
 use std::path::PathBuf;
@@ -8,8 +8,8 @@ use std::path::PathBuf;
 use super::Checker;
 use crate::engine::cia402::settings::MIN_ENABLE_PERIODS;
 use crate::engine::{Cia402Mode, Cia402Settings};
-use rtd_canopen::cia402::process;
-use rtd_canopen::od::{self, Variable};
+use rtd_canopen::boot::BootTimeouts;
+use rtd_canopen::eds::{Eds, ProblemKind};
 
 /// What a `cia402` table holds besides its node id.
 pub(super) struct RawCia402<'a> {
@@ -114,23 +114,20 @@ pub(super) fn cia402(
     }
     let eds = raw.eds.map(PathBuf::from);
     if let Some(path) = &eds {
-        check_eds(c, &k("eds"), path, s.mode);
+        check_eds(c, &k("eds"), path, &s, period);
     }
     (s, eds)
 }
 
-/// The objects rtd maps in `mode` (rtd-canopen's PDO map; true), and the one it writes by SDO (false).
-fn objects(mode: Cia402Mode) -> impl Iterator<Item = (Variable, bool)> {
-    process::TPDO1
-        .into_iter()
-        .chain(process::TPDO2)
-        .chain(process::rpdo1(mode.canopen()))
-        .map(|m| (m, true))
-        .chain([(od::MODES_OF_OPERATION, false)])
-}
-
-/// The EDS at `path` lists every object of `mode`'s PDO map with `PDOMapping=1` (and 0x6060).
-fn check_eds(c: &mut Checker, key: &str, path: &std::path::Path, mode: Cia402Mode) {
+/// The EDS at `path` has every object `settings`' boot writes and its PDOs map, typed, writable and mappable as
+/// rtd uses them (rtd-canopen's [`Eds::check`]); each problem is a violation at `key` naming the object.
+fn check_eds(
+    c: &mut Checker,
+    key: &str,
+    path: &std::path::Path,
+    settings: &Cia402Settings,
+    period: Duration,
+) {
     let text = match std::fs::read_to_string(path) {
         Ok(t) => t,
         Err(e) => {
@@ -142,58 +139,34 @@ fn check_eds(c: &mut Checker, key: &str, path: &std::path::Path, mode: Cia402Mod
             return;
         }
     };
-    for (object, mapped) in objects(mode) {
-        let index = object.addr.index;
-        match eds_object(&text, index) {
-            None => c.report(
+    let eds = match Eds::parse(&text) {
+        Ok(eds) => eds,
+        Err(e) => {
+            c.report(
                 key,
                 path.display(),
-                format!(
-                    "has no object 0x{index:04X} ({}), which rtd uses in {} mode: this drive does not support it (use \
-                     the drive's own EDS, or another mode)",
-                    object.name,
-                    mode.as_str()
-                ),
-            ),
-            Some(false) if mapped => c.report(
-                key,
-                path.display(),
-                format!(
-                    "object 0x{index:04X} ({}) is not PDO-mappable (PDOMapping=0): rtd maps it in {} mode",
-                    object.name,
-                    mode.as_str()
-                ),
-            ),
-            Some(_) => {}
+                format!("is not an EDS rtd reads ({e}): give the drive maker's EDS file (CiA 306)"),
+            );
+            return;
         }
-    }
-}
-
-/// Whether the EDS has section `[IIII]`, and its `PDOMapping` (keys case-insensitive, INI comments skipped).
-fn eds_object(text: &str, index: u16) -> Option<bool> {
-    let header = format!("[{index:04x}]");
-    let mut lines = text
-        .lines()
-        .map(str::trim)
-        .skip_while(|l| !l.eq_ignore_ascii_case(&header));
-    lines.next()?;
-    let mappable = lines
-        .take_while(|l| !l.starts_with('['))
-        .filter_map(|l| l.split_once('='))
-        .find(|(k, _)| k.trim().eq_ignore_ascii_case("PDOMapping"))
-        .is_some_and(|(_, v)| v.trim() == "1");
-    Some(mappable)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::eds_object;
-
-    #[test]
-    fn eds_sections_and_their_mapping_flag() {
-        let eds = "[6041]\nParameterName=Statusword\npdomapping = 1\n[6060]\nPDOMapping=0\n[6064sub0]\n";
-        assert_eq!(eds_object(eds, 0x6041), Some(true));
-        assert_eq!(eds_object(eds, 0x6060), Some(false));
-        assert_eq!(eds_object(eds, 0x6064), None);
+    };
+    let Some(boot) = settings.boot_config(period, BootTimeouts::default()) else {
+        return; // the node id's own violation names it
+    };
+    let mode = settings.mode.as_str();
+    for problem in eds.check(&boot) {
+        let fix = match problem.kind {
+            ProblemKind::Missing => format!(
+                "rtd uses it in {mode} mode, so this drive does not support it: use the drive's own EDS, or another mode"
+            ),
+            ProblemKind::DataType { .. } => {
+                "the drive would read rtd's bytes as another type: use the drive's own EDS, or a drive whose object has rtd's type".to_owned()
+            }
+            ProblemKind::NotMappable => format!("in {mode} mode: use another mode, or a drive that can map it"),
+            ProblemKind::NotWritable { .. } => {
+                "the drive would refuse the boot's SDO write: use the drive's own EDS, or a drive that accepts it".to_owned()
+            }
+        };
+        c.report(key, path.display(), format!("{problem}; {fix}"));
     }
 }

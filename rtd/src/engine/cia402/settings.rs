@@ -4,6 +4,9 @@
 
 use core::time::Duration;
 
+use rtd_canopen::NodeId;
+use rtd_canopen::boot::{BootConfig, BootTimeouts};
+
 /// CiA 402's cyclic synchronous modes rtd runs (object 0x6060, modes of operation).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Cia402Mode {
@@ -80,6 +83,20 @@ pub enum Cia402Problem {
 }
 
 impl Cia402Settings {
+    /// rtd-canopen's boot of this drive at control period `period` (its 0x1006) with `timeouts`: what the daemon
+    /// sends at startup and what the configuration checks the drive's EDS against. `None` for a node outside
+    /// 1..=127 (the configuration refuses it first).
+    #[must_use]
+    pub fn boot_config(&self, period: Duration, timeouts: BootTimeouts) -> Option<BootConfig> {
+        Some(BootConfig {
+            node: NodeId::new(self.node)?,
+            mode: self.mode.canopen(),
+            sync_period_us: u32::try_from(period.as_micros()).unwrap_or(u32::MAX),
+            heartbeat_ms: self.heartbeat_producer_ms,
+            timeouts,
+        })
+    }
+
     /// A CST drive at `node` with the defaults: 4096 counts per turn, 0.5 N·m rated, heartbeat every 10 ms
     /// and a 50 ms consumer timeout, a PDO missing in one cycle latches, 100 ms to reach operation enabled.
     #[must_use]
