@@ -95,6 +95,24 @@ pub struct BusConfig {
     pub transport: Transport,
 }
 
+/// A `tcp` bus: which end rtd is, and how long startup waits for the other.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct TcpConfig {
+    /// Listen here and accept one peer, or connect there.
+    pub role: TcpRole,
+    /// How long startup waits for the peer's connection and banner.
+    pub timeout: Duration,
+}
+
+/// Which end of the TCP connection rtd is.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum TcpRole {
+    /// rtd listens on this address and accepts one peer (cannelloni's TCP server).
+    Listen(std::net::SocketAddr),
+    /// rtd connects to the peer at this address.
+    Connect(std::net::SocketAddr),
+}
+
 /// How a bus reaches its joints.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Transport {
@@ -105,6 +123,8 @@ pub enum Transport {
     },
     /// CAN over UDP (cannelloni's format).
     Udp(UdpConfig),
+    /// CAN over one TCP connection (cannelloni's TCP mode, rtd-can's `TcpBus`).
+    Tcp(TcpConfig),
     /// In-process simulated joints.
     Sim {
         /// Seed of the simulated boards' noise.
@@ -430,6 +450,17 @@ impl fmt::Display for Config {
                         u.remote,
                         u.options.batching.name(),
                         b.bitrate_bit_s
+                    )?;
+                }
+                Transport::Tcp(t) => {
+                    let (role, addr) = match t.role {
+                        TcpRole::Listen(a) => ("listen", a),
+                        TcpRole::Connect(a) => ("connect", a),
+                    };
+                    writeln!(
+                        f,
+                        "bus {}: tcp (cannelloni) {role} {addr}, {} bit/s, {n} joint(s)",
+                        b.name, b.bitrate_bit_s
                     )?;
                 }
                 Transport::Sim { seed, .. } => {

@@ -83,7 +83,8 @@ pub struct RawBus {
 }
 
 /// `bus.transport`: `{ kind = "socketcan", interface = "can0" }`, `{ kind = "udp", bind = "...", remote =
-/// "..." }` (CAN over UDP in cannelloni's format) or `{ kind = "sim", ... }`.
+/// "..." }` (CAN over UDP in cannelloni's format), `{ kind = "tcp", listen | connect = "..." }` (cannelloni's TCP
+/// mode) or `{ kind = "sim", ... }`.
 #[derive(Clone, Debug, Deserialize)]
 #[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
 pub enum RawTransport {
@@ -102,6 +103,16 @@ pub enum RawTransport {
         batching: Option<String>,
         /// Largest datagram sent, bytes (18..=65507). Default 1472 (an Ethernet MTU, like cannelloni).
         max_datagram: Option<i64>,
+    },
+    /// CAN over one TCP connection in cannelloni's TCP mode (python-can's `can-cannelloni`, cannelloni `-C`):
+    /// rtd listens and accepts one peer, or connects to one.
+    Tcp {
+        /// Local address to listen on for the one peer, `IP:PORT` (rtd as cannelloni's TCP server).
+        listen: Option<String>,
+        /// The peer's address, `IP:PORT` (rtd as the client).
+        connect: Option<String>,
+        /// How long startup waits for the peer and its banner, ms (1..=600000). Default 10000.
+        timeout_ms: Option<i64>,
     },
     /// Simulated joints in-process (rtd-joint-sim's SimBus); the plants come from each joint's `[joint.sim]`.
     Sim {

@@ -9,6 +9,7 @@ use core::time::Duration;
 use std::sync::Arc;
 
 use rtd_can::bus::socketcan::{OpenBusError, SocketCanBus};
+use rtd_can::bus::tcp::TcpBus;
 use rtd_can::bus::udp::{OpenUdpError, UdpBus};
 use rtd_can::bus::{BusError, BusEvent, CanBus};
 use rtd_can::frame::CanFrame;
@@ -18,8 +19,11 @@ use rtd_joint_sim::{SimBus, SimConfigError, SimDrive, SimDriveConfig, SimJoint, 
 use rtd_model::JointParams;
 use rtd_model::resolver::ResolverConfig;
 use rtd_time::Clock;
+use std::net::TcpListener;
 
-use crate::config::{Config, JointConfig, OilCase, SimJointConfig as SimPlant, Transport};
+use crate::config::{
+    Config, JointConfig, OilCase, SimJointConfig as SimPlant, TcpConfig, TcpRole, Transport,
+};
 use crate::engine::Cia402Settings;
 
 /// One bus of the daemon, whatever its transport.
@@ -29,6 +33,8 @@ pub enum AnyBus {
     SocketCan(SocketCanBus),
     /// CAN over UDP (cannelloni's format; boxed like `Sim`: its counters make it large).
     Udp(Box<UdpBus>),
+    /// CAN over one TCP connection (cannelloni's TCP mode).
+    Tcp(Box<TcpBus>),
     /// Simulated joints in-process (boxed: the simulator state is large and the variant sizes differ).
     Sim(Box<SimBus>),
 }
@@ -38,6 +44,7 @@ impl CanBus for AnyBus {
         match self {
             Self::SocketCan(b) => b.send(frame),
             Self::Udp(b) => b.send(frame),
+            Self::Tcp(b) => b.send(frame),
             Self::Sim(b) => b.send(frame),
         }
     }
@@ -46,6 +53,7 @@ impl CanBus for AnyBus {
         match self {
             Self::SocketCan(b) => b.flush(),
             Self::Udp(b) => b.flush(),
+            Self::Tcp(b) => b.flush(),
             Self::Sim(b) => b.flush(),
         }
     }
@@ -54,6 +62,7 @@ impl CanBus for AnyBus {
         match self {
             Self::SocketCan(b) => b.try_recv(),
             Self::Udp(b) => b.try_recv(),
+            Self::Tcp(b) => b.try_recv(),
             Self::Sim(b) => b.try_recv(),
         }
     }
@@ -62,6 +71,7 @@ impl CanBus for AnyBus {
         match self {
             Self::SocketCan(b) => b.wait_rx(timeout),
             Self::Udp(b) => b.wait_rx(timeout),
+            Self::Tcp(b) => b.wait_rx(timeout),
             Self::Sim(b) => b.wait_rx(timeout),
         }
     }
@@ -70,6 +80,7 @@ impl CanBus for AnyBus {
         match self {
             Self::SocketCan(b) => b.poll_fd(),
             Self::Udp(b) => b.poll_fd(),
+            Self::Tcp(b) => b.poll_fd(),
             Self::Sim(b) => b.poll_fd(),
         }
     }
@@ -78,6 +89,7 @@ impl CanBus for AnyBus {
         match self {
             Self::SocketCan(b) => b.name(),
             Self::Udp(b) => b.name(),
+            Self::Tcp(b) => b.name(),
             Self::Sim(b) => b.name(),
         }
     }
@@ -119,6 +131,18 @@ pub enum OpenError {
         bus: String,
         /// rtd-can's error.
         source: OpenUdpError,
+    },
+    /// The TCP peer did not connect or shake hands (cannelloni's banner) in time.
+    #[error("bus {bus}: CAN over TCP (cannelloni), {what} {addr}: {source}")]
+    Tcp {
+        /// The bus name from the config.
+        bus: String,
+        /// `listening on` or `connecting to`.
+        what: &'static str,
+        /// The address.
+        addr: std::net::SocketAddr,
+        /// The socket's error.
+        source: std::io::Error,
     },
     /// Another master's SYNC, or its command to one of this daemon's motor boards, arrived while the daemon
     /// listened before its first SYNC ([`listen_for_other_master`]).
@@ -232,6 +256,7 @@ pub fn open_buses(cfg: &Config, clock: &Arc<dyn Clock>) -> Result<Vec<AnyBus>, O
                 })?;
                 out.push(AnyBus::Udp(Box::new(b)));
             }
+            Transport::Tcp(t) => out.push(AnyBus::Tcp(Box::new(open_tcp(&bus.name, t)?))),
             Transport::Sim {
                 seed,
                 resolver_noise_rad,
@@ -267,6 +292,24 @@ pub fn open_buses(cfg: &Config, clock: &Arc<dyn Clock>) -> Result<Vec<AnyBus>, O
         }
     }
     Ok(out)
+}
+
+/// A `tcp` bus: listen and accept the one peer, or connect to it; either end within `t.timeout`.
+fn open_tcp(bus: &str, t: &TcpConfig) -> Result<TcpBus, OpenError> {
+    let (what, addr, opened) = match t.role {
+        TcpRole::Listen(addr) => (
+            "listening on",
+            addr,
+            TcpListener::bind(addr).and_then(|l| TcpBus::accept(&l, t.timeout)),
+        ),
+        TcpRole::Connect(addr) => ("connecting to", addr, TcpBus::connect(addr, t.timeout)),
+    };
+    opened.map_err(|source| OpenError::Tcp {
+        bus: bus.to_owned(),
+        what,
+        addr,
+        source,
+    })
 }
 
 /// The physical parameters of a simulated joint: the paper's nominal plant or a seeded draw within

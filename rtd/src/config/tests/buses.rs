@@ -1,4 +1,4 @@
-//! `[[bus]]` rules: names, bit rates, transports (SocketCAN, UDP) and the bit budget.
+//! `[[bus]]` rules: names, bit rates, transports (SocketCAN, UDP, TCP) and the bit budget.
 
 use super::*;
 
@@ -190,4 +190,57 @@ fn udp_batching_and_datagram_size_are_checked() {
     );
     assert!(v[0].message.contains("per-frame"), "{v:?}");
     assert!(v[1].message.contains("18..=65507"), "{v:?}");
+}
+
+#[test]
+fn a_tcp_bus_validates_as_listener_or_client() {
+    let mut t = base();
+    udp_bus(&mut t, "kind = \"tcp\"\nlisten = \"127.0.0.1:20010\"");
+    let c = validate_table(&t, Mode::Hardware).unwrap();
+    let Transport::Tcp(tcp) = &c.buses()[0].transport else {
+        panic!("not tcp: {:?}", c.buses()[0].transport)
+    };
+    assert_eq!(tcp.role, TcpRole::Listen("127.0.0.1:20010".parse().unwrap()));
+    assert_eq!(tcp.timeout, Duration::from_secs(10));
+    assert!(
+        c.to_string().contains("tcp (cannelloni) listen 127.0.0.1:20010"),
+        "{c}"
+    );
+    let mut t = base();
+    udp_bus(
+        &mut t,
+        "kind = \"tcp\"\nconnect = \"[::1]:20010\"\ntimeout_ms = 500",
+    );
+    let c = validate_table(&t, Mode::Hardware).unwrap();
+    let Transport::Tcp(tcp) = &c.buses()[0].transport else {
+        panic!("not tcp")
+    };
+    assert_eq!(tcp.role, TcpRole::Connect("[::1]:20010".parse().unwrap()));
+    assert_eq!(tcp.timeout, Duration::from_millis(500));
+}
+
+#[test]
+fn rule_tcp_needs_one_address_that_parses_and_a_timeout_in_range() {
+    let v = one_violation("bus[0].transport.listen", |t| {
+        udp_bus(t, "kind = \"tcp\"\nlisten = \"localhost:20010\"")
+    });
+    assert_eq!(v.value, "\"localhost:20010\"");
+    assert!(v.message.contains("IP:PORT"), "{v}");
+    let v = one_violation("bus[0].transport", |t| udp_bus(t, "kind = \"tcp\""));
+    assert!(
+        v.message.contains("listen") && v.message.contains("connect"),
+        "{v}"
+    );
+    let v = one_violation("bus[0].transport.connect", |t| {
+        udp_bus(
+            t,
+            "kind = \"tcp\"\nlisten = \"127.0.0.1:1\"\nconnect = \"127.0.0.1:2\"",
+        )
+    });
+    assert!(v.message.contains("not both"), "{v}");
+    let v = one_violation("bus[0].transport.timeout_ms", |t| {
+        udp_bus(t, "kind = \"tcp\"\nlisten = \"127.0.0.1:1\"\ntimeout_ms = 0")
+    });
+    assert_eq!(v.value, "0");
+    assert!(v.message.contains("1..=600000 ms"), "{v}");
 }

@@ -1,4 +1,4 @@
-//! `[[bus]]`: names, bit rates and transports (SocketCAN, CAN over UDP, sim), and each bus's bit budget for
+//! `[[bus]]`: names, bit rates and transports (SocketCAN, CAN over UDP, cannelloni TCP, sim), and each bus's bit budget for
 //! its joints (the arithmetic is rtd-can's `protocol::budget`; this module only compares it with the period
 //! and the receive window and names the fix).
 
@@ -11,7 +11,7 @@ use rtd_can::protocol;
 use rtd_ipc_types::{BUS_NAME_LEN, MAX_BUSES};
 
 use super::super::raw::{RawBus, RawTransport};
-use super::super::{BusConfig, JointConfig, Transport};
+use super::super::{BusConfig, JointConfig, TcpConfig, TcpRole, Transport};
 use super::{BITRATE, Checker, DEFAULT_BITRATE, MAX_IFNAME_BYTES, NOISE_RAD};
 use crate::engine::JointSettings;
 use crate::engine::cia402::budget as cia402_budget;
@@ -84,6 +84,17 @@ pub(super) fn buses(c: &mut Checker, raw: &[RawBus]) -> Vec<BusConfig> {
                 batching.as_deref(),
                 *max_datagram,
             )),
+            RawTransport::Tcp {
+                listen,
+                connect,
+                timeout_ms,
+            } => Transport::Tcp(tcp_transport(
+                c,
+                &key,
+                listen.as_deref(),
+                connect.as_deref(),
+                *timeout_ms,
+            )),
             RawTransport::Sim {
                 seed,
                 resolver_noise_rad,
@@ -108,6 +119,70 @@ pub(super) fn buses(c: &mut Checker, raw: &[RawBus]) -> Vec<BusConfig> {
         });
     }
     out
+}
+
+/// Longest `transport.timeout_ms` of a `tcp` bus: 10 minutes.
+const TCP_TIMEOUT_MS: core::ops::RangeInclusive<i64> = 1..=600_000;
+
+/// `transport = { kind = "tcp", ... }`: exactly one of `listen` and `connect`, an address that parses, a timeout
+/// in range (default 10 s).
+fn tcp_transport(
+    c: &mut Checker,
+    key: &dyn Fn(&str) -> String,
+    listen: Option<&str>,
+    connect: Option<&str>,
+    timeout_ms: Option<i64>,
+) -> TcpConfig {
+    let parse = |c: &mut Checker, field: &str, text: &str| match text.parse::<SocketAddr>() {
+        Ok(a) => a,
+        Err(_) => {
+            c.report(
+                key(field),
+                format!("{text:?}"),
+                "must be an IP:PORT socket address, e.g. \"127.0.0.1:20000\" or \"[::1]:20000\"".to_owned(),
+            );
+            SocketAddr::from(([127, 0, 0, 1], 0))
+        }
+    };
+    let role = match (listen, connect) {
+        (Some(l), None) => TcpRole::Listen(parse(c, "transport.listen", l)),
+        (None, Some(r)) => TcpRole::Connect(parse(c, "transport.connect", r)),
+        (Some(l), Some(_)) => {
+            c.report(
+                key("transport.connect"),
+                format!("{connect:?}", connect = connect.unwrap_or_default()),
+                "give either listen (rtd accepts the peer) or connect (rtd connects to it), not both"
+                    .to_owned(),
+            );
+            TcpRole::Listen(parse(c, "transport.listen", l))
+        }
+        (None, None) => {
+            c.report(
+                key("transport"),
+                "{ kind = \"tcp\" }",
+                "needs listen = \"IP:PORT\" (rtd accepts one peer, e.g. python-can's can-cannelloni) or connect = \
+                 \"IP:PORT\" (rtd connects to a cannelloni TCP server)"
+                    .to_owned(),
+            );
+            TcpRole::Listen(SocketAddr::from(([127, 0, 0, 1], 0)))
+        }
+    };
+    let ms = timeout_ms.unwrap_or(10_000);
+    if !TCP_TIMEOUT_MS.contains(&ms) {
+        c.report(
+            key("transport.timeout_ms"),
+            ms,
+            format!(
+                "must be within {}..={} ms: how long startup waits for the peer's connection and banner",
+                TCP_TIMEOUT_MS.start(),
+                TCP_TIMEOUT_MS.end()
+            ),
+        );
+    }
+    TcpConfig {
+        role,
+        timeout: Duration::from_millis(u64::try_from(ms.clamp(1, 600_000)).unwrap_or(10_000)),
+    }
 }
 
 /// `transport = { kind = "udp", ... }`: addresses parse, differ and share a family; batching and datagram size
