@@ -334,3 +334,49 @@ fn an_emcy_error_reset_alone_is_no_fault() {
     r.run(10);
     assert!(r.state().faults.is_empty(), "{}", r.state().faults);
 }
+
+/// A drive whose fault reset takes 6 RPDOs to act (a slow drive, or python-canopen's, whose TPDO reports the new
+/// state a cycle late): the clear gives it the enable timeout to leave fault. With the boards' three clearing
+/// cycles as the bound, as before, `drive-state` latched again from the fault it was still reporting (the python
+/// drive's daemon test, once in four runs).
+#[test]
+fn a_slow_drive_is_given_the_enable_timeout_to_leave_fault_after_a_clear() {
+    let mut r = DriveRig::enabled(Cia402Settings::cst(NODE));
+    r.drive().transition_lag = 5;
+    r.drive().fault(0x2310, 0x03);
+    r.run(5);
+    assert!(
+        r.state().faults.contains(FaultBits::DRIVE_EMCY),
+        "{}",
+        r.state().faults
+    );
+    r.command(Command::ClearFaults).unwrap();
+    let mut cycles = 0;
+    while r.drive().state() != PowerState::SwitchOnDisabled {
+        r.step();
+        cycles += 1;
+        assert!(
+            r.state().faults.is_empty(),
+            "after {cycles} cycles: {}",
+            r.state().faults
+        );
+        assert!(cycles < 50, "still in fault");
+    }
+    assert!(cycles >= 6, "{cycles}");
+    r.run(5);
+    assert!(r.state().faults.is_empty(), "{}", r.state().faults);
+    // A drive that stays in fault latches again once the timeout has passed.
+    let mut r = DriveRig::enabled(Cia402Settings::cst(NODE));
+    r.drive().transition_lag = 1000;
+    r.drive().fault(0x2310, 0x03);
+    r.run(5);
+    r.command(Command::ClearFaults).unwrap();
+    r.run(99);
+    assert!(r.state().faults.is_empty(), "{}", r.state().faults);
+    r.run(3);
+    assert!(
+        r.state().faults.contains(FaultBits::DRIVE_STATE),
+        "{}",
+        r.state().faults
+    );
+}

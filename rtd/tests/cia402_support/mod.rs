@@ -95,6 +95,7 @@ impl TestDrive {
     /// The drive faults (as after an over-current): fault state, an EMCY with `code` and `register`.
     pub fn fault(&mut self, code: u16, register: u8) {
         self.power.fault();
+        self.lag_left = self.transition_lag; // entering fault is a transition: leaving it lags too
         self.emcy(code, register);
     }
 

@@ -173,12 +173,14 @@ class Drive:
 def main():
     channel, node_id, eds = sys.argv[1], int(sys.argv[2]), sys.argv[3]
     network = canopen.Network()
-    network.connect(interface="cannelloni", channel=channel)
     node = canopen.LocalNode(node_id, eds)
     network.add_node(node)
     drive = Drive(network, node)
     network.subscribe(0x000, drive.on_nmt)
     network.subscribe(0x080, drive.on_sync)
+    # Connect only once the dictionary is loaded and the NMT handler listens: a master that resets the node
+    # as soon as it connects (rtd) must not reach a drive still reading its EDS.
+    network.connect(interface="cannelloni", channel=channel)
     node.nmt.send_command(0x82)   # power-up: boot-up message
     node.nmt.send_command(0x80)
     say(event="ready")

@@ -40,13 +40,19 @@ impl JointRuntime {
             link.latched_emcy.get_or_insert((code, register));
         }
         let state = link.power_state();
+        // A clear's fault reset may take a slow drive longer than the boards' clearing cycles: its fault state
+        // is judged again once it has left fault or the enable timeout has passed (then it latches again).
+        let reset_over = !link.resetting(now);
+        if reset_over {
+            link.reset_until = None;
+        }
         let out_of_operation = closed_loop
             && state != PowerState::OperationEnabled
             && (link.reached_enabled
                 || link.enabled_since.is_some_and(|since| {
                     now.saturating_sub(since).as_duration() > link.settings.enable_timeout
                 }));
-        if (judged && wire::is_fault(state)) || out_of_operation {
+        if (judged && reset_over && wire::is_fault(state)) || out_of_operation {
             faults.push(Fault::DriveState {
                 statusword: link.statusword,
             });

@@ -41,6 +41,9 @@ pub struct Cia402Link {
     pub enabled_since: Option<Nanos>,
     /// The drive reported operation enabled since rtd enabled the joint.
     pub reached_enabled: bool,
+    /// A clear's fault reset is under way until this time (the enable timeout after it began): the drive's
+    /// fault state is not judged, and the reset goes on, until it has left fault or the time is up.
+    pub reset_until: Option<Nanos>,
     power: PowerMaster,
     /// CSP: the position target relative to the measured position of this cycle, rad (joint side).
     pub position_error_rad: f64,
@@ -66,6 +69,7 @@ impl Cia402Link {
             missed_cycles: 0,
             enabled_since: None,
             reached_enabled: false,
+            reset_until: None,
             power: PowerMaster::new(),
             position_error_rad: 0.0,
         }
@@ -124,6 +128,9 @@ impl Cia402Link {
             DriveFrame::Tpdo1(t) => {
                 self.statusword = t.statusword;
                 self.position_counts = t.position;
+                if !wire::is_fault(self.power_state()) {
+                    self.reset_until = None;
+                }
                 if self.enabled_since.is_some() && self.power_state() == PowerState::OperationEnabled {
                     self.reached_enabled = true;
                 }
@@ -138,6 +145,12 @@ impl Cia402Link {
         }
     }
 
+    /// Whether a clear's fault reset is still under way at `now` (see [`Cia402Link::reset_until`]).
+    #[must_use]
+    pub fn resetting(&self, now: Nanos) -> bool {
+        self.reset_until.is_some_and(|until| now <= until)
+    }
+
     /// This cycle's RPDO: towards operation enabled with the torque (CST) or position (CSP) target while
     /// `closed_loop`, else disable voltage with zero torque (the power stage off); a fault reset while
     /// `clearing` and the drive is in fault.
@@ -149,7 +162,11 @@ impl Cia402Link {
             self.reached_enabled = false;
         }
         let state = self.power_state();
-        let want = match (closed_loop, clearing && wire::is_fault(state)) {
+        if clearing && wire::is_fault(state) && self.reset_until.is_none() {
+            self.reset_until = Some(now.saturating_add_duration(self.settings.enable_timeout));
+        }
+        let resetting = self.resetting(now);
+        let want = match (closed_loop, (clearing || resetting) && wire::is_fault(state)) {
             (_, true) => Want::FaultReset,
             (true, false) => Want::Enabled,
             (false, false) => Want::Disabled,
