@@ -14,7 +14,7 @@ use clap::{ArgGroup, Parser};
 use rtd_cli_support::{CLOSED_STDOUT_EXIT, StdoutError, escape_lines, escape_path, out, outln};
 use rtd_ipc_types::service::{DEFAULT_INSTANCE, INSTANCE_ENV};
 
-use crate::config::{Config, ConfigError, Mode, SIM_DEFAULT_TOML};
+use crate::config::{Config, ConfigError, Mode, SIM_DEFAULT_TOML, SimProtocol};
 use crate::rt::Strictness;
 use crate::run::{RunError, RunOptions};
 
@@ -36,6 +36,10 @@ pub struct Cli {
     /// Run the embedded default: the paper's wrist joint simulated in-process (no root, no file).
     #[arg(long)]
     pub sim: bool,
+    /// With --sim: the simulated joints' protocol, `boards` (the paper's resolver and motor boards, the default)
+    /// or `cia402` (a CiA 402 servo drive per joint, cyclic synchronous torque).
+    #[arg(long, value_name = "PROTOCOL", value_parser = parse_sim_protocol)]
+    pub sim_protocol: Option<SimProtocol>,
     /// Validate FILE: print a summary and exit 0, or every violation and exit 2.
     #[arg(long, value_name = "FILE")]
     pub check_config: Option<PathBuf>,
@@ -65,6 +69,10 @@ fn parse_duration(s: &str) -> Result<Duration, String> {
     }
 }
 
+fn parse_sim_protocol(s: &str) -> Result<SimProtocol, String> {
+    SimProtocol::from_name(s).ok_or_else(|| format!("must be one of {}", SimProtocol::NAMES.join(", ")))
+}
+
 fn parse_strictness(s: &str) -> Result<Strictness, String> {
     match s {
         "fail" => Ok(Strictness::Fail),
@@ -77,6 +85,13 @@ impl Cli {
     /// Does what the command line asks and returns the process exit code.
     #[must_use]
     pub fn execute(self) -> ExitCode {
+        if self.sim_protocol.is_some() && !self.sim {
+            rtd_cli_support::errln!(
+                "rtd: --sim-protocol chooses the protocol of --sim's simulated joints; a --config file says its own \
+                 (joint.drive): add --sim, or leave --sim-protocol out"
+            );
+            return ExitCode::from(EXIT_CONFIG);
+        }
         if self.print_default_config {
             return printed(out!("{SIM_DEFAULT_TOML}"));
         }
@@ -98,7 +113,7 @@ impl Cli {
         }
         let loaded = match &self.config {
             Some(path) => Config::from_file_in_time(path, Mode::Hardware),
-            None => Config::sim_default(),
+            None => Config::sim_default_with(self.sim_protocol.unwrap_or_default()),
         };
         let mut cfg = match loaded {
             Ok(cfg) => cfg,

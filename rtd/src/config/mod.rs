@@ -17,6 +17,8 @@
 
 mod deadline;
 pub mod raw;
+mod sim_protocol;
+pub use sim_protocol::SimProtocol;
 mod state_file;
 mod validate;
 pub use state_file::check_state_file;

@@ -284,3 +284,26 @@ fn a_drive_beside_the_boards_adds_its_pdos_to_their_cycle() {
         "{v:#?}"
     );
 }
+
+#[test]
+fn the_sim_default_on_cia402_drives_keeps_the_joint_and_takes_the_sim_drives_scaling() {
+    let boards = Config::sim_default_with(SimProtocol::Boards).unwrap();
+    assert_eq!(boards.joints()[0].settings.drive, DriveSettings::Boards);
+    let c = Config::sim_default_with(SimProtocol::Cia402).unwrap();
+    let (b, j) = (&boards.joints()[0].settings, &c.joints()[0].settings);
+    let DriveSettings::Cia402(d) = j.drive else {
+        panic!("{:?}", j.drive)
+    };
+    let sim = rtd_joint_sim::SimDriveConfig::default();
+    assert_eq!((d.node, d.mode), (b.resolver_node, Cia402Mode::Cst));
+    assert_eq!(d.counts_per_turn, sim.increments_per_motor_rev);
+    assert_eq!(d.rated_torque_nm, f64::from(sim.rated_torque_mnm) / 1000.0);
+    // Everything but the drive is the file's.
+    assert_eq!(
+        (&j.name, j.limits, &j.controller),
+        (&b.name, b.limits, &b.controller)
+    );
+    assert_eq!(c.period(), boards.period());
+    assert_eq!(SimProtocol::from_name("cia402"), Some(SimProtocol::Cia402));
+    assert_eq!(SimProtocol::from_name("canopen"), None);
+}
