@@ -145,6 +145,23 @@ pub(crate) fn roots(coeffs: &[f64]) -> Result<Vec<Complex64>, RootsError> {
     Ok(out)
 }
 
+/// The monic polynomial with the given roots (descending powers; complex roots in conjugate pairs, so the
+/// imaginary parts cancel and are dropped).
+pub(crate) fn from_roots(roots: &[Complex64]) -> Vec<f64> {
+    let mut c = vec![Complex64::new(1.0, 0.0)];
+    for r in roots {
+        let mut next = c.clone();
+        next.push(Complex64::new(0.0, 0.0));
+        for (k, v) in c.iter().enumerate() {
+            if let Some(slot) = next.get_mut(k + 1) {
+                *slot -= r * v;
+            }
+        }
+        c = next;
+    }
+    c.iter().map(|v| v.re).collect()
+}
+
 /// Newton's method on the original coefficients, accepting a step only while it reduces |p|.
 fn polish(coeffs: &[f64], mut x: Complex64) -> Complex64 {
     let (mut p, _) = eval_with_derivative(coeffs, x);

@@ -63,6 +63,9 @@ pub enum SsError {
     /// Input or output index out of range.
     #[error("channel index out of range")]
     Channel,
+    /// The transfer function of a realization was rejected.
+    #[error("transfer function: {0}")]
+    Tf(#[from] crate::tf::TfError),
 }
 
 /// A linear time-invariant model `(A, B, C, D)` with `n` states, `m` inputs and `p` outputs.
@@ -517,3 +520,4 @@ fn strictly_proper_part(tf: &TransferFunction) -> (Vec<f64>, f64) {
 mod lft;
 #[cfg(test)]
 mod tests;
+mod to_tf;

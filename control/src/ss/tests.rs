@@ -171,3 +171,18 @@ fn rejects_mismatched_systems() {
     let h = StateSpace::gain_matrix(-1.0, Domain::Continuous);
     assert_eq!(g.feedback(&h), Err(SsError::IllPosed));
 }
+
+#[test]
+fn transfer_function_of_a_realization_round_trips_k_r() {
+    let k = kr();
+    let back = StateSpace::controllable(&k).transfer_function().unwrap();
+    for s in test_points() {
+        assert!(close(back.eval(s), k.eval(s), 1e-10), "{s}");
+    }
+    // Biproper, from the observable form.
+    let biproper = TransferFunction::new(&[2.0, 3.0, 1.0], &[1.0, 0.5, 4.0]).unwrap();
+    let back = StateSpace::observable(&biproper).transfer_function().unwrap();
+    for s in test_points() {
+        assert!(close(back.eval(s), biproper.eval(s), 1e-10), "{s}");
+    }
+}

@@ -96,6 +96,35 @@ pub enum Command {
         #[arg(long)]
         period_us: Option<u32>,
     },
+    /// A robust controller for the joint (H∞ mixed sensitivity, order reduction), its rtd snippet and
+    /// analyze's report beside K_r.
+    Synthesize {
+        /// Shared options.
+        #[command(flatten)]
+        common: Common,
+        /// The synthesis method.
+        #[arg(long, value_enum, default_value_t = SynthesisMethod::Hinf)]
+        method: SynthesisMethod,
+        /// identify's `[joint]` snippet: the joint to design for (overrides the parameter file's).
+        #[arg(long, value_name = "TOML")]
+        joint: Option<PathBuf>,
+        /// Controller order after balanced truncation (0: full order); overrides the parameter file.
+        #[arg(long)]
+        order: Option<usize>,
+        /// Control period (µs); overrides the parameter file.
+        #[arg(long)]
+        period_us: Option<u32>,
+        /// Number of random plants in the analysis; overrides the parameter file.
+        #[arg(long)]
+        random: Option<u32>,
+    },
+}
+
+/// `--method` values of `synthesize`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum SynthesisMethod {
+    /// H∞ mixed sensitivity, γ-iteration on the two-Riccati formulas.
+    Hinf,
 }
 
 /// `--rule` values.
@@ -118,7 +147,8 @@ impl Command {
             | Self::Seal { common, .. }
             | Self::OilLoss { common, .. }
             | Self::Analyze { common, .. }
-            | Self::Discretize { common, .. } => common,
+            | Self::Discretize { common, .. }
+            | Self::Synthesize { common, .. } => common,
         }
     }
 }

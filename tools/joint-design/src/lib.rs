@@ -6,7 +6,8 @@
 //! (Eqs. 5–9: the pressure the seal must hold), `seal` (lip-seal indicators, NSGA-II, selection),
 //! `oil-loss` (K_d and the plant pole), `analyze` (closed loop of a controller with the joint
 //! plant, nominal and random plants, margins, poles, continuous and discrete), `discretize` (the
-//! controller as rtd runs it, and the config snippet). Each reads a TOML file whose missing keys
+//! controller as rtd runs it, and the config snippet), `synthesize` (an H∞ mixed-sensitivity
+//! controller for a joint, reduced in order, as an rtd snippet with analyze's report beside K_r). Each reads a TOML file whose missing keys
 //! take the paper's values; `--json` prints machine-readable results, `--plot` draws a PNG.
 //!
 //! Physics shared with the simulator and the daemon comes from `rtd-model` (viscosity, K_d, joint
@@ -14,8 +15,8 @@
 //! crate only holds what no other crate uses: the compensator, the seal, the optimizer, the
 //! integrator, and the analysis.
 //!
-//! What it deliberately does not do: synthesize controllers (μ-synthesis is out of scope: the
-//! tool analyses a given K), or tune any parameter to make a sentence of the paper true. Where
+//! What it deliberately does not do: the synthesis math itself (rtd-control's `hinf`, `balred`), or
+//! tune any parameter to make a sentence of the paper true. Where
 //! the model and the paper's prose disagree, both are printed side by side.
 
 pub mod analysis;
@@ -27,6 +28,7 @@ pub mod ode;
 pub mod plot;
 pub mod seal;
 pub mod selection;
+pub mod synthesize;
 pub mod table;
 
 use rtd_cli_support::{out, outln};
@@ -36,7 +38,7 @@ use anyhow::Context as _;
 use serde::Serialize;
 use serde::de::DeserializeOwned;
 
-use crate::cli::{Cli, Command, SelectionRuleArg};
+use crate::cli::{Cli, Command, SelectionRuleArg, SynthesisMethod};
 use crate::cmd::Report;
 
 /// Runs the parsed command line; the exit code is 0 on success.
@@ -120,6 +122,30 @@ pub fn run(cli: &Cli) -> anyhow::Result<ExitCode> {
                 params.period_us = *p;
             }
             emit(cli, &cmd::discretize::run(params)?)?;
+        }
+        Command::Synthesize {
+            method,
+            joint,
+            order,
+            period_us,
+            random,
+            ..
+        } => {
+            let Some(mut params) = params::<synthesize::SynthesizeParams>(cli)? else {
+                return Ok(ExitCode::SUCCESS);
+            };
+            if let Some(o) = order {
+                params.order = *o;
+            }
+            if let Some(p) = period_us {
+                params.period_us = *p;
+            }
+            if let Some(n) = random {
+                params.random_plants = *n;
+            }
+            match method {
+                SynthesisMethod::Hinf => emit(cli, &synthesize::run(params, joint.as_deref())?)?,
+            }
         }
     }
     Ok(ExitCode::SUCCESS)
