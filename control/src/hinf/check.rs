@@ -171,6 +171,23 @@ fn balanced(
     (a, b, c)
 }
 
+/// The SVD of `d` if it has full rank (`shape_ok`: enough rows or columns for it), else its smallest
+/// singular value (0 when the shape alone rules it out).
+fn full_rank(
+    d: DMatrixView<'_, f64>,
+    shape_ok: bool,
+) -> Result<nalgebra::linalg::SVD<f64, nalgebra::Dyn, nalgebra::Dyn>, f64> {
+    if !shape_ok {
+        return Err(0.0);
+    }
+    let svd = d.into_owned().svd(true, true);
+    let s = &svd.singular_values;
+    if s.min() <= RANK_TOL * s.max().max(1.0) {
+        return Err(s.min());
+    }
+    Ok(svd)
+}
+
 /// Checks every assumption and scales the plant.
 ///
 /// # Errors
@@ -206,22 +223,10 @@ pub(super) fn checked_and_scaled(plant: &GeneralizedPlant) -> Result<Scaled, Hin
     if let Some(l) = uncontrollable_unstable(&a, &c2.into_owned(), false)? {
         return Err(HinfError::NotDetectable { re: l.re, im: l.im });
     }
-    if p1 < m2 {
-        return Err(HinfError::D12RankDeficient { sigma_min: 0.0 });
-    }
-    let svd12 = d12.into_owned().svd(true, true);
+    let svd12 = full_rank(d12, p1 >= m2).map_err(|sigma_min| HinfError::D12RankDeficient { sigma_min })?;
     let s12 = &svd12.singular_values;
-    if s12.min() <= RANK_TOL * s12.max().max(1.0) {
-        return Err(HinfError::D12RankDeficient { sigma_min: s12.min() });
-    }
-    if m1 < p2 {
-        return Err(HinfError::D21RankDeficient { sigma_min: 0.0 });
-    }
-    let svd21 = d21.into_owned().svd(true, true);
+    let svd21 = full_rank(d21, m1 >= p2).map_err(|sigma_min| HinfError::D21RankDeficient { sigma_min })?;
     let s21 = &svd21.singular_values;
-    if s21.min() <= RANK_TOL * s21.max().max(1.0) {
-        return Err(HinfError::D21RankDeficient { sigma_min: s21.min() });
-    }
     let (Some(u12), Some(vt12), Some(u21), Some(vt21)) = (&svd12.u, &svd12.v_t, &svd21.u, &svd21.v_t) else {
         return Err(HinfError::Eigenvalues);
     };
