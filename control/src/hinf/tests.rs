@@ -91,6 +91,19 @@ fn the_joint_with_the_papers_weights_is_synthesized_and_checked() {
         out.gamma, out.gamma_infeasible, out.achieved, out.iterations
     );
     assert!(out.achieved.value <= out.gamma * (1.0 + 1e-6));
+    // Near the optimum the central controller uses up its γ: a loop far below γ means the bisection
+    // rejected feasible γ (as it did before the states were balanced: γ 7.6e5 with a loop of 4.44).
+    assert!(
+        out.achieved.value >= 0.99 * out.gamma,
+        "{} vs γ {}",
+        out.achieved.value,
+        out.gamma
+    );
+    assert!(
+        (out.gamma - 2.8901).abs() < 0.01 * 2.8901,
+        "γ {} (SLICOT: 2.8901)",
+        out.gamma
+    );
     assert!(out.gamma_infeasible < out.gamma && out.gamma - out.gamma_infeasible <= 1e-4 * out.gamma);
     // The norm is confirmed by a dense sweep (never above it, within 0.1 % of it).
     let peak = sweep_peak(&out.closed_loop, &log_space(1e-5, 1e7, 4000)).unwrap();
