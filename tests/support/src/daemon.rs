@@ -1,10 +1,12 @@
 //! The `rtd` daemon as the tests of other crates (jog, rtd-log) and rtd's own see it: where its binary
-//! is, the shipped simulator configuration with its bus moved to CAN over UDP, and how a test's daemon
-//! is stopped when the test ends.
+//! is, the shipped simulator configuration with its bus moved to CAN over UDP, and [`Daemon`]: a test's
+//! daemon on its own instance and temp dir, started, waited for and stopped when the test ends. What
+//! "it answers" means is the caller's (`jog status`, a `Client`): this crate links neither.
 
+use std::ffi::OsStr;
 use std::net::SocketAddr;
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command};
+use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 /// The `rtd` binary for a test of another crate: `RTD_BIN` if set, else `rtd` next to `sibling` (that
@@ -45,6 +47,82 @@ pub fn sim_config_on_udp(bind: SocketAddr, remote: SocketAddr) -> String {
         &format!(r#"transport = {{ kind = "udp", bind = "{bind}", remote = "{remote}" }}"#),
     )
     .replace("lock_memory = true", "lock_memory = false")
+}
+
+/// A test's `rtd` on its own instance: its state file and stderr (`rtd.log`) in its own temp dir; stopped
+/// with [`stop`] on drop.
+#[derive(Debug)]
+pub struct Daemon {
+    child: Child,
+    /// Its instance.
+    pub instance: String,
+    /// Its temp dir (state file, log; created by [`Daemon::start`] if missing), removed after a clean stop.
+    pub dir: PathBuf,
+}
+
+impl Daemon {
+    /// Starts `binary` with `args` (`--sim` or `--config FILE`, `--duration`, …) on `instance`, with
+    /// `--rt-strictness warn`, its state file in `dir` (created if missing) and `RUST_LOG=warn`, then calls
+    /// `answers(instance)` every 100 ms until it returns true (up to `wait`).
+    ///
+    /// # Panics
+    /// If the daemon cannot be started, exits before it answers, or does not answer within `wait`; each
+    /// message carries its log.
+    pub fn start<S: AsRef<OsStr>>(
+        binary: &Path,
+        args: &[S],
+        instance: String,
+        dir: PathBuf,
+        wait: Duration,
+        mut answers: impl FnMut(&str) -> bool,
+    ) -> Self {
+        std::fs::create_dir_all(&dir).expect("the daemon's temp dir");
+        let log = std::fs::File::create(dir.join("rtd.log")).expect("the daemon's log file");
+        let child = Command::new(binary)
+            .args(args)
+            .args(["--rt-strictness", "warn", "--instance", &instance])
+            .arg("--state-file")
+            .arg(dir.join("state.toml"))
+            .env("RUST_LOG", "warn")
+            .env_remove("RTD_INSTANCE")
+            .stdout(Stdio::null())
+            .stderr(Stdio::from(log))
+            .spawn()
+            .unwrap_or_else(|e| panic!("{} does not start: {e}", binary.display()));
+        let mut daemon = Self { child, instance, dir };
+        let deadline = Instant::now() + wait;
+        loop {
+            if let Ok(Some(status)) = daemon.child.try_wait() {
+                panic!("rtd exited early with {status}:\n{}", daemon.log());
+            }
+            if answers(&daemon.instance) {
+                return daemon;
+            }
+            assert!(
+                Instant::now() < deadline,
+                "rtd did not come up:\n{}",
+                daemon.log()
+            );
+            std::thread::sleep(Duration::from_millis(100));
+        }
+    }
+
+    /// The daemon's stderr so far.
+    #[must_use]
+    pub fn log(&self) -> String {
+        std::fs::read_to_string(self.dir.join("rtd.log")).unwrap_or_default()
+    }
+
+    /// The daemon's exit status if it has exited.
+    pub fn exited(&mut self) -> Option<std::process::ExitStatus> {
+        self.child.try_wait().ok().flatten()
+    }
+}
+
+impl Drop for Daemon {
+    fn drop(&mut self) {
+        stop(&mut self.child, &self.dir);
+    }
 }
 
 /// Stops a test's daemon `child` (what its `Drop` does): SIGTERM, up to 5 s for a clean stop, then its

@@ -14,65 +14,20 @@
 mod support;
 
 use std::f64::consts::PI;
-use std::path::PathBuf;
-use std::process::{Child, Command, Output, Stdio};
+use std::process::{Command, Output};
 use std::time::{Duration, Instant};
 
-use support::{JOG, example_path, jog, json, stderr, stdout, unique_instance};
+use support::sim::Sim;
+use support::{example_path, json, stderr, stdout};
 
-/// `rtd --sim` on its own instance and state file; killed on drop.
-struct Sim {
-    child: Child,
-    instance: String,
-    dir: PathBuf,
+/// The overruns the daemon logged while a `jog` call ran (`Sim` is the shared harness, `support::sim`).
+trait Windows {
+    fn seq_and_overruns(&self) -> (u64, u64);
+    fn logged_overruns(&self) -> Vec<Overrun>;
+    fn windowed(&self, args: &[&str]) -> Windowed;
 }
 
-impl Sim {
-    fn start(tag: &str) -> Self {
-        let instance = unique_instance(tag);
-        let dir = std::env::temp_dir().join(format!("jog-e2e-{instance}"));
-        let _ = std::fs::remove_dir_all(&dir);
-        std::fs::create_dir_all(&dir).unwrap();
-        let child = Command::new(rtd_test_support::daemon::rtd_binary(JOG))
-            .args([
-                "--sim",
-                "--rt-strictness",
-                "warn",
-                "--duration",
-                "120",
-                "--instance",
-                &instance,
-            ])
-            .arg("--state-file")
-            .arg(dir.join("state.toml"))
-            .env("RUST_LOG", "warn")
-            .stdout(Stdio::null())
-            .stderr(Stdio::from(std::fs::File::create(dir.join("rtd.log")).unwrap()))
-            .spawn()
-            .expect("rtd starts");
-        let mut sim = Self { child, instance, dir };
-        let deadline = Instant::now() + Duration::from_secs(20);
-        loop {
-            if let Ok(Some(status)) = sim.child.try_wait() {
-                panic!("rtd exited early with {status}:\n{}", sim.log());
-            }
-            if jog(&sim.instance, &["status"]).status.success() {
-                break;
-            }
-            assert!(Instant::now() < deadline, "rtd did not come up:\n{}", sim.log());
-            std::thread::sleep(Duration::from_millis(100));
-        }
-        sim
-    }
-
-    fn log(&self) -> String {
-        std::fs::read_to_string(self.dir.join("rtd.log")).unwrap_or_default()
-    }
-
-    fn jog(&self, args: &[&str]) -> std::process::Output {
-        jog(&self.instance, args)
-    }
-
+impl Windows for Sim {
     /// The latest state's sequence number and the daemon's overrun count at it (`jog status --json`).
     fn seq_and_overruns(&self) -> (u64, u64) {
         let v = json(&self.jog(&["status", "--json"]));
@@ -246,12 +201,6 @@ fn paper_move(sim: &Sim) -> serde_json::Value {
         panic!("retry: {why}\n({})\n{}", w.evidence(), sim.log());
     }
     v
-}
-
-impl Drop for Sim {
-    fn drop(&mut self) {
-        rtd_test_support::daemon::stop(&mut self.child, &self.dir);
-    }
 }
 
 #[test]

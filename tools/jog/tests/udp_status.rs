@@ -3,16 +3,15 @@
 //! plays the peer: nobody answers the SYNCs, so the joint faults on lost feedback, which does not matter
 //! here), and `jog status --json` and `jog status` show exactly those counts.
 //!
-//! The `rtd` binary is found as in `tests/e2e.rs` (`RTD_BIN`, else next to `jog`).
+//! The daemon is the shared harness's (`support::sim`; `RTD_BIN`, else `rtd` next to `jog`).
 
 mod support;
 
 use std::net::UdpSocket;
-use std::path::PathBuf;
-use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
-use support::{JOG, jog, json, stdout, unique_instance};
+use support::sim::Sim;
+use support::{jog, json, stdout};
 
 /// A cannelloni datagram: version 2, op DATA, `seq`, then `records` (already encoded).
 fn datagram(seq: u8, count: u16, records: &[u8]) -> Vec<u8> {
@@ -20,24 +19,6 @@ fn datagram(seq: u8, count: u16, records: &[u8]) -> Vec<u8> {
     d.extend_from_slice(&count.to_be_bytes());
     d.extend_from_slice(records);
     d
-}
-
-struct Daemon {
-    child: Child,
-    instance: String,
-    dir: PathBuf,
-}
-
-impl Daemon {
-    fn log(&self) -> String {
-        std::fs::read_to_string(self.dir.join("rtd.log")).unwrap_or_default()
-    }
-}
-
-impl Drop for Daemon {
-    fn drop(&mut self) {
-        rtd_test_support::daemon::stop(&mut self.child, &self.dir);
-    }
 }
 
 #[test]
@@ -49,43 +30,8 @@ fn malformed_datagrams_a_sequence_gap_and_skipped_frames_show_in_jog_status() {
             break a;
         }
     };
-    let instance = unique_instance("udp-status");
-    let dir = std::env::temp_dir().join(format!("jog-udp-status-{instance}"));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    let config = dir.join("rtd.toml");
-    std::fs::write(
-        &config,
-        rtd_test_support::daemon::sim_config_on_udp(daemon_addr, peer.local_addr().unwrap()),
-    )
-    .unwrap();
-    let child = Command::new(rtd_test_support::daemon::rtd_binary(JOG))
-        .arg("--config")
-        .arg(&config)
-        .args([
-            "--rt-strictness",
-            "warn",
-            "--duration",
-            "60",
-            "--instance",
-            &instance,
-        ])
-        .arg("--state-file")
-        .arg(dir.join("state.toml"))
-        .env("RUST_LOG", "warn")
-        .stdout(Stdio::null())
-        .stderr(Stdio::from(std::fs::File::create(dir.join("rtd.log")).unwrap()))
-        .spawn()
-        .expect("rtd starts");
-    let mut d = Daemon { child, instance, dir };
-    let deadline = Instant::now() + Duration::from_secs(20);
-    while !jog(&d.instance, &["status"]).status.success() {
-        if let Ok(Some(status)) = d.child.try_wait() {
-            panic!("rtd exited early with {status}:\n{}", d.log());
-        }
-        assert!(Instant::now() < deadline, "rtd did not come up:\n{}", d.log());
-        std::thread::sleep(Duration::from_millis(100));
-    }
+    let config = rtd_test_support::daemon::sim_config_on_udp(daemon_addr, peer.local_addr().unwrap());
+    let mut d = Sim::with_config("udp-status", &config, &["--duration", "60"]);
 
     peer.connect(daemon_addr).unwrap();
     // In order, then 2, 3 and 4 never sent: 3 lost.
@@ -134,7 +80,7 @@ fn malformed_datagrams_a_sequence_gap_and_skipped_frames_show_in_jog_status() {
     }
     // Counters that stayed zero are left out of the text line (they are in the JSON).
     assert!(!text.contains("udp duplicates"), "{text}");
-    if let Ok(Some(status)) = d.child.try_wait() {
+    if let Some(status) = d.exited() {
         panic!("rtd exited with {status}:\n{}", d.log());
     }
 }

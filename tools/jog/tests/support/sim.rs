@@ -1,73 +1,74 @@
-//! The real daemon for jog's tests: `rtd --sim` on its own instance, stopped on drop. Needs the daemon
-//! binary built (`cargo build -p rtd --bin rtd`, or `RTD_BIN`): `cargo test -p rtd-jog` does not rebuild it.
+//! The real daemon for jog's tests: `rtd --sim` (or `rtd --config FILE`) on its own instance, ready once
+//! `jog status` reaches it, stopped on drop (`rtd_test_support::daemon::Daemon`). Needs the daemon binary
+//! built (`cargo build -p rtd --bin rtd`, or `RTD_BIN`): `cargo test -p rtd-jog` does not rebuild it.
 
-use std::path::PathBuf;
-use std::process::{Child, Command, Stdio};
-use std::time::{Duration, Instant};
+use std::ffi::OsStr;
+use std::ops::Deref;
+use std::time::Duration;
+
+use rtd_test_support::daemon::{Daemon, rtd_binary};
 
 use super::{JOG, jog, unique_instance};
 
-/// The daemon binary: `RTD_BIN`, else `rtd` next to `jog`.
-pub fn rtd_binary() -> PathBuf {
-    std::env::var_os("RTD_BIN").map_or_else(|| PathBuf::from(JOG).with_file_name("rtd"), PathBuf::from)
-}
-
-/// `rtd --sim` on its own instance; stopped on drop.
+/// A test's `rtd`, stopped on drop; derefs to the [`Daemon`] (`instance`, `dir`, `log()`).
 pub struct Sim {
-    child: Child,
-    /// Its instance.
-    pub instance: String,
-    dir: PathBuf,
+    daemon: Daemon,
 }
 
 impl Sim {
-    /// Starts the daemon and waits until `jog status` reaches it.
+    /// `rtd --sim --duration 120`, waited for until `jog status` reaches it.
     pub fn start(tag: &str) -> Self {
+        Self::with_args(tag, &["--sim", "--duration", "120"])
+    }
+
+    /// `rtd --config <dir>/rtd.toml <args>` with `config` as that file, waited for until `jog status` reaches it.
+    pub fn with_config(tag: &str, config: &str, args: &[&str]) -> Self {
         let instance = unique_instance(tag);
-        let dir = std::env::temp_dir().join(format!("jog-sim-{instance}"));
+        let dir = Self::dir_of(&instance);
         std::fs::create_dir_all(&dir).unwrap();
-        let child = Command::new(rtd_binary())
-            .args([
-                "--sim",
-                "--rt-strictness",
-                "warn",
-                "--duration",
-                "120",
-                "--instance",
-                &instance,
-            ])
-            .arg("--state-file")
-            .arg(dir.join("state.toml"))
-            .env("RUST_LOG", "warn")
-            .stdout(Stdio::null())
-            .stderr(Stdio::from(std::fs::File::create(dir.join("rtd.log")).unwrap()))
-            .spawn()
-            .expect("rtd starts (build it: cargo build -p rtd --bin rtd)");
-        let mut sim = Self { child, instance, dir };
-        let deadline = Instant::now() + Duration::from_secs(20);
-        while !jog(&sim.instance, &["status"]).status.success() {
-            if let Ok(Some(status)) = sim.child.try_wait() {
-                panic!("rtd exited early with {status}:\n{}", sim.log());
-            }
-            assert!(Instant::now() < deadline, "rtd did not come up:\n{}", sim.log());
-            std::thread::sleep(Duration::from_millis(100));
-        }
-        sim
+        let file = dir.join("rtd.toml");
+        std::fs::write(&file, config).unwrap();
+        let mut all = vec![OsStr::new("--config"), file.as_os_str()];
+        all.extend(args.iter().map(OsStr::new));
+        Self::launch(instance, dir, &all)
     }
 
-    /// The daemon's log so far.
-    pub fn log(&self) -> String {
-        std::fs::read_to_string(self.dir.join("rtd.log")).unwrap_or_default()
+    /// `rtd <args>` (`--sim`, `--duration`, …), waited for until `jog status` reaches it.
+    pub fn with_args<S: AsRef<OsStr>>(tag: &str, args: &[S]) -> Self {
+        let instance = unique_instance(tag);
+        let dir = Self::dir_of(&instance);
+        Self::launch(instance, dir, args)
     }
 
-    /// A scratch directory of this daemon's (removed with it).
-    pub fn dir(&self) -> &std::path::Path {
-        &self.dir
+    fn dir_of(instance: &str) -> std::path::PathBuf {
+        std::env::temp_dir().join(format!("jog-sim-{instance}"))
+    }
+
+    fn launch<S: AsRef<OsStr>>(instance: String, dir: std::path::PathBuf, args: &[S]) -> Self {
+        let daemon = Daemon::start(
+            &rtd_binary(JOG),
+            args,
+            instance,
+            dir,
+            Duration::from_secs(20),
+            |instance| jog(instance, &["status"]).status.success(),
+        );
+        Self { daemon }
+    }
+
+    /// The daemon's exit status if it has exited.
+    pub fn exited(&mut self) -> Option<std::process::ExitStatus> {
+        self.daemon.exited()
+    }
+
+    /// `jog <args>` on this instance.
+    pub fn jog(&self, args: &[&str]) -> std::process::Output {
+        jog(&self.instance, args)
     }
 
     /// `jog <args>` on this instance, asserting exit 0.
     pub fn ok(&self, args: &[&str]) -> std::process::Output {
-        let o = jog(&self.instance, args);
+        let o = self.jog(args);
         assert_eq!(
             o.status.code(),
             Some(0),
@@ -79,20 +80,10 @@ impl Sim {
     }
 }
 
-impl Drop for Sim {
-    fn drop(&mut self) {
-        let _ = Command::new("kill")
-            .args(["-TERM", &self.child.id().to_string()])
-            .status();
-        let deadline = Instant::now() + Duration::from_secs(5);
-        while Instant::now() < deadline {
-            if let Ok(Some(_)) = self.child.try_wait() {
-                let _ = std::fs::remove_dir_all(&self.dir);
-                return;
-            }
-            std::thread::sleep(Duration::from_millis(20));
-        }
-        let _ = self.child.kill();
-        let _ = self.child.wait();
+impl Deref for Sim {
+    type Target = Daemon;
+
+    fn deref(&self) -> &Daemon {
+        &self.daemon
     }
 }

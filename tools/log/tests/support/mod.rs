@@ -12,6 +12,7 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 
 use rtd_ipc::{Client, IpcConfig};
+use rtd_test_support::daemon::Daemon;
 
 /// The binary under test.
 pub const RTD_LOG: &str = env!("CARGO_BIN_EXE_rtd-log");
@@ -38,73 +39,44 @@ pub fn temp_dir(tag: &str) -> PathBuf {
     d
 }
 
-/// `rtd --sim` on its own instance and state file; SIGTERM (then SIGKILL) on drop.
+/// `rtd --sim` on its own instance and state file; SIGTERM (then SIGKILL) on drop (the shared harness,
+/// `rtd_test_support::daemon::Daemon`, which it derefs to: `instance`, `dir`, `log()`).
 pub struct Sim {
-    child: Child,
-    /// Its instance.
-    pub instance: String,
-    /// Its temp dir (state file, log).
-    pub dir: PathBuf,
+    daemon: Daemon,
 }
 
 impl Sim {
-    /// Start `rtd --sim <extra>` and wait until its command service answers.
+    /// Start `rtd --sim --duration 300 <extra>` and wait until its command service answers.
     pub fn start(tag: &str, extra: &[&str]) -> Self {
-        let instance = unique_instance(tag);
-        let dir = temp_dir(&format!("sim-{tag}"));
-        let child = Command::new(rtd_test_support::daemon::rtd_binary(RTD_LOG))
-            .args([
-                "--sim",
-                "--rt-strictness",
-                "warn",
-                "--duration",
-                "300",
-                "--instance",
-                &instance,
-            ])
-            .args(extra)
-            .arg("--state-file")
-            .arg(dir.join("state.toml"))
-            .env("RUST_LOG", "warn")
-            .env_remove("RTD_INSTANCE")
-            .stdout(Stdio::null())
-            .stderr(Stdio::from(std::fs::File::create(dir.join("rtd.log")).unwrap()))
-            .spawn()
-            .expect("rtd starts");
-        let mut sim = Self { child, instance, dir };
-        let deadline = Instant::now() + Duration::from_secs(30);
-        loop {
-            if let Ok(Some(status)) = sim.child.try_wait() {
-                panic!("rtd exited early with {status}:\n{}", sim.log());
-            }
-            if sim.try_client().is_some() {
-                break;
-            }
-            assert!(Instant::now() < deadline, "rtd did not come up:\n{}", sim.log());
-            std::thread::sleep(Duration::from_millis(100));
-        }
-        sim
-    }
-
-    fn try_client(&self) -> Option<Client> {
-        Client::connect(&IpcConfig::new(&self.instance).unwrap()).ok()
+        let mut args = vec!["--sim", "--duration", "300"];
+        args.extend_from_slice(extra);
+        let daemon = Daemon::start(
+            &rtd_test_support::daemon::rtd_binary(RTD_LOG),
+            &args,
+            unique_instance(tag),
+            temp_dir(&format!("sim-{tag}")),
+            Duration::from_secs(30),
+            |instance| try_client(instance).is_some(),
+        );
+        Self { daemon }
     }
 
     /// A connected client.
     pub fn client(&self) -> Client {
-        self.try_client().expect("the daemon answers")
-    }
-
-    /// The daemon's stderr so far.
-    pub fn log(&self) -> String {
-        std::fs::read_to_string(self.dir.join("rtd.log")).unwrap_or_default()
+        try_client(&self.instance).expect("the daemon answers")
     }
 }
 
-impl Drop for Sim {
-    fn drop(&mut self) {
-        rtd_test_support::daemon::stop(&mut self.child, &self.dir);
+impl std::ops::Deref for Sim {
+    type Target = Daemon;
+
+    fn deref(&self) -> &Daemon {
+        &self.daemon
     }
+}
+
+fn try_client(instance: &str) -> Option<Client> {
+    Client::connect(&IpcConfig::new(instance).ok()?).ok()
 }
 
 /// Send SIG`name` (e.g. "INT", "KILL") to `child`.
