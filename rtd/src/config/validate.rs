@@ -22,7 +22,7 @@ use rtd_ipc_types::JOINT_NAME_LEN;
 use super::raw::{RawConfig, RawStrictness};
 use super::state_file::check_state_file;
 use super::{Config, Mode, RtConfig, Violation};
-use crate::engine::EngineSettings;
+use crate::engine::{EngineSettings, valid};
 use crate::rt::{RtThreadSettings, Strictness};
 
 mod budgets;
@@ -41,7 +41,6 @@ const DEFAULT_PRIORITY: i64 = 80;
 const PRIORITY: RangeInclusive<i64> = 1..=99;
 const BITRATE: RangeInclusive<u64> = 10_000..=1_000_000;
 const DEFAULT_BITRATE: u64 = 1_000_000;
-const NODE_ID: RangeInclusive<i64> = 1..=127;
 /// Longest joint name: the IPC info message stores names in `JOINT_NAME_LEN` bytes.
 const MAX_NAME_BYTES: usize = JOINT_NAME_LEN;
 /// Linux `IFNAMSIZ` − 1.
@@ -140,16 +139,9 @@ pub(super) fn validate(raw: &RawConfig, mode: Mode) -> Result<Config, Vec<Violat
         DEFAULT_PERIOD_US
     };
     let period = Duration::from_micros(period_us);
-    let rx_window_us = raw.rx_window_us.unwrap_or(period_us / 2);
-    if !(1..period_us).contains(&rx_window_us) {
-        c.report(
-            "rx_window_us",
-            rx_window_us,
-            format!("must be > 0 and < period_us ({period_us}): the frames are awaited inside the cycle"),
-        );
-    }
-    let rx_window = Duration::from_micros(rx_window_us.clamp(1, period_us.saturating_sub(1).max(1)));
-    let timing_valid = c.violations.is_empty();
+    // The receive window's rule is the engine's (`valid::check_timing`), reported below with the others.
+    let rx_window = Duration::from_micros(raw.rx_window_us.unwrap_or(period_us / 2));
+    let timing_valid = c.violations.is_empty() && valid::check_timing(period, rx_window).is_none();
 
     let state_file = raw
         .state_file
@@ -170,25 +162,26 @@ pub(super) fn validate(raw: &RawConfig, mode: Mode) -> Result<Config, Vec<Violat
         buses::bus_budget(&mut c, &buses, &joints, period, rx_window);
     }
 
-    if !c.violations.is_empty() {
-        return Err(c.violations);
-    }
     // The engine's rules, once: whatever the engine relies on is checked by its own validation, and reported
-    // here at the key it is about, so `--check-config` never passes a file that the daemon then rejects.
+    // here at the key it is about, so `--check-config` never passes a file that the daemon then rejects. It
+    // runs on a partly bad file too (the file's own violations left their values at defaults): a violation
+    // at a key the file already got wrong follows from that default and is left out.
     let settings = EngineSettings {
         period,
         rx_window,
         joints: joints.iter().map(|j| j.settings.clone()).collect(),
         overrun_budget: rt.overrun_budget,
     };
-    let engine = match settings.validate() {
-        Ok(engine) => engine,
-        Err(e) => {
-            for v in &e.0 {
-                engine::report(&mut c, &settings, v);
-            }
-            return Err(c.violations);
+    let engine = settings.validate();
+    let file_keys: Vec<String> = c.violations.iter().map(|v| v.key.clone()).collect();
+    if let Err(e) = &engine {
+        for v in &e.0 {
+            engine::report(&mut c, raw, &settings, v, &file_keys);
         }
+    }
+    let engine = match engine {
+        Ok(engine) if c.violations.is_empty() => engine,
+        _ => return Err(c.violations),
     };
     Ok(Config {
         period,

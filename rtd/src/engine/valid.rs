@@ -9,6 +9,7 @@
 //! key and the fix (`rtd::config`); it does not know the engine's rules.
 
 use core::fmt;
+use core::time::Duration;
 
 use rtd_can::protocol::{MessageKind, NodeId};
 use rtd_ipc_types::{MAX_BUSES, MAX_JOINTS};
@@ -17,7 +18,7 @@ use super::bus::BusSlot;
 use super::joint::{JointLoop, LoopBuildError};
 use super::multiturn;
 use super::settings::{EngineSettings, JointSettings};
-use super::timing::TimingMonitor;
+use super::timing::{OverrunBudget, TimingMonitor};
 
 /// Where a rule is broken: a field of [`EngineSettings`], or of one of its joints.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -28,8 +29,10 @@ pub enum FieldPath {
     Period,
     /// `rx_window`.
     RxWindow,
-    /// `overrun_budget`.
+    /// `overrun_budget.max_overruns`.
     OverrunBudget,
+    /// `overrun_budget.window`.
+    OverrunWindow,
     /// `joints[index].<field>`.
     Joint {
         /// Index into `joints`.
@@ -110,7 +113,8 @@ impl fmt::Display for FieldPath {
             Self::Joints => f.write_str("joints"),
             Self::Period => f.write_str("period"),
             Self::RxWindow => f.write_str("rx_window"),
-            Self::OverrunBudget => f.write_str("overrun_budget"),
+            Self::OverrunBudget => f.write_str("overrun_budget.max_overruns"),
+            Self::OverrunWindow => f.write_str("overrun_budget.window"),
             Self::Joint { index, field } => write!(f, "joints[{index}].{}", field.path()),
         }
     }
@@ -123,18 +127,47 @@ pub enum Problem {
     /// No joints, or more than `MAX_JOINTS`.
     #[error("joint count {0} is outside 1..={MAX_JOINTS}")]
     JointCount(usize),
-    /// The period is zero, or the receive window is zero or not shorter than the period.
-    #[error("need 0 < receive window < period")]
+    /// The period is zero.
+    #[error("the period must be > 0")]
     Timing,
-    /// The overrun budget is outside `1..TimingMonitor::CAPACITY` overruns in a window > 0.
-    #[error("need 1..{} overruns in a window > 0", TimingMonitor::CAPACITY)]
-    OverrunBudget,
+    /// The receive window is zero or not shorter than the period.
+    #[error("must be > 0 and < the period ({} us): the frames are awaited inside the cycle", .period.as_micros())]
+    RxWindow {
+        /// The receive window.
+        rx_window: Duration,
+        /// The period.
+        period: Duration,
+    },
+    /// The overrun budget is outside `1..TimingMonitor::CAPACITY` overruns.
+    #[error("must be within 1..={} overruns (the engine keeps the last {})", TimingMonitor::CAPACITY - 1, TimingMonitor::CAPACITY)]
+    OverrunBudget(u32),
+    /// The overrun window is zero.
+    #[error("must be > 0")]
+    OverrunWindow,
     /// A bus index is `MAX_BUSES` or more.
     #[error("bus index {0} is not below {MAX_BUSES}")]
     BusIndex(usize),
-    /// A node id is not 1..=127, or a board on the same bus already has it.
-    #[error("node id {0} is invalid or already used on its bus")]
+    /// A node id is not 1..=127.
+    #[error("is not a CAN node id (1..=127)")]
     NodeId(u8),
+    /// A board on the same bus already has the node id.
+    #[error("is already used by joint[{joint}].{} on the same bus; node ids must be unique per bus", .field.path())]
+    NodeTaken {
+        /// The node id.
+        node: u8,
+        /// The joint that has it.
+        joint: usize,
+        /// Its field that has it ([`JointField::ResolverNode`] or [`JointField::MotorNode`]).
+        field: JointField,
+    },
+    /// The lower soft limit is not below the upper one.
+    #[error("must be < position_max_rad ({max})")]
+    LimitsOrder {
+        /// `limits.position_min_rad`.
+        min: f64,
+        /// `limits.position_max_rad`.
+        max: f64,
+    },
     /// A value is not finite and positive (or min ≥ max, or a duration is zero).
     #[error("is not finite and positive (or min >= max)")]
     NotPositive,
@@ -230,22 +263,20 @@ impl EngineSettings {
     /// [`SettingsError`] with every violation, each at its field.
     pub fn validate(&self) -> Result<ValidSettings, SettingsError> {
         let mut out = Vec::new();
-        let mut report = |path, problem| out.push(SettingsViolation { path, problem });
         let n = self.joints.len();
         if n == 0 || n > MAX_JOINTS {
-            report(FieldPath::Joints, Problem::JointCount(n));
+            out.push(SettingsViolation {
+                path: FieldPath::Joints,
+                problem: Problem::JointCount(n),
+            });
         }
-        if self.period.is_zero() {
-            report(FieldPath::Period, Problem::Timing);
-        } else if self.rx_window.is_zero() || self.rx_window >= self.period {
-            report(FieldPath::RxWindow, Problem::Timing);
-        }
-        let budget = self.overrun_budget;
-        if budget.window.is_zero()
-            || !(1..TimingMonitor::CAPACITY).contains(&usize::try_from(budget.max_overruns).unwrap_or(0))
+        for v in check_timing(self.period, self.rx_window)
+            .into_iter()
+            .chain(check_overrun_budget(self.overrun_budget))
         {
-            report(FieldPath::OverrunBudget, Problem::OverrunBudget);
+            out.push(v);
         }
+        let mut report = |path, problem| out.push(SettingsViolation { path, problem });
         let period_s = self.period.as_secs_f64();
         let mut buses: Vec<BusSlot> = Vec::new();
         let mut joints = Vec::with_capacity(n);
@@ -304,10 +335,16 @@ fn check_joint(js: &JointSettings, period_s: f64, at: &mut impl FnMut(JointField
     if !js.resolver_offset_rad.is_finite() {
         at(JointField::ResolverOffset, Problem::NotPositive);
     }
-    if !(l.position_min_rad.is_finite() && l.position_max_rad.is_finite())
-        || l.position_min_rad >= l.position_max_rad
-    {
+    if !(l.position_min_rad.is_finite() && l.position_max_rad.is_finite()) {
         at(JointField::PositionLimits, Problem::NotPositive);
+    } else if l.position_min_rad >= l.position_max_rad {
+        at(
+            JointField::PositionLimits,
+            Problem::LimitsOrder {
+                min: l.position_min_rad,
+                max: l.position_max_rad,
+            },
+        );
     }
     if !pos(l.velocity_rad_s) {
         at(JointField::Velocity, Problem::NotPositive);
@@ -367,15 +404,83 @@ fn claim_nodes(
         buses.push(BusSlot::new());
     }
     let bus = buses.get_mut(js.bus)?;
-    let index = u8::try_from(index).ok()?;
+    let joint = u8::try_from(index).ok()?;
     let mut ok = true;
-    if !bus.claim(MessageKind::ResolverSample, resolver, index) {
-        at(JointField::ResolverNode, Problem::NodeId(js.resolver_node));
-        ok = false;
-    }
-    if !bus.claim(MessageKind::MotorStatus, motor, index) {
-        at(JointField::MotorNode, Problem::NodeId(js.motor_node));
-        ok = false;
+    for (kind, node, raw, field) in [
+        (
+            MessageKind::ResolverSample,
+            resolver,
+            js.resolver_node,
+            JointField::ResolverNode,
+        ),
+        (
+            MessageKind::MotorStatus,
+            motor,
+            js.motor_node,
+            JointField::MotorNode,
+        ),
+    ] {
+        let holder = [
+            (MessageKind::ResolverSample, JointField::ResolverNode),
+            (MessageKind::MotorStatus, JointField::MotorNode),
+        ]
+        .into_iter()
+        .find_map(|(k, f)| bus.owner(k, node).map(|j| (j, f)));
+        if let Some((joint, field_of_holder)) = holder {
+            at(
+                field,
+                Problem::NodeTaken {
+                    node: raw,
+                    joint,
+                    field: field_of_holder,
+                },
+            );
+            ok = false;
+        } else {
+            ok &= bus.claim(kind, node, joint);
+        }
     }
     ok.then_some((resolver, motor))
+}
+
+/// The engine's timing rule: a period > 0 and a receive window inside it (for [`EngineSettings::validate`]
+/// and the configuration, which needs it before its bus budget).
+#[must_use]
+pub fn check_timing(period: Duration, rx_window: Duration) -> Option<SettingsViolation> {
+    if period.is_zero() {
+        Some(SettingsViolation {
+            path: FieldPath::Period,
+            problem: Problem::Timing,
+        })
+    } else if rx_window.is_zero() || rx_window >= period {
+        Some(SettingsViolation {
+            path: FieldPath::RxWindow,
+            problem: Problem::RxWindow { rx_window, period },
+        })
+    } else {
+        None
+    }
+}
+
+/// The shortest overrun window in which `max_overruns` + 1 overruns fit at `period`: each takes at least two
+/// periods (the late cycle and one skipped). A shorter window never trips the timing fault (the configuration
+/// refuses one).
+#[must_use]
+pub fn shortest_overrun_window(max_overruns: u32, period: Duration) -> Duration {
+    period.saturating_mul(max_overruns.saturating_add(1).saturating_mul(2))
+}
+
+/// The overrun budget's rules: `1..TimingMonitor::CAPACITY` overruns (the monitor must see one more) in a
+/// window > 0.
+#[must_use]
+pub fn check_overrun_budget(budget: OverrunBudget) -> Option<SettingsViolation> {
+    let n = budget.max_overruns;
+    let (path, problem) = if !(1..TimingMonitor::CAPACITY).contains(&usize::try_from(n).unwrap_or(0)) {
+        (FieldPath::OverrunBudget, Problem::OverrunBudget(n))
+    } else if budget.window.is_zero() {
+        (FieldPath::OverrunWindow, Problem::OverrunWindow)
+    } else {
+        return None;
+    };
+    Some(SettingsViolation { path, problem })
 }

@@ -7,6 +7,7 @@ use toml::{Table, Value};
 
 mod buses;
 mod control;
+mod engine_rules;
 mod joints;
 
 fn base() -> Table {

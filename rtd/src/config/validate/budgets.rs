@@ -6,12 +6,8 @@ use core::time::Duration;
 
 use super::Checker;
 use crate::config::raw::RawRt;
-use crate::engine::OverrunBudget;
 use crate::engine::settings::JointLimits;
-use crate::engine::timing::TimingMonitor;
-
-/// The longest overrun window, ms.
-const MAX_WINDOW_MS: f64 = 60_000.0;
+use crate::engine::{OverrunBudget, valid};
 
 /// `limits.unhomed_travel_rad`: finite, > 0 and at most the width of the soft limits (`min`, `max`, already
 /// checked); left out, the default.
@@ -40,63 +36,54 @@ pub(super) fn unhomed_travel(c: &mut Checker, key: &str, raw: Option<f64>, min: 
     }
 }
 
-/// `rt.overrun_budget` (1..CAPACITY overruns) and `rt.overrun_window_ms` (long enough to hold one more
-/// overrun than the budget at `period`, at most a minute).
+/// The longest overrun window, ms.
+const MAX_WINDOW_MS: f64 = 60_000.0;
+
+/// `rt.overrun_budget` and `rt.overrun_window_ms` as the engine's [`OverrunBudget`]. The count's range and a
+/// window > 0 are the engine's rules (`valid::check_overrun_budget`, reported with the engine's other
+/// violations; a count the settings' type cannot hold becomes 0, which the engine refuses, and the report shows
+/// the file's value). The file's own: a window of at most a minute, long enough to hold one more overrun than
+/// the budget at `period` (`valid::shortest_overrun_window`); left out, the window is the default, lengthened
+/// for slow loops to that shortest one (280 ms at a 20 ms period with the default budget).
 pub(super) fn overrun_budget(c: &mut Checker, raw: &RawRt, period: Duration) -> OverrunBudget {
     let default = OverrunBudget::DEFAULT;
-    let max_budget = TimingMonitor::CAPACITY - 1;
-    let budget = raw.overrun_budget.map_or(Some(default.max_overruns), |n| {
-        let ok = usize::try_from(n).is_ok_and(|n| (1..=max_budget).contains(&n));
-        if !ok {
-            c.report(
-                "rt.overrun_budget",
-                n,
-                format!(
-                    "must be within 1..={max_budget} overruns (the engine keeps the last {})",
-                    TimingMonitor::CAPACITY
-                ),
-            );
-        }
-        u32::try_from(n).ok().filter(|_| ok)
-    });
-    let default_ms = default.window.as_secs_f64() * 1e3;
-    // Each overrun takes at least two periods (the late cycle and one skipped), so a window shorter than
-    // this can never hold budget + 1 of them and the fault could never trip.
-    let period_ms = period.as_secs_f64() * 1e3;
-    let shortest_ms = |budget: u32| f64::from(budget + 1) * 2.0 * period_ms;
-    // Left out, the window is the default, lengthened for slow loops to the shortest that can trip (280 ms
-    // at a 20 ms period with the default budget).
-    let window_ms = raw
-        .overrun_window_ms
-        .unwrap_or_else(|| default_ms.max(shortest_ms(budget.unwrap_or(default.max_overruns))));
-    let window_ms = if window_ms > 0.0 && window_ms <= MAX_WINDOW_MS {
-        Some(window_ms)
+    let max_overruns = raw
+        .overrun_budget
+        .map_or(default.max_overruns, |n| u32::try_from(n).unwrap_or(0));
+    let shortest = valid::shortest_overrun_window(max_overruns, period);
+    let ms = |d: Duration| d.as_secs_f64() * 1e3;
+    let Some(window_ms) = raw.overrun_window_ms else {
+        return OverrunBudget {
+            max_overruns,
+            window: default.window.max(shortest),
+        };
+    };
+    let window = if window_ms.is_finite() && window_ms <= MAX_WINDOW_MS {
+        Duration::try_from_secs_f64(window_ms.max(0.0) / 1e3).unwrap_or(Duration::ZERO)
     } else {
         c.report(
             "rt.overrun_window_ms",
             window_ms,
-            format!("must be a finite number within 0..={MAX_WINDOW_MS} ms, > 0 (default {default_ms})"),
+            format!(
+                "must be a finite number within 0..={MAX_WINDOW_MS} ms, > 0 (default {})",
+                ms(default.window)
+            ),
         );
-        None
+        default.window.max(shortest)
     };
-    let (Some(max_overruns), Some(window_ms)) = (budget, window_ms) else {
-        return default;
-    };
-    let shortest_ms = shortest_ms(max_overruns);
-    if window_ms < shortest_ms {
+    let counts = valid::check_overrun_budget(OverrunBudget { max_overruns, window }).is_none();
+    if counts && window < shortest {
         c.report(
             "rt.overrun_window_ms",
             window_ms,
             format!(
-                "must be at least {shortest_ms} ms: {} overruns take at least 2 periods each ({period_ms} ms), so a \
-                 shorter window never exceeds rt.overrun_budget = {max_overruns}; lengthen it or lower the budget",
-                max_overruns + 1
+                "must be at least {} ms: {} overruns take at least 2 periods each ({} ms), so a shorter window \
+                 never exceeds rt.overrun_budget = {max_overruns}; lengthen it or lower the budget",
+                ms(shortest),
+                max_overruns + 1,
+                ms(period)
             ),
         );
-        return default;
     }
-    OverrunBudget {
-        max_overruns,
-        window: Duration::from_secs_f64(window_ms / 1e3),
-    }
+    OverrunBudget { max_overruns, window }
 }

@@ -4,6 +4,7 @@
 
 use super::Checker;
 use super::control::KR_FIX;
+use crate::config::raw::RawConfig;
 use crate::engine::joint::LoopBuildError;
 use crate::engine::{EngineSettings, FieldPath, JointField, Problem, SettingsViolation};
 
@@ -14,6 +15,7 @@ fn key(path: FieldPath) -> String {
         FieldPath::Period => return "period_us".to_owned(),
         FieldPath::RxWindow => return "rx_window_us".to_owned(),
         FieldPath::OverrunBudget => return "rt.overrun_budget".to_owned(),
+        FieldPath::OverrunWindow => return "rt.overrun_window_ms".to_owned(),
         FieldPath::Joint { index, field } => (index, field),
     };
     let field = match field {
@@ -38,13 +40,50 @@ fn key(path: FieldPath) -> String {
     format!("joint[{index}].{field}")
 }
 
-/// Report `v`, a violation of `settings` (built from the file), at its key with the fix.
-pub(super) fn report(c: &mut Checker, settings: &EngineSettings, v: &SettingsViolation) {
+/// The value at `path` as the file wrote it, for the rules whose settings' value may differ from it (a
+/// node id that does not fit a `u8`, a budget below zero) or that the file may leave out (defaults).
+fn value_in_file(raw: &RawConfig, settings: &EngineSettings, path: FieldPath) -> Option<String> {
+    let joint = |index: usize| raw.joints.get(index);
+    Some(match path {
+        FieldPath::RxWindow => settings.rx_window.as_micros().to_string(),
+        FieldPath::OverrunBudget => raw.rt.overrun_budget.map_or_else(
+            || settings.overrun_budget.max_overruns.to_string(),
+            |n| n.to_string(),
+        ),
+        FieldPath::OverrunWindow => raw.rt.overrun_window_ms.map_or_else(
+            || (settings.overrun_budget.window.as_secs_f64() * 1e3).to_string(),
+            |ms| ms.to_string(),
+        ),
+        FieldPath::Joint { index, field } => match field {
+            JointField::ResolverNode => joint(index)?.resolver_node.to_string(),
+            JointField::MotorNode => joint(index)?.motor_node.to_string(),
+            JointField::PositionLimits => joint(index)?.limits.position_min_rad.to_string(),
+            _ => return None,
+        },
+        FieldPath::Joints | FieldPath::Period => return None,
+    })
+}
+
+/// Report `v`, a violation of `settings` (built from the file `raw`), at its key with the fix; left out if
+/// the file's own checks already reported that key (in `file_keys`: the value there is a default then).
+/// The rule's words are the engine's ([`Problem`]'s text), so a bad value reads the same from
+/// `--check-config` and from [`EngineSettings::validate`].
+pub(super) fn report(
+    c: &mut Checker,
+    raw: &RawConfig,
+    settings: &EngineSettings,
+    v: &SettingsViolation,
+    file_keys: &[String],
+) {
     let key = key(v.path);
+    if file_keys.contains(&key) {
+        return;
+    }
     let joint = match v.path {
         FieldPath::Joint { index, .. } => settings.joints.get(index),
         _ => None,
     };
+    let value = value_in_file(raw, settings, v.path);
     match (&v.problem, joint) {
         (Problem::TooFast { limit_rad_s, max_rad_s }, Some(j)) => c.report(
             key,
@@ -62,10 +101,13 @@ pub(super) fn report(c: &mut Checker, settings: &EngineSettings, v: &SettingsVio
             format!("num {:?} / den {:?}", j.controller.num(), j.controller.den()),
             format!("does not discretize at the period: {e} {KR_FIX}"),
         ),
-        (problem, _) => c.report(
-            key,
-            "(see message)",
-            format!("the control engine refuses it: {problem}"),
-        ),
+        (problem, _) => match value {
+            Some(value) => c.report(key, value, problem.to_string()),
+            None => c.report(
+                key,
+                "(see message)",
+                format!("the control engine refuses it: {problem}"),
+            ),
+        },
     }
 }

@@ -9,8 +9,8 @@ use super::super::raw::{RawBus, RawJoint, RawOilLoss, RawProfile, RawSimJoint};
 use super::super::{BusConfig, JointConfig, OilCase, SimJointConfig, Transport};
 use super::{
     ACCEL_RAD_S2, BUS_VOLTAGE_V, CURRENT_A, Checker, FOLLOWING_FLOOR_RAD, FOLLOWING_PER_SPEED_S, GEAR_RATIO,
-    JERK_RAD_S3, MAX_NAME_BYTES, NODE_ID, OFFSET_RAD, POSITION_RAD, TIMEOUT_MS, UNCERTAINTY_REL,
-    VELOCITY_RAD_S, WATCHDOG_MS, budgets, control,
+    JERK_RAD_S3, MAX_NAME_BYTES, OFFSET_RAD, POSITION_RAD, TIMEOUT_MS, UNCERTAINTY_REL, VELOCITY_RAD_S,
+    WATCHDOG_MS, budgets, control,
 };
 use crate::engine::{FollowingErrorSettings, JointLimits, JointSettings, ProfileShape};
 use rtd_ipc_types::MAX_JOINTS;
@@ -35,8 +35,6 @@ pub(super) fn joints(
     // Defaults of the optional per-joint keys: the engine's paper wrist joint (one source of truth).
     let defaults = JointSettings::paper_wrist("");
     let mut names: HashMap<&str, usize> = HashMap::new();
-    // (bus index, node id) -> the key that first used it.
-    let mut nodes: HashMap<(usize, i64), String> = HashMap::new();
     let mut out = Vec::with_capacity(raw.len());
     for (i, j) in raw.iter().enumerate() {
         let key = |k: &str| format!("joint[{i}].{k}");
@@ -62,29 +60,10 @@ pub(super) fn joints(
                 format!("names no [[bus]]; known buses: {known:?}"),
             );
         }
-        let mut node = |c: &mut Checker, field: &str, id: i64| -> u8 {
-            let k = key(field);
-            let Some(id) = c.i64_in(&k, id, &NODE_ID, "(CAN node id)") else {
-                return 1;
-            };
-            if let Some(b) = bus {
-                if let Some(first) = nodes.get(&(b, id)) {
-                    c.report(
-                        &k,
-                        id,
-                        format!(
-                            "is already used by {first} on bus {:?}; node ids must be unique per bus",
-                            j.bus
-                        ),
-                    );
-                } else {
-                    nodes.insert((b, id), k.clone());
-                }
-            }
-            u8::try_from(id).unwrap_or(1)
-        };
-        let resolver_node = node(c, "resolver_node", j.resolver_node);
-        let motor_node = node(c, "motor_node", j.motor_node);
+        // Node ids (valid, unique per bus) are the engine's rules (`EngineSettings::validate`); an id that does
+        // not fit the settings' u8 becomes 0, which the engine refuses, and the report shows the file's value.
+        let resolver_node = u8::try_from(j.resolver_node).unwrap_or(0);
+        let motor_node = u8::try_from(j.motor_node).unwrap_or(0);
 
         let gear_ratio = c.f64_in(
             &key("gear_ratio"),
@@ -264,14 +243,7 @@ fn limits(c: &mut Checker, key: &str, j: &RawJoint) -> JointLimits {
         "rad",
         1.0,
     );
-    if POSITION_RAD.contains(&l.position_min_rad) && POSITION_RAD.contains(&l.position_max_rad) && min >= max
-    {
-        c.report(
-            k("position_min_rad"),
-            min,
-            format!("must be < position_max_rad ({max})"),
-        );
-    }
+    // min < max is the engine's rule (`EngineSettings::validate`).
     JointLimits {
         position_min_rad: min,
         position_max_rad: max,
