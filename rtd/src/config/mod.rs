@@ -37,6 +37,8 @@ use rtd_can::bus::udp::UdpConfig;
 use rtd_cli_support::escape;
 pub use rtd_model::oil::OilCase;
 
+#[cfg(test)]
+use crate::engine::{Cia402Mode, DriveSettings};
 use crate::engine::{JointSettings, OverrunBudget, ValidSettings};
 use crate::rt::{RtThreadSettings, Strictness};
 
@@ -119,6 +121,8 @@ pub struct JointConfig {
     pub settings: JointSettings,
     /// The simulated plant; `Some` exactly for joints on a sim bus.
     pub sim: Option<SimJointConfig>,
+    /// A CiA 402 drive's EDS file (checked: it lists the mapped objects as mappable).
+    pub eds: Option<PathBuf>,
 }
 
 /// The simulated plant of one joint.
@@ -440,13 +444,21 @@ impl fmt::Display for Config {
         for j in &self.joints {
             let s = &j.settings;
             let bus = self.buses.get(s.bus).map_or("?", |b| b.name.as_str());
+            let drive = match s.drive.cia402() {
+                None => format!("resolver node {}, motor node {}", s.resolver_node, s.motor_node),
+                Some(d) => format!(
+                    "CiA 402 drive node {} ({}, {} counts/turn, rated {} N·m)",
+                    d.node,
+                    d.mode.as_str(),
+                    d.counts_per_turn,
+                    d.rated_torque_nm
+                ),
+            };
             writeln!(
                 f,
-                "joint {}: bus {bus}, resolver node {}, motor node {}, I = {}, position [{}, {}] rad, \
+                "joint {}: bus {bus}, {drive}, I = {}, position [{}, {}] rad, \
                  |v| <= {} rad/s, |a| <= {} rad/s^2, |i_q| <= {} A, feedforward {}",
                 s.name,
-                s.resolver_node,
-                s.motor_node,
                 s.model.gear_ratio,
                 s.limits.position_min_rad,
                 s.limits.position_max_rad,

@@ -15,6 +15,7 @@ use rtd_can::protocol::{MessageKind, NodeId};
 use rtd_ipc_types::{MAX_BUSES, MAX_JOINTS};
 
 use super::bus::BusSlot;
+use super::cia402::Cia402Problem;
 use super::joint::{JointLoop, LoopBuildError};
 use super::multiturn;
 use super::settings::{EngineSettings, JointSettings};
@@ -79,6 +80,8 @@ pub enum JointField {
     Controller,
     /// `observer.bandwidth_rad_s`.
     Observer,
+    /// `drive` (a CiA 402 drive's settings).
+    Drive,
 }
 
 impl JointField {
@@ -103,6 +106,7 @@ impl JointField {
             Self::Watchdog => "watchdog_ms",
             Self::Controller => "controller",
             Self::Observer => "observer.bandwidth_rad_s",
+            Self::Drive => "drive",
         }
     }
 }
@@ -160,6 +164,9 @@ pub enum Problem {
         /// Its field that has it ([`JointField::ResolverNode`] or [`JointField::MotorNode`]).
         field: JointField,
     },
+    /// A CiA 402 drive's resolver and motor node ids differ (the drive has one node id for every frame).
+    #[error("must equal resolver_node: a CiA 402 drive has one node id for all its frames")]
+    DriveNode,
     /// The lower soft limit is not below the upper one.
     #[error("must be < position_max_rad ({max})")]
     LimitsOrder {
@@ -179,6 +186,9 @@ pub enum Problem {
         /// The fastest limit allowed ([`multiturn::check_velocity_limit`]), rad/s.
         max_rad_s: f64,
     },
+    /// A CiA 402 drive's settings break a rule.
+    #[error("{0}")]
+    Drive(Cia402Problem),
     /// The joint's loop (controller, feedforward model, observer, current limit) cannot be built.
     #[error("{0}")]
     Loop(LoopBuildError),
@@ -379,6 +389,9 @@ fn check_joint(js: &JointSettings, period_s: f64, at: &mut impl FnMut(JointField
     if js.watchdog_ms == 0 {
         at(JointField::Watchdog, Problem::NotPositive);
     }
+    if let Some(d) = js.drive.cia402() {
+        d.check(|p| at(JointField::Drive, Problem::Drive(p)));
+    }
 }
 
 /// Node ids valid (rtd-can's [`NodeId`]) and unique per bus (the bus's claims, as the engine keeps them).
@@ -406,6 +419,34 @@ fn claim_nodes(
     let bus = buses.get_mut(js.bus)?;
     let joint = u8::try_from(index).ok()?;
     let mut ok = true;
+    let holder = |bus: &BusSlot, node: NodeId| {
+        [
+            (MessageKind::ResolverSample, JointField::ResolverNode),
+            (MessageKind::MotorStatus, JointField::MotorNode),
+        ]
+        .into_iter()
+        .find_map(|(k, f)| bus.owner(k, node).map(|j| (j, f)))
+    };
+    if js.drive.cia402().is_some() {
+        // One node id for the drive's every frame: both fields hold it.
+        if resolver != motor {
+            at(JointField::MotorNode, Problem::DriveNode);
+            return None;
+        }
+        if let Some((joint, field)) = holder(bus, motor) {
+            at(
+                JointField::MotorNode,
+                Problem::NodeTaken {
+                    node: js.motor_node,
+                    joint,
+                    field,
+                },
+            );
+            return None;
+        }
+        bus.claim(MessageKind::MotorStatus, motor, joint);
+        return Some((resolver, motor));
+    }
     for (kind, node, raw, field) in [
         (
             MessageKind::ResolverSample,
@@ -420,13 +461,7 @@ fn claim_nodes(
             JointField::MotorNode,
         ),
     ] {
-        let holder = [
-            (MessageKind::ResolverSample, JointField::ResolverNode),
-            (MessageKind::MotorStatus, JointField::MotorNode),
-        ]
-        .into_iter()
-        .find_map(|(k, f)| bus.owner(k, node).map(|j| (j, f)));
-        if let Some((joint, field_of_holder)) = holder {
+        if let Some((joint, field_of_holder)) = holder(bus, node) {
             at(
                 field,
                 Problem::NodeTaken {

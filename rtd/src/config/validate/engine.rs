@@ -4,12 +4,28 @@
 
 use super::Checker;
 use super::control::KR_FIX;
-use crate::config::raw::RawConfig;
+use crate::config::raw::{RawConfig, RawDrive};
 use crate::engine::joint::LoopBuildError;
 use crate::engine::{EngineSettings, FieldPath, JointField, Problem, SettingsViolation};
 
-/// The TOML key that sets the field at `path`.
-fn key(path: FieldPath) -> String {
+/// The CiA 402 drive's node id of joint `index` in the file, if it has such a drive.
+fn drive_node(raw: &RawConfig, index: usize) -> Option<i64> {
+    match raw.joints.get(index)?.drive {
+        Some(RawDrive::Cia402 { node, .. }) => Some(node),
+        _ => None,
+    }
+}
+
+/// The TOML key that sets the field at `path` in `raw` (a CiA 402 drive's one node id is `drive.node`).
+fn key(raw: &RawConfig, path: FieldPath) -> String {
+    if let FieldPath::Joint {
+        index,
+        field: JointField::ResolverNode | JointField::MotorNode,
+    } = path
+        && drive_node(raw, index).is_some()
+    {
+        return format!("joint[{index}].drive.node");
+    }
     let (index, field) = match path {
         FieldPath::Joints => return "joint".to_owned(),
         FieldPath::Period => return "period_us".to_owned(),
@@ -36,6 +52,7 @@ fn key(path: FieldPath) -> String {
         JointField::Watchdog => "watchdog_ms",
         JointField::Controller => "controller",
         JointField::Observer => "observer.bandwidth_rad_s",
+        JointField::Drive => "drive",
     };
     format!("joint[{index}].{field}")
 }
@@ -55,8 +72,11 @@ fn value_in_file(raw: &RawConfig, settings: &EngineSettings, path: FieldPath) ->
             |ms| ms.to_string(),
         ),
         FieldPath::Joint { index, field } => match field {
-            JointField::ResolverNode => joint(index)?.resolver_node.to_string(),
-            JointField::MotorNode => joint(index)?.motor_node.to_string(),
+            JointField::ResolverNode | JointField::MotorNode if drive_node(raw, index).is_some() => {
+                drive_node(raw, index)?.to_string()
+            }
+            JointField::ResolverNode => joint(index)?.resolver_node?.to_string(),
+            JointField::MotorNode => joint(index)?.motor_node?.to_string(),
             JointField::PositionLimits => joint(index)?.limits.position_min_rad.to_string(),
             _ => return None,
         },
@@ -75,7 +95,7 @@ pub(super) fn report(
     v: &SettingsViolation,
     file_keys: &[String],
 ) {
-    let key = key(v.path);
+    let key = key(raw, v.path);
     if file_keys.contains(&key) {
         return;
     }
