@@ -85,7 +85,8 @@ fn value_in_file(raw: &RawConfig, settings: &EngineSettings, path: FieldPath) ->
 }
 
 /// Report `v`, a violation of `settings` (built from the file `raw`), at its key with the fix; left out if
-/// the file's own checks already reported that key (in `file_keys`: the value there is a default then).
+/// the file's own checks already reported that key (in `file_keys`: the value there is a default then), or
+/// the engine did (one message per key).
 /// The rule's words are the engine's ([`Problem`]'s text), so a bad value reads the same from
 /// `--check-config` and from [`EngineSettings::validate`].
 pub(super) fn report(
@@ -96,7 +97,8 @@ pub(super) fn report(
     file_keys: &[String],
 ) {
     let key = key(raw, v.path);
-    if file_keys.contains(&key) {
+    // A CiA 402 drive's one node id is both node fields: reported once, at `drive.node`.
+    if file_keys.contains(&key) || c.violations.iter().any(|reported| reported.key == key) {
         return;
     }
     let joint = match v.path {
