@@ -8,6 +8,7 @@ use toml::{Table, Value};
 mod buses;
 mod cia402;
 mod control;
+mod engine_rules;
 mod joints;
 
 fn base() -> Table {
