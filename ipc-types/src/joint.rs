@@ -253,7 +253,8 @@ mod tests {
         assert_eq!(core::mem::offset_of!(JointState, mode), 80);
         assert_eq!(core::mem::offset_of!(JointState, motion), 81);
         assert_eq!(core::mem::offset_of!(JointState, homed), 82);
-        assert_eq!(core::mem::offset_of!(JointState, _reserved), 83);
+        assert_eq!(core::mem::offset_of!(JointState, drive_emcy), 83);
+        assert_eq!(core::mem::offset_of!(JointState, _reserved), 86);
     }
 
     #[test]
