@@ -28,21 +28,6 @@ const TARGET: f64 = 1.0;
 /// orders of magnitude above the encoder's step (65536 counts per motor turn) and far below a move gone wrong.
 const TOLERANCE_RAD: f64 = 0.01 * TARGET;
 
-fn python_ready() -> Result<(), String> {
-    let out = Command::new("python3")
-        .args(["-c", "import canopen, can, can_cannelloni"])
-        .output()
-        .map_err(|e| format!("python3 not runnable: {e}"))?;
-    if out.status.success() {
-        Ok(())
-    } else {
-        Err(format!(
-            "python3 lacks canopen/can-cannelloni (pip install canopen can-cannelloni): {}",
-            String::from_utf8_lossy(&out.stderr).trim()
-        ))
-    }
-}
-
 /// The python drive, killed on drop.
 struct Peer {
     child: Child,
@@ -158,7 +143,10 @@ fn faults_of(samples: &[StateSample]) -> FaultBits {
 
 #[test]
 fn the_daemon_boots_enables_moves_and_clears_a_python_canopen_drive_over_tcp() {
-    if let Err(reason) = python_ready() {
+    if let Err(reason) = rtd_test_support::python::modules(
+        &["canopen", "can", "can_cannelloni"],
+        "pip install canopen can-cannelloni",
+    ) {
         rtd_test_support::skip("daemon_python_drive", &reason);
         return;
     }

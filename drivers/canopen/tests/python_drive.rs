@@ -26,21 +26,6 @@ use std::time::Duration;
 const NODE: u8 = 7;
 const PERIOD_MS: u64 = 5;
 
-fn python_ready() -> Result<(), String> {
-    let out = Command::new("python3")
-        .args(["-c", "import canopen, can, can_cannelloni"])
-        .output()
-        .map_err(|e| format!("python3 not runnable: {e}"))?;
-    if out.status.success() {
-        Ok(())
-    } else {
-        Err(format!(
-            "python3 lacks canopen/can-cannelloni (pip install canopen can-cannelloni): {}",
-            String::from_utf8_lossy(&out.stderr).trim()
-        ))
-    }
-}
-
 struct Peer(Child);
 
 impl Drop for Peer {
@@ -98,7 +83,10 @@ fn state_of(frames: &[CanFrame]) -> Option<State> {
 
 #[test]
 fn the_master_boots_enables_moves_and_clears_a_fault_of_a_python_canopen_drive() {
-    if let Err(reason) = python_ready() {
+    if let Err(reason) = rtd_test_support::python::modules(
+        &["canopen", "can", "can_cannelloni"],
+        "pip install canopen can-cannelloni",
+    ) {
         rtd_test_support::skip("python_drive", &reason);
         return;
     }

@@ -1,6 +1,6 @@
 //! Test-only: the one rule for a test that cannot run on this machine (no root, a tool or module missing),
 //! and the helpers the tests of several crates share ([`pipe`]: a binary run into a closed pipe; [`daemon`]:
-//! the `rtd` binary and its simulator configuration on UDP).
+//! the `rtd` binary and its simulator configuration on UDP; [`python`]: whether python3 has a peer's modules).
 //!
 //! Outside CI such a test says why on stderr (`SKIPPED <test>: <reason>`) and passes. Inside CI (the `CI`
 //! environment variable set to anything but empty, `0` or `false`, as `.ci/run`'s caller sets `CI=true`)
@@ -14,6 +14,7 @@
 
 pub mod daemon;
 pub mod pipe;
+pub mod python;
 
 /// True when running under CI: `CI` is set and is not empty, `0` or `false`.
 #[must_use]
