@@ -5,6 +5,7 @@
 //! - [`discrete::DiscreteController`]: Tustin at the daemon's period, realized as first/second-order
 //!   delta-operator sections in f64; per cycle [`DiscreteController::step`] or, with the current limit and
 //!   anti-windup, [`DiscreteController::step_limited`] / [`DiscreteController::step_clamped`].
+//! - [`excitation`]: the multisine and sweeps that excite a joint for identification (`jog excite`).
 //! - [`profile`]: trapezoidal and jerk-limited moves from the current position and velocity, braking to rest,
 //!   velocity ramps.
 //! - [`feedforward::Feedforward`]: the nominal model's current for a reference velocity and acceleration.
@@ -59,6 +60,7 @@
 #![warn(missing_docs)]
 
 pub mod discrete;
+pub mod excitation;
 pub mod feedforward;
 pub mod observer;
 mod poly;

@@ -81,6 +81,9 @@ pub enum JogCommand {
     /// finite differences. Every position is checked against the soft limits and every segment against the
     /// velocity limit before anything is sent.
     Stream(StreamArgs),
+    /// A bounded excitation of one joint for `joint-design identify`: a position multisine, then sweeps at
+    /// constant velocity both ways; checked against the joint's limits first; Ctrl-C brakes to rest and releases.
+    Excite(crate::excite::ExciteArgs),
     /// Print a shell completion script (e.g. `jog completions bash > /etc/bash_completion.d/jog`).
     Completions {
         /// The shell.

@@ -19,6 +19,7 @@
 
 pub mod cli;
 mod commands;
+pub mod excite;
 mod interrupt;
 pub mod metrics;
 pub mod render;
@@ -69,13 +70,17 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         JogCommand::Move(m) => commands::move_to(g, m),
         JogCommand::Jog(j) => commands::jog(g, j),
         JogCommand::Stream(s) => stream::stream(g, s),
+        JogCommand::Excite(a) => excite::excite(g, a),
     }
 }
 
 /// The exit code for an error returned by [`run`]: [`EXIT_USAGE`] for [`UsageError`]s and bad trajectory
 /// files ([`stream::FileError`]), else [`EXIT_FAILED`].
 pub fn exit_code(e: &anyhow::Error) -> ExitCode {
-    if e.downcast_ref::<UsageError>().is_some() || e.downcast_ref::<stream::FileError>().is_some() {
+    if e.downcast_ref::<UsageError>().is_some()
+        || e.downcast_ref::<stream::FileError>().is_some()
+        || e.downcast_ref::<excite::OptionError>().is_some()
+    {
         ExitCode::from(EXIT_USAGE)
     } else {
         ExitCode::from(EXIT_FAILED)

@@ -65,15 +65,15 @@ const NEVER_FOLLOWED: u64 = 100;
 
 /// What a played stream did.
 #[derive(Debug, Default)]
-struct Played {
+pub(crate) struct Played {
     /// Samples published.
-    sent: u64,
+    pub(crate) sent: u64,
     /// State samples from the first answered to the last (cycles the stream spanned).
-    cycles: u64,
+    pub(crate) cycles: u64,
     /// Cycles whose state was not answered (this process was away; the daemon kept the previous setpoint).
-    unanswered: u64,
+    pub(crate) unanswered: u64,
     /// Why it ended early, if it did.
-    ended_early: Option<String>,
+    pub(crate) ended_early: Option<String>,
 }
 
 /// `jog stream FILE` (see the module doc).
@@ -187,7 +187,7 @@ pub fn stream(g: &GlobalArgs, args: &StreamArgs) -> anyhow::Result<ExitCode> {
     Ok(ExitCode::from(if ok { EXIT_OK } else { EXIT_FAILED }))
 }
 
-fn print_refusal(
+pub(crate) fn print_refusal(
     session: &Session,
     g: &GlobalArgs,
     j: u16,
@@ -203,7 +203,7 @@ fn print_refusal(
 }
 
 /// Gives back every stream in `joints` (errors are ignored: a lapsed claim is given back already).
-fn release(client: &Client, joints: &[u16], session: &Session) {
+pub(crate) fn release(client: &Client, joints: &[u16], session: &Session) {
     for &j in joints {
         let _ = client.release_stream(j, session.timeout);
     }
@@ -229,7 +229,38 @@ fn next_state(
     }
 }
 
-/// Publishes one sample per new state until the trajectory's end, then waits for the cycle that takes the last.
+/// What [`play`] streams: a setpoint per column at each time from the start, until its end.
+pub(crate) trait Source {
+    /// The time of the last sample, s from the start (it may move when [`Source::interrupt`] brakes).
+    fn end_s(&self) -> f64;
+    /// Column `column`'s setpoint at `t` s from the start (times do not decrease between calls).
+    fn setpoint(&mut self, t: f64, column: usize) -> JointSetpoint;
+    /// Ctrl-C at `t`: true to keep streaming until the (new) end, false to end now.
+    fn interrupt(&mut self, t: f64) -> bool;
+}
+
+/// A trajectory file as a [`Source`]: ends at once on Ctrl-C (the joint ramps to rest on the release).
+struct FileSource<'a> {
+    sampler: trajectory::Sampler<'a>,
+    end: f64,
+}
+
+impl Source for FileSource<'_> {
+    fn end_s(&self) -> f64 {
+        self.end
+    }
+
+    fn setpoint(&mut self, t: f64, column: usize) -> JointSetpoint {
+        let (p, v) = self.sampler.at(t, column);
+        JointSetpoint::new(p, v)
+    }
+
+    fn interrupt(&mut self, _t: f64) -> bool {
+        false
+    }
+}
+
+/// Plays `trajectory` (see [`play_source`]).
 fn play(
     client: &Client,
     states: &Subscription<StateSample>,
@@ -237,10 +268,24 @@ fn play(
     joints: &[u16],
     session: &Session,
 ) -> anyhow::Result<Played> {
+    let mut source = FileSource {
+        sampler: trajectory.sampler(),
+        end: trajectory.duration_s(),
+    };
+    play_source(client, states, &mut source, joints, session)
+}
+
+/// Publishes one sample per new state until the source's end, then waits for the cycle that takes the last.
+pub(crate) fn play_source(
+    client: &Client,
+    states: &Subscription<StateSample>,
+    source: &mut dyn Source,
+    joints: &[u16],
+    session: &Session,
+) -> anyhow::Result<Played> {
     let mut publisher = client.setpoint_publisher()?;
-    let mut sampler = trajectory.sampler();
     let mut played = Played::default();
-    let end = trajectory.duration_s();
+    let mut braking = false;
     let mut last = states.latest()?.map_or(0, |s| s.seq);
     let mut first: Option<StateSample> = None;
     let mut following = vec![false; joints.len()];
@@ -290,21 +335,23 @@ fn play(
             ));
             return Ok(played);
         }
-        if interrupt::interrupted() {
-            played.ended_early = Some(format!("interrupted at seq {}", s.seq));
-            return Ok(played);
-        }
         // The sample answering state `s` is the setpoint of the cycle after it; the trajectory's time runs from
         // the first state answered (its first row is where the joint's setpoint is).
         let t = s.t_ns.saturating_sub(t0.t_ns) as f64 * 1e-9;
+        if interrupt::interrupted() && !braking {
+            played.ended_early = Some(format!("interrupted at seq {}", s.seq));
+            braking = source.interrupt(t);
+            if !braking {
+                return Ok(played);
+            }
+        }
         let mut sample = SetpointSample::new(client.id(), s.seq);
         for (column, &j) in joints.iter().enumerate() {
-            let (p, v) = sampler.at(t, column);
-            sample.set(usize::from(j), JointSetpoint::new(p, v));
+            sample.set(usize::from(j), source.setpoint(t, column));
         }
         publisher.publish(&sample)?;
         played.sent += 1;
-        if t >= end {
+        if t >= source.end_s() {
             break;
         }
     }
