@@ -96,6 +96,26 @@ pub enum Command {
         #[arg(long)]
         period_us: Option<u32>,
     },
+    /// The joint's model (J, viscous, Coulomb, current loop) fitted to an rtd-log recording of `jog excite`.
+    Identify {
+        /// Shared options.
+        #[command(flatten)]
+        common: Common,
+        /// The recording (rtd-log's MCAP file).
+        recording: PathBuf,
+        /// The joint in the recording, by name or index; overrides the parameter file.
+        #[arg(long)]
+        joint: Option<String>,
+        /// The motor's torque constant k_t (N·m/A); overrides the parameter file.
+        #[arg(long)]
+        torque_constant: Option<f64>,
+        /// The motor's own viscous damping k_b (N·m·s/rad), subtracted to give K_d; overrides the file.
+        #[arg(long)]
+        viscous_damping: Option<f64>,
+        /// Also write the [joint] snippet to this file.
+        #[arg(long, value_name = "TOML")]
+        snippet: Option<PathBuf>,
+    },
 }
 
 /// `--rule` values.
@@ -118,7 +138,8 @@ impl Command {
             | Self::Seal { common, .. }
             | Self::OilLoss { common, .. }
             | Self::Analyze { common, .. }
-            | Self::Discretize { common, .. } => common,
+            | Self::Discretize { common, .. }
+            | Self::Identify { common, .. } => common,
         }
     }
 }

@@ -22,6 +22,7 @@ pub mod analysis;
 pub mod cli;
 pub mod cmd;
 pub mod compensator;
+pub mod identify;
 pub mod nsga2;
 pub mod ode;
 pub mod plot;
@@ -120,6 +121,33 @@ pub fn run(cli: &Cli) -> anyhow::Result<ExitCode> {
                 params.period_us = *p;
             }
             emit(cli, &cmd::discretize::run(params)?)?;
+        }
+        Command::Identify {
+            recording,
+            joint,
+            torque_constant,
+            viscous_damping,
+            snippet,
+            ..
+        } => {
+            let Some(mut params) = params::<cmd::identify::IdentifyParams>(cli)? else {
+                return Ok(ExitCode::SUCCESS);
+            };
+            if let Some(j) = joint {
+                params.joint.clone_from(j);
+            }
+            if let Some(k) = torque_constant {
+                params.torque_constant_nm_per_a = *k;
+            }
+            if let Some(k) = viscous_damping {
+                params.viscous_damping_nms_per_rad = *k;
+            }
+            let report = cmd::identify::run(recording, &params)?;
+            if let Some(path) = snippet {
+                std::fs::write(path, &report.snippet_toml)
+                    .with_context(|| format!("write {}", path.display()))?;
+            }
+            emit(cli, &report)?;
         }
     }
     Ok(ExitCode::SUCCESS)

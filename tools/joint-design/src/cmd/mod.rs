@@ -6,6 +6,7 @@
 pub mod analyze;
 pub mod compensator;
 pub mod discretize;
+pub mod identify;
 pub mod oil_loss;
 pub mod seal;
 pub mod viscosity;
