@@ -222,7 +222,8 @@ pub fn fit(runs: &[Run], period_s: f64, max_samples: usize) -> anyhow::Result<Cu
         .sum::<f64>();
     let n_all: usize = used.iter().map(Run::len).sum();
     // Curvature of the residual over τ: σ_τ² = 2 σ²/(∂²RSS/∂τ²), σ² = RSS/N (a profile at the best δ).
-    let h = (best.1.lag_s * 0.05).max(1e-6);
+    // The step: 5 % of the lag, at least 1 % of a period (a smaller one drowns the curvature in round-off).
+    let h = (best.1.lag_s * 0.05).max(0.01 * period_s);
     let at = |lag_s: f64| {
         cost(&CurrentModel {
             lag_s: lag_s.max(0.0),
@@ -230,7 +231,12 @@ pub fn fit(runs: &[Run], period_s: f64, max_samples: usize) -> anyhow::Result<Cu
         })
         .0
     };
-    let curv = (at(best.1.lag_s + h) - 2.0 * r_min + at(best.1.lag_s - h)) / (h * h);
+    // At the bound (no lag) the curvature is the one-sided second difference.
+    let curv = if best.1.lag_s < h {
+        (at(best.1.lag_s + 2.0 * h) - 2.0 * at(best.1.lag_s + h) + r_min) / (h * h)
+    } else {
+        (at(best.1.lag_s + h) - 2.0 * r_min + at(best.1.lag_s - h)) / (h * h)
+    };
     let sigma2 = r_min / count as f64;
     let lag_sigma_s = if curv > 0.0 {
         (2.0 * sigma2 / curv).sqrt()

@@ -1,5 +1,6 @@
 //! From the fits to the parameters: `J`, the viscous coefficients, friction and the current loop, each with its
-//! 95 % interval (the delta method on the Newey–West covariance of the least squares).
+//! 95 % interval (the delta method on the Newey–West covariance of the least squares plus the systematic terms
+//! of [`super::systematic`]: the dead time, the lag and the smoothing).
 //!
 //! What it does not do: any fitting (that is [`super::current`] and [`super::mechanics`]).
 
@@ -10,6 +11,7 @@ use super::current::{self, CurrentFit, CurrentModel};
 use super::data::Series;
 use super::mechanics::{self, MechanicsFit};
 use super::snippet::{Estimate, Identified, Snippet};
+use super::systematic::{self, Term};
 
 /// What the data cannot tell and the caller gives.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -40,6 +42,8 @@ pub struct Identification {
     pub current: CurrentFit,
     /// The mechanics' fit (for the plot).
     pub mechanics: MechanicsFit,
+    /// The systematic terms in the intervals.
+    pub systematic: Vec<Term>,
 }
 
 /// At most this many samples go into the current loop's grid search (it is cheap per sample, but a grid).
@@ -54,7 +58,8 @@ pub fn identify(series: &Series, given: Given) -> anyhow::Result<Identification>
     let (model, mech, delay_sigma) = mechanics::fit_placing_delay(series, current.model)?;
     let current = CurrentFit { model, ..current };
     let b = &mech.fit.beta;
-    let cov = &mech.fit.cov;
+    let systematic = systematic::terms(series, model, b, delay_sigma, current.lag_sigma_s)?;
+    let cov = &(&mech.fit.cov + systematic::covariance(&systematic, b.len()));
     let kt = given.torque_constant_nm_per_a;
     let gear = series.gear_ratio;
     // β = [β_v, β_u, β_s, β_1]: θ̈ = β_v θ̇ + β_u i + β_s sign + β_1, so a = −β_v, b = β_u, torque/JI = −β.
@@ -78,8 +83,9 @@ pub fn identify(series: &Series, given: Given) -> anyhow::Result<Identification>
     let n = mech.t_s.len();
     let identified = Identified {
         interval:
-            "95 %: value ± 1.96 σ; σ from the Newey-West covariance of the least squares (delta method); \
-                   the current loop's from the curvature of its residual"
+            "95 %: value ± 1.96 σ; σ from the Newey-West covariance of the least squares plus the refits with \
+             the dead time and the lag moved by ± σ and the smoothing window doubled (delta method); the current \
+             loop's from the curvature of its residual"
                 .into(),
         inertia_kgm2: inertia,
         viscous_total_nms_per_rad: total,
@@ -109,5 +115,6 @@ pub fn identify(series: &Series, given: Given) -> anyhow::Result<Identification>
         },
         current,
         mechanics: mech,
+        systematic,
     })
 }

@@ -71,19 +71,27 @@ fn smooth(x: &[f64], w: &[f64]) -> Vec<f64> {
         .collect()
 }
 
-/// The smoothing window's length in samples (odd).
+/// The smoothing window's length in samples (odd) for a window of `window_s`.
 #[must_use]
-pub fn window_len(period_s: f64) -> usize {
-    2 * ((0.5 * SMOOTHING_S / period_s).round() as usize).max(1) + 1
+pub fn window_len(period_s: f64, window_s: f64) -> usize {
+    2 * ((0.5 * window_s / period_s).round() as usize).max(1) + 1
 }
 
-/// Fits the equation of motion with the current of `model`.
+/// Fits the equation of motion with the current of `model`, smoothed over [`SMOOTHING_S`].
 ///
 /// # Errors
 /// Too few samples, or regressors that do not separate (no motion, a constant current).
 pub fn fit(series: &Series, model: &CurrentModel) -> anyhow::Result<MechanicsFit> {
+    fit_smoothed(series, model, SMOOTHING_S)
+}
+
+/// [`fit`] with a smoothing window of `window_s` (the systematic terms refit with another window).
+///
+/// # Errors
+/// As [`fit`].
+pub fn fit_smoothed(series: &Series, model: &CurrentModel, window_s: f64) -> anyhow::Result<MechanicsFit> {
     let t = series.period_s;
-    let w = hann(window_len(t));
+    let w = hann(window_len(t, window_s));
     let skip = model.warm_up(t).max(
         super::current::CurrentModel {
             delay_s: super::current::MAX_TIME_S,

@@ -71,3 +71,5 @@ pub mod mechanics;
 pub mod simulate;
 pub mod snippet;
 pub mod stats;
+pub mod systematic;
+pub mod validate;
