@@ -55,10 +55,15 @@ pub const CURRENT_FIT_SAMPLES: usize = 20_000;
 /// The fits fail (too few samples, no motion, a constant current).
 pub fn identify(series: &Series, given: Given) -> anyhow::Result<Identification> {
     let current = current::fit(&series.runs, series.period_s, CURRENT_FIT_SAMPLES)?;
-    let (model, mech, delay_sigma) = mechanics::fit_placing_delay(series, current.model)?;
+    let (model, mech, curvature_sigma) = mechanics::fit_placing_delay(series, current.model)?;
+    // The larger of the two estimates of the dead time's spread: the residual's curvature and the halves'.
+    let delay_sigma = curvature_sigma.max(systematic::delay_sigma_from_halves(series, model)?);
+    // With a lag the sampled current resolves the dead time within its period: a second placement. Without
+    // one it only tells the period (its delay is that period's start), so it is no estimate to compare.
+    let from_current = (current.model.lag_s > 0.0).then_some(current.model);
     let current = CurrentFit { model, ..current };
     let b = &mech.fit.beta;
-    let systematic = systematic::terms(series, model, b, delay_sigma, current.lag_sigma_s)?;
+    let systematic = systematic::terms(series, model, from_current, b, delay_sigma, current.lag_sigma_s)?;
     let cov = &(&mech.fit.cov + systematic::covariance(&systematic, b.len()));
     let kt = given.torque_constant_nm_per_a;
     let gear = series.gear_ratio;
@@ -84,8 +89,9 @@ pub fn identify(series: &Series, given: Given) -> anyhow::Result<Identification>
     let identified = Identified {
         interval:
             "95 %: value ± 1.96 σ; σ from the Newey-West covariance of the least squares plus the refits with \
-             the dead time and the lag moved by ± σ and the smoothing window doubled (delta method); the current \
-             loop's from the curvature of its residual"
+             the dead time and the lag moved by ± σ, the smoothing window doubled and the dead time from the \
+             measured current (delta method); the dead time's σ the larger of its residual's curvature and its \
+             placements in the record's halves, the lag's from the curvature of the current's residual"
                 .into(),
         inertia_kgm2: inertia,
         viscous_total_nms_per_rad: total,

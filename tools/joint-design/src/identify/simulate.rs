@@ -7,7 +7,7 @@
 //! and the motor board are sampled at the cycle's start, the command is computed and reaches the board
 //! `command_latency_s` later (quantized to 1 mA, as on the bus). Used by the tests and by
 //! `examples/identify_sweep.rs` (the table in `docs/design.md`). What it does not do: run the daemon's engine
-//! (the end-to-end test in `tests/identify_e2e.rs` does, through `rtd --sim`).
+//! (an end-to-end run through `rtd --sim`, `rtd-log` and `jog excite` is not written yet).
 
 use rtd_control::excitation::ExcitationPlan;
 use rtd_model::current_loop::CurrentLoopConfig;

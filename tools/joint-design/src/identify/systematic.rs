@@ -4,6 +4,8 @@
 //!
 //! - the dead time, moved by ± its standard deviation (where it falls within its period is itself estimated);
 //! - the current loop's lag, moved by ± its standard deviation (fitted from the measured current);
+//! - the dead time from the measured current instead of the mechanics' residual, when the current can place it
+//!   (a lag; two estimators of one quantity, their difference taken whole);
 //! - the smoothing: the fit with the window doubled. A zero-phase filter keeps a linear equation, so on exact
 //!   signals the two fits agree; what differs is the smoothing's bias on the velocity and acceleration columns
 //!   where the equation is not linear in the samples (the sign column, the current between samples, the
@@ -14,7 +16,7 @@
 use nalgebra::{DMatrix, DVector};
 
 use super::current::{CurrentModel, MAX_TIME_S};
-use super::data::Series;
+use super::data::{Run, Series};
 use super::mechanics::{self, SMOOTHING_S};
 
 /// One systematic term: what moved and the coefficients' change.
@@ -27,13 +29,15 @@ pub struct Term {
 }
 
 /// The terms for the fit of `beta` with `model`, whose dead time and lag have standard deviations
-/// `delay_sigma_s` and `lag_sigma_s`.
+/// `delay_sigma_s` and `lag_sigma_s`; `from_current` is the current loop fitted to the measured current when
+/// it places the dead time itself (a lag was found).
 ///
 /// # Errors
 /// A refit fails (as [`mechanics::fit`]).
 pub fn terms(
     series: &Series,
     model: CurrentModel,
+    from_current: Option<CurrentModel>,
     beta: &DVector<f64>,
     delay_sigma_s: f64,
     lag_sigma_s: f64,
@@ -71,7 +75,8 @@ pub fn terms(
         },
     )?;
     let smoothing = refit(model, 2.0 * SMOOTHING_S)? - beta;
-    Ok(vec![
+
+    let mut terms = vec![
         Term {
             name: "dead time ± σ",
             delta: delay,
@@ -84,7 +89,14 @@ pub fn terms(
             name: "smoothing window doubled",
             delta: smoothing,
         },
-    ])
+    ];
+    if let Some(m) = from_current {
+        terms.push(Term {
+            name: "dead time from the measured current",
+            delta: refit(m, SMOOTHING_S)? - beta,
+        });
+    }
+    Ok(terms)
 }
 
 /// The covariance the terms add: `Σ δβ·δβᵀ`.
@@ -93,4 +105,40 @@ pub fn covariance(terms: &[Term], p: usize) -> DMatrix<f64> {
     terms.iter().fold(DMatrix::zeros(p, p), |acc, t| {
         acc + &t.delta * t.delta.transpose()
     })
+}
+
+/// The series cut into its first and second halves (each run at its middle).
+#[must_use]
+pub fn halves(series: &Series) -> [Series; 2] {
+    let cut = |first: bool| Series {
+        runs: series
+            .runs
+            .iter()
+            .map(|r| {
+                let m = r.len() / 2;
+                let pick = |v: &Vec<f64>| if first { v[..m].to_vec() } else { v[m..].to_vec() };
+                Run {
+                    t_s: pick(&r.t_s),
+                    position_rad: pick(&r.position_rad),
+                    iq_command_a: pick(&r.iq_command_a),
+                    iq_measured_a: pick(&r.iq_measured_a),
+                }
+            })
+            .collect(),
+        ..series.clone()
+    };
+    [cut(true), cut(false)]
+}
+
+/// The dead time's standard deviation from its placement in each half of the record: `|d₁ − d₂|/2` (two
+/// halves' estimates differ by `2σ` of the whole's in the mean square), which holds what the residual's
+/// curvature does not: a placement that moves with the data.
+///
+/// # Errors
+/// A half is too short to fit (as [`mechanics::fit`]).
+pub fn delay_sigma_from_halves(series: &Series, model: CurrentModel) -> anyhow::Result<f64> {
+    let [a, b] = halves(series);
+    let (ma, _, _) = mechanics::fit_placing_delay(&a, model)?;
+    let (mb, _, _) = mechanics::fit_placing_delay(&b, model)?;
+    Ok(0.5 * (ma.delay_s - mb.delay_s).abs())
 }
