@@ -6,6 +6,7 @@
 use std::time::Duration;
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
+use rtd_control::excitation::ExcitationOptions;
 use rtd_ipc_types::service::{DEFAULT_INSTANCE, INSTANCE_ENV};
 
 /// jog: operate the joints of a running rtd daemon (status, enable, move, jog, home).
@@ -83,7 +84,7 @@ pub enum JogCommand {
     Stream(StreamArgs),
     /// A bounded excitation of one joint for `joint-design identify`: a position multisine, then sweeps at
     /// constant velocity both ways; checked against the joint's limits first; Ctrl-C brakes to rest and releases.
-    Excite(crate::excite::ExciteArgs),
+    Excite(ExciteArgs),
     /// Print a shell completion script (e.g. `jog completions bash > /etc/bash_completion.d/jog`).
     Completions {
         /// The shell.
@@ -222,4 +223,39 @@ mod tests {
             assert_eq!(e.exit_code(), 2, "{args:?}");
         }
     }
+}
+
+/// Arguments of `jog excite`.
+#[derive(Debug, Args)]
+pub struct ExciteArgs {
+    /// The joint, by name or index (default: `--joint`, else the only joint).
+    #[arg(value_name = "JOINT")]
+    pub joint: Option<String>,
+    /// Peak position of the multisine about the joint's setpoint, rad.
+    #[arg(long, value_name = "RAD", default_value_t = ExcitationOptions::default().amplitude_rad)]
+    pub amplitude: f64,
+    /// The multisine's band, Hz: LOW:HIGH.
+    #[arg(long, value_name = "LOW:HIGH", default_value = "0.2:8", value_parser = parse_band)]
+    pub band: (f64, f64),
+    /// Length of the multisine (its 1 s fades included), s.
+    #[arg(long, value_name = "S", default_value_t = ExcitationOptions::default().duration_s)]
+    pub duration: f64,
+    /// Sine components, log-spaced over the band.
+    #[arg(long, value_name = "N", default_value_t = ExcitationOptions::default().components)]
+    pub components: u32,
+    /// Cruise velocity of the fast sweeps (the slow ones run at half), rad/s; 0: no sweeps.
+    #[arg(long, value_name = "RAD/S", default_value_t = ExcitationOptions::default().sweep_velocity_rad_s)]
+    pub sweep_velocity: f64,
+    /// Distance of each sweep out and back, rad.
+    #[arg(long, value_name = "RAD", default_value_t = ExcitationOptions::default().sweep_distance_rad)]
+    pub sweep_distance: f64,
+    /// Acceleration of the sweeps' ramps, rad/s².
+    #[arg(long, value_name = "RAD/S²", default_value_t = ExcitationOptions::default().sweep_acceleration_rad_s2)]
+    pub sweep_acceleration: f64,
+}
+
+fn parse_band(s: &str) -> Result<(f64, f64), String> {
+    let (lo, hi) = s.split_once(':').ok_or("expected LOW:HIGH in Hz, e.g. 0.2:8")?;
+    let f = |x: &str| x.trim().parse::<f64>().map_err(|e| format!("{x:?}: {e}"));
+    Ok((f(lo)?, f(hi)?))
 }

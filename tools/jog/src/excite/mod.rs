@@ -26,56 +26,20 @@ pub mod limits;
 
 use std::process::ExitCode;
 
-use clap::Args;
 use rtd_cli_support::outln;
 use rtd_control::excitation::{ExcitationOptions, ExcitationPlan, Sample};
 use rtd_ipc_types::{JointMode, JointSetpoint};
 use serde_json::json;
 
-use crate::cli::GlobalArgs;
+use crate::cli::{ExciteArgs, GlobalArgs};
 use crate::session::{Session, resolve_single};
 use crate::stream::{Source, play_source, print_refusal, release};
 use crate::{EXIT_FAILED, EXIT_OK, interrupt, render};
-
-/// Arguments of `jog excite`.
-#[derive(Debug, Args)]
-pub struct ExciteArgs {
-    /// The joint, by name or index (default: `--joint`, else the only joint).
-    #[arg(value_name = "JOINT")]
-    pub joint: Option<String>,
-    /// Peak position of the multisine about the joint's setpoint, rad.
-    #[arg(long, value_name = "RAD", default_value_t = ExcitationOptions::default().amplitude_rad)]
-    pub amplitude: f64,
-    /// The multisine's band, Hz: LOW:HIGH.
-    #[arg(long, value_name = "LOW:HIGH", default_value = "0.2:8", value_parser = parse_band)]
-    pub band: (f64, f64),
-    /// Length of the multisine (its 1 s fades included), s.
-    #[arg(long, value_name = "S", default_value_t = ExcitationOptions::default().duration_s)]
-    pub duration: f64,
-    /// Sine components, log-spaced over the band.
-    #[arg(long, value_name = "N", default_value_t = ExcitationOptions::default().components)]
-    pub components: u32,
-    /// Cruise velocity of the fast sweeps (the slow ones run at half), rad/s; 0: no sweeps.
-    #[arg(long, value_name = "RAD/S", default_value_t = ExcitationOptions::default().sweep_velocity_rad_s)]
-    pub sweep_velocity: f64,
-    /// Distance of each sweep out and back, rad.
-    #[arg(long, value_name = "RAD", default_value_t = ExcitationOptions::default().sweep_distance_rad)]
-    pub sweep_distance: f64,
-    /// Acceleration of the sweeps' ramps, rad/s².
-    #[arg(long, value_name = "RAD/S²", default_value_t = ExcitationOptions::default().sweep_acceleration_rad_s2)]
-    pub sweep_acceleration: f64,
-}
 
 /// An option out of range or past a limit of the joint (exit 2, like other bad input on the command line).
 #[derive(Debug, thiserror::Error)]
 #[error("{0}")]
 pub struct OptionError(pub String);
-
-fn parse_band(s: &str) -> Result<(f64, f64), String> {
-    let (lo, hi) = s.split_once(':').ok_or("expected LOW:HIGH in Hz, e.g. 0.2:8")?;
-    let f = |x: &str| x.trim().parse::<f64>().map_err(|e| format!("{x:?}: {e}"));
-    Ok((f(lo)?, f(hi)?))
-}
 
 impl ExciteArgs {
     fn options(&self) -> ExcitationOptions {
