@@ -13,73 +13,21 @@
 
 mod support;
 
-use std::f64::consts::PI;
-use std::path::PathBuf;
-use std::process::{Child, Command, Output, Stdio};
-use std::time::{Duration, Instant};
+use std::process::{Command, Output};
 
 use support::paper::{Jogged, PAPER_MOVE_RAD, PERIOD_NS, WATCHDOG_NS, Windowed, paper_move};
-use support::{JOG, example_path, jog, json, stderr, stdout, unique_instance};
+use support::sim::Sim;
+use support::{example_path, json, stderr, stdout};
 
-/// `rtd --sim` on its own instance and state file; killed on drop.
-struct Sim {
-    child: Child,
-    instance: String,
-    dir: PathBuf,
-}
-
+/// The local daemon as the paper's move judges it (`support::paper`; `remote_netns.rs` drives one through
+/// rtd-bridge).
 impl Jogged for Sim {
-    fn log(&self) -> String {
-        std::fs::read_to_string(self.dir.join("rtd.log")).unwrap_or_default()
-    }
-
     fn jog(&self, args: &[&str]) -> Output {
-        jog(&self.instance, args)
+        Sim::jog(self, args)
     }
-}
 
-impl Sim {
-    fn start(tag: &str) -> Self {
-        let instance = unique_instance(tag);
-        let dir = std::env::temp_dir().join(format!("jog-e2e-{instance}"));
-        let _ = std::fs::remove_dir_all(&dir);
-        std::fs::create_dir_all(&dir).unwrap();
-        let child = Command::new(rtd_test_support::daemon::rtd_binary(JOG))
-            .args([
-                "--sim",
-                "--rt-strictness",
-                "warn",
-                "--duration",
-                "120",
-                "--instance",
-                &instance,
-            ])
-            .arg("--state-file")
-            .arg(dir.join("state.toml"))
-            .env("RUST_LOG", "warn")
-            .stdout(Stdio::null())
-            .stderr(Stdio::from(std::fs::File::create(dir.join("rtd.log")).unwrap()))
-            .spawn()
-            .expect("rtd starts");
-        let mut sim = Self { child, instance, dir };
-        let deadline = Instant::now() + Duration::from_secs(20);
-        loop {
-            if let Ok(Some(status)) = sim.child.try_wait() {
-                panic!("rtd exited early with {status}:\n{}", sim.log());
-            }
-            if jog(&sim.instance, &["status"]).status.success() {
-                break;
-            }
-            assert!(Instant::now() < deadline, "rtd did not come up:\n{}", sim.log());
-            std::thread::sleep(Duration::from_millis(100));
-        }
-        sim
-    }
-}
-
-impl Drop for Sim {
-    fn drop(&mut self) {
-        rtd_test_support::daemon::stop(&mut self.child, &self.dir);
+    fn log(&self) -> String {
+        rtd_test_support::daemon::Daemon::log(self)
     }
 }
 

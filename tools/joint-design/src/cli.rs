@@ -102,6 +102,55 @@ pub enum Command {
         #[arg(long)]
         period_us: Option<u32>,
     },
+    /// The joint's model (J, viscous, Coulomb, current loop) fitted to an rtd-log recording of `jog excite`.
+    Identify {
+        /// Shared options.
+        #[command(flatten)]
+        common: Common,
+        /// The recording (rtd-log's MCAP file).
+        recording: PathBuf,
+        /// The joint in the recording, by name or index; overrides the parameter file.
+        #[arg(long)]
+        joint: Option<String>,
+        /// The motor's torque constant k_t (N·m/A); overrides the parameter file.
+        #[arg(long)]
+        torque_constant: Option<f64>,
+        /// The motor's own viscous damping k_b (N·m·s/rad), subtracted to give K_d; overrides the file.
+        #[arg(long)]
+        viscous_damping: Option<f64>,
+        /// Also write the [joint] snippet to this file.
+        #[arg(long, value_name = "TOML")]
+        snippet: Option<PathBuf>,
+    },
+    /// A robust controller for the joint (H∞ mixed sensitivity, order reduction), its rtd snippet and
+    /// analyze's report beside K_r.
+    Synthesize {
+        /// Shared options.
+        #[command(flatten)]
+        common: Common,
+        /// The synthesis method.
+        #[arg(long, value_enum, default_value_t = SynthesisMethod::Hinf)]
+        method: SynthesisMethod,
+        /// identify's `[joint]` snippet: the joint to design for (overrides the parameter file's).
+        #[arg(long, value_name = "TOML")]
+        joint: Option<PathBuf>,
+        /// Controller order after balanced truncation (0: full order); overrides the parameter file.
+        #[arg(long)]
+        order: Option<usize>,
+        /// Control period (µs); overrides the parameter file.
+        #[arg(long)]
+        period_us: Option<u32>,
+        /// Number of random plants in the analysis; overrides the parameter file.
+        #[arg(long)]
+        random: Option<u32>,
+    },
+}
+
+/// `--method` values of `synthesize`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum SynthesisMethod {
+    /// H∞ mixed sensitivity, γ-iteration on the two-Riccati formulas.
+    Hinf,
 }
 
 /// `--rule` values.
@@ -125,7 +174,9 @@ impl Command {
             | Self::OilLoss { common, .. }
             | Self::Analyze { common, .. }
             | Self::Mu { common }
-            | Self::Discretize { common, .. } => common,
+            | Self::Discretize { common, .. }
+            | Self::Identify { common, .. }
+            | Self::Synthesize { common, .. } => common,
         }
     }
 }

@@ -6,7 +6,8 @@
 //! (Eqs. 5–9: the pressure the seal must hold), `seal` (lip-seal indicators, NSGA-II, selection),
 //! `oil-loss` (K_d and the plant pole), `analyze` (closed loop of a controller with the joint
 //! plant, nominal and random plants, margins, poles, continuous and discrete), `discretize` (the
-//! controller as rtd runs it, and the config snippet). Each reads a TOML file whose missing keys
+//! controller as rtd runs it, and the config snippet), `synthesize` (an H∞ mixed-sensitivity
+//! controller for a joint, reduced in order, as an rtd snippet with analyze's report beside K_r). Each reads a TOML file whose missing keys
 //! take the paper's values; `--json` prints machine-readable results, `--plot` draws a PNG.
 //!
 //! Physics shared with the simulator and the daemon comes from `rtd-model` (viscosity, K_d, joint
@@ -14,19 +15,21 @@
 //! crate only holds what no other crate uses: the compensator, the seal, the optimizer, the
 //! integrator, and the analysis.
 //!
-//! What it deliberately does not do: synthesize controllers (μ-synthesis is out of scope: the
-//! tool analyses a given K), or tune any parameter to make a sentence of the paper true. Where
+//! What it deliberately does not do: the synthesis math itself (rtd-control's `hinf`, `balred`), or
+//! tune any parameter to make a sentence of the paper true. Where
 //! the model and the paper's prose disagree, both are printed side by side.
 
 pub mod analysis;
 pub mod cli;
 pub mod cmd;
 pub mod compensator;
+pub mod identify;
 pub mod nsga2;
 pub mod ode;
 pub mod plot;
 pub mod seal;
 pub mod selection;
+pub mod synthesize;
 pub mod table;
 
 use rtd_cli_support::{out, outln};
@@ -36,7 +39,7 @@ use anyhow::Context as _;
 use serde::Serialize;
 use serde::de::DeserializeOwned;
 
-use crate::cli::{Cli, Command, SelectionRuleArg};
+use crate::cli::{Cli, Command, SelectionRuleArg, SynthesisMethod};
 use crate::cmd::Report;
 
 /// Runs the parsed command line; the exit code is 0 on success.
@@ -126,6 +129,57 @@ pub fn run(cli: &Cli) -> anyhow::Result<ExitCode> {
                 params.period_us = *p;
             }
             emit(cli, &cmd::discretize::run(params)?)?;
+        }
+        Command::Identify {
+            recording,
+            joint,
+            torque_constant,
+            viscous_damping,
+            snippet,
+            ..
+        } => {
+            let Some(mut params) = params::<cmd::identify::IdentifyParams>(cli)? else {
+                return Ok(ExitCode::SUCCESS);
+            };
+            if let Some(j) = joint {
+                params.joint.clone_from(j);
+            }
+            if let Some(k) = torque_constant {
+                params.torque_constant_nm_per_a = *k;
+            }
+            if let Some(k) = viscous_damping {
+                params.viscous_damping_nms_per_rad = *k;
+            }
+            let report = cmd::identify::run(recording, &params)?;
+            if let Some(path) = snippet {
+                std::fs::write(path, &report.snippet_toml)
+                    .with_context(|| format!("write {}", path.display()))?;
+            }
+            emit(cli, &report)?;
+        }
+        Command::Synthesize {
+            method,
+            joint,
+            order,
+            period_us,
+            random,
+            ..
+        } => {
+            let Some(mut params) = params::<synthesize::SynthesizeParams>(cli)? else {
+                return Ok(ExitCode::SUCCESS);
+            };
+            if let Some(o) = order {
+                params.order = *o;
+            }
+            if let Some(p) = period_us {
+                params.period_us = *p;
+            }
+            if let Some(n) = random {
+                params.random_plants = *n;
+            }
+            match method {
+                SynthesisMethod::Hinf => emit(cli, &synthesize::run(params, joint.as_deref())?)?,
+            }
         }
     }
     Ok(ExitCode::SUCCESS)
