@@ -4,7 +4,7 @@
 //! of joints, on a replay bus), [`wakeup`] (the daemon's periodic timer against `cyclictest`, also under
 //! `stress-ng` load with `SCHED_OTHER` vs `SCHED_FIFO`), [`ipc`] (a `StateSample` over iceoryx2 vs a Unix
 //! datagram socket vs UDP on loopback) and [`reaction`] (frames available → command written, over the
-//! in-process bus and CAN-over-UDP), [`e2e`] (the real daemon's paths beside bare iceoryx2). [`hist`] is the statistics, [`machine`] describes the host,
+//! in-process bus and CAN-over-UDP), [`e2e`] (the real daemon's paths beside bare iceoryx2), [`topside`] (rtd-bridge across a network beside a plain UDP relay). [`hist`] is the statistics, [`machine`] describes the host,
 //! [`report`] renders markdown, [`plot`] the PNG histograms. The binary (`src/main.rs`) is the CLI.
 //!
 //! It deliberately contains no control, protocol or scheduling code of its own: it drives `rtd`,
@@ -20,4 +20,5 @@ pub mod reaction;
 pub mod replay;
 pub mod report;
 pub mod rtenv;
+pub mod topside;
 pub mod wakeup;

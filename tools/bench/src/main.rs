@@ -1,7 +1,7 @@
 //! rtd-bench: the latency benchmark harness of rtd (issue 6). See the library docs and
 //! `docs/benchmarks.md`.
 //!
-//! `rtd-bench [OPTIONS] <cost|wakeup|ipc|reaction|load|all|e2e>`: runs the measurement(s), prints the
+//! `rtd-bench [OPTIONS] <cost|wakeup|ipc|reaction|load|all|e2e|topside>`: runs the measurement(s), prints the
 //! markdown report (or JSON with `--json`) on stdout, writes the markdown to `--report FILE` and the
 //! histograms as PNG to `--plot DIR` if given.
 
@@ -32,6 +32,12 @@ enum Which {
     /// End to end: the real daemon (`rtd --sim`) beside bare iceoryx2: cycle end -> subscriber
     /// (1/4/16, and the eventfd wake-up route), command request -> reply.
     E2e,
+    /// Topside: rtd-bridge (Zenoh) beside a plain UDP relay, state vehicle -> topside and setpoint
+    /// topside -> applying cycle, over loopback and between two network namespaces (root).
+    Topside,
+    /// The topside peer of `topside` (internal: its plan as JSON on stdin, its result on stdout).
+    #[value(hide = true)]
+    TopsidePeer,
 }
 
 /// The rtd latency benchmark harness.
@@ -82,6 +88,9 @@ fn main() -> ExitCode {
 
 /// Runs the measurements `cli` asks for and prints the report.
 fn run(cli: &Cli) -> anyhow::Result<()> {
+    if cli.which == Which::TopsidePeer {
+        return rtd_bench::topside::peer::serve_stdin();
+    }
     if !(cli.duration.is_finite() && cli.duration > 0.0) || cli.period == 0 {
         anyhow::bail!("--duration and --period must be positive");
     }
@@ -114,6 +123,7 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
         reaction: None,
         load: None,
         e2e: None,
+        topside: None,
         errors: Vec::new(),
     };
     let all = cli.which == Which::All;
@@ -172,6 +182,13 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
         match rtd_bench::e2e::measure(cli.rtd.as_deref(), &sched, period, duration) {
             Ok(e) => report.e2e = Some(e),
             Err(e) => fail("e2e", e),
+        }
+    }
+    if cli.which == Which::Topside {
+        rtd_cli_support::errln!("rtd-bench: topside…");
+        match rtd_bench::topside::measure(cli.rtd.as_deref(), duration) {
+            Ok(t) => report.topside = Some(t),
+            Err(e) => fail("topside", e),
         }
     }
     if let Some(dir) = &cli.plot {

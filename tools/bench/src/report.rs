@@ -9,6 +9,7 @@ use serde::Serialize;
 
 use crate::cost::CostReport;
 use crate::e2e::E2eReport;
+use crate::topside::TopsideReport;
 use crate::hist::{PERCENTILES, Summary, ratios};
 use crate::ipc::IpcReport;
 use crate::machine::Machine;
@@ -51,6 +52,8 @@ pub struct Report {
     pub load: Option<LoadReport>,
     /// End to end: the daemon's paths beside bare iceoryx2 (`rtd-bench e2e`).
     pub e2e: Option<E2eReport>,
+    /// rtd-bridge beside a plain UDP relay (`rtd-bench topside`).
+    pub topside: Option<TopsideReport>,
     /// Measurements that failed, with the reason.
     pub errors: Vec<String>,
 }
@@ -163,6 +166,9 @@ impl Report {
         }
         if let Some(e) = &self.e2e {
             crate::e2e::markdown(&mut o, e);
+        }
+        if let Some(t) = &self.topside {
+            crate::topside::markdown(&mut o, t);
         }
         for e in &self.errors {
             let _ = writeln!(o, "**failed:** {e}\n");

@@ -53,11 +53,20 @@ impl Daemon {
     /// # Errors
     /// The daemon did not start, exited, or did not serve a client within the bound.
     pub fn start(rtd: &Path, instance: &str) -> anyhow::Result<Self> {
+        Self::start_with(rtd, instance, &[])
+    }
+
+    /// As [`Daemon::start`], with `args` added to the command line (`rtd-bench topside`: `--state-file`).
+    ///
+    /// # Errors
+    /// As [`Daemon::start`].
+    pub fn start_with(rtd: &Path, instance: &str, args: &[&std::ffi::OsStr]) -> anyhow::Result<Self> {
         let config = IpcConfig::new(instance).map_err(|e| anyhow!("{e}"))?;
         // Its log goes to a file (a pipe nobody reads could fill and stall the daemon's logger).
         let log = std::env::temp_dir().join(format!("rtd-bench-{instance}.log"));
         let mut cmd = Command::new(rtd);
         cmd.args(["--sim", "--instance", instance])
+            .args(args)
             .env("RUST_LOG", "warn")
             .stdin(Stdio::null())
             .stdout(Stdio::null())
