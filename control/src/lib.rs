@@ -71,9 +71,9 @@ pub mod mu;
 pub mod observer;
 mod poly;
 pub mod profile;
-pub mod spline;
 pub mod riccati;
 pub mod sign;
+pub mod spline;
 pub mod ss;
 pub mod tf;
 

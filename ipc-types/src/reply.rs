@@ -514,8 +514,20 @@ mod tests {
     fn the_byte_form_round_trips() {
         for r in [
             CommandReply::accepted(3),
-            CommandReply::rejected(1, RejectReason::StreamHeld { holder: 0x1234_5678_9abc_def0 }),
-            CommandReply::rejected(0, RejectReason::OutsideLimits { value: 9.0, min: -1.0, max: 7.0 }),
+            CommandReply::rejected(
+                1,
+                RejectReason::StreamHeld {
+                    holder: 0x1234_5678_9abc_def0,
+                },
+            ),
+            CommandReply::rejected(
+                0,
+                RejectReason::OutsideLimits {
+                    value: 9.0,
+                    min: -1.0,
+                    max: 7.0,
+                },
+            ),
         ] {
             assert_eq!(CommandReply::from_le_bytes(&r.to_le_bytes()), r);
         }

@@ -52,7 +52,13 @@ mod tests {
         assert_eq!(info.joint_index("wrist"), Some(0));
         let j = &info.joints()[0];
         assert_eq!(
-            (j.resolver_node, j.motor_node, j.gear_ratio, j.current_max_a, j.torque_constant_nm_per_a),
+            (
+                j.resolver_node,
+                j.motor_node,
+                j.gear_ratio,
+                j.current_max_a,
+                j.torque_constant_nm_per_a
+            ),
             (1, 2, 80.0, 10.0, 0.132)
         );
         assert_eq!(info.bus_names()[0].to_string(), "sim0");

@@ -114,7 +114,11 @@ impl Gate {
                     Some((last, at)) => {
                         now.duration_since(*at) >= heartbeat
                             || last.joint_count != sample.joint_count
-                            || !last.joints().iter().zip(sample.joints()).all(|(a, b)| same_joint(a, b))
+                            || !last
+                                .joints()
+                                .iter()
+                                .zip(sample.joints())
+                                .all(|(a, b)| same_joint(a, b))
                     }
                 };
                 if send {

@@ -57,7 +57,9 @@ fn zerr(e: zenoh::Error) -> RemoteError {
 /// A random non-zero id: 8 bytes of the kernel's randomness, else the process id and the clock mixed.
 fn random_id() -> u64 {
     let mut b = [0u8; 8];
-    let id = match std::fs::File::open("/dev/urandom").and_then(|mut f| std::io::Read::read_exact(&mut f, &mut b)) {
+    let id = match std::fs::File::open("/dev/urandom")
+        .and_then(|mut f| std::io::Read::read_exact(&mut f, &mut b))
+    {
         Ok(()) => u64::from_le_bytes(b),
         Err(_) => {
             let t = std::time::SystemTime::now()
@@ -118,11 +120,21 @@ impl Remote {
 
     /// Ask `key` with `payload`, waiting up to `timeout` for the first answer; asks again every 200 ms
     /// meanwhile (a session that is still connecting gets no answer to its first query).
-    fn ask(&self, key: &str, payload: Option<Vec<u8>>, timeout: Duration, once: bool) -> Result<Vec<u8>, RemoteError> {
+    fn ask(
+        &self,
+        key: &str,
+        payload: Option<Vec<u8>>,
+        timeout: Duration,
+        once: bool,
+    ) -> Result<Vec<u8>, RemoteError> {
         let deadline = Instant::now() + timeout;
         loop {
             let left = deadline.saturating_duration_since(Instant::now());
-            let wait = if once { left } else { left.min(Duration::from_millis(200)) };
+            let wait = if once {
+                left
+            } else {
+                left.min(Duration::from_millis(200))
+            };
             let mut get = self.session.get(key).timeout(wait.max(Duration::from_millis(1)));
             if let Some(p) = &payload {
                 get = get.payload(p.clone());
@@ -153,7 +165,12 @@ impl Remote {
     /// # Errors
     /// [`RemoteError`].
     pub fn info(&self, timeout: Duration) -> Result<DaemonInfo, RemoteError> {
-        Ok(wire::decode_info(&self.ask(&self.keys.info(), None, timeout, false)?)?)
+        Ok(wire::decode_info(&self.ask(
+            &self.keys.info(),
+            None,
+            timeout,
+            false,
+        )?)?)
     }
 
     /// Send `command` to joint `joint` and wait up to `timeout` for the daemon's reply. Not repeated: a
@@ -161,7 +178,12 @@ impl Remote {
     ///
     /// # Errors
     /// [`RemoteError`]; a rejection by the daemon is `Ok` (look at `CommandReply::outcome`).
-    pub fn command(&self, joint: u16, command: JointCommand, timeout: Duration) -> Result<CommandReply, RemoteError> {
+    pub fn command(
+        &self,
+        joint: u16,
+        command: JointCommand,
+        timeout: Duration,
+    ) -> Result<CommandReply, RemoteError> {
         let mut buf = Vec::new();
         wire::encode_command(
             &RemoteCommand {
@@ -171,14 +193,24 @@ impl Remote {
             },
             &mut buf,
         );
-        Ok(wire::decode_reply(&self.ask(&self.keys.command(), Some(buf), timeout, true)?)?)
+        Ok(wire::decode_reply(&self.ask(
+            &self.keys.command(),
+            Some(buf),
+            timeout,
+            true,
+        )?)?)
     }
 
     /// Claim joint `joint`'s setpoint stream (as `rtd_ipc::Client::claim_stream`).
     ///
     /// # Errors
     /// As [`Remote::command`].
-    pub fn claim_stream(&self, joint: u16, take_over: bool, timeout: Duration) -> Result<CommandReply, RemoteError> {
+    pub fn claim_stream(
+        &self,
+        joint: u16,
+        take_over: bool,
+        timeout: Duration,
+    ) -> Result<CommandReply, RemoteError> {
         self.command(joint, JointCommand::stream_claim(take_over), timeout)
     }
 
@@ -200,7 +232,11 @@ impl Remote {
         self.ask(&self.keys.stop(), Some(buf), timeout, true).map(|_| ())
     }
 
-    fn subscribe<T>(&self, key: String, decode: fn(&[u8]) -> Result<T, WireError>) -> Result<RemoteStream<T>, RemoteError> {
+    fn subscribe<T>(
+        &self,
+        key: String,
+        decode: fn(&[u8]) -> Result<T, WireError>,
+    ) -> Result<RemoteStream<T>, RemoteError> {
         let sub = self
             .session
             .declare_subscriber(key)

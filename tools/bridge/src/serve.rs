@@ -89,13 +89,22 @@ impl Tether {
             stats: publisher(keys.stats(), Priority::Data, false)?,
             info: publisher(keys.info(), Priority::Data, false)?,
             bridge_stats: publisher(keys.bridge_stats(), Priority::Data, false)?,
-            info_q: session.declare_queryable(keys.info()).wait().map_err(zerr("queryable"))?,
-            stats_q: session.declare_queryable(keys.stats()).wait().map_err(zerr("queryable"))?,
+            info_q: session
+                .declare_queryable(keys.info())
+                .wait()
+                .map_err(zerr("queryable"))?,
+            stats_q: session
+                .declare_queryable(keys.stats())
+                .wait()
+                .map_err(zerr("queryable"))?,
             command_q: session
                 .declare_queryable(keys.command())
                 .wait()
                 .map_err(zerr("queryable"))?,
-            stop_q: session.declare_queryable(keys.stop()).wait().map_err(zerr("queryable"))?,
+            stop_q: session
+                .declare_queryable(keys.stop())
+                .wait()
+                .map_err(zerr("queryable"))?,
             setpoints: session
                 .declare_subscriber(keys.setpoint())
                 .wait()
@@ -205,7 +214,11 @@ impl Bridge {
                 d.expire_idle(now);
             }
             self.counters.encode(&mut self.buf);
-            put(&self.tether.bridge_stats, &self.buf, &mut self.counters.publish_errors);
+            put(
+                &self.tether.bridge_stats,
+                &self.buf,
+                &mut self.counters.publish_errors,
+            );
         }
         busy
     }
@@ -214,20 +227,34 @@ impl Bridge {
     fn keep_daemon(&mut self, now: Instant) {
         if self.daemon.is_some() {
             if now.duration_since(self.last_state) > DAEMON_SILENCE {
-                tracing::warn!("no state from daemon '{}' for {DAEMON_SILENCE:?}: looking for it again", self.opts.instance);
+                tracing::warn!(
+                    "no state from daemon '{}' for {DAEMON_SILENCE:?}: looking for it again",
+                    self.opts.instance
+                );
                 self.daemon = None;
             }
             return;
         }
-        if self.last_connect_try.is_some_and(|t| now.duration_since(t) < RECONNECT_PERIOD) {
+        if self
+            .last_connect_try
+            .is_some_and(|t| now.duration_since(t) < RECONNECT_PERIOD)
+        {
             return;
         }
         self.last_connect_try = Some(now);
         match DaemonLink::connect(&self.ipc, Duration::from_secs(1)) {
             Ok(link) => {
-                tracing::info!("connected to daemon '{}' (pid {})", self.opts.instance, link.info.pid);
+                tracing::info!(
+                    "connected to daemon '{}' (pid {})",
+                    self.opts.instance,
+                    link.info.pid
+                );
                 wire::encode_info(&link.info, &mut self.info_buf);
-                put(&self.tether.info, &self.info_buf, &mut self.counters.publish_errors);
+                put(
+                    &self.tether.info,
+                    &self.info_buf,
+                    &mut self.counters.publish_errors,
+                );
                 self.counters.daemon_connects += 1;
                 self.last_state = now;
                 self.daemon = Some(link);
@@ -267,7 +294,11 @@ impl Bridge {
             return false;
         };
         wire::encode_stats(&s, &mut self.stats_buf);
-        put(&self.tether.stats, &self.stats_buf, &mut self.counters.publish_errors);
+        put(
+            &self.tether.stats,
+            &self.stats_buf,
+            &mut self.counters.publish_errors,
+        );
         self.counters.stats_published += 1;
         true
     }
@@ -275,11 +306,17 @@ impl Bridge {
     /// The latest info and statistics to whoever asks (a topside that just connected).
     fn serve_info(&mut self) -> bool {
         let mut any = false;
-        for (q, buf) in [(&self.tether.info_q, &self.info_buf), (&self.tether.stats_q, &self.stats_buf)] {
+        for (q, buf) in [
+            (&self.tether.info_q, &self.info_buf),
+            (&self.tether.stats_q, &self.stats_buf),
+        ] {
             let Ok(Some(q)) = q.try_recv() else { continue };
             any = true;
             if self.daemon.is_none() || buf.is_empty() {
-                reply_err(&q, &format!("rtd-bridge: daemon '{}' is not running", self.opts.instance));
+                reply_err(
+                    &q,
+                    &format!("rtd-bridge: daemon '{}' is not running", self.opts.instance),
+                );
             } else {
                 let _ = q.reply(q.key_expr().clone(), buf.clone()).wait();
             }
@@ -301,7 +338,10 @@ impl Bridge {
         };
         let Some(d) = self.daemon.as_mut() else {
             self.counters.commands_refused += 1;
-            reply_err(&q, &format!("rtd-bridge: daemon '{}' is not running", self.opts.instance));
+            reply_err(
+                &q,
+                &format!("rtd-bridge: daemon '{}' is not running", self.opts.instance),
+            );
             return true;
         };
         match d.command(cmd.remote_id, cmd.joint, cmd.command, COMMAND_TIMEOUT) {
@@ -336,7 +376,10 @@ impl Bridge {
                 let _ = q.reply(q.key_expr().clone(), Vec::<u8>::new()).wait();
             }
             Some(Err(e)) => reply_err(&q, &format!("rtd-bridge: stop not sent: {e}")),
-            None => reply_err(&q, &format!("rtd-bridge: daemon '{}' is not running", self.opts.instance)),
+            None => reply_err(
+                &q,
+                &format!("rtd-bridge: daemon '{}' is not running", self.opts.instance),
+            ),
         }
         true
     }
@@ -344,7 +387,9 @@ impl Bridge {
     fn forward_setpoints(&mut self) -> bool {
         let mut any = false;
         for _ in 0..64 {
-            let Ok(Some(sample)) = self.tether.setpoints.try_recv() else { break };
+            let Ok(Some(sample)) = self.tether.setpoints.try_recv() else {
+                break;
+            };
             any = true;
             let sp = match wire::decode_setpoint(&sample.payload().to_bytes()) {
                 Ok(sp) => sp,

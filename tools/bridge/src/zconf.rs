@@ -47,7 +47,10 @@ pub fn config(opts: &ZenohOpts) -> anyhow::Result<zenoh::Config> {
         // Keep trying, whichever mode: the other side may start later or the link may be down now.
         for (key, value) in [
             ("connect/timeout_ms", "{ router: -1, peer: -1, client: -1 }"),
-            ("connect/exit_on_failure", "{ router: false, peer: false, client: false }"),
+            (
+                "connect/exit_on_failure",
+                "{ router: false, peer: false, client: false }",
+            ),
             ("connect/retry/period_init_ms", "100"),
             ("connect/retry/period_max_ms", "1000"),
         ] {

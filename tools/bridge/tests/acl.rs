@@ -52,11 +52,16 @@ fn a_watcher_watches_and_is_refused_every_command_and_the_operator_commands() {
         .arg("127.0.0.1")
         .output()
         .unwrap();
-    assert!(made.status.success(), "make-certs.sh: {}", String::from_utf8_lossy(&made.stderr));
+    assert!(
+        made.status.success(),
+        "make-certs.sh: {}",
+        String::from_utf8_lossy(&made.stderr)
+    );
     let (tcp, tls) = (free_port(), free_port());
     let vehicle = config("vehicle-bridge.json5", &certs, tcp, tls);
     let operator_config = config("topside-operator.json5", &certs, tcp, tls);
-    let bridge = support::BridgeProc::start_with(&sim.instance, &["--zenoh-config", vehicle.to_str().unwrap()]);
+    let bridge =
+        support::BridgeProc::start_with(&sim.instance, &["--zenoh-config", vehicle.to_str().unwrap()]);
     let _ = BRIDGE;
 
     // The watcher: plain TCP, no credentials.
@@ -73,14 +78,32 @@ fn a_watcher_watches_and_is_refused_every_command_and_the_operator_commands() {
         .unwrap_or_else(|e| panic!("the watcher reads the info: {e}\n{}", bridge.log()));
     assert_eq!(info.joints().len(), 1);
     let states = watcher.subscribe_state().unwrap();
-    assert!(states.recv_timeout(Duration::from_secs(3)).is_some(), "the watcher gets states");
+    assert!(
+        states.recv_timeout(Duration::from_secs(3)).is_some(),
+        "the watcher gets states"
+    );
 
     let started = Instant::now();
     let refused = watcher.command(0, JointCommand::enable(), T);
     let what = format!("{refused:?}");
-    eprintln!("an unauthenticated command is answered after {:?} with: {what}", started.elapsed());
-    assert!(matches!(refused, Err(RemoteError::NoAnswer { .. } | RemoteError::Bridge(_))), "{what}");
-    let stop = watcher.send_stop(StopEvent { target: StopTarget::All, action: StopAction::Disable }, T);
+    eprintln!(
+        "an unauthenticated command is answered after {:?} with: {what}",
+        started.elapsed()
+    );
+    assert!(
+        matches!(
+            refused,
+            Err(RemoteError::NoAnswer { .. } | RemoteError::Bridge(_))
+        ),
+        "{what}"
+    );
+    let stop = watcher.send_stop(
+        StopEvent {
+            target: StopTarget::All,
+            action: StopAction::Disable,
+        },
+        T,
+    );
     assert!(stop.is_err(), "a stop from the watcher: {stop:?}");
     let mut publisher = watcher.setpoint_publisher().unwrap();
     let mut sample = SetpointSample::new(0, 1);
@@ -102,14 +125,23 @@ fn a_watcher_watches_and_is_refused_every_command_and_the_operator_commands() {
     operator
         .info(Duration::from_secs(10))
         .unwrap_or_else(|e| panic!("the operator reads the info: {e}\n{}", bridge.log()));
-    let reply = operator.command(0, JointCommand::enable(), T).expect("the operator's command reaches the daemon");
+    let reply = operator
+        .command(0, JointCommand::enable(), T)
+        .expect("the operator's command reaches the daemon");
     assert_eq!(reply.outcome(), Ok(()));
 
     // Nothing of the watcher's reached the bridge: only the operator's one command did.
     std::thread::sleep(Duration::from_millis(600));
     let c = counters(&watcher);
     assert_eq!(
-        (c.commands, c.stops, c.setpoints_forwarded, c.setpoints_refused, c.setpoints_stale, c.malformed_setpoints),
+        (
+            c.commands,
+            c.stops,
+            c.setpoints_forwarded,
+            c.setpoints_refused,
+            c.setpoints_stale,
+            c.malformed_setpoints
+        ),
         (1, 0, 0, 0, 0, 0),
         "{c:?}"
     );

@@ -23,13 +23,21 @@ fn free_port() -> u16 {
 #[test]
 fn an_unauthenticated_peer_watches_and_cannot_command_and_the_operator_commands() {
     let test = "acl_config::an_unauthenticated_peer_watches_and_cannot_command";
-    let have = |prog: &str, args: &[&str]| Command::new(prog).args(args).output().is_ok_and(|o| o.status.success());
+    let have = |prog: &str, args: &[&str]| {
+        Command::new(prog)
+            .args(args)
+            .output()
+            .is_ok_and(|o| o.status.success())
+    };
     if !have("openssl", &["version"]) {
         rtd_test_support::skip(test, "openssl is needed to make the test's certificates");
         return;
     }
     if !have("python3", &["-c", "import zenoh"]) {
-        rtd_test_support::skip(test, "python3 with eclipse-zenoh is needed (pip install eclipse-zenoh)");
+        rtd_test_support::skip(
+            test,
+            "python3 with eclipse-zenoh is needed (pip install eclipse-zenoh)",
+        );
         return;
     }
     let certs = std::env::temp_dir().join(format!("rtd-acl-{}", std::process::id()));
@@ -40,7 +48,11 @@ fn an_unauthenticated_peer_watches_and_cannot_command_and_the_operator_commands(
         .arg("127.0.0.1")
         .output()
         .unwrap();
-    assert!(made.status.success(), "make-certs.sh: {}", String::from_utf8_lossy(&made.stderr));
+    assert!(
+        made.status.success(),
+        "make-certs.sh: {}",
+        String::from_utf8_lossy(&made.stderr)
+    );
     let out = Command::new("python3")
         .arg(Path::new(DIR).join("check_acl.py"))
         .arg(&certs)

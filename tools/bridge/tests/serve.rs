@@ -10,7 +10,9 @@ mod support;
 use std::time::{Duration, Instant};
 
 use rtd_bridge::{BridgeCounters, Remote};
-use rtd_ipc_types::{JointCommand, JointMode, JointSetpoint, MotionKind, MoveTarget, RejectReason, SetpointSample};
+use rtd_ipc_types::{
+    JointCommand, JointMode, JointSetpoint, MotionKind, MoveTarget, RejectReason, SetpointSample,
+};
 use support::{BridgeProc, Sim, remote};
 use zenoh::Wait;
 
@@ -18,7 +20,8 @@ const T: Duration = Duration::from_secs(2);
 
 fn counters(r: &Remote) -> BridgeCounters {
     let sub = r.subscribe_bridge_stats().unwrap();
-    sub.recv_timeout(Duration::from_secs(3)).expect("bridge stats every 500 ms")
+    sub.recv_timeout(Duration::from_secs(3))
+        .expect("bridge stats every 500 ms")
 }
 
 #[test]
@@ -37,7 +40,11 @@ fn states_cross_without_gaps_and_commands_come_back_typed() {
     let until = Instant::now() + Duration::from_secs(2);
     while Instant::now() < until {
         if let Some(s) = states.recv_timeout(T) {
-            assert_eq!(s.bridge_seq, last.bridge_seq + 1, "a state lost on loopback after {received}");
+            assert_eq!(
+                s.bridge_seq,
+                last.bridge_seq + 1,
+                "a state lost on loopback after {received}"
+            );
             assert!(s.sample.seq > last.sample.seq);
             last = s;
             received += 1;
@@ -48,20 +55,40 @@ fn states_cross_without_gaps_and_commands_come_back_typed() {
 
     // Unhomed: an absolute move is refused with the daemon's own reason.
     let reply = r
-        .command(0, JointCommand::move_to(MoveTarget::Absolute(1.0), 0.0, f64::NAN), T)
+        .command(
+            0,
+            JointCommand::move_to(MoveTarget::Absolute(1.0), 0.0, f64::NAN),
+            T,
+        )
         .unwrap();
     assert_eq!(reply.outcome(), Err(RejectReason::NotHomed));
     let reply = r.command(3, JointCommand::enable(), T).unwrap();
-    assert!(matches!(reply.outcome(), Err(RejectReason::UnknownJoint { joint: 3, joint_count: 1 })));
+    assert!(matches!(
+        reply.outcome(),
+        Err(RejectReason::UnknownJoint {
+            joint: 3,
+            joint_count: 1
+        })
+    ));
     assert_eq!(r.command(0, JointCommand::enable(), T).unwrap().outcome(), Ok(()));
     let deadline = Instant::now() + T;
-    while states.latest().is_none_or(|s| s.sample.joints[0].mode() != Ok(JointMode::Enabled)) {
+    while states
+        .latest()
+        .is_none_or(|s| s.sample.joints[0].mode() != Ok(JointMode::Enabled))
+    {
         assert!(Instant::now() < deadline, "the joint did not enable");
         std::thread::sleep(Duration::from_millis(10));
     }
-    let stats = r.subscribe_stats().unwrap().recv_timeout(Duration::from_secs(3)).expect("daemon stats");
+    let stats = r
+        .subscribe_stats()
+        .unwrap()
+        .recv_timeout(Duration::from_secs(3))
+        .expect("daemon stats");
     assert!(stats.cycles > 1000);
-    assert_eq!(r.command(0, JointCommand::disable(), T).unwrap().outcome(), Ok(()));
+    assert_eq!(
+        r.command(0, JointCommand::disable(), T).unwrap().outcome(),
+        Ok(())
+    );
 }
 
 #[test]
@@ -75,7 +102,11 @@ fn a_remote_stream_is_followed_and_refused_to_a_second_planner() {
     }
     assert_eq!(r.claim_stream(0, false, T).unwrap().outcome(), Ok(()));
     let held = other.claim_stream(0, false, T).unwrap().outcome();
-    assert_eq!(held, Err(RejectReason::StreamHeld { holder: r.id() }), "the holder is named by its remote id");
+    assert_eq!(
+        held,
+        Err(RejectReason::StreamHeld { holder: r.id() }),
+        "the holder is named by its remote id"
+    );
 
     // 1 s of a slow ramp, one sample per state received.
     let states = r.subscribe_state().unwrap();
@@ -97,7 +128,11 @@ fn a_remote_stream_is_followed_and_refused_to_a_second_planner() {
     assert!(streamed > 500, "{streamed} samples");
     assert!(seen_stream, "the joint followed the remote stream");
     let end = states.latest().unwrap().sample.joints[0];
-    assert!((end.setpoint_position_rad - 0.1).abs() < 0.01, "setpoint {}", end.setpoint_position_rad);
+    assert!(
+        (end.setpoint_position_rad - 0.1).abs() < 0.01,
+        "setpoint {}",
+        end.setpoint_position_rad
+    );
     let c = counters(&r);
     assert!(c.setpoints_forwarded >= streamed - 5, "{c:?}");
     assert_eq!(r.release_stream(0, T).unwrap().outcome(), Ok(()));
@@ -113,12 +148,22 @@ fn garbage_on_every_commanding_key_is_refused_counted_and_the_bridge_keeps_servi
     let session = r.session();
     let garbage: [&[u8]; 3] = [b"hello, bridge", &[b'r', b'z', 1, 4, 0, 0], &[]];
     for g in garbage {
-        let replies = session.get(keys.command()).payload(g.to_vec()).timeout(T).wait().unwrap();
+        let replies = session
+            .get(keys.command())
+            .payload(g.to_vec())
+            .timeout(T)
+            .wait()
+            .unwrap();
         let reply = replies.recv_timeout(T).unwrap().expect("an answer, not silence");
         let err = reply.result().expect_err("refused");
         let text = String::from_utf8_lossy(&err.payload().to_bytes()).into_owned();
         assert!(text.starts_with("rtd-bridge: malformed command"), "{text}");
-        let replies = session.get(keys.stop()).payload(g.to_vec()).timeout(T).wait().unwrap();
+        let replies = session
+            .get(keys.stop())
+            .payload(g.to_vec())
+            .timeout(T)
+            .wait()
+            .unwrap();
         let reply = replies.recv_timeout(T).unwrap().expect("an answer");
         assert!(reply.result().is_err());
         session.put(keys.setpoint(), g.to_vec()).wait().unwrap();
@@ -130,7 +175,11 @@ fn garbage_on_every_commanding_key_is_refused_counted_and_the_bridge_keeps_servi
             break c;
         }
     };
-    assert_eq!((c.malformed_commands, c.malformed_stops, c.malformed_setpoints), (3, 3, 3), "{c:?}");
+    assert_eq!(
+        (c.malformed_commands, c.malformed_stops, c.malformed_setpoints),
+        (3, 3, 3),
+        "{c:?}"
+    );
     assert!(bridge.running(), "{}", bridge.log());
     // Still serving: a valid command and the state stream.
     assert_eq!(r.command(0, JointCommand::enable(), T).unwrap().outcome(), Ok(()));

@@ -8,7 +8,9 @@
 use std::time::Duration;
 
 use rtd_ipc::{Client, SetpointPublisher, Subscription, Viewer};
-use rtd_ipc_types::{CommandReply, CommandRequest, DaemonStats, JointCommand, SetpointSample, StateSample, StopEvent};
+use rtd_ipc_types::{
+    CommandReply, CommandRequest, DaemonStats, JointCommand, SetpointSample, StateSample, StopEvent,
+};
 
 /// The connection.
 #[derive(Debug)]
@@ -72,7 +74,12 @@ impl Link {
     ///
     /// # Errors
     /// No reply (the transport's error); a viewer (a bug of the caller).
-    pub fn command(&self, joint: u16, command: JointCommand, timeout: Duration) -> anyhow::Result<CommandReply> {
+    pub fn command(
+        &self,
+        joint: u16,
+        command: JointCommand,
+        timeout: Duration,
+    ) -> anyhow::Result<CommandReply> {
         Ok(match self {
             Self::View(_) => anyhow::bail!("internal: a viewer session cannot send commands"),
             Self::Command(c) => c.command(&CommandRequest::new(joint, command), timeout)?,
@@ -148,7 +155,10 @@ impl States {
         match self {
             Self::Local(s) => Ok(s.recv_timeout(timeout)?),
             #[cfg(feature = "remote")]
-            Self::Remote(s) => s.recv_timeout(timeout).map(|t| t.sample).ok_or_else(|| no_state(timeout)),
+            Self::Remote(s) => s
+                .recv_timeout(timeout)
+                .map(|t| t.sample)
+                .ok_or_else(|| no_state(timeout)),
         }
     }
 }

@@ -35,7 +35,10 @@ fn python_zenoh(test: &str) -> bool {
         .output()
         .is_ok_and(|o| o.status.success());
     if !ok {
-        rtd_test_support::skip(test, "python3 with eclipse-zenoh is needed (pip install eclipse-zenoh)");
+        rtd_test_support::skip(
+            test,
+            "python3 with eclipse-zenoh is needed (pip install eclipse-zenoh)",
+        );
     }
     ok
 }
@@ -64,19 +67,33 @@ fn the_paper_move_from_the_topside_meets_the_goal_and_the_peers_agree() {
     if !python_zenoh(TEST) {
         return;
     }
-    let Some(v) = Vehicle::start(TEST, &["--rate", "full"]) else { return };
+    let Some(v) = Vehicle::start(TEST, &["--rate", "full"]) else {
+        return;
+    };
     let stop = Arc::new(AtomicBool::new(false));
     let local = record_locally(&v.instance, Arc::clone(&stop));
 
     let o = v.remote_jog(&["status"]);
     assert_eq!(o.status.code(), Some(0), "{o:?}\n{}", v.bridge_log());
     let out = stdout(&o);
-    assert!(out.contains("wrist") && out.contains("disabled") && out.contains("not-homed"), "{out}");
+    assert!(
+        out.contains("wrist") && out.contains("disabled") && out.contains("not-homed"),
+        "{out}"
+    );
 
     let rec = v.dir.join("topside.mcap");
     let mut recorder = Proc(
         v.topside(&sibling("rtd-log", "RTD_LOG_BIN"))
-            .args(["record", "--json", "--remote", ENDPOINT, "--instance", &v.instance, "--priority", "0"])
+            .args([
+                "record",
+                "--json",
+                "--remote",
+                ENDPOINT,
+                "--instance",
+                &v.instance,
+                "--priority",
+                "0",
+            ])
             .arg("--out")
             .arg(&rec)
             .args(["--duration", "12"])
@@ -87,7 +104,15 @@ fn the_paper_move_from_the_topside_meets_the_goal_and_the_peers_agree() {
     );
     let peer = v
         .topside(Path::new("python3"))
-        .args([PEER, "--connect", ENDPOINT, "--instance", &v.instance, "--seconds", "6"])
+        .args([
+            PEER,
+            "--connect",
+            ENDPOINT,
+            "--instance",
+            &v.instance,
+            "--seconds",
+            "6",
+        ])
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
@@ -95,7 +120,11 @@ fn the_paper_move_from_the_topside_meets_the_goal_and_the_peers_agree() {
 
     let o = v.remote_jog(&["enable"]);
     assert_eq!(o.status.code(), Some(0), "{o:?}");
-    assert!(stdout(&o).contains("wrist (0): enable accepted"), "{}", stdout(&o));
+    assert!(
+        stdout(&o).contains("wrist (0): enable accepted"),
+        "{}",
+        stdout(&o)
+    );
     // Unhomed: the daemon's typed rejection, through the bridge, exit 1.
     let o = v.remote_jog(&["move", "1.0", "--wait", "--json"]);
     assert_eq!(o.status.code(), Some(1), "{o:?}");
@@ -107,8 +136,14 @@ fn the_paper_move_from_the_topside_meets_the_goal_and_the_peers_agree() {
     eprintln!("the paper's move through the bridge: {m}");
     let o = v.remote_jog(&["status", "--json"]);
     let s = json(&o);
-    assert!((s["joints"][0]["position_rad"].as_f64().unwrap() - PAPER_MOVE_RAD).abs() < 0.01, "{s}");
-    assert!(s["stats"]["cycles"].as_u64().unwrap() > 100, "daemon stats through the bridge: {s}");
+    assert!(
+        (s["joints"][0]["position_rad"].as_f64().unwrap() - PAPER_MOVE_RAD).abs() < 0.01,
+        "{s}"
+    );
+    assert!(
+        s["stats"]["cycles"].as_u64().unwrap() > 100,
+        "daemon stats through the bridge: {s}"
+    );
 
     let peer = peer.wait_with_output().unwrap();
     assert!(peer.status.success(), "python peer: {}", stderr(&peer));
@@ -116,7 +151,11 @@ fn the_paper_move_from_the_topside_meets_the_goal_and_the_peers_agree() {
     stop.store(true, Ordering::Relaxed);
     let local = local.join().unwrap();
     let samples = p["samples"].as_array().unwrap();
-    assert!(samples.len() > 3000, "the peer decoded {} states in 6 s", samples.len());
+    assert!(
+        samples.len() > 3000,
+        "the peer decoded {} states in 6 s",
+        samples.len()
+    );
     assert_eq!(p["malformed"], 0, "{}", p["errors"]);
     assert_eq!(p["bridge_seq_gaps"], 0, "the peer lost states at full rate");
     assert_eq!(p["seq_not_increasing"], 0);
@@ -124,13 +163,25 @@ fn the_paper_move_from_the_topside_meets_the_goal_and_the_peers_agree() {
     for s in samples {
         let seq = s[0].as_u64().unwrap();
         if let Some((position, mode)) = local.get(&seq) {
-            assert_eq!(s[1].as_f64().unwrap(), *position, "seq {seq}: the peer's position");
+            assert_eq!(
+                s[1].as_f64().unwrap(),
+                *position,
+                "seq {seq}: the peer's position"
+            );
             let m = JointMode::try_from(*mode).map(JointMode::as_str).unwrap_or("?");
-            assert_eq!(s[2].as_str().unwrap().replace('_', "-"), m.replace('_', "-"), "seq {seq}: mode");
+            assert_eq!(
+                s[2].as_str().unwrap().replace('_', "-"),
+                m.replace('_', "-"),
+                "seq {seq}: mode"
+            );
             compared += 1;
         }
     }
-    assert!(compared * 10 >= samples.len() * 9, "compared {compared} of {} states", samples.len());
+    assert!(
+        compared * 10 >= samples.len() * 9,
+        "compared {compared} of {} states",
+        samples.len()
+    );
 
     let rec_out = recorder.output();
     let r = json(&rec_out);
@@ -142,7 +193,9 @@ fn the_paper_move_from_the_topside_meets_the_goal_and_the_peers_agree() {
 #[test]
 fn a_cut_link_brings_the_streamed_joint_to_rest_and_the_bridge_serves_again() {
     const TEST: &str = "remote_netns::a_cut_link";
-    let Some(v) = Vehicle::start(TEST, &[]) else { return };
+    let Some(v) = Vehicle::start(TEST, &[]) else {
+        return;
+    };
     for args in [&["enable"][..], &["home"]] {
         let o = v.remote_jog(args);
         assert_eq!(o.status.code(), Some(0), "{o:?}\n{}", v.bridge_log());
@@ -174,7 +227,10 @@ fn a_cut_link_brings_the_streamed_joint_to_rest_and_the_bridge_serves_again() {
         if s.joints[0].motion() == Ok(MotionKind::Stream) && s.joints[0].velocity_rad_s.abs() > 0.1 {
             break;
         }
-        assert!(Instant::now() < deadline, "the joint never followed the remote stream");
+        assert!(
+            Instant::now() < deadline,
+            "the joint never followed the remote stream"
+        );
     }
     std::thread::sleep(Duration::from_millis(1500));
     let _ = states.latest();
@@ -198,7 +254,12 @@ fn a_cut_link_brings_the_streamed_joint_to_rest_and_the_bridge_serves_again() {
         assert_eq!(j.mode(), Ok(JointMode::Enabled), "the joint holds, enabled");
     }
     let rest_at = rest_at.expect("the joint came to rest");
-    assert!(rest_at - cut.t_ns <= bound_ns, "at rest {} ms after the cut (bound {} ms)", (rest_at - cut.t_ns) / 1_000_000, bound_ns / 1_000_000);
+    assert!(
+        rest_at - cut.t_ns <= bound_ns,
+        "at rest {} ms after the cut (bound {} ms)",
+        (rest_at - cut.t_ns) / 1_000_000,
+        bound_ns / 1_000_000
+    );
     let held = states.latest().unwrap().unwrap().joints[0].position_rad;
 
     v.ns.link(true);
@@ -208,15 +269,25 @@ fn a_cut_link_brings_the_streamed_joint_to_rest_and_the_bridge_serves_again() {
         let o = v.remote_jog(&["status", "--json", "--timeout", "3"]);
         if o.status.code() == Some(0) {
             let s = json(&o);
-            assert!((s["joints"][0]["position_rad"].as_f64().unwrap() - held).abs() < 0.01, "{s}");
+            assert!(
+                (s["joints"][0]["position_rad"].as_f64().unwrap() - held).abs() < 0.01,
+                "{s}"
+            );
             break;
         }
-        assert!(Instant::now() < deadline, "the bridge did not serve again: {o:?}\n{}", v.bridge_log());
+        assert!(
+            Instant::now() < deadline,
+            "the bridge did not serve again: {o:?}\n{}",
+            v.bridge_log()
+        );
     }
     // The streamer gave up while the link was down (no state within its timeout), exit 1; nothing it queued
     // moved the joint after the link came back.
     let out = streamer.output();
     assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
     let now = states.latest().unwrap().unwrap().joints[0];
-    assert!((now.position_rad - held).abs() < 0.01, "moved after the link came back: {now:?}");
+    assert!(
+        (now.position_rad - held).abs() < 0.01,
+        "moved after the link came back: {now:?}"
+    );
 }

@@ -86,7 +86,8 @@ pub struct RecordArgs {
     /// scheduling. Refused (no CAP_SYS_NICE, RLIMIT_RTPRIO too low): a warning, and recording goes on
     /// at ordinary priority.
     #[arg(long, value_name = "N", default_value_t = 10, value_parser = clap::value_parser!(u8).range(0..=99))]
-    pub priority: u8,    /// Record through the daemon's rtd-bridge at this Zenoh endpoint (e.g. tcp/10.0.0.2:7447), from the topside.
+    pub priority: u8,
+    /// Record through the daemon's rtd-bridge at this Zenoh endpoint (e.g. tcp/10.0.0.2:7447), from the topside.
     #[arg(long, value_name = "ENDPOINT")]
     pub remote: Option<String>,
     /// With --remote: a Zenoh configuration file (JSON5; see config/zenoh/).

@@ -274,7 +274,11 @@ impl Ros2 {
     }
 
     fn send_diagnostics(&mut self, s: &StateSample, force: bool) -> anyhow::Result<()> {
-        let summary: Vec<(u8, u32)> = s.joints().iter().map(|j| (j.mode, j.faults.bits())).collect();
+        let summary: Vec<(u8, u32)> = s
+            .joints()
+            .iter()
+            .map(|j| (j.mode().map_or(u8::MAX, |m| m as u8), j.faults.bits()))
+            .collect();
         let due = match &self.last_diagnostics {
             None => true,
             Some((at, last, verdict)) => {

@@ -66,7 +66,8 @@ impl<'a> Writer<'a> {
             end -= 1;
         }
         self.u8(u8::try_from(end).unwrap_or(u8::MAX));
-        self.buf.extend_from_slice(s.as_bytes().get(..end).unwrap_or_default());
+        self.buf
+            .extend_from_slice(s.as_bytes().get(..end).unwrap_or_default());
     }
 }
 
@@ -84,7 +85,9 @@ impl<'a> Reader<'a> {
     /// # Errors
     /// [`WireError::Truncated`], [`WireError::Magic`], [`WireError::Version`], [`WireError::Kind`].
     pub fn new(data: &'a [u8], kind: Kind) -> Result<Self, WireError> {
-        let header = data.get(..HEADER_LEN).ok_or(WireError::Truncated { kind, at: 0 })?;
+        let header = data
+            .get(..HEADER_LEN)
+            .ok_or(WireError::Truncated { kind, at: 0 })?;
         if header[..2] != MAGIC {
             return Err(WireError::Magic);
         }
@@ -146,7 +149,10 @@ impl<'a> Reader<'a> {
     pub fn len(&mut self, max: usize, field: &'static str) -> Result<usize, WireError> {
         let n = usize::from(self.u16()?);
         if n > max {
-            return Err(WireError::Value { field, value: n as u64 });
+            return Err(WireError::Value {
+                field,
+                value: n as u64,
+            });
         }
         Ok(n)
     }
@@ -158,7 +164,10 @@ impl<'a> Reader<'a> {
             at: self.at,
         })?;
         self.at += n;
-        core::str::from_utf8(bytes).map_err(|_| WireError::Value { field, value: n as u64 })
+        core::str::from_utf8(bytes).map_err(|_| WireError::Value {
+            field,
+            value: n as u64,
+        })
     }
     /// The end of the message: nothing may follow.
     ///

@@ -193,7 +193,10 @@ mod tests {
         };
         encode_command(&c, &mut buf);
         let back = decode_command(&buf).unwrap();
-        assert_eq!((back.remote_id, back.joint, back.command.kind), (5, 1, c.command.kind));
+        assert_eq!(
+            (back.remote_id, back.joint, back.command.kind),
+            (5, 1, c.command.kind)
+        );
         assert_eq!(back.command.position_rad, 4.712);
 
         let reply = CommandReply::rejected(1, RejectReason::NotHomed);
@@ -209,7 +212,10 @@ mod tests {
         assert_eq!(back.sample.answers_seq, 99);
         assert_eq!(back.sample.get(2).map(|j| j.position_rad), Some(1.0));
 
-        let stop = StopEvent { target: StopTarget::Joint(0), action: StopAction::Disable };
+        let stop = StopEvent {
+            target: StopTarget::Joint(0),
+            action: StopAction::Disable,
+        };
         encode_stop(&stop, &mut buf);
         assert_eq!(decode_stop(&buf), Ok(stop));
     }
@@ -223,7 +229,13 @@ mod tests {
             command: JointCommand::enable(),
         };
         encode_command(&c, &mut buf);
-        assert_eq!(decode_command(&buf), Err(WireError::Value { field: "remote_id", value: 0 }));
+        assert_eq!(
+            decode_command(&buf),
+            Err(WireError::Value {
+                field: "remote_id",
+                value: 0
+            })
+        );
         assert_eq!(decode_command(b"hello, world"), Err(WireError::Magic));
         assert!(decode_setpoint(&[b'r', b'z', 1, 6, 1]).is_err());
         // The same joint twice.

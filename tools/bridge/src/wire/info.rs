@@ -115,6 +115,12 @@ mod tests {
         w.len(0);
         w.len(1);
         w.str(&"x".repeat(40));
-        assert!(matches!(decode_info(&buf), Err(WireError::Value { field: "joint name", .. })));
+        assert!(matches!(
+            decode_info(&buf),
+            Err(WireError::Value {
+                field: "joint name",
+                ..
+            })
+        ));
     }
 }

@@ -73,10 +73,11 @@ pub fn decode_state(data: &[u8]) -> Result<TetherState, WireError> {
     sample.overruns = r.u64()?;
     let n = r.len(MAX_JOINTS, "joint_count")?;
     sample.joint_count = n as u16;
+    let (seq, t_ns) = (sample.seq, sample.t_ns);
     for j in sample.joints_mut() {
         *j = JointState::ZERO;
-        j.seq = sample.seq;
-        j.t_ns = sample.t_ns;
+        j.seq = seq;
+        j.t_ns = t_ns;
         j.position_rad = r.f64()?;
         j.velocity_rad_s = r.f64()?;
         j.setpoint_position_rad = r.f64()?;
@@ -143,7 +144,13 @@ mod tests {
         let s = sample(3);
         encode_state(9, &s, &mut buf);
         assert_eq!(buf.len(), 4 + 6 * 8 + 2 + 3 * 67);
-        assert_eq!(decode_state(&buf), Ok(TetherState { bridge_seq: 9, sample: s }));
+        assert_eq!(
+            decode_state(&buf),
+            Ok(TetherState {
+                bridge_seq: 9,
+                sample: s
+            })
+        );
     }
 
     #[test]
@@ -155,13 +162,19 @@ mod tests {
         }
         let mut long = buf.clone();
         long.push(0);
-        assert!(matches!(decode_state(&long), Err(WireError::Trailing { extra: 1, .. })));
+        assert!(matches!(
+            decode_state(&long),
+            Err(WireError::Trailing { extra: 1, .. })
+        ));
         // The first joint's mode byte.
         let mode_at = 4 + 48 + 2 + 56 + 8;
         buf[mode_at] = 200;
         assert_eq!(
             decode_state(&buf),
-            Err(WireError::Value { field: "mode", value: 200 })
+            Err(WireError::Value {
+                field: "mode",
+                value: 200
+            })
         );
         buf[2] = 99;
         assert_eq!(decode_state(&buf), Err(WireError::Version { got: 99 }));

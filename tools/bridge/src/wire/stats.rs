@@ -66,7 +66,10 @@ pub fn decode_stats(data: &[u8]) -> Result<DaemonStats, WireError> {
     ] {
         let got = r.u16()?;
         if usize::from(got) != n {
-            return Err(WireError::Value { field, value: got.into() });
+            return Err(WireError::Value {
+                field,
+                value: got.into(),
+            });
         }
     }
     let mut s = DaemonStats::ZERO;

@@ -15,7 +15,11 @@ pub const BRIDGE: &str = env!("CARGO_BIN_EXE_rtd-bridge");
 /// A fresh instance name per call, unique across processes and tests running in parallel.
 pub fn unique_instance(tag: &str) -> String {
     static N: AtomicU64 = AtomicU64::new(0);
-    format!("b{}-{tag}-{}", std::process::id(), N.fetch_add(1, Ordering::Relaxed))
+    format!(
+        "b{}-{tag}-{}",
+        std::process::id(),
+        N.fetch_add(1, Ordering::Relaxed)
+    )
 }
 
 /// A loopback TCP port nobody listens on now.
@@ -40,7 +44,15 @@ impl Sim {
         let _ = std::fs::remove_dir_all(&dir);
         std::fs::create_dir_all(&dir).unwrap();
         let child = Command::new(rtd_test_support::daemon::rtd_binary(BRIDGE))
-            .args(["--sim", "--rt-strictness", "warn", "--duration", "300", "--instance", &instance])
+            .args([
+                "--sim",
+                "--rt-strictness",
+                "warn",
+                "--duration",
+                "300",
+                "--instance",
+                &instance,
+            ])
             .arg("--state-file")
             .arg(dir.join("state.toml"))
             .env("RUST_LOG", "warn")

@@ -28,7 +28,7 @@ use std::process::ExitCode;
 
 use rtd_cli_support::outln;
 use rtd_control::excitation::{ExcitationOptions, ExcitationPlan, Sample};
-use rtd_ipc_types::{JointMode, JointSetpoint};
+use rtd_ipc_types::{JointCommand, JointMode, JointSetpoint};
 use serde_json::json;
 
 use crate::cli::{ExciteArgs, GlobalArgs};
@@ -113,14 +113,12 @@ impl Source for PlanSource {
 /// Usage errors (a bad option, a limit broken: exit 2), IPC failures, a joint that is not enabled or homed.
 pub fn excite(g: &GlobalArgs, args: &ExciteArgs) -> anyhow::Result<ExitCode> {
     let plan = ExcitationPlan::new(args.options()).map_err(|e| OptionError(format!("jog excite: {e}")))?;
-    let session = Session::connect(&g.instance, g.timeout)?;
+    let session = Session::connect(g)?;
     let info = &session.info;
     let j = resolve_single(info, args.joint.as_deref().or(g.joint.as_deref()))?;
     let name = render::joint_name(info, j);
     let joint_info = info.joints()[usize::from(j)];
-    let client = session
-        .client()
-        .ok_or_else(|| anyhow::anyhow!("internal: excite needs a command client"))?;
+    let client = &session.link;
     let states = client.subscribe_state()?;
     let first = states.recv_timeout(session.timeout)?;
     let now = states.latest()?.unwrap_or(first);
@@ -143,7 +141,9 @@ pub fn excite(g: &GlobalArgs, args: &ExciteArgs) -> anyhow::Result<ExitCode> {
             "{name} ({j}) is not homed: home it first (`jog home`); an excitation needs a homed joint"
         );
     }
-    let outcome = client.claim_stream(j, false, session.timeout)?.outcome();
+    let outcome = client
+        .command(j, JointCommand::stream_claim(false), session.timeout)?
+        .outcome();
     if outcome.is_err() {
         print_refusal(&session, g, j, outcome)?;
         return Ok(ExitCode::from(EXIT_FAILED));

@@ -23,7 +23,9 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 use rtd_cli_support::outln;
-use rtd_ipc_types::{CommandKind, JointCommand, JointMode, JointSetpoint, MotionKind, SetpointSample, StateSample};
+use rtd_ipc_types::{
+    CommandKind, JointCommand, JointMode, JointSetpoint, MotionKind, SetpointSample, StateSample,
+};
 use serde_json::json;
 
 use crate::cli::{GlobalArgs, StreamArgs};
@@ -210,11 +212,7 @@ pub(crate) fn release(client: &Link, joints: &[u16], session: &Session) {
 }
 
 /// The next state after `after`, polling briefly (a cycle is one period).
-fn next_state(
-    states: &States,
-    after: u64,
-    session: &Session,
-) -> anyhow::Result<StateSample> {
+fn next_state(states: &States, after: u64, session: &Session) -> anyhow::Result<StateSample> {
     let deadline = Instant::now() + session.timeout;
     loop {
         if let Some(s) = states.latest()?
@@ -277,8 +275,8 @@ fn play(
 
 /// Publishes one sample per new state until the source's end, then waits for the cycle that takes the last.
 pub(crate) fn play_source(
-    client: &Client,
-    states: &Subscription<StateSample>,
+    client: &Link,
+    states: &States,
     source: &mut dyn Source,
     joints: &[u16],
     session: &Session,

@@ -41,7 +41,11 @@ fn ip(args: &[&str]) -> Output {
 
 fn ip_ok(args: &[&str]) {
     let o = ip(args);
-    assert!(o.status.success(), "ip {args:?}: {}", String::from_utf8_lossy(&o.stderr));
+    assert!(
+        o.status.success(),
+        "ip {args:?}: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
 }
 
 /// The namespace pair (removed on drop, with its veth pair).
@@ -66,7 +70,11 @@ impl Netns {
             return None;
         }
         static N: AtomicU64 = AtomicU64::new(0);
-        let tag = format!("{}{}", std::process::id() % 100_000, N.fetch_add(1, Ordering::Relaxed));
+        let tag = format!(
+            "{}{}",
+            std::process::id() % 100_000,
+            N.fetch_add(1, Ordering::Relaxed)
+        );
         let ns = Self {
             vehicle: format!("rtdv{tag}"),
             topside: format!("rtdt{tag}"),
@@ -75,7 +83,16 @@ impl Netns {
         let topside_if = format!("rt{tag}");
         ip_ok(&["netns", "add", &ns.vehicle]);
         ip_ok(&["netns", "add", &ns.topside]);
-        ip_ok(&["link", "add", &ns.vehicle_if, "type", "veth", "peer", "name", &topside_if]);
+        ip_ok(&[
+            "link",
+            "add",
+            &ns.vehicle_if,
+            "type",
+            "veth",
+            "peer",
+            "name",
+            &topside_if,
+        ]);
         ip_ok(&["link", "set", &ns.vehicle_if, "netns", &ns.vehicle]);
         ip_ok(&["link", "set", &topside_if, "netns", &ns.topside]);
         for (space, dev, addr) in [
@@ -98,7 +115,14 @@ impl Netns {
 
     /// Cut (`false`) or restore (`true`) the tether at the vehicle's end.
     pub fn link(&self, up: bool) {
-        ip_ok(&["-n", &self.vehicle, "link", "set", &self.vehicle_if, if up { "up" } else { "down" }]);
+        ip_ok(&[
+            "-n",
+            &self.vehicle,
+            "link",
+            "set",
+            &self.vehicle_if,
+            if up { "up" } else { "down" },
+        ]);
     }
 }
 
@@ -126,13 +150,19 @@ impl Proc {
             let _ = s.read_to_end(&mut stderr);
         }
         let status = self.0.wait().expect("wait");
-        Output { status, stdout, stderr }
+        Output {
+            status,
+            stdout,
+            stderr,
+        }
     }
 }
 
 impl Drop for Proc {
     fn drop(&mut self) {
-        let _ = Command::new("kill").args(["-TERM", &self.0.id().to_string()]).status();
+        let _ = Command::new("kill")
+            .args(["-TERM", &self.0.id().to_string()])
+            .status();
         let deadline = Instant::now() + Duration::from_secs(3);
         while Instant::now() < deadline {
             if let Ok(Some(_)) = self.0.try_wait() {
@@ -164,7 +194,15 @@ impl Vehicle {
         let _ = std::fs::remove_dir_all(&dir);
         std::fs::create_dir_all(&dir).unwrap();
         let rtd = Netns::exec(&ns.vehicle, &rtd_test_support::daemon::rtd_binary(super::JOG))
-            .args(["--sim", "--rt-strictness", "warn", "--duration", "300", "--instance", &instance])
+            .args([
+                "--sim",
+                "--rt-strictness",
+                "warn",
+                "--duration",
+                "300",
+                "--instance",
+                &instance,
+            ])
             .arg("--state-file")
             .arg(dir.join("state.toml"))
             .env("RUST_LOG", "warn")
@@ -180,11 +218,18 @@ impl Vehicle {
             std::thread::sleep(Duration::from_millis(100));
         }
         let bridge = Netns::exec(&ns.vehicle, &sibling("rtd-bridge", "RTD_BRIDGE_BIN"))
-            .args(["--instance", &instance, "--listen", &format!("tcp/{VEHICLE_IP}:7447")])
+            .args([
+                "--instance",
+                &instance,
+                "--listen",
+                &format!("tcp/{VEHICLE_IP}:7447"),
+            ])
             .args(bridge_args)
             .env("RUST_LOG", "info,zenoh=warn")
             .stdout(Stdio::null())
-            .stderr(Stdio::from(std::fs::File::create(dir.join("bridge.log")).unwrap()))
+            .stderr(Stdio::from(
+                std::fs::File::create(dir.join("bridge.log")).unwrap(),
+            ))
             .spawn()
             .expect("rtd-bridge starts");
         Some(Self {

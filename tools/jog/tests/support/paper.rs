@@ -191,4 +191,3 @@ pub fn paper_move(sim: &impl Jogged) -> serde_json::Value {
     }
     v
 }
-
