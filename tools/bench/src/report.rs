@@ -9,11 +9,11 @@ use serde::Serialize;
 
 use crate::cost::CostReport;
 use crate::e2e::E2eReport;
-use crate::topside::TopsideReport;
 use crate::hist::{PERCENTILES, Summary, ratios};
 use crate::ipc::IpcReport;
 use crate::machine::Machine;
 use crate::reaction::ReactionReport;
+use crate::topside::TopsideReport;
 use crate::wakeup::{LoadReport, WakeupReport};
 
 /// The settings of the run.

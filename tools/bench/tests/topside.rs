@@ -13,7 +13,9 @@ use std::process::{Command, Stdio};
 use serde_json::Value;
 
 fn positive(v: &Value, what: &str) -> f64 {
-    let x = v.as_f64().unwrap_or_else(|| panic!("{what} is not a number: {v}"));
+    let x = v
+        .as_f64()
+        .unwrap_or_else(|| panic!("{what} is not a number: {v}"));
     assert!(x.is_finite() && x > 0.0, "{what} = {x}");
     x
 }
@@ -28,7 +30,10 @@ fn check_side(side: &Value, what: &str) {
         .iter()
         .map(|k| positive(&l[*k], &format!("{what} {k}")))
         .collect();
-    assert!(p.windows(2).all(|w| w[0] <= w[1]), "{what}: percentiles out of order {p:?}");
+    assert!(
+        p.windows(2).all(|w| w[0] <= w[1]),
+        "{what}: percentiles out of order {p:?}"
+    );
 }
 
 fn check_placement(p: &Value) {
@@ -38,7 +43,10 @@ fn check_placement(p: &Value) {
     let paths: Vec<&str> = rows.iter().filter_map(|r| r["path"].as_str()).collect();
     assert_eq!(
         paths,
-        ["state: cycle end → topside", "setpoint: topside send → applying cycle"],
+        [
+            "state: cycle end → topside",
+            "setpoint: topside send → applying cycle"
+        ],
         "{name}"
     );
     for row in rows {
@@ -83,7 +91,8 @@ fn topside_measures_every_path_of_both_placements() {
     let out = child.wait_with_output().expect("rtd-bench ends");
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "rtd-bench topside failed: {stderr}");
-    let v: Value = serde_json::from_slice(&out.stdout).unwrap_or_else(|e| panic!("stdout is no JSON ({e}): {stderr}"));
+    let v: Value =
+        serde_json::from_slice(&out.stdout).unwrap_or_else(|e| panic!("stdout is no JSON ({e}): {stderr}"));
     let placements = v["topside"]["placements"].as_array().expect("topside.placements");
     let by = |kind: &str| {
         placements
@@ -104,7 +113,14 @@ fn topside_measures_every_path_of_both_placements() {
         None => check_placement(tether),
     }
     // Nothing left behind: no namespace of this run.
-    let ns = Command::new("ip").args(["netns", "list"]).output().map(|o| o.stdout).unwrap_or_default();
+    let ns = Command::new("ip")
+        .args(["netns", "list"])
+        .output()
+        .map(|o| o.stdout)
+        .unwrap_or_default();
     let ns = String::from_utf8_lossy(&ns);
-    assert!(!ns.contains(&format!("rtdbenchv{pid}")) && !ns.contains(&format!("rtdbencht{pid}")), "namespaces left: {ns}");
+    assert!(
+        !ns.contains(&format!("rtdbenchv{pid}")) && !ns.contains(&format!("rtdbencht{pid}")),
+        "namespaces left: {ns}"
+    );
 }

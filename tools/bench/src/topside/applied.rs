@@ -28,18 +28,59 @@ pub struct AppliedLog {
     pub first: HashMap<u64, (u64, bool)>,
     /// States the log missed (seq gaps).
     pub gaps: u64,
+    /// The joint's setpoint counters over the log's run (last snapshot − first).
+    pub counters: SetpointCounters,
+}
+
+/// The daemon's setpoint counters of the joint (`JointCanCounters::setpoints_*`), as a difference.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+pub struct SetpointCounters {
+    /// Applied (through the stream's gate).
+    pub applied: u64,
+    /// Refused (not the holder, not enabled or homed, outside the limits, ...).
+    pub refused: u64,
+    /// Passed over (a newer one came in the same cycle).
+    pub superseded: u64,
+    /// Applied more than one cycle after the state they answer.
+    pub late: u64,
+}
+
+impl SetpointCounters {
+    fn of(s: &rtd_ipc_types::DaemonStats, joint: u16) -> Self {
+        let j = &s.joints[usize::from(joint)];
+        Self {
+            applied: j.setpoints_applied,
+            refused: j.setpoints_refused,
+            superseded: j.setpoints_superseded,
+            late: j.setpoints_late,
+        }
+    }
+
+    fn since(self, first: Self) -> Self {
+        Self {
+            applied: self.applied.wrapping_sub(first.applied),
+            refused: self.refused.wrapping_sub(first.refused),
+            superseded: self.superseded.wrapping_sub(first.superseded),
+            late: self.late.wrapping_sub(first.late),
+        }
+    }
 }
 
 /// Logs the daemon's states until the returned flag is set; join the handle for the log.
 ///
 /// # Errors
 /// The viewer could not connect (in the handle's result).
-pub fn start(config: &IpcConfig, joint: u16) -> (Arc<AtomicBool>, thread::JoinHandle<anyhow::Result<AppliedLog>>) {
+pub fn start(
+    config: &IpcConfig,
+    joint: u16,
+) -> (Arc<AtomicBool>, thread::JoinHandle<anyhow::Result<AppliedLog>>) {
     let stop = Arc::new(AtomicBool::new(false));
     let (flag, config) = (Arc::clone(&stop), config.clone());
     let handle = thread::spawn(move || {
         let viewer = Viewer::connect(&config).map_err(|e| anyhow!("applied-cycle log: {e}"))?;
         let states = viewer.subscribe_state().map_err(|e| anyhow!("{e}"))?;
+        let stats = viewer.subscribe_stats().map_err(|e| anyhow!("{e}"))?;
+        let (mut first, mut latest) = (None, None);
         let mut log = AppliedLog::default();
         let (mut last_seq, mut last_bits) = (None::<u64>, None::<u64>);
         while !flag.load(Ordering::Acquire) {
@@ -51,16 +92,35 @@ pub fn start(config: &IpcConfig, joint: u16) -> (Arc<AtomicBool>, thread::JoinHa
                     log.gaps += s.seq.saturating_sub(p + 1);
                 }
                 last_seq = Some(s.seq);
-                let Some(j) = s.joints().get(usize::from(joint)) else { continue };
+                let Some(j) = s.joints().get(usize::from(joint)) else {
+                    continue;
+                };
                 let bits = j.setpoint_position_rad.to_bits();
                 if last_bits != Some(bits) {
                     log.first.entry(bits).or_insert((s.t_ns, contiguous));
                 }
                 last_bits = Some(bits);
             }
+            if let Some(st) = stats.latest().map_err(|e| anyhow!("{e}"))? {
+                let c = SetpointCounters::of(&st, joint);
+                first.get_or_insert(c);
+                latest = Some(c);
+            }
             if !any {
                 thread::sleep(Duration::from_micros(200));
             }
+        }
+        // The statistics come a few times a second: wait for one after the last setpoint.
+        let until = std::time::Instant::now() + Duration::from_secs(2);
+        while std::time::Instant::now() < until {
+            if let Some(st) = stats.latest().map_err(|e| anyhow!("{e}"))? {
+                latest = Some(SetpointCounters::of(&st, joint));
+                break;
+            }
+            thread::sleep(Duration::from_millis(20));
+        }
+        if let (Some(f), Some(l)) = (first, latest) {
+            log.counters = l.since(f);
         }
         Ok(log)
     });

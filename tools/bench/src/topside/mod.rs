@@ -32,7 +32,7 @@ use std::time::{Duration, Instant};
 
 use anyhow::{Context, anyhow};
 use rtd_ipc::Client;
-use rtd_ipc_types::{CommandRequest, JointCommand};
+use rtd_ipc_types::{CommandRequest, JointCommand, RejectReason};
 use serde::Serialize;
 
 use crate::e2e::{Compared, Daemon, Side, SideResult, locate};
@@ -47,6 +47,8 @@ pub const TETHER_NETEM: [&str; 6] = ["rate", "10mbit", "delay", "5ms", "loss", "
 const ZENOH_PORT: u16 = 7447;
 /// The relay's UDP port in the namespaces.
 const RELAY_PORT: u16 = 7448;
+/// How long the joint may take to report its first position.
+const PREPARE_TIMEOUT: Duration = Duration::from_secs(5);
 /// How long the bridge may take to stop after SIGINT.
 const STOP_TIMEOUT: Duration = Duration::from_secs(5);
 
@@ -101,6 +103,12 @@ pub struct PlacementReport {
     pub rows: Vec<Row>,
     /// Why it was not measured, or what failed.
     pub error: Option<String>,
+    /// The daemon's setpoint counters of the joint over the placement (both setpoint sides).
+    pub daemon: Option<applied::SetpointCounters>,
+    /// Every fault bit the joint showed meanwhile (0: none).
+    pub faults: u32,
+    /// Times the peer found the joint faulted and cleared and enabled it again before streaming on.
+    pub recoveries: u64,
 }
 
 /// The topside measurement's result.
@@ -156,16 +164,33 @@ impl Drop for Proc {
     }
 }
 
-/// Enables and homes the joint (locally: the operator's part, not measured).
-fn prepare(daemon: &Daemon) -> anyhow::Result<()> {
+/// Clears the joint's faults, enables and homes it (locally: the operator's part, not measured); before
+/// each placement, as a fault of the last one (a watchdog trip in an RT stall) may have latched.
+/// `home`: also set the zero (once: homing stays through a fault).
+fn prepare(daemon: &Daemon, home: bool) -> anyhow::Result<()> {
     let client = Client::connect(&daemon.config).map_err(|e| anyhow!("{e}"))?;
-    for cmd in [JointCommand::enable(), JointCommand::set_zero(0.0)] {
-        let reply = client
-            .command(&CommandRequest::new(JOINT, cmd), Duration::from_secs(2))
-            .map_err(|e| anyhow!("{e}"))?;
-        reply
-            .outcome()
-            .map_err(|why| anyhow!("the daemon refused {:?}: {why:?}", cmd.kind()))?;
+    let mut cmds = vec![
+        ("clear_faults", JointCommand::clear_faults()),
+        ("enable", JointCommand::enable()),
+    ];
+    if home {
+        cmds.push(("set_zero 0", JointCommand::set_zero(0.0)));
+    }
+    for (name, cmd) in cmds {
+        // Right after start the joint may not have reported a position yet.
+        let until = Instant::now() + PREPARE_TIMEOUT;
+        loop {
+            let reply = client
+                .command(&CommandRequest::new(JOINT, cmd), Duration::from_secs(2))
+                .map_err(|e| anyhow!("{e}"))?;
+            match reply.outcome() {
+                Ok(_) => break,
+                Err(RejectReason::NoPosition) if Instant::now() < until => {
+                    std::thread::sleep(Duration::from_millis(50));
+                }
+                Err(why) => return Err(anyhow!("the daemon refused {name} of joint {JOINT}: {why:?}")),
+            }
+        }
     }
     Ok(())
 }
@@ -182,23 +207,39 @@ pub fn measure(rtd: Option<&Path>, duration: Duration) -> anyhow::Result<Topside
     let dir = std::env::temp_dir().join(format!("rtd-bench-{instance}"));
     std::fs::create_dir_all(&dir)?;
     let state_file = dir.join("homing.toml");
-    let result = (|| {
-        eprintln!("rtd-bench: topside: starting {} --sim --instance {instance}…", rtd.display());
-        let daemon = Daemon::start_with(&rtd, &instance, &["--state-file".as_ref(), state_file.as_os_str()])?;
-        prepare(&daemon)?;
+    let result = (|| -> anyhow::Result<Vec<PlacementReport>> {
+        eprintln!(
+            "rtd-bench: topside: starting {} --sim --instance {instance}…",
+            rtd.display()
+        );
+        let daemon = Daemon::start_with(
+            &rtd,
+            &instance,
+            &["--state-file".as_ref(), state_file.as_os_str()],
+        )?;
         let mut placements = Vec::new();
         for p in PLACEMENTS {
             eprintln!("rtd-bench: topside: {}…", p.label());
-            let (rows, error) = match placement(p, &daemon, &bridge, &dir, duration) {
-                Ok(rows) => (rows, None),
-                Err(e) => (Vec::new(), Some(format!("{e:#}"))),
-            };
-            placements.push(PlacementReport {
+            prepare(&daemon, placements.is_empty())?;
+            let mut report = PlacementReport {
                 placement: p,
                 label: p.label(),
-                rows,
-                error,
-            });
+                rows: Vec::new(),
+                error: None,
+                daemon: None,
+                faults: 0,
+                recoveries: 0,
+            };
+            match placement(p, &daemon, &bridge, &dir, duration) {
+                Ok((rows, c, peer)) => {
+                    report.rows = rows;
+                    report.daemon = Some(c);
+                    report.faults = peer.bridge.faults | peer.udp.faults;
+                    report.recoveries = peer.bridge.recoveries + peer.udp.recoveries;
+                }
+                Err(e) => report.error = Some(format!("{e:#}")),
+            }
+            placements.push(report);
         }
         Ok(placements)
     })();
@@ -219,16 +260,21 @@ fn free_port() -> anyhow::Result<u16> {
     Ok(std::net::TcpListener::bind("127.0.0.1:0")?.local_addr()?.port())
 }
 
-fn placement(p: Placement, daemon: &Daemon, bridge: &Path, dir: &Path, duration: Duration) -> anyhow::Result<Vec<Row>> {
+fn placement(
+    p: Placement,
+    daemon: &Daemon,
+    bridge: &Path,
+    dir: &Path,
+    duration: Duration,
+) -> anyhow::Result<(Vec<Row>, applied::SetpointCounters, peer::PeerResult)> {
     // Field order is drop order: the processes and the relay before the namespaces.
     let ns = match p {
         Placement::Loopback => None,
         Placement::Netns | Placement::Tether => Some(Netns::create()?),
     };
     if let (Placement::Tether, Some(ns)) = (p, &ns) {
-        ns.netem(&TETHER_NETEM).map_err(|e| {
-            e.context("not measured here: the kernel needs sch_netem (CONFIG_NET_SCH_NETEM=y or m)")
-        })?;
+        ns.netem(&TETHER_NETEM)
+            .map_err(|e| e.context("this kernel has no sch_netem (it needs CONFIG_NET_SCH_NETEM=y or m)"))?;
     }
     let (vehicle_ip, topside_ip, port) = match &ns {
         None => ("127.0.0.1", "127.0.0.1", free_port()?),
@@ -253,7 +299,12 @@ fn placement(p: Placement, daemon: &Daemon, bridge: &Path, dir: &Path, duration:
     );
     let relay_port = if ns.is_some() { RELAY_PORT } else { 0 };
     let relay_bind: SocketAddr = format!("{vehicle_ip}:{relay_port}").parse()?;
-    let relay = relay::Relay::start(&daemon.config, JOINT, relay_bind, ns.as_ref().map(Netns::vehicle_path))?;
+    let relay = relay::Relay::start(
+        &daemon.config,
+        JOINT,
+        relay_bind,
+        ns.as_ref().map(Netns::vehicle_path),
+    )?;
     let (log_stop, log) = applied::start(&daemon.config, JOINT);
     let plan = peer::Plan {
         instance,
@@ -280,7 +331,9 @@ fn placement(p: Placement, daemon: &Daemon, bridge: &Path, dir: &Path, duration:
     }
     let out = child.wait_with_output()?;
     log_stop.store(true, std::sync::atomic::Ordering::Release);
-    let log = log.join().map_err(|_| anyhow!("the applied-cycle log panicked"))?;
+    let log = log
+        .join()
+        .map_err(|_| anyhow!("the applied-cycle log panicked"))?;
     let counters = relay.stop();
     if !out.status.success() {
         anyhow::bail!(
@@ -292,7 +345,14 @@ fn placement(p: Placement, daemon: &Daemon, bridge: &Path, dir: &Path, duration:
     let result = peer::parse_result(&out.stdout)?;
     let log = log?;
     counters?;
-    Ok(rows(&result, &log))
+    let rows = rows(&result, &log);
+    // The latencies are in the rows; what the report keeps of the rest is small.
+    let mut rest = result;
+    for p in [&mut rest.bridge, &mut rest.udp] {
+        p.state_ns = Vec::new();
+        p.sent = Vec::new();
+    }
+    Ok((rows, log.counters, rest))
 }
 
 fn samples(v: &[u64]) -> Samples {
@@ -333,8 +393,18 @@ fn rows(r: &peer::PeerResult, log: &applied::AppliedLog) -> Vec<Row> {
             0.0
         }
     };
-    let udp = side("UDP relay", r.udp.error.as_ref(), &r.udp.state_ns, r.udp.state_lost);
-    let bridge = side("rtd-bridge", r.bridge.error.as_ref(), &r.bridge.state_ns, r.bridge.state_lost);
+    let udp = side(
+        "UDP relay",
+        r.udp.error.as_ref(),
+        &r.udp.state_ns,
+        r.udp.state_lost,
+    );
+    let bridge = side(
+        "rtd-bridge",
+        r.bridge.error.as_ref(),
+        &r.bridge.state_ns,
+        r.bridge.state_lost,
+    );
     let state = Row {
         path: "state: cycle end → topside".to_owned(),
         bridge: compared(bridge, &udp),
@@ -390,8 +460,27 @@ pub fn markdown(o: &mut String, r: &TopsideReport) {
             line(o, &row.path, &row.udp, ur, &[]);
             line(o, "", &row.bridge.side, br, &row.bridge.ratios);
             if let Some((u, b)) = row.inexact.filter(|(u, b)| u + b > 0) {
-                let _ = writeln!(o, "| | ({u} UDP and {b} bridge setpoints left out: the log missed the cycle before) | | | | | | | | | | | | | |");
+                let _ = writeln!(
+                    o,
+                    "| | ({u} UDP and {b} bridge setpoints left out: the log missed the cycle before) | | | | | | | | | | | | | |"
+                );
             }
+        }
+        if let Some(c) = p.daemon {
+            let _ = writeln!(
+                o,
+                "\nThe daemon's setpoint counters of the joint meanwhile: {} applied, {} refused, {} passed over, {} late.",
+                c.applied, c.refused, c.superseded, c.late
+            );
+        }
+        if p.faults != 0 {
+            let _ = writeln!(
+                o,
+                "\nThe joint faulted meanwhile ({}: an RT stall of this machine trips the simulated board's watchdog); \
+                 the peer cleared and enabled it {} time(s) and streamed on: setpoints sent into the fault count as lost.",
+                rtd_ipc_types::FaultBits::from_bits_retain(p.faults),
+                p.recoveries
+            );
         }
         o.push('\n');
     }
@@ -408,12 +497,20 @@ fn line(o: &mut String, path: &str, side: &Side, rate: Option<f64>, ratios: &[(S
             let _ = write!(o, " {} | {} | {rate} |", s.count, side.lost);
         }
         None => {
-            let _ = write!(o, " {} | | | | | | | |", side.error.as_deref().unwrap_or("no figures"));
+            let _ = write!(
+                o,
+                " {} | | | | | | | |",
+                side.error.as_deref().unwrap_or("no figures")
+            );
         }
     }
     for p in ["p50", "p90", "p99", "p99.9", "max"] {
         let v = ratios.iter().find(|(q, _)| q == p).and_then(|(_, r)| *r);
-        let _ = write!(o, " {} |", v.map_or_else(|| "–".to_owned(), |x| format!("**{x:.2}×**")));
+        let _ = write!(
+            o,
+            " {} |",
+            v.map_or_else(|| "–".to_owned(), |x| format!("**{x:.2}×**"))
+        );
     }
     o.push('\n');
 }

@@ -30,7 +30,11 @@ fn ip(args: &[&str]) -> anyhow::Result<Output> {
 fn ip_ok(args: &[&str]) -> anyhow::Result<()> {
     let o = ip(args)?;
     if !o.status.success() {
-        bail!("ip {}: {}", args.join(" "), String::from_utf8_lossy(&o.stderr).trim());
+        bail!(
+            "ip {}: {}",
+            args.join(" "),
+            String::from_utf8_lossy(&o.stderr).trim()
+        );
     }
     Ok(())
 }
@@ -68,7 +72,16 @@ impl Netns {
         // From here on, drop removes whatever was made.
         ip_ok(&["netns", "add", &ns.vehicle])?;
         ip_ok(&["netns", "add", &ns.topside])?;
-        ip_ok(&["link", "add", &ns.vehicle_if, "type", "veth", "peer", "name", &ns.topside_if])?;
+        ip_ok(&[
+            "link",
+            "add",
+            &ns.vehicle_if,
+            "type",
+            "veth",
+            "peer",
+            "name",
+            &ns.topside_if,
+        ])?;
         ip_ok(&["link", "set", &ns.vehicle_if, "netns", &ns.vehicle])?;
         ip_ok(&["link", "set", &ns.topside_if, "netns", &ns.topside])?;
         for (space, dev, addr) in [
@@ -99,9 +112,14 @@ impl Netns {
     /// # Errors
     /// The kernel has no `sch_netem`, or `tc` is missing.
     pub fn netem(&self, args: &[&str]) -> anyhow::Result<()> {
-        for (space, dev) in [(&self.vehicle, &self.vehicle_if), (&self.topside, &self.topside_if)] {
+        for (space, dev) in [
+            (&self.vehicle, &self.vehicle_if),
+            (&self.topside, &self.topside_if),
+        ] {
             let o = Command::new("ip")
-                .args(["netns", "exec", space, "tc", "qdisc", "add", "dev", dev, "root", "netem"])
+                .args([
+                    "netns", "exec", space, "tc", "qdisc", "add", "dev", dev, "root", "netem",
+                ])
                 .args(args)
                 .output()
                 .context("running tc (iproute2)")?;
@@ -128,7 +146,9 @@ impl Drop for Netns {
 fn remove_stale() {
     let Ok(o) = ip(&["netns", "list"]) else { return };
     for line in String::from_utf8_lossy(&o.stdout).lines() {
-        let Some(name) = line.split_whitespace().next() else { continue };
+        let Some(name) = line.split_whitespace().next() else {
+            continue;
+        };
         let Some(pid) = name
             .strip_prefix(PREFIX)
             .and_then(|r| r.get(1..))

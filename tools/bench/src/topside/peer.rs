@@ -10,7 +10,8 @@
 //!
 //! Then it streams setpoints to the joint, first through the bridge (claim with take-over, the remote
 //! setpoint publisher) for `duration`, then through the relay for `duration`: one every
-//! [`SETPOINT_PERIOD`], each a position [`STEP`] beside the last (velocity 0, so the daemon's reference
+//! [`SETPOINT_PERIOD`] (plus a random offset of up to a period, [`Dither`], so that the wait for the next
+//! cycle start, 0 to 1 ms, is spread evenly and the same on both paths), each a position [`STEP`] beside the last (velocity 0, so the daemon's reference
 //! in the cycle that applies it is that position, bit for bit), each sent position recorded with its send
 //! time. Which cycle applied it is not judged here: the vehicle side reads every state from shared
 //! memory and names the first cycle whose reference equals the position (see `super::applied`).
@@ -26,7 +27,7 @@ use anyhow::{Context, anyhow, bail};
 use rtd::rt::monotonic_now;
 use rtd_bridge::wire::{self, RemoteSetpoint, TetherState};
 use rtd_bridge::{Remote, ZenohOpts};
-use rtd_ipc_types::{JointSetpoint, SetpointSample};
+use rtd_ipc_types::{JointCommand, JointMode, JointSetpoint, SetpointSample};
 use serde::{Deserialize, Serialize};
 
 /// States each path receives first and does not count (connection set-up, queued history).
@@ -35,6 +36,8 @@ const WARMUP: u64 = 20;
 const CONNECT_TIMEOUT: Duration = Duration::from_secs(20);
 /// One setpoint every this long (a tenth of the state rate: each is applied before the next is sent).
 pub const SETPOINT_PERIOD: Duration = Duration::from_millis(10);
+/// The send times' dither: one control period of `rtd --sim` (1 ms).
+const DITHER: Duration = Duration::from_millis(1);
 /// The distance between successive setpoints, rad: small enough for any joint to follow, and far above
 /// an f64's resolution at a few rad.
 pub const STEP: f64 = 1e-6;
@@ -44,6 +47,9 @@ const STREAM_TIMEOUT_MS: u32 = 500;
 const UDP_REMOTE_ID: u64 = 0x0bad_cafe;
 /// How long a receiver waits for a state before it looks at its stop flag.
 const POLL: Duration = Duration::from_millis(20);
+/// The datagram that asks the relay to claim the joint's stream (before the first setpoint, and again after
+/// a fault was cleared).
+pub const CLAIM: &[u8] = b"claim";
 /// How long the receivers keep listening after the last setpoint.
 const DRAIN: Duration = Duration::from_millis(200);
 
@@ -75,6 +81,10 @@ pub struct PathResult {
     pub state_span_s: f64,
     /// Each setpoint sent: (position's bits, send time ns).
     pub sent: Vec<(u64, u64)>,
+    /// Times the joint was found faulted and was cleared and enabled again while this side streamed.
+    pub recoveries: u64,
+    /// Every fault bit the joint showed in this path's states.
+    pub faults: u32,
     /// Why this path has no figures, if it failed.
     pub error: Option<String>,
 }
@@ -125,27 +135,44 @@ impl StateIn for UdpIn {
     fn recv(&mut self, _timeout: Duration) -> anyhow::Result<Option<TetherState>> {
         match self.socket.recv(&mut self.buf) {
             Ok(n) => Ok(wire::decode_state(&self.buf[..n]).ok()),
-            Err(e) if matches!(e.kind(), std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut) => Ok(None),
+            Err(e)
+                if matches!(
+                    e.kind(),
+                    std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut
+                ) =>
+            {
+                Ok(None)
+            }
             Err(e) => Err(anyhow!("udp recv: {e}")),
         }
     }
 }
 
-/// What a receiver shares with the sender: the newest seq and the joint's reference in it.
+/// What a receiver shares with the sender: the newest seq, the joint's reference in it, and whether the
+/// joint is faulted or not enabled (the machine's RT stalls can trip the simulated board's watchdog).
 #[derive(Default)]
 struct Latest {
     seq: AtomicU64,
     setpoint_bits: AtomicU64,
     got: AtomicBool,
+    down: AtomicBool,
+    faults: AtomicU64,
 }
 
 /// Receives states until `stop`, then [`DRAIN`] more; returns (latencies, lost, span s).
-fn receive(mut rx: impl StateIn, joint: u16, latest: &Latest, stop: &AtomicBool) -> anyhow::Result<(Vec<u64>, u64, f64)> {
+fn receive(
+    mut rx: impl StateIn,
+    joint: u16,
+    latest: &Latest,
+    stop: &AtomicBool,
+) -> anyhow::Result<(Vec<u64>, u64, f64)> {
     let (mut lat, mut lost, mut n) = (Vec::with_capacity(1 << 16), 0u64, 0u64);
     let (mut last, mut first_t, mut last_t) = (None::<u64>, None::<u64>, 0u64);
     let mut stop_at = None::<Instant>;
     loop {
-        if stop.load(Ordering::Acquire) && *stop_at.get_or_insert_with(|| Instant::now() + DRAIN) < Instant::now() {
+        if stop.load(Ordering::Acquire)
+            && *stop_at.get_or_insert_with(|| Instant::now() + DRAIN) < Instant::now()
+        {
             break;
         }
         let Some(s) = rx.recv(POLL)? else { continue };
@@ -162,7 +189,14 @@ fn receive(mut rx: impl StateIn, joint: u16, latest: &Latest, stop: &AtomicBool)
         }
         last = Some(s.bridge_seq);
         if let Some(j) = sample.joints().get(usize::from(joint)) {
-            latest.setpoint_bits.store(j.setpoint_position_rad.to_bits(), Ordering::Release);
+            latest
+                .setpoint_bits
+                .store(j.setpoint_position_rad.to_bits(), Ordering::Release);
+            let down = !j.faults.is_empty() || j.mode() != Ok(JointMode::Enabled);
+            latest.down.store(down, Ordering::Release);
+            latest
+                .faults
+                .fetch_or(u64::from(j.faults.bits()), Ordering::AcqRel);
         }
         latest.seq.store(sample.seq, Ordering::Release);
         latest.got.store(true, Ordering::Release);
@@ -171,22 +205,35 @@ fn receive(mut rx: impl StateIn, joint: u16, latest: &Latest, stop: &AtomicBool)
     Ok((lat, lost, span))
 }
 
-/// The setpoints of one side: one every [`SETPOINT_PERIOD`] for `duration`, positions `*k` steps from
-/// `base`; `send` puts one on the wire. Returns (position bits, send time) per sample.
+/// The setpoints of one side: one every [`SETPOINT_PERIOD`] for `duration`, each [`STEP`] beside the
+/// last; `send` puts one on the wire. While the joint is down (a fault), nothing is sent: `recover`
+/// clears and enables it and claims the stream again, and the positions go on from its reference.
+/// Returns (position bits, send time) per sample sent, and the recoveries.
 fn stream(
     plan: &Plan,
-    base: f64,
     k: &mut u64,
     latest: &Latest,
+    mut recover: impl FnMut() -> anyhow::Result<()>,
     mut send: impl FnMut(&SetpointSample) -> anyhow::Result<()>,
-) -> anyhow::Result<Vec<(u64, u64)>> {
+) -> anyhow::Result<(Vec<(u64, u64)>, u64)> {
+    let mut recoveries = 0;
+    let mut base = f64::from_bits(latest.setpoint_bits.load(Ordering::Acquire)) - STEP * (*k as f64);
     let duration = Duration::from_secs_f64(plan.duration_s);
-    let mut sent = Vec::with_capacity((duration.as_millis() / SETPOINT_PERIOD.as_millis().max(1)) as usize + 8);
+    let mut sent =
+        Vec::with_capacity((duration.as_millis() / SETPOINT_PERIOD.as_millis().max(1)) as usize + 8);
     let end = Instant::now() + duration;
     let mut next = Instant::now();
+    let mut dither = Dither::new();
     while next < end {
-        std::thread::sleep(next.saturating_duration_since(Instant::now()));
+        std::thread::sleep((next + dither.next()).saturating_duration_since(Instant::now()));
         next += SETPOINT_PERIOD;
+        if latest.down.load(Ordering::Acquire) {
+            recover()?;
+            recoveries += 1;
+            base = f64::from_bits(latest.setpoint_bits.load(Ordering::Acquire)) - STEP * (*k as f64);
+            next = Instant::now() + SETPOINT_PERIOD;
+            continue;
+        }
         *k += 1;
         let position = base + STEP * (*k as f64);
         let mut s = SetpointSample::new(0, latest.seq.load(Ordering::Acquire));
@@ -202,7 +249,49 @@ fn stream(
         send(&s)?;
         sent.push((position.to_bits(), t));
     }
-    Ok(sent)
+    Ok((sent, recoveries))
+}
+
+/// A send-time offset, uniform in [0, [`DITHER`]): setpoints sent at a fixed phase of the daemon's
+/// cycle would all wait the same time for the next cycle start, and the figures would show that phase
+/// instead of the path. A xorshift (the bench needs no cryptographic randomness).
+struct Dither(u64);
+
+impl Dither {
+    fn new() -> Self {
+        Self(monotonic_now() | 1)
+    }
+
+    fn next(&mut self) -> Duration {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 7;
+        self.0 ^= self.0 << 17;
+        Duration::from_nanos(self.0 % DITHER.as_nanos() as u64)
+    }
+}
+
+/// Clears the joint's faults and enables it through the bridge (the operator's part, not measured), then
+/// waits until the states show it up again; `claim` then claims the stream again.
+fn recover(
+    remote: &Remote,
+    plan: &Plan,
+    latest: &Latest,
+    claim: &mut dyn FnMut() -> anyhow::Result<()>,
+) -> anyhow::Result<()> {
+    let until = Instant::now() + CONNECT_TIMEOUT;
+    while latest.down.load(Ordering::Acquire) {
+        if Instant::now() > until {
+            bail!(
+                "the joint stayed faulted (faults {:#x})",
+                latest.faults.load(Ordering::Acquire)
+            );
+        }
+        for cmd in [JointCommand::clear_faults(), JointCommand::enable()] {
+            let _ = remote.command(plan.joint, cmd, Duration::from_secs(1))?;
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    claim()
 }
 
 fn wait_first(latest: &[(&str, &Latest)]) -> anyhow::Result<()> {
@@ -259,35 +348,63 @@ fn run_into(plan: &Plan, out: &mut PeerResult) -> anyhow::Result<()> {
                 std::thread::sleep(Duration::from_millis(50));
             }
             wait_first(&[("bridge", &zl), ("UDP relay", &ul)])?;
-            std::thread::sleep(Duration::from_millis(300));
-            let base = f64::from_bits(zl.setpoint_bits.load(Ordering::Acquire));
             let mut k = 0;
-            let reply = remote.claim_stream(plan.joint, true, Duration::from_secs(2))?;
-            reply
-                .outcome()
-                .map_err(|why| anyhow!("the bridge's stream claim was refused: {why:?}"))?;
             let mut publisher = remote.setpoint_publisher()?;
-            // Zenoh declares the publisher asynchronously; its first puts could otherwise go nowhere.
-            std::thread::sleep(Duration::from_millis(200));
-            out.bridge.sent = stream(plan, base, &mut k, &zl, |s| Ok(publisher.publish(s)?))?;
-            let _ = remote.release_stream(plan.joint, Duration::from_secs(2));
-            let mut buf = Vec::new();
-            out.udp.sent = stream(plan, base, &mut k, &ul, |s| {
-                wire::encode_setpoint(
-                    &RemoteSetpoint {
-                        remote_id: UDP_REMOTE_ID,
-                        sample: *s,
-                    },
-                    &mut buf,
-                );
-                socket.send(&buf)?;
+            // Zenoh declares the publisher asynchronously; its first puts could otherwise go nowhere. The
+            // claim comes after: an idle claim lapses after the joint's stream timeout (100 ms in --sim).
+            std::thread::sleep(Duration::from_millis(300));
+            let mut claim = || -> anyhow::Result<()> {
+                let reply = remote.claim_stream(plan.joint, true, Duration::from_secs(2))?;
+                reply
+                    .outcome()
+                    .map_err(|why| anyhow!("the bridge's stream claim was refused: {why:?}"))?;
                 Ok(())
-            })?;
+            };
+            recover(&remote, plan, &zl, &mut claim)?;
+            (out.bridge.sent, out.bridge.recoveries) = stream(
+                plan,
+                &mut k,
+                &zl,
+                || recover(&remote, plan, &zl, &mut claim),
+                |s| Ok(publisher.publish(s)?),
+            )?;
+            let _ = remote.release_stream(plan.joint, Duration::from_secs(2));
+            let mut claim = || -> anyhow::Result<()> {
+                socket.send(CLAIM)?;
+                // The relay claims on its own thread; give it a cycle or two before the first setpoint.
+                std::thread::sleep(Duration::from_millis(20));
+                Ok(())
+            };
+            recover(&remote, plan, &ul, &mut claim)?;
+            let mut buf = Vec::new();
+            (out.udp.sent, out.udp.recoveries) = stream(
+                plan,
+                &mut k,
+                &ul,
+                || recover(&remote, plan, &ul, &mut claim),
+                |s| {
+                    wire::encode_setpoint(
+                        &RemoteSetpoint {
+                            remote_id: UDP_REMOTE_ID,
+                            sample: *s,
+                        },
+                        &mut buf,
+                    );
+                    socket.send(&buf)?;
+                    Ok(())
+                },
+            )?;
             Ok(())
         })();
         stop.store(true, Ordering::Release);
+        out.bridge.faults = zl.faults.load(Ordering::Acquire) as u32;
+        out.udp.faults = ul.faults.load(Ordering::Acquire) as u32;
         for (rx, p) in [(zrx, &mut out.bridge), (urx, &mut out.udp)] {
-            match rx.join().map_err(|_| anyhow!("a receiver panicked")).and_then(|r| r) {
+            match rx
+                .join()
+                .map_err(|_| anyhow!("a receiver panicked"))
+                .and_then(|r| r)
+            {
                 Ok((lat, lost, span)) => {
                     p.state_ns = lat;
                     p.state_lost = lost;

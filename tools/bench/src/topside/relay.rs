@@ -1,10 +1,11 @@
 //! The baseline a user would hand-roll instead of rtd-bridge: a plain UDP socket on the vehicle carrying
-//! the same payload (the bridge's wire encoding, `rtd_bridge::wire`) both ways.
+//! the same payload (the bridge's wire encoding, `rtd_bridge::wire`) both ways, plus one datagram of its
+//! own (`claim`: claim the joint's stream, with take-over).
 //!
 //! One thread, built like the bridge's loop: poll the daemon's state subscription, encode each state
 //! (`encode_state`, numbered by the relay as the bridge numbers its own) and send it to the topside; poll
-//! the socket for setpoint datagrams (`decode_setpoint`), claim the joint's stream once (with
-//! take-over), and publish each into the daemon's setpoint service; sleep [`IDLE`] when nothing was
+//! the socket for setpoint datagrams (`decode_setpoint`) and publish each into the daemon's
+//! setpoint service (a `claim` datagram claims the joint's stream first); sleep [`IDLE`] when nothing was
 //! there, as the bridge does. The topside's address is the source of the last datagram it got (the
 //! peer says hello first). For the network-namespace placement the thread enters the vehicle's
 //! namespace (`setns(2)` on this thread only) before it opens its socket; iceoryx2 is shared memory and
@@ -49,7 +50,9 @@ pub struct Relay {
 
 impl core::fmt::Debug for Relay {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        f.debug_struct("Relay").field("addr", &self.addr).finish_non_exhaustive()
+        f.debug_struct("Relay")
+            .field("addr", &self.addr)
+            .finish_non_exhaustive()
     }
 }
 
@@ -59,7 +62,12 @@ impl Relay {
     ///
     /// # Errors
     /// The namespace, the socket or the daemon client could not be had.
-    pub fn start(config: &IpcConfig, joint: u16, bind: SocketAddr, netns: Option<PathBuf>) -> anyhow::Result<Self> {
+    pub fn start(
+        config: &IpcConfig,
+        joint: u16,
+        bind: SocketAddr,
+        netns: Option<PathBuf>,
+    ) -> anyhow::Result<Self> {
         let stop = Arc::new(AtomicBool::new(false));
         let (tx, rx) = mpsc::channel();
         let (config, flag) = (config.clone(), Arc::clone(&stop));
@@ -164,11 +172,7 @@ fn run(
             };
             busy = true;
             peer = Some(from);
-            let Ok(sp) = wire::decode_setpoint(&inbuf[..n]) else {
-                c.other += 1;
-                continue;
-            };
-            if !claimed {
+            if &inbuf[..n] == super::peer::CLAIM {
                 let reply = client
                     .claim_stream(joint, true, Duration::from_secs(1))
                     .map_err(|e| anyhow!("relay's stream claim: {e}"))?;
@@ -176,7 +180,12 @@ fn run(
                     .outcome()
                     .map_err(|why| anyhow!("relay's stream claim refused: {why:?}"))?;
                 claimed = true;
+                continue;
             }
+            let Ok(sp) = wire::decode_setpoint(&inbuf[..n]) else {
+                c.other += 1;
+                continue;
+            };
             publisher.publish(&sp.sample).map_err(|e| anyhow!("{e}"))?;
             c.setpoints += 1;
         }
