@@ -109,6 +109,10 @@ pub struct PlacementReport {
     pub faults: u32,
     /// Times the peer found the joint faulted and cleared and enabled it again before streaming on.
     pub recoveries: u64,
+    /// The bridge's own counters at the end.
+    pub bridge_counters: Option<peer::BridgeSeen>,
+    /// Setpoints sent through the bridge (to set beside its counters).
+    pub bridge_setpoints_sent: u64,
 }
 
 /// The topside measurement's result.
@@ -229,6 +233,8 @@ pub fn measure(rtd: Option<&Path>, duration: Duration) -> anyhow::Result<Topside
                 daemon: None,
                 faults: 0,
                 recoveries: 0,
+                bridge_counters: None,
+                bridge_setpoints_sent: 0,
             };
             match placement(p, &daemon, &bridge, &dir, duration) {
                 Ok((rows, c, peer)) => {
@@ -236,6 +242,8 @@ pub fn measure(rtd: Option<&Path>, duration: Duration) -> anyhow::Result<Topside
                     report.daemon = Some(c);
                     report.faults = peer.bridge.faults | peer.udp.faults;
                     report.recoveries = peer.bridge.recoveries + peer.udp.recoveries;
+                    report.bridge_counters = peer.bridge_counters;
+                    report.bridge_setpoints_sent = peer.bridge_sent;
                 }
                 Err(e) => report.error = Some(format!("{e:#}")),
             }
@@ -254,6 +262,20 @@ pub fn measure(rtd: Option<&Path>, duration: Duration) -> anyhow::Result<Topside
     })
 }
 
+/// What a placement keeps of the peer's answer besides the rows.
+struct PeerSummary {
+    bridge_sent: u64,
+    bridge_counters: Option<peer::BridgeSeen>,
+    bridge: Faulted,
+    udp: Faulted,
+}
+
+/// A path's recoveries and fault bits.
+struct Faulted {
+    recoveries: u64,
+    faults: u32,
+}
+
 /// A free TCP port on loopback (bound and let go: another process could take it meanwhile, which the
 /// bridge's start would then report).
 fn free_port() -> anyhow::Result<u16> {
@@ -266,7 +288,7 @@ fn placement(
     bridge: &Path,
     dir: &Path,
     duration: Duration,
-) -> anyhow::Result<(Vec<Row>, applied::SetpointCounters, peer::PeerResult)> {
+) -> anyhow::Result<(Vec<Row>, applied::SetpointCounters, PeerSummary)> {
     // Field order is drop order: the processes and the relay before the namespaces.
     let ns = match p {
         Placement::Loopback => None,
@@ -347,12 +369,19 @@ fn placement(
     counters?;
     let rows = rows(&result, &log);
     // The latencies are in the rows; what the report keeps of the rest is small.
-    let mut rest = result;
-    for p in [&mut rest.bridge, &mut rest.udp] {
-        p.state_ns = Vec::new();
-        p.sent = Vec::new();
-    }
-    Ok((rows, log.counters, rest))
+    let summary = PeerSummary {
+        bridge_sent: result.bridge.sent.len() as u64,
+        bridge_counters: result.bridge_counters,
+        bridge: Faulted {
+            recoveries: result.bridge.recoveries,
+            faults: result.bridge.faults,
+        },
+        udp: Faulted {
+            recoveries: result.udp.recoveries,
+            faults: result.udp.faults,
+        },
+    };
+    Ok((rows, log.counters, summary))
 }
 
 fn samples(v: &[u64]) -> Samples {
@@ -471,6 +500,19 @@ pub fn markdown(o: &mut String, r: &TopsideReport) {
                 o,
                 "\nThe daemon's setpoint counters of the joint meanwhile: {} applied, {} refused, {} passed over, {} late.",
                 c.applied, c.refused, c.superseded, c.late
+            );
+        }
+        if let Some(b) = p.bridge_counters {
+            let _ = writeln!(
+                o,
+                "\nrtd-bridge's counters: {} states in, {} published; of {} setpoints sent through it, {} passed to the daemon, \
+                 {} dropped as stale, {} not passed on.",
+                b.states_in,
+                b.states_published,
+                p.bridge_setpoints_sent,
+                b.setpoints_forwarded,
+                b.setpoints_stale,
+                b.setpoints_refused
             );
         }
         if p.faults != 0 {

@@ -89,6 +89,22 @@ pub struct PathResult {
     pub error: Option<String>,
 }
 
+/// The bridge's own counters at the end of the run (`rtd/<instance>/bridge/stats`), the ones that say
+/// where a state or setpoint of the bridge path went.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct BridgeSeen {
+    /// States it received from the daemon.
+    pub states_in: u64,
+    /// States it published.
+    pub states_published: u64,
+    /// Setpoints it passed to the daemon.
+    pub setpoints_forwarded: u64,
+    /// Setpoints it dropped as answering a state too old.
+    pub setpoints_stale: u64,
+    /// Setpoints it could not pass on.
+    pub setpoints_refused: u64,
+}
+
 /// The peer's answer.
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
 pub struct PeerResult {
@@ -96,6 +112,8 @@ pub struct PeerResult {
     pub bridge: PathResult,
     /// Through the plain UDP relay.
     pub udp: PathResult,
+    /// The bridge's counters, if one came.
+    pub bridge_counters: Option<BridgeSeen>,
 }
 
 /// `rtd-bench topside-peer`: reads a [`Plan`] on stdin, measures, prints the [`PeerResult`] on stdout.
@@ -328,6 +346,7 @@ fn run_into(plan: &Plan, out: &mut PeerResult) -> anyhow::Result<()> {
         .info(CONNECT_TIMEOUT)
         .with_context(|| format!("the bridge at {}", plan.endpoint))?;
     let zin = ZenohIn(remote.subscribe_state()?);
+    let bridge_stats = remote.subscribe_bridge_stats()?;
     let socket = UdpSocket::bind(plan.udp_bind).with_context(|| format!("udp bind {}", plan.udp_bind))?;
     socket.connect(plan.relay)?;
     let rx_socket = socket.try_clone()?;
@@ -397,6 +416,17 @@ fn run_into(plan: &Plan, out: &mut PeerResult) -> anyhow::Result<()> {
             Ok(())
         })();
         stop.store(true, Ordering::Release);
+        // The bridge publishes its counters every 500 ms: the first after the receivers' drain is recent.
+        let _ = bridge_stats.latest();
+        out.bridge_counters = bridge_stats
+            .recv_timeout(Duration::from_secs(2))
+            .map(|c| BridgeSeen {
+                states_in: c.states_in,
+                states_published: c.states_published,
+                setpoints_forwarded: c.setpoints_forwarded,
+                setpoints_stale: c.setpoints_stale,
+                setpoints_refused: c.setpoints_refused,
+            });
         out.bridge.faults = zl.faults.load(Ordering::Acquire) as u32;
         out.udp.faults = ul.faults.load(Ordering::Acquire) as u32;
         for (rx, p) in [(zrx, &mut out.bridge), (urx, &mut out.udp)] {
