@@ -75,20 +75,23 @@ fn zerr(what: &str) -> impl FnOnce(zenoh::Error) -> anyhow::Error + '_ {
 
 impl Tether {
     fn declare(session: &zenoh::Session, keys: &Keys) -> anyhow::Result<Self> {
-        let publisher = |key: String, priority: Priority, express: bool| {
+        let publisher = |key: String, priority: Priority| {
             session
                 .declare_publisher(key)
                 .congestion_control(CongestionControl::Drop)
                 .priority(priority)
-                .express(express)
+                .express(false)
                 .wait()
                 .map_err(zerr("publisher"))
         };
         Ok(Self {
-            state: publisher(keys.state(), Priority::DataHigh, true)?,
-            stats: publisher(keys.stats(), Priority::Data, false)?,
-            info: publisher(keys.info(), Priority::Data, false)?,
-            bridge_stats: publisher(keys.bridge_stats(), Priority::Data, false)?,
+            // Not express: a state waits in a batch rather than taking one of its own, so a queue of Zenoh's
+            // default two batches holds hundreds of states through a scheduling stall instead of two (with
+            // express, a 1 ms stall of the sending task on this 2-core machine dropped 14 states on loopback).
+            state: publisher(keys.state(), Priority::DataHigh)?,
+            stats: publisher(keys.stats(), Priority::Data)?,
+            info: publisher(keys.info(), Priority::Data)?,
+            bridge_stats: publisher(keys.bridge_stats(), Priority::Data)?,
             info_q: session
                 .declare_queryable(keys.info())
                 .wait()

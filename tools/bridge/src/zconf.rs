@@ -51,8 +51,8 @@ pub fn config(opts: &ZenohOpts) -> anyhow::Result<zenoh::Config> {
                 "connect/exit_on_failure",
                 "{ router: false, peer: false, client: false }",
             ),
-            ("connect/retry/period_init_ms", "100"),
-            ("connect/retry/period_max_ms", "1000"),
+            // The whole object: Zenoh's config has no `retry` to descend into until it is set.
+            ("connect/retry", "{ period_init_ms: 100, period_max_ms: 1000, period_increase_factor: 2 }"),
         ] {
             c.insert_json5(key, value)
                 .map_err(|e| anyhow::anyhow!("{key}: {e}"))?;

@@ -53,15 +53,15 @@ fn states_cross_without_gaps_and_commands_come_back_typed() {
     assert!(received > 1000, "{received} states in 2 s at 1 kHz");
     assert_eq!(states.malformed(), 0);
 
-    // Unhomed: an absolute move is refused with the daemon's own reason.
-    let reply = r
-        .command(
-            0,
-            JointCommand::move_to(MoveTarget::Absolute(1.0), 0.0, f64::NAN),
-            T,
-        )
-        .unwrap();
-    assert_eq!(reply.outcome(), Err(RejectReason::NotHomed));
+    // Disabled: a move is refused with the daemon's own reason, as it would be locally.
+    let move_to_1 = JointCommand::move_to(MoveTarget::Absolute(1.0), 0.0, f64::NAN);
+    let reply = r.command(0, move_to_1, T).unwrap();
+    assert_eq!(
+        reply.outcome(),
+        Err(RejectReason::WrongMode {
+            mode: JointMode::Disabled
+        })
+    );
     let reply = r.command(3, JointCommand::enable(), T).unwrap();
     assert!(matches!(
         reply.outcome(),
@@ -79,6 +79,9 @@ fn states_cross_without_gaps_and_commands_come_back_typed() {
         assert!(Instant::now() < deadline, "the joint did not enable");
         std::thread::sleep(Duration::from_millis(10));
     }
+    // Enabled but unhomed: the next reason in the daemon's order.
+    let reply = r.command(0, move_to_1, T).unwrap();
+    assert_eq!(reply.outcome(), Err(RejectReason::NotHomed));
     let stats = r
         .subscribe_stats()
         .unwrap()
@@ -114,7 +117,9 @@ fn a_remote_stream_is_followed_and_refused_to_a_second_planner() {
     let start = states.recv_timeout(T).expect("a state").sample;
     let mut streamed = 0;
     let mut seen_stream = false;
+    let mut end = start.joints[0];
     while let Some(s) = states.recv_timeout(T) {
+        end = s.sample.joints[0];
         let t = (s.sample.t_ns - start.t_ns) as f64 * 1e-9;
         if t > 1.0 {
             break;
@@ -127,15 +132,15 @@ fn a_remote_stream_is_followed_and_refused_to_a_second_planner() {
     }
     assert!(streamed > 500, "{streamed} samples");
     assert!(seen_stream, "the joint followed the remote stream");
-    let end = states.latest().unwrap().sample.joints[0];
     assert!(
         (end.setpoint_position_rad - 0.1).abs() < 0.01,
         "setpoint {}",
         end.setpoint_position_rad
     );
+    // Given back at once: the stream would lapse on its own after its timeout without samples.
+    assert_eq!(r.release_stream(0, T).unwrap().outcome(), Ok(()));
     let c = counters(&r);
     assert!(c.setpoints_forwarded >= streamed - 5, "{c:?}");
-    assert_eq!(r.release_stream(0, T).unwrap().outcome(), Ok(()));
     assert_eq!(other.claim_stream(0, false, T).unwrap().outcome(), Ok(()));
 }
 
