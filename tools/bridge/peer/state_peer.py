@@ -5,7 +5,7 @@ Rust code.
 
 It subscribes to rtd/<instance>/state for --seconds, checks every message (magic, version, kind, length,
 modes), counts gaps in bridge_seq and prints one JSON object: the counts and every (seq, joint 0's position,
-mode) it decoded, so that a test can compare them with what the daemon published on the vehicle.
+mode) it decoded (the position as its f64 bit pattern), so that a test can compare them with what the daemon published on the vehicle.
 
 Usage: state_peer.py --connect tcp/10.77.0.1:7447 --instance NAME --seconds 3
 """
@@ -46,6 +46,10 @@ def decode(payload: bytes):
             raise ValueError(f"joint {i}: homed byte {f[11]}")
         joints.append({"position_rad": f[0], "mode": MODES[f[9]], "homed": bool(f[11])})
     return bridge_seq, seq, t_ns, joints
+
+
+def f64_bits(x: float) -> int:
+    return struct.unpack("<Q", struct.pack("<d", x))[0]
 
 
 def main() -> int:
@@ -91,7 +95,8 @@ def main() -> int:
                 "errors": errors[:5],
                 "bridge_seq_gaps": gaps,
                 "seq_not_increasing": backwards,
-                "samples": [[s[1], s[3][0]["position_rad"], s[3][0]["mode"]] for s in got if s[3]],
+                # Positions as their IEEE 754 bit patterns: exact whatever the reader's float parser does.
+                "samples": [[s[1], f64_bits(s[3][0]["position_rad"]), s[3][0]["mode"]] for s in got if s[3]],
             }
         )
     )

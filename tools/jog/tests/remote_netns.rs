@@ -22,9 +22,9 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-use rtd_ipc_types::{JointMode, MotionKind};
+use rtd_ipc_types::{FaultBits, JointMode, MotionKind};
 use support::netns::{ENDPOINT, Proc, Vehicle, sibling};
-use support::paper::{PAPER_MOVE_RAD, paper_move};
+use support::paper::{Jogged, PAPER_MOVE_RAD, PERIOD_NS, WATCHDOG_NS, paper_move};
 use support::{json, stderr, stdout};
 
 const PEER: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../bridge/peer/state_peer.py");
@@ -118,6 +118,7 @@ fn the_paper_move_from_the_topside_meets_the_goal_and_the_peers_agree() {
         .spawn()
         .expect("the python peer runs");
 
+    let (since_seq, _) = v.seq_and_overruns();
     let o = v.remote_jog(&["enable"]);
     assert_eq!(o.status.code(), Some(0), "{o:?}");
     assert!(
@@ -129,8 +130,7 @@ fn the_paper_move_from_the_topside_meets_the_goal_and_the_peers_agree() {
     let o = v.remote_jog(&["move", "1.0", "--wait", "--json"]);
     assert_eq!(o.status.code(), Some(1), "{o:?}");
     assert_eq!(json(&o)["reason_code"], "not-homed");
-    let o = v.remote_jog(&["home"]);
-    assert_eq!(o.status.code(), Some(0), "{o:?}");
+    v.ok_unless_stalled(&["home"], since_seq);
 
     let m = paper_move(&v);
     eprintln!("the paper's move through the bridge: {m}");
@@ -164,9 +164,9 @@ fn the_paper_move_from_the_topside_meets_the_goal_and_the_peers_agree() {
         let seq = s[0].as_u64().unwrap();
         if let Some((position, mode)) = local.get(&seq) {
             assert_eq!(
-                s[1].as_f64().unwrap(),
+                f64::from_bits(s[1].as_u64().unwrap()),
                 *position,
-                "seq {seq}: the peer's position"
+                "seq {seq}: the peer's position (exact: its bit pattern)"
             );
             let m = JointMode::try_from(*mode).map(JointMode::as_str).unwrap_or("?");
             assert_eq!(
@@ -196,6 +196,22 @@ fn a_cut_link_brings_the_streamed_joint_to_rest_and_the_bridge_serves_again() {
     let Some(v) = Vehicle::start(TEST, &[]) else {
         return;
     };
+    if let Err(stall) = cut_link(&v) {
+        // The simulated board's watchdog (or the daemon's timing fault) latched after an RT stall in the
+        // cut's own window, longer than the watchdog: the machine, not the bridge. Once more, on a fresh rig.
+        eprintln!("the joint faulted after an RT stall in the cut's window ({stall}): once more on a fresh rig");
+        drop(v);
+        let v = Vehicle::start(TEST, &[]).expect("the rig came up a moment ago");
+        if let Err(stall) = cut_link(&v) {
+            panic!("retry: the joint faulted again after an RT stall ({stall})\n{}", v.log());
+        }
+    }
+}
+
+/// Stream from the topside, cut the link, check rest and hold, bring the link back. `Err(evidence)` if the
+/// joint faulted on the watchdog or timing after an RT stall in the window that explains it; any other
+/// failure panics.
+fn cut_link(v: &Vehicle) -> Result<(), String> {
     for args in [&["enable"][..], &["home"]] {
         let o = v.remote_jog(args);
         assert_eq!(o.status.code(), Some(0), "{o:?}\n{}", v.bridge_log());
@@ -222,15 +238,23 @@ fn a_cut_link_brings_the_streamed_joint_to_rest_and_the_bridge_serves_again() {
     let viewer = rtd_ipc::Viewer::connect(&rtd_ipc::IpcConfig::new(&v.instance).unwrap()).unwrap();
     let states = viewer.subscribe_state().unwrap();
     let deadline = Instant::now() + Duration::from_secs(10);
+    let first_seq = states.recv_timeout(Duration::from_secs(2)).unwrap().seq;
     loop {
         let s = states.recv_timeout(Duration::from_secs(2)).unwrap();
+        if let Some(stall) = stalled_fault(v, &s, first_seq) {
+            return Err(stall);
+        }
         if s.joints[0].motion() == Ok(MotionKind::Stream) && s.joints[0].velocity_rad_s.abs() > 0.1 {
             break;
         }
-        assert!(
-            Instant::now() < deadline,
-            "the joint never followed the remote stream"
-        );
+        if Instant::now() >= deadline {
+            let out = streamer.output();
+            panic!(
+                "the joint never followed the remote stream: {:?}\njog stream: {out:?}\n{}",
+                s.joints[0],
+                v.bridge_log()
+            );
+        }
     }
     std::thread::sleep(Duration::from_millis(1500));
     let _ = states.latest();
@@ -251,7 +275,10 @@ fn a_cut_link_brings_the_streamed_joint_to_rest_and_the_bridge_serves_again() {
             (Some(_), false) => panic!("moved again after coming to rest while the link was down: {j:?}"),
             _ => {}
         }
-        assert_eq!(j.mode(), Ok(JointMode::Enabled), "the joint holds, enabled");
+        if let Some(stall) = stalled_fault(v, &s, cut.seq.saturating_sub(100)) {
+            return Err(stall);
+        }
+        assert_eq!(j.mode(), Ok(JointMode::Enabled), "the joint holds, enabled: {j:?}");
     }
     let rest_at = rest_at.expect("the joint came to rest");
     assert!(
@@ -260,7 +287,14 @@ fn a_cut_link_brings_the_streamed_joint_to_rest_and_the_bridge_serves_again() {
         (rest_at - cut.t_ns) / 1_000_000,
         bound_ns / 1_000_000
     );
-    let held = states.latest().unwrap().unwrap().joints[0].position_rad;
+    // The newest state (a drained queue waits for the next one).
+    let current = || {
+        states
+            .latest()
+            .unwrap()
+            .unwrap_or_else(|| states.recv_timeout(Duration::from_secs(1)).unwrap())
+    };
+    let held = current().joints[0].position_rad;
 
     v.ns.link(true);
     // The bridge serves again once the link is back (Zenoh's own reconnection on both sides).
@@ -285,9 +319,36 @@ fn a_cut_link_brings_the_streamed_joint_to_rest_and_the_bridge_serves_again() {
     // moved the joint after the link came back.
     let out = streamer.output();
     assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
-    let now = states.latest().unwrap().unwrap().joints[0];
+    let now = current().joints[0];
     assert!(
         (now.position_rad - held).abs() < 0.01,
         "moved after the link came back: {now:?}"
     );
+    Ok(())
+}
+
+/// `Some(evidence)` if joint `j` latched a watchdog or timing fault that an RT stall logged in cycles
+/// `from_seq..=to_seq` explains; `None` if it has no fault; panics on a fault nothing explains.
+/// (`overruns`: the daemon's count at `to_seq`, from the state; its log is written every 20 ms from another
+/// thread, so the test waits, bounded, until the log holds that many.)
+fn stalled_fault(v: &Vehicle, s: &rtd_ipc_types::StateSample, from_seq: u64) -> Option<String> {
+    let j = &s.joints[0];
+    if j.faults.is_empty() {
+        return None;
+    }
+    let deadline = Instant::now() + Duration::from_secs(2);
+    while (v.logged_overruns().len() as u64) < s.overruns && Instant::now() < deadline {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let stalls = v.stalls_between(from_seq, s.seq);
+    let explained = (j.faults.contains(FaultBits::WATCHDOG) && stalls.longest_away_ns() + PERIOD_NS > WATCHDOG_NS)
+        || (j.faults.contains(FaultBits::TIMING) && stalls.longest_away_ns() > 0);
+    assert!(
+        explained,
+        "faults {} latched and no RT stall explains them ({}): {j:?}\n{}",
+        j.faults,
+        stalls.evidence(),
+        v.log()
+    );
+    Some(stalls.evidence())
 }

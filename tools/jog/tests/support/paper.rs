@@ -31,6 +31,51 @@ pub trait Jogged {
         self.log().lines().filter_map(Overrun::parse).collect()
     }
 
+    /// The overruns the daemon logged for cycles `from_seq + 1 ..= to_seq`, and how they read as evidence.
+    fn stalls_between(&self, from_seq: u64, to_seq: u64) -> Stalls {
+        Stalls {
+            from_seq,
+            to_seq,
+            overruns: self
+                .logged_overruns()
+                .into_iter()
+                .filter(|o| o.cycle > from_seq && o.cycle <= to_seq)
+                .collect(),
+        }
+    }
+
+    /// `jog <args>`, which must exit 0; if it failed on a latched watchdog or timing fault that an RT stall
+    /// logged since cycle `since_seq` explains, once more after `clear` and `enable`, saying so on stderr.
+    fn ok_unless_stalled(&self, args: &[&str], since_seq: u64) -> Output {
+        let o = self.jog(args);
+        if o.status.code() == Some(0) {
+            return o;
+        }
+        let e = String::from_utf8_lossy(&o.stderr).into_owned();
+        let (to_seq, _) = self.seq_and_overruns();
+        let stalls = self.stalls_between(since_seq, to_seq);
+        let explained = (e.contains("watchdog") && stalls.longest_away_ns() + PERIOD_NS > WATCHDOG_NS)
+            || (e.contains("timing") && stalls.longest_away_ns() > 0);
+        assert!(
+            explained,
+            "jog {args:?} failed and no RT stall since cycle {since_seq} explains it ({}): {o:?}\n{}",
+            stalls.evidence(),
+            self.log()
+        );
+        eprintln!(
+            "jog {args:?} failed on a fault after an RT stall ({}): clear, enable and once more",
+            stalls.evidence()
+        );
+        for again in [&["clear"][..], &["enable"], args] {
+            let o = self.jog(again);
+            assert_eq!(o.status.code(), Some(0), "retry: jog {again:?}: {o:?}\n{}", self.log());
+            if again == args {
+                return o;
+            }
+        }
+        unreachable!("the loop returns on its last command")
+    }
+
     /// `jog <args>` and the overruns the daemon logged in its window: after the state seen just before the
     /// call, up to the state seen just after it.
     fn windowed(&self, args: &[&str]) -> Windowed {
@@ -45,15 +90,17 @@ pub trait Jogged {
             std::thread::sleep(Duration::from_millis(20));
             all = self.logged_overruns();
         }
-        let in_window = all
+        let overruns = all
             .into_iter()
             .filter(|o| o.cycle > from_seq && o.cycle <= to_seq)
             .collect();
         Windowed {
             out,
-            from_seq,
-            to_seq,
-            overruns: in_window,
+            stalls: Stalls {
+                from_seq,
+                to_seq,
+                overruns,
+            },
         }
     }
 }
@@ -89,15 +136,14 @@ impl Overrun {
     }
 }
 
-/// A `jog` call and the overruns in its window.
-pub struct Windowed {
-    pub out: Output,
+/// The overruns the daemon logged in a window of cycles.
+pub struct Stalls {
     pub from_seq: u64,
     pub to_seq: u64,
     pub overruns: Vec<Overrun>,
 }
 
-impl Windowed {
+impl Stalls {
     /// The longest time the RT thread was away in the window, ns (0: no overrun).
     pub fn longest_away_ns(&self) -> u64 {
         self.overruns.iter().map(Overrun::away_ns).max().unwrap_or(0)
@@ -126,6 +172,24 @@ impl Windowed {
             self.longest_away_ns() as f64 * 1e-6,
             each.join("; ")
         )
+    }
+}
+
+/// A `jog` call and the overruns in its window.
+pub struct Windowed {
+    pub out: Output,
+    pub stalls: Stalls,
+}
+
+impl Windowed {
+    /// The longest time the RT thread was away in the window, ns (0: no overrun).
+    pub fn longest_away_ns(&self) -> u64 {
+        self.stalls.longest_away_ns()
+    }
+
+    /// What the stderr note of a retry says about the evidence.
+    pub fn evidence(&self) -> String {
+        self.stalls.evidence()
     }
 }
 
