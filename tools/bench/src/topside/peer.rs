@@ -342,9 +342,18 @@ fn run_into(plan: &Plan, out: &mut PeerResult) -> anyhow::Result<()> {
         connect: vec![plan.endpoint.clone()],
     };
     let remote = Remote::open(&opts, &plan.instance)?;
-    remote
-        .info(CONNECT_TIMEOUT)
-        .with_context(|| format!("the bridge at {}", plan.endpoint))?;
+    // A bridge still connecting to the daemon can leave the first queries unanswered past their timeout;
+    // Zenoh then replies "Timeout", which `Remote::info` returns at once: ask again until the bound.
+    let until = Instant::now() + CONNECT_TIMEOUT;
+    loop {
+        match remote.info(Duration::from_secs(2)) {
+            Ok(_) => break,
+            Err(e) if Instant::now() > until => {
+                return Err(anyhow!("the bridge at {} did not answer: {e}", plan.endpoint));
+            }
+            Err(_) => std::thread::sleep(Duration::from_millis(100)),
+        }
+    }
     let zin = ZenohIn(remote.subscribe_state()?);
     let bridge_stats = remote.subscribe_bridge_stats()?;
     let socket = UdpSocket::bind(plan.udp_bind).with_context(|| format!("udp bind {}", plan.udp_bind))?;
