@@ -118,7 +118,11 @@ for line in sys.stdin:
 # Sets RTD_BIN, SIM_BIN, JOG_BIN, CONFORMANCE_BIN, PROBE_BIN.
 build_binaries() {
     log "building rtd, joint-sim, jog (release), rtd-can's vcan conformance test and the VM probe"
-    (cd "$REPO" && cargo build --release --locked -p rtd -p rtd-joint-sim -p rtd-jog) >&2 || die "cargo build failed"
+    (cd "$REPO" && cargo build --release --locked -p rtd -p rtd-joint-sim) >&2 || die "cargo build failed"
+    # jog without its `remote` feature: the guest talks to its own daemon, and a release build of Zenoh
+    # would add tens of minutes to CI for nothing the VM uses.
+    (cd "$REPO" && cargo build --release --locked -p rtd-jog --no-default-features --bin jog) >&2 \
+        || die "cargo build of jog failed"
     RTD_BIN="$TARGET/release/rtd"
     SIM_BIN="$TARGET/release/joint-sim"
     JOG_BIN="$TARGET/release/jog"

@@ -107,7 +107,7 @@ impl Gate {
     pub fn admit(&mut self, sample: &StateSample, now: Instant) -> bool {
         match self.rate {
             Rate::Full => true,
-            Rate::Every(n) => sample.seq % n == 0,
+            Rate::Every(n) => sample.seq.is_multiple_of(n),
             Rate::OnChange { heartbeat } => {
                 let send = match &self.last {
                     None => true,

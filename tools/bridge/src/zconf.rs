@@ -52,7 +52,10 @@ pub fn config(opts: &ZenohOpts) -> anyhow::Result<zenoh::Config> {
                 "{ router: false, peer: false, client: false }",
             ),
             // The whole object: Zenoh's config has no `retry` to descend into until it is set.
-            ("connect/retry", "{ period_init_ms: 100, period_max_ms: 1000, period_increase_factor: 2 }"),
+            (
+                "connect/retry",
+                "{ period_init_ms: 100, period_max_ms: 1000, period_increase_factor: 2 }",
+            ),
         ] {
             c.insert_json5(key, value)
                 .map_err(|e| anyhow::anyhow!("{key}: {e}"))?;

@@ -38,7 +38,7 @@ impl Link {
             Self::View(v) => States::Local(v.subscribe_state()?),
             Self::Command(c) => States::Local(c.subscribe_state()?),
             #[cfg(feature = "remote")]
-            Self::Remote(r) => States::Remote(r.subscribe_state()?),
+            Self::Remote(r) => States::Remote(Box::new(r.subscribe_state()?)),
         })
     }
 
@@ -51,7 +51,7 @@ impl Link {
             Self::View(v) => StatsStream::Local(v.subscribe_stats()?),
             Self::Command(c) => StatsStream::Local(c.subscribe_stats()?),
             #[cfg(feature = "remote")]
-            Self::Remote(r) => StatsStream::Remote(r.subscribe_stats()?),
+            Self::Remote(r) => StatsStream::Remote(Box::new(r.subscribe_stats()?)),
         })
     }
 
@@ -119,7 +119,7 @@ pub enum States {
     Local(Subscription<StateSample>),
     /// Zenoh, through the bridge.
     #[cfg(feature = "remote")]
-    Remote(rtd_bridge::RemoteStream<rtd_bridge::wire::TetherState>),
+    Remote(Box<rtd_bridge::RemoteStream<rtd_bridge::wire::TetherState>>),
 }
 
 impl States {
@@ -170,7 +170,7 @@ pub enum StatsStream {
     Local(Subscription<DaemonStats>),
     /// Zenoh, through the bridge.
     #[cfg(feature = "remote")]
-    Remote(rtd_bridge::RemoteStream<DaemonStats>),
+    Remote(Box<rtd_bridge::RemoteStream<DaemonStats>>),
 }
 
 impl StatsStream {

@@ -199,11 +199,16 @@ fn a_cut_link_brings_the_streamed_joint_to_rest_and_the_bridge_serves_again() {
     if let Err(stall) = cut_link(&v) {
         // The simulated board's watchdog (or the daemon's timing fault) latched after an RT stall in the
         // cut's own window, longer than the watchdog: the machine, not the bridge. Once more, on a fresh rig.
-        eprintln!("the joint faulted after an RT stall in the cut's window ({stall}): once more on a fresh rig");
+        eprintln!(
+            "the joint faulted after an RT stall in the cut's window ({stall}): once more on a fresh rig"
+        );
         drop(v);
         let v = Vehicle::start(TEST, &[]).expect("the rig came up a moment ago");
         if let Err(stall) = cut_link(&v) {
-            panic!("retry: the joint faulted again after an RT stall ({stall})\n{}", v.log());
+            panic!(
+                "retry: the joint faulted again after an RT stall ({stall})\n{}",
+                v.log()
+            );
         }
     }
 }
@@ -278,7 +283,11 @@ fn cut_link(v: &Vehicle) -> Result<(), String> {
         if let Some(stall) = stalled_fault(v, &s, cut.seq.saturating_sub(100)) {
             return Err(stall);
         }
-        assert_eq!(j.mode(), Ok(JointMode::Enabled), "the joint holds, enabled: {j:?}");
+        assert_eq!(
+            j.mode(),
+            Ok(JointMode::Enabled),
+            "the joint holds, enabled: {j:?}"
+        );
     }
     let rest_at = rest_at.expect("the joint came to rest");
     assert!(
@@ -341,7 +350,8 @@ fn stalled_fault(v: &Vehicle, s: &rtd_ipc_types::StateSample, from_seq: u64) -> 
         std::thread::sleep(Duration::from_millis(20));
     }
     let stalls = v.stalls_between(from_seq, s.seq);
-    let explained = (j.faults.contains(FaultBits::WATCHDOG) && stalls.longest_away_ns() + PERIOD_NS > WATCHDOG_NS)
+    let explained = (j.faults.contains(FaultBits::WATCHDOG)
+        && stalls.longest_away_ns() + PERIOD_NS > WATCHDOG_NS)
         || (j.faults.contains(FaultBits::TIMING) && stalls.longest_away_ns() > 0);
     assert!(
         explained,

@@ -27,10 +27,10 @@ pub enum Source {
     Remote {
         /// The bridge's client.
         remote: rtd_bridge::Remote,
-        /// Its state stream.
-        states: rtd_bridge::RemoteStream<rtd_bridge::wire::TetherState>,
+        /// Its state stream (boxed: a remote stream keeps its newest sample, the size of a whole state).
+        states: Box<rtd_bridge::RemoteStream<rtd_bridge::wire::TetherState>>,
         /// Its statistics.
-        stats: rtd_bridge::RemoteStream<DaemonStats>,
+        stats: Box<rtd_bridge::RemoteStream<DaemonStats>>,
     },
 }
 
@@ -67,8 +67,8 @@ impl Source {
                 };
                 let remote = rtd_bridge::Remote::open(&opts, config.instance())?;
                 Ok(Self::Remote {
-                    states: remote.subscribe_state()?,
-                    stats: remote.subscribe_stats()?,
+                    states: Box::new(remote.subscribe_state()?),
+                    stats: Box::new(remote.subscribe_stats()?),
                     remote,
                 })
             }

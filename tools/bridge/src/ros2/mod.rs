@@ -110,6 +110,9 @@ pub struct Ros2Options {
 /// How often `/diagnostics` is sent when nothing changes.
 const DIAGNOSTICS_EVERY: Duration = Duration::from_secs(1);
 
+/// When `/diagnostics` was last sent, each joint's (mode, faults) then, and the verdict then.
+type LastDiagnostics = (Instant, Vec<(u8, u32)>, TrajectoryVerdict);
+
 struct Ros2 {
     options: Ros2Options,
     info: DaemonInfo,
@@ -117,7 +120,7 @@ struct Ros2 {
     diagnostics: Publisher,
     verdict: TrajectoryVerdict,
     last_joint_states_ns: Option<u64>,
-    last_diagnostics: Option<(Instant, Vec<(u8, u32)>, TrajectoryVerdict)>,
+    last_diagnostics: Option<LastDiagnostics>,
 }
 
 /// How long the ROS 2 side waits before it looks for the daemon again.

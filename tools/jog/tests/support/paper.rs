@@ -68,7 +68,12 @@ pub trait Jogged {
         );
         for again in [&["clear"][..], &["enable"], args] {
             let o = self.jog(again);
-            assert_eq!(o.status.code(), Some(0), "retry: jog {again:?}: {o:?}\n{}", self.log());
+            assert_eq!(
+                o.status.code(),
+                Some(0),
+                "retry: jog {again:?}: {o:?}\n{}",
+                self.log()
+            );
             if again == args {
                 return o;
             }
