@@ -553,3 +553,39 @@ fn enable_and_set_zero_without_a_position_say_so_not_busy() {
         Err(RejectReason::NoPosition)
     );
 }
+
+/// Issue 14's soak: 24 of its 32 unattributed following-error faults came 2–10 cycles after the soak cleared a
+/// fault and re-enabled a joint that was still coasting at full speed. Enable must catch a moving joint: the
+/// reference starts at the measured position *and velocity* and brakes to rest at the acceleration limit, instead
+/// of holding the position the joint passed at enable (which trips the following error within a few cycles), and
+/// the disturbance observer starts at that velocity (started at rest, it kicked −4.9 A 0.2 s after the joint had
+/// come to rest).
+#[test]
+fn enable_catches_a_coasting_joint_and_brakes_it_to_rest() {
+    // The paper's wrist with its defaults, the disturbance observer on.
+    let mut rig = enabled_homed();
+    rig.command(0, jog(8.0, 2000)).unwrap();
+    rig.run(300);
+    assert!(rig.state(0).velocity_rad_s > 7.5, "{:?}", rig.state(0));
+    rig.command(0, Command::Disable).unwrap();
+    rig.run(5);
+    let coasting = rig.state(0).velocity_rad_s;
+    assert!(coasting > 6.0, "the joint coasts after disable: {coasting} rad/s");
+    rig.command(0, Command::Enable).unwrap();
+    let mut max_error = 0.0_f64;
+    for _ in 0..600 {
+        rig.step();
+        let s = rig.state(0);
+        assert!(
+            s.faults.is_empty(),
+            "enable at {coasting} rad/s latched {:?}: {s:?}",
+            s.faults
+        );
+        max_error = max_error.max(s.following_error_rad.abs());
+    }
+    let s = rig.state(0);
+    assert_eq!(s.mode(), Ok(JointMode::Enabled));
+    assert_eq!(s.motion(), Ok(MotionKind::Idle), "{s:?}");
+    assert!(s.velocity_rad_s.abs() < 0.05, "at rest: {s:?}");
+    assert!(max_error < 0.05, "following error while braking: {max_error} rad");
+}

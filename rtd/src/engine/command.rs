@@ -150,8 +150,11 @@ impl JointRuntime {
             if !present.is_empty() {
                 return Err(RejectReason::Faulted { faults: present });
             }
-            self.motion.reset_to(position);
-            self.control.reset();
+            // A joint still coasting (re-enabled right after a fault) is caught at its velocity and braked.
+            let velocity = self.feedback.velocity_rad_s;
+            self.motion
+                .catch(position, velocity, self.limits.acceleration_rad_s2);
+            self.control.reset_moving(velocity);
         }
         self.drive = next;
         Ok(())

@@ -95,6 +95,8 @@ struct ObserverState {
     applied_a: f64,
     /// Start from the next measured position (set by [`JointLoop::reset`] and after a non-finite output).
     rearm: bool,
+    /// The velocity the estimate starts with when it re-arms, rad/s (0 but for [`JointLoop::reset_moving`]).
+    rearm_velocity_rad_s: f64,
 }
 
 /// Feedback + feedforward + observer compensation + saturation for one joint.
@@ -140,6 +142,7 @@ impl JointLoop {
                 observer: o.with_innovation_gate(Some(OBSERVER_INNOVATION_GATE_RAD)),
                 applied_a: 0.0,
                 rearm: true,
+                rearm_velocity_rad_s: 0.0,
             })
         } else {
             None
@@ -162,10 +165,25 @@ impl JointLoop {
     /// Bumpless start: zero the controller state and re-arm the observer, which starts from the position
     /// measured in the next [`JointLoop::step`] (at rest, `d̂ = 0`).
     pub fn reset(&mut self) {
+        self.reset_moving(0.0);
+    }
+
+    /// [`JointLoop::reset`] for a joint that moves at `velocity_rad_s` (enabled while it coasts): the observer
+    /// starts from the next measured position at this velocity. Started at rest instead, its one-cycle prediction
+    /// misses by the joint's travel per cycle, which its innovation gate takes for a stall: the estimate keeps
+    /// re-seeding at zero velocity and, once the joint slows under the gate, corrects the whole velocity error
+    /// into its disturbance at once (`rtd/tests/engine_commands.rs`, the coasting joint: a −4.9 A kick 0.2 s after
+    /// the joint came to rest). Not finite counts as rest.
+    pub fn reset_moving(&mut self, velocity_rad_s: f64) {
         self.controller.reset();
         if let Some(o) = &mut self.observer {
             o.rearm = true;
             o.applied_a = 0.0;
+            o.rearm_velocity_rad_s = if velocity_rad_s.is_finite() {
+                velocity_rad_s
+            } else {
+                0.0
+            };
         }
     }
 
@@ -201,9 +219,14 @@ impl JointLoop {
             return 0.0;
         }
         if o.rearm {
-            o.observer.reset(position_rad);
+            o.observer.reset_to(Estimate {
+                position_rad,
+                velocity_rad_s: o.rearm_velocity_rad_s,
+                disturbance_rad_s2: 0.0,
+            });
             o.applied_a = 0.0;
             o.rearm = false;
+            o.rearm_velocity_rad_s = 0.0;
         }
         o.observer.update(position_rad, o.applied_a);
         o.observer.compensation_a().clamp(-limit, limit)
@@ -263,6 +286,7 @@ impl JointLoop {
         if let Some(o) = &mut self.observer {
             o.rearm = true;
             o.applied_a = 0.0;
+            o.rearm_velocity_rad_s = 0.0;
         }
         LoopOutput {
             iq_a: 0.0,

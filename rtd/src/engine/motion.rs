@@ -33,6 +33,8 @@ pub const MAX_MOVE_DURATION_S: f64 = 3600.0;
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum StopCause {
     Command,
+    /// Enabled while moving: the reference caught the joint at its measured velocity.
+    Catch,
     JogDeadman,
     StreamTimeout,
     Limit,
@@ -88,6 +90,21 @@ impl Motion {
     /// Bumpless restart: hold at the measured position, forget any motion.
     pub fn reset_to(&mut self, position_rad: f64) {
         *self = Self::new(position_rad);
+    }
+
+    /// Bumpless start on a joint that may still be moving (enabled while it coasts): the reference starts at the
+    /// measured `position_rad` and `velocity_rad_s` and ramps to rest at `deceleration_rad_s2`, then holds. A
+    /// reference held at the position the joint passed at enable would leave it a following error that grows by
+    /// its velocity every cycle. A velocity that is not finite counts as rest.
+    pub fn catch(&mut self, position_rad: f64, velocity_rad_s: f64, deceleration_rad_s2: f64) {
+        self.reset_to(position_rad);
+        if velocity_rad_s.is_finite() && velocity_rad_s != 0.0 {
+            self.reference.velocity_rad_s = velocity_rad_s;
+            self.mode = Mode::Stopping {
+                deceleration_rad_s2,
+                cause: StopCause::Catch,
+            };
+        }
     }
 
     /// Shift the reference (and a running move or stream) by `delta_rad`: the coordinates changed (homing), the
@@ -325,7 +342,7 @@ impl Motion {
             match cause {
                 StopCause::JogDeadman => warnings.insert(WarningBits::JOG_DEADMAN),
                 StopCause::StreamTimeout => warnings.insert(WarningBits::STREAM_TIMEOUT),
-                StopCause::Command | StopCause::Limit => {}
+                StopCause::Command | StopCause::Catch | StopCause::Limit => {}
             }
             if self.reference.velocity_rad_s == 0.0 {
                 self.mode = Mode::Hold;
