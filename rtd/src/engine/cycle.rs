@@ -25,15 +25,15 @@ use super::runtime::JointRuntime;
 use super::safety::{Fault, FaultPolicy, Reaction};
 use super::timing::OverrunWindow;
 
-/// What [`JointRuntime::control`] reports to the engine.
+/// What the joints' [`JointRuntime::control`] steps of one cycle report to the engine, summed in place.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub(super) struct ControlOutcome {
+pub(super) struct ControlTotals {
     /// Faults newly latched.
     pub new_faults: u32,
-    /// Expected frames missing this cycle (0..=2).
+    /// Expected frames missing this cycle.
     pub missed: u32,
-    /// The homing changed (restore decided, set-zero).
-    pub homing_changed: bool,
+    /// Bit `j` set: joint `j`'s homing changed (restore decided, set-zero).
+    pub homing_changed: u64,
 }
 
 /// What the engine knows of this cycle that the joint does not.
@@ -49,11 +49,16 @@ pub(super) struct CycleInputs {
     pub bus: BusCondition,
     /// The loop's overruns within the window now.
     pub overruns: OverrunWindow,
+    /// The joint's index (its bit in [`ControlTotals::homing_changed`]).
+    pub joint: usize,
 }
 
 impl JointRuntime {
-    /// Step 4 of the engine's cycle for this joint (see the module's list).
-    pub(super) fn control(&mut self, cycle: CycleInputs, policy: &FaultPolicy) -> ControlOutcome {
+    /// Step 4 of the engine's cycle for this joint (see the module's list): its new faults, missed frames and
+    /// homing change are added to `totals` in place. (Returned as a small struct and added by the caller, the
+    /// two `u32` counts were read back as one 8-byte load over two 4-byte stores, a store-to-load forwarding stall
+    /// on every joint of every cycle: 2 % of `Engine::cycle` in `perf`, issue 13.)
+    pub(super) fn control(&mut self, cycle: CycleInputs, policy: &FaultPolicy, totals: &mut ControlTotals) {
         let now = cycle.now;
         (self.cycle_at, self.overruns) = (now, cycle.overruns);
         let mut faults = FaultSet::default();
@@ -80,10 +85,12 @@ impl JointRuntime {
             warnings.insert(WarningBits::NOT_HOMED);
         }
         self.warnings = warnings;
-        ControlOutcome {
-            new_faults,
-            missed,
-            homing_changed: self.take_homing_changed(),
+        totals.new_faults = totals.new_faults.saturating_add(new_faults);
+        totals.missed = totals.missed.saturating_add(missed);
+        if self.take_homing_changed() {
+            totals.homing_changed |= 1u64
+                .checked_shl(u32::try_from(cycle.joint).unwrap_or(u32::MAX))
+                .unwrap_or(0);
         }
     }
 
@@ -116,6 +123,11 @@ impl JointRuntime {
 
     /// One policy decision over `faults` and its action; every fault latches. Returns the faults newly latched.
     pub(super) fn react(&mut self, faults: &FaultSet, policy: &FaultPolicy) -> u32 {
+        // Nearly every cycle finds nothing: skip the latch walk and the policy (callgrind: 36 instructions per
+        // joint and cycle of the replayed move, issue 13).
+        if faults.is_empty() {
+            return 0;
+        }
         let mut new = 0;
         for fault in faults.iter() {
             new += u32::from(self.latch.latch(fault, self.cycle_at, self.overruns));

@@ -35,7 +35,7 @@ use rtd_time::Nanos;
 
 use super::bus::BusSlot;
 use super::cia402;
-use super::cycle::CycleInputs;
+use super::cycle::{ControlTotals, CycleInputs};
 use super::dispatch;
 use super::multiturn::{HomingRecord, RestoreOutcome};
 use super::runtime::JointRuntime;
@@ -254,9 +254,12 @@ impl Engine {
     pub fn handle_frame(&mut self, now: Nanos, bus: usize, event: BusEvent) {
         let late = self.cycle_now.is_none();
         match event {
-            BusEvent::Frame(frame) => {
+            // By reference into the event: moving the frame out first copied it with an 8-byte load over the
+            // transport's narrower stores, a store-to-load forwarding stall on every frame (7 % of
+            // `Engine::cycle` in `perf` of `rtd-bench cost`, issue 13).
+            BusEvent::Frame(ref frame) => {
                 if let Some(slot) = self.buses.get_mut(bus) {
-                    dispatch::frame(slot, &mut self.joints, &frame, now, late);
+                    dispatch::frame(slot, &mut self.joints, frame, now, late);
                 }
             }
             BusEvent::Error(e) => {
@@ -319,6 +322,7 @@ impl Engine {
             ..CycleReport::default()
         };
         let overruns = self.timing.window(at);
+        let mut totals = ControlTotals::default();
         for (j, slot) in self.joints.iter_mut().enumerate() {
             let bus_index = slot.settings.bus;
             let condition = self
@@ -332,15 +336,9 @@ impl Engine {
                 started,
                 bus: condition,
                 overruns,
+                joint: j,
             };
-            let outcome = slot.control(inputs, &self.policy);
-            report.new_faults = report.new_faults.saturating_add(outcome.new_faults);
-            report.missed_frames = report.missed_frames.saturating_add(outcome.missed);
-            if outcome.homing_changed {
-                report.homing_changed |= 1u64
-                    .checked_shl(u32::try_from(j).unwrap_or(u32::MAX))
-                    .unwrap_or(0);
-            }
+            slot.control(inputs, &self.policy, &mut totals);
             let cmd = slot.command_frame();
             if let (Some(bus), Some(bslot)) = (buses.get_mut(bus_index), self.buses.get_mut(bus_index)) {
                 let sent = cmd.is_some_and(|frame| bslot.send(bus, &frame));
@@ -350,6 +348,9 @@ impl Engine {
                 slot.fill_state(self.seq, at, state);
             }
         }
+        report.new_faults = report.new_faults.saturating_add(totals.new_faults);
+        report.missed_frames = totals.missed;
+        report.homing_changed = totals.homing_changed;
         // Batching transports (CAN over UDP) send the cycle's commands now, not next cycle.
         self.flush(buses);
         report

@@ -272,7 +272,8 @@ impl JointRuntime {
             MotionKind::Idle
         });
         s.set_homed(self.tracker.is_homed());
-        let emcy = self.cia402.and_then(|l| l.latched_emcy);
+        // By reference: `Option<Cia402Link>` by value copied the whole link on every cycle of every joint.
+        let emcy = self.cia402.as_ref().and_then(|l| l.latched_emcy);
         s.set_drive_emcy(emcy.filter(|_| self.latch.bits().contains(FaultBits::DRIVE_EMCY)));
     }
 }

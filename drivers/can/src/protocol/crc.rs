@@ -41,6 +41,7 @@ const fn build_table() -> [u8; 256] {
 
 /// Feed `bytes` into a running CRC register `crc` (start with [`INIT`], finish with `^ XOR_OUT`).
 #[must_use]
+#[inline]
 pub fn update(mut crc: u8, bytes: &[u8]) -> u8 {
     for &b in bytes {
         // A u8 index into a 256-entry table is always in bounds.
@@ -60,6 +61,7 @@ pub fn crc8(bytes: &[u8]) -> u8 {
 
 /// The protocol CRC of a frame with identifier `id` whose payload, without the CRC byte, is `body`.
 #[must_use]
+#[inline]
 pub fn frame_crc(id: u16, body: &[u8]) -> u8 {
     let [lo, hi] = id.to_le_bytes();
     update(update(INIT, &[lo, hi]), body) ^ XOR_OUT

@@ -208,6 +208,7 @@ pub fn decode(frame: &CanFrame) -> Result<Message, DecodeError> {
 
 /// Finish a frame: write the CRC of `id` and `data[..len - 1]` into `data[len - 1]`. The caller has put
 /// the counter at `len - 2`.
+#[inline]
 pub(crate) fn seal(id: u16, mut data: [u8; 8], len: usize) -> CanFrame {
     let len = len.clamp(1, 8);
     let (body, rest) = data.split_at_mut(len - 1);
