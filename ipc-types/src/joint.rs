@@ -6,7 +6,7 @@
 
 use iceoryx2::prelude::ZeroCopySend;
 
-use crate::{FaultBits, UnknownValue, WarningBits};
+use crate::{FaultBits, HomingRestore, UnknownValue, WarningBits};
 
 /// The joint's power state machine, modelled on CiA 402.
 ///
@@ -146,7 +146,10 @@ pub struct JointState {
     /// A CiA 402 drive's latched EMCY: error code (little-endian) and error register; all zero for none. Taken
     /// from bytes that were reserved (zero), so the layout and a v1 reader stay as they were.
     drive_emcy: [u8; 3],
-    _reserved: [u8; 2],
+    /// What became of the stored homing at start-up ([`HomingRestore`]); taken from a reserved (zero) byte, so
+    /// 0 is "none" for a v1 reader and writer alike.
+    homing_restore: u8,
+    _reserved: [u8; 1],
 }
 
 const _: () = assert!(core::mem::size_of::<JointState>() == 88);
@@ -170,7 +173,8 @@ impl JointState {
         motion: MotionKind::Idle as u8,
         homed: 0,
         drive_emcy: [0; 3],
-        _reserved: [0; 2],
+        homing_restore: HomingRestore::None as u8,
+        _reserved: [0; 1],
     };
 
     /// The power mode.
@@ -226,6 +230,21 @@ impl JointState {
     }
 }
 
+impl JointState {
+    /// What became of the stored homing at start-up.
+    ///
+    /// # Errors
+    /// [`UnknownValue`] if the stored byte is not a [`HomingRestore`].
+    pub fn homing_restore(&self) -> Result<HomingRestore, UnknownValue> {
+        HomingRestore::try_from(self.homing_restore)
+    }
+
+    /// Set what became of the stored homing.
+    pub fn set_homing_restore(&mut self, restore: HomingRestore) {
+        self.homing_restore = restore as u8;
+    }
+}
+
 impl Default for JointState {
     fn default() -> Self {
         Self::ZERO
@@ -254,7 +273,8 @@ mod tests {
         assert_eq!(core::mem::offset_of!(JointState, motion), 81);
         assert_eq!(core::mem::offset_of!(JointState, homed), 82);
         assert_eq!(core::mem::offset_of!(JointState, drive_emcy), 83);
-        assert_eq!(core::mem::offset_of!(JointState, _reserved), 86);
+        assert_eq!(core::mem::offset_of!(JointState, homing_restore), 86);
+        assert_eq!(core::mem::offset_of!(JointState, _reserved), 87);
     }
 
     #[test]

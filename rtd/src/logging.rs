@@ -36,6 +36,9 @@ pub enum LogCode {
     /// A joint's stored homing was discarded because the live motor angle disagrees with the stored one:
     /// `[cycle, joint index, difference in resolver counts, tolerance in counts]`.
     HomingDiscarded,
+    /// A joint's stored homing was discarded because it would put the joint outside its soft limits:
+    /// `[cycle, joint index, the position it gives, µrad (saturated), 0]`.
+    HomingOutsideLimits,
     /// `clock_nanosleep` failed: `[cycle, errno, 0, 0]`.
     SleepFailed,
     /// Records were lost because this ring was full: `[records dropped since the last report, 0, 0, 0]`
@@ -76,6 +79,13 @@ impl fmt::Display for LogRecord {
                 "cycle {a}: joint {b}: stored homing discarded: the live motor angle is {c} counts (of 65536 per \
                  motor turn) from the stored one, more than the tolerance of {d}: the motor turned while the \
                  daemon was down; the joint starts unhomed, home it again"
+            ),
+            LogCode::HomingOutsideLimits => write!(
+                f,
+                "cycle {a}: joint {b}: stored homing discarded: it puts the joint at {} rad, outside its soft \
+                 limits (limits changed, or the record is stale or another joint's); the joint starts unhomed, \
+                 home it again",
+                c as f64 * 1e-6
             ),
             LogCode::SleepFailed => write!(f, "cycle {a}: clock_nanosleep failed with errno {b}"),
             LogCode::Dropped => write!(f, "RT log ring full: {a} record(s) lost"),

@@ -10,7 +10,7 @@ use std::time::Duration;
 
 use daemon_support::{Daemon, RTD, collect, command_ok, instance, rtd, temp_dir, write_config};
 use nix::sys::signal::Signal;
-use rtd_ipc_types::JointCommand;
+use rtd_ipc_types::{HomingRestore, JointCommand};
 
 const START: Duration = Duration::from_secs(20);
 
@@ -38,10 +38,14 @@ fn spawn_default(tag: &str, dir: &Path, args: &[&str], envs: &[(&str, &Path)]) -
 }
 
 fn homed_at(d: &mut Daemon) -> Option<f64> {
+    let j = joint0(d);
+    j.homed().then_some(j.position_rad)
+}
+
+fn joint0(d: &mut Daemon) -> rtd_ipc_types::JointState {
     let client = d.client(START);
     let sub = client.subscribe_state().unwrap();
-    let j = collect(&sub, Duration::from_millis(300)).last().unwrap().joints()[0];
-    j.homed().then_some(j.position_rad)
+    collect(&sub, Duration::from_millis(300)).last().unwrap().joints()[0]
 }
 
 /// Sets zero once the joint has feedback (before it the engine answers `NoPosition`).
@@ -218,7 +222,10 @@ fn a_restart_says_why_it_discarded_a_stored_homing() {
         &sim.replace("initial_position_rad = 0.0", "initial_position_rad = 0.2"),
     );
     let mut d = Daemon::spawn_in("discard", dir.clone(), &args, &[]);
-    assert_eq!(homed_at(&mut d), None);
+    let j = joint0(&mut d);
+    assert!(!j.homed());
+    // The reason reaches the clients' state too (`jog status`), not only the log.
+    assert_eq!(j.homing_restore(), Ok(HomingRestore::AngleMismatch));
     d.signal(Signal::SIGTERM);
     d.wait(Duration::from_secs(5));
     let log = d.stderr();
@@ -247,6 +254,29 @@ fn a_restart_says_why_it_discarded_a_stored_homing() {
             "joint wrist: stored homing discarded: it was taken on bus sim0 resolver node 1 motor node 2, \
                       the joint is now on bus sim0 resolver node 3"
         ),
+        "{log}"
+    );
+    drop(d);
+    // The soft limits were narrowed below where the record puts the joint: discarded, and the log said nothing
+    // of it before (only the angle mismatch was logged).
+    write_config(&dir, sim);
+    let mut d = Daemon::spawn_in("discard", dir.clone(), &args, &[]);
+    home_and_stop(&mut d, 1.0);
+    drop(d);
+    write_config(
+        &dir,
+        &sim.replace("position_max_rad = 10.0", "position_max_rad = 0.5"),
+    );
+    let mut d = Daemon::spawn_in("discard", dir.clone(), &args, &[]);
+    let j = joint0(&mut d);
+    assert!(!j.homed());
+    assert_eq!(j.homing_restore(), Ok(HomingRestore::OutsideLimits));
+    d.signal(Signal::SIGTERM);
+    d.wait(Duration::from_secs(5));
+    let log = d.stderr();
+    assert!(
+        log.contains("joint 0: stored homing discarded: it puts the joint at 1")
+            && log.contains("outside its soft limits"),
         "{log}"
     );
     let _ = std::fs::remove_dir_all(&dir);

@@ -6,8 +6,8 @@ use core::time::Duration;
 use rtd::engine::{HomingRecord, JointSettings, RestoreOutcome};
 use rtd::rig::Rig;
 use rtd_ipc_types::{
-    Command, CommandField, CommandRequest, JointCommand, JointMode, MotionKind, MoveTarget, RejectReason,
-    WarningBits,
+    Command, CommandField, CommandRequest, HomingRestore, JointCommand, JointMode, MotionKind, MoveTarget,
+    RejectReason, WarningBits,
 };
 use rtd_joint_sim::SimJointConfig;
 
@@ -411,6 +411,7 @@ fn homing_is_restored_only_if_the_motor_angle_agrees() {
     assert_eq!(report.homing_changed, 1);
     assert_eq!(rig.engine.restore_outcome(0), Some(RestoreOutcome::Restored));
     assert!(rig.state(0).homed());
+    assert_eq!(rig.state(0).homing_restore(), Ok(HomingRestore::Restored));
     assert!((rig.state(0).position_rad - 0.7).abs() < 1e-3);
 
     // The same record, but the motor was turned by a quarter turn while the daemon was down: unhomed.
@@ -429,6 +430,8 @@ fn homing_is_restored_only_if_the_motor_angle_agrees() {
         })
     );
     assert!(!rig.state(0).homed());
+    // The reason reaches the state a tool reads (`jog status`), not only the log.
+    assert_eq!(rig.state(0).homing_restore(), Ok(HomingRestore::AngleMismatch));
     rig.command(0, Command::Enable).unwrap();
     assert_eq!(rig.command(0, move_to(0.0)), Err(RejectReason::NotHomed));
 }

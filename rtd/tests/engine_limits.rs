@@ -10,7 +10,8 @@ use rtd::engine::motion::MAX_MOVE_DURATION_S;
 use rtd::engine::{HomingRecord, JointSettings, RestoreOutcome};
 use rtd::rig::Rig;
 use rtd_ipc_types::{
-    Command, CommandField, FaultBits, JointMode, MotionKind, MoveTarget, RejectReason, WarningBits,
+    Command, CommandField, FaultBits, HomingRestore, JointMode, MotionKind, MoveTarget, RejectReason,
+    WarningBits,
 };
 use rtd_joint_sim::SimJointConfig;
 
@@ -302,6 +303,8 @@ fn a_stored_homing_that_puts_the_joint_outside_its_limits_is_not_restored() {
         other => panic!("{other:?}"),
     }
     assert!(!rig.state(0).homed());
+    // Tools see why (`jog status`): the state carries the reason.
+    assert_eq!(rig.state(0).homing_restore(), Ok(HomingRestore::OutsideLimits));
     assert_eq!(rig.engine.homing_record(0), None);
     // The agreeing record still restores.
     let mut rig = Rig::single(

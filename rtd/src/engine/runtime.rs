@@ -7,7 +7,7 @@
 use rtd_can::CanFrame;
 use rtd_can::protocol::{MotorHealth, MotorStatus, NodeId, ResolverSample};
 use rtd_ipc_types::{
-    FaultBits, JointCanCounters, JointMode, JointSetpoint, JointState, MotionKind, WarningBits,
+    FaultBits, HomingRestore, JointCanCounters, JointMode, JointSetpoint, JointState, MotionKind, WarningBits,
 };
 use rtd_time::Nanos;
 
@@ -272,6 +272,12 @@ impl JointRuntime {
             MotionKind::Idle
         });
         s.set_homed(self.tracker.is_homed());
+        s.set_homing_restore(match self.restore_outcome {
+            None => HomingRestore::None,
+            Some(RestoreOutcome::Restored) => HomingRestore::Restored,
+            Some(RestoreOutcome::Mismatch { .. }) => HomingRestore::AngleMismatch,
+            Some(RestoreOutcome::OutsideLimits { .. }) => HomingRestore::OutsideLimits,
+        });
         // By reference: `Option<Cia402Link>` by value copied the whole link on every cycle of every joint.
         let emcy = self.cia402.as_ref().and_then(|l| l.latched_emcy);
         s.set_drive_emcy(emcy.filter(|_| self.latch.bits().contains(FaultBits::DRIVE_EMCY)));

@@ -307,6 +307,14 @@ impl RtCycle {
                     LogCode::HomingDiscarded,
                     [seq, j as i64, i64::from(difference_counts), tolerance],
                 );
+            } else if let Some(RestoreOutcome::OutsideLimits { position_rad }) =
+                self.engine.restore_outcome(j)
+            {
+                // Saturating float-to-int: a non-finite or huge position reads as the i64 bound.
+                #[allow(clippy::cast_possible_truncation)]
+                let micro = (position_rad * 1e6) as i64;
+                self.log
+                    .push(LogCode::HomingOutsideLimits, [seq, j as i64, micro, 0]);
             }
         }
 

@@ -24,6 +24,7 @@ mod interrupt;
 pub mod metrics;
 pub mod render;
 pub mod session;
+pub mod status;
 pub mod stop;
 pub mod stream;
 mod wait;

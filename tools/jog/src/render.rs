@@ -74,6 +74,7 @@ pub fn joint_json(info: &DaemonInfo, index: u16, j: &JointState) -> Value {
         "mode": mode_str(j),
         "motion": motion_str(j),
         "homed": j.homed(),
+        "homing_restore": crate::status::homing_restore_json(j),
         "position_rad": j.position_rad,
         "velocity_rad_s": j.velocity_rad_s,
         "setpoint_position_rad": j.setpoint_position_rad,
@@ -199,6 +200,13 @@ pub fn status_text(info: &DaemonInfo, state: &StateSample, stats: Option<&Daemon
             j.iq_measured_a,
             faults_text(j),
             list_or_dash(&warning_names(j.warnings)),
+        );
+    }
+    for (i, reason) in crate::status::discarded_homings(state.joints()) {
+        let _ = writeln!(
+            out,
+            "{}: stored homing discarded at start: {reason}",
+            joint_name(info, i)
         );
     }
     let period_ms = info.period_ns as f64 / 1e6;
@@ -337,9 +345,18 @@ mod tests {
         s.joints[1].position_rad = 1.25;
         let mut stats = DaemonStats::ZERO;
         stats.lateness.record(12_000);
+        s.joints[0].set_homing_restore(rtd_ipc_types::HomingRestore::AngleMismatch);
         let text = status_text(&info(), &s, Some(&stats));
+        assert!(
+            text.contains("wrist: stored homing discarded at start: the motor angle differs"),
+            "{text}"
+        );
+        assert_eq!(
+            status_json(&info(), &s, None)["joints"][0]["homing_restore"],
+            "discarded-angle-mismatch"
+        );
         let lines: Vec<&str> = text.lines().collect();
-        assert_eq!(lines.len(), 4, "{text}");
+        assert_eq!(lines.len(), 5, "{text}");
         assert!(lines[1].contains("wrist") && lines[1].contains("fault") && lines[1].contains("watchdog"));
         // A CiA 402 drive's EMCY shows with its code and register, in the table and in JSON.
         let mut e = s;
@@ -358,9 +375,9 @@ mod tests {
         assert!(joint_json(&info(), 1, &e.joints[1])["drive_emcy"].is_null());
         assert!(lines[2].contains("#1") && lines[2].contains("yes") && lines[2].contains("1.25000"));
         assert!(
-            lines[3].contains("cycle 42") && lines[3].contains("lateness p99"),
+            lines[4].contains("cycle 42") && lines[4].contains("lateness p99"),
             "{}",
-            lines[3]
+            lines[4]
         );
 
         let v = status_json(&info(), &s, None);
