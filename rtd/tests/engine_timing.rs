@@ -225,3 +225,36 @@ fn a_following_error_after_a_stall_keeps_the_stall_in_its_record() {
     assert!(!rig.state(0).faults.is_empty());
     assert_eq!(rig.engine.first_fault_overruns(0), None);
 }
+
+/// Issue 14's soak left 7 following errors that no re-enable explains, each within 60 cycles after stalls of
+/// 12–15 ms, shorter than the boards' 20 ms watchdog. One stall of that length alone does not do it: a 15 ms stall
+/// anywhere in the soak's move (−1 → +1 rad at the limits, 85 phases 9 ms apart) leaves at most 0.22 rad of error
+/// and no fault. So those faults need more than one stall (the soak's came in bursts: six stalls of 10–14 ms within
+/// 0.1 s) and are not a defect of the loop's recovery from one.
+#[test]
+fn one_stall_under_the_watchdog_anywhere_in_a_move_trips_nothing() {
+    for k in (0..760).step_by(9) {
+        let mut rig = Rig::single(
+            JointSettings::paper_wrist("j"),
+            SimJointConfig::default(),
+            Duration::from_millis(1),
+        )
+        .unwrap();
+        rig.run(3);
+        rig.command(0, Command::Enable).unwrap();
+        rig.command(0, Command::SetZero { position_rad: -1.0 }).unwrap();
+        rig.run(3);
+        start_move(&mut rig, 1.0);
+        rig.run(k);
+        rig.stall(15);
+        for c in 0..300 {
+            rig.step();
+            let s = rig.state(0);
+            assert!(
+                s.faults.is_empty(),
+                "stall at cycle {k} of the move: {:?} {c} cycles after",
+                s.faults
+            );
+        }
+    }
+}
