@@ -37,6 +37,12 @@ type Svc = ipc::Service;
 
 /// Samples each subscriber receives first and does not count (the history sample, connection set-up).
 const WARMUP: u64 = 20;
+// Nor does a sample whose cycle ended before the receiver had opened all its subscribers: the daemon publishes
+// all along, so while the receiver opens its N subscribers one after the other (16 took 30–60 ms here) the first
+// ones queue what the daemon publishes meanwhile, and that backlog, read once the last one is open, is not
+// publish → receive latency. Counting it gave the daemon's 16-subscriber row its 19–44 ms p99 (issue 12); the
+// bare and eventfd publishers start only after the barrier, so they never had a backlog.
+
 /// How long the receiver keeps polling after the publishing side stopped.
 const DRAIN: Duration = Duration::from_millis(50);
 
@@ -93,7 +99,9 @@ where
 {
     thread::spawn(move || {
         crate::rtenv::apply(&sched);
+        let opening = monotonic_now();
         let opened = open();
+        let opened_at = monotonic_now();
         ready.wait();
         let (_keep, mut subs) = opened?;
         let period_ns = u64::try_from(period.as_nanos())?;
@@ -101,13 +109,16 @@ where
         let mut last: Vec<Option<u64>> = vec![None; subs.len()];
         let mut seen = vec![0u64; subs.len()];
         let (mut lost, mut last_t, mut drain_until) = (0u64, None::<u64>, None::<u64>);
+        let mut backlogged = 0u64;
         loop {
             let mut got = false;
             for ((s, l), n) in subs.iter_mut().zip(&mut last).zip(&mut seen) {
                 while let Some(sample) = s.try_recv()? {
                     let now = monotonic_now();
                     *n += 1;
-                    if *n > WARMUP {
+                    let backlog = sample.t_ns.saturating_add(sample.busy_ns) < opened_at;
+                    backlogged += u64::from(backlog && *n > WARMUP);
+                    if *n > WARMUP && !backlog {
                         lat.push(now.saturating_sub(sample.t_ns.saturating_add(sample.busy_ns)));
                         if let Some(prev) = *l {
                             lost += sample.seq.saturating_sub(prev + 1);
@@ -127,6 +138,14 @@ where
             if !got {
                 idle(last_t, period_ns);
             }
+        }
+        if backlogged > 0 {
+            eprintln!(
+                "rtd-bench e2e: {} subscriber(s) opened in {:.1} ms; {backlogged} sample(s) published meanwhile \
+                 and read after it not counted",
+                subs.len(),
+                opened_at.saturating_sub(opening) as f64 / 1e6
+            );
         }
         Ok((lat, lost))
     })
