@@ -213,22 +213,25 @@ fn a_restart_says_why_it_discarded_a_stored_homing() {
     let sim = include_str!("../../config/sim.toml");
     let config = write_config(&dir, sim);
     let args = ["--config", config.to_str().unwrap(), "--rt-strictness", "warn"];
-    let mut d = Daemon::spawn_in("discard", dir.clone(), &args, &[]);
-    home_and_stop(&mut d, 1.0);
-    drop(d);
+    // Homes at 1 rad under `sim`, restarts under `changed`: joint 0's state and the daemon's log.
+    let restart = |changed: &str| {
+        write_config(&dir, sim);
+        let mut d = Daemon::spawn_in("discard", dir.clone(), &args, &[]);
+        home_and_stop(&mut d, 1.0);
+        drop(d);
+        write_config(&dir, changed);
+        let mut d = Daemon::spawn_in("discard", dir.clone(), &args, &[]);
+        let j = joint0(&mut d);
+        d.signal(Signal::SIGTERM);
+        d.wait(Duration::from_secs(5));
+        (j, d.stderr())
+    };
+
     // The motor was turned while the daemon was down: the live angle disagrees with the stored one.
-    write_config(
-        &dir,
-        &sim.replace("initial_position_rad = 0.0", "initial_position_rad = 0.2"),
-    );
-    let mut d = Daemon::spawn_in("discard", dir.clone(), &args, &[]);
-    let j = joint0(&mut d);
+    let (j, log) = restart(&sim.replace("initial_position_rad = 0.0", "initial_position_rad = 0.2"));
     assert!(!j.homed());
     // The reason reaches the clients' state too (`jog status`), not only the log.
     assert_eq!(j.homing_restore(), Ok(HomingRestore::AngleMismatch));
-    d.signal(Signal::SIGTERM);
-    d.wait(Duration::from_secs(5));
-    let log = d.stderr();
     assert!(
         log.contains("joint 0: stored homing discarded: the live motor angle is")
             && log.contains("tolerance of 64"),
@@ -238,17 +241,10 @@ fn a_restart_says_why_it_discarded_a_stored_homing() {
         log.contains("joint wrist: stored homing offered (motor angle"),
         "{log}"
     );
-    drop(d);
+
     // The joint was moved to other boards: the record is not offered to it.
-    let mut d = Daemon::spawn_in("discard", dir.clone(), &args, &[]);
-    home_and_stop(&mut d, 1.0);
-    drop(d);
-    write_config(&dir, &sim.replace("resolver_node = 1", "resolver_node = 3"));
-    let mut d = Daemon::spawn_in("discard", dir.clone(), &args, &[]);
-    assert_eq!(homed_at(&mut d), None);
-    d.signal(Signal::SIGTERM);
-    d.wait(Duration::from_secs(5));
-    let log = d.stderr();
+    let (j, log) = restart(&sim.replace("resolver_node = 1", "resolver_node = 3"));
+    assert!(!j.homed());
     assert!(
         log.contains(
             "joint wrist: stored homing discarded: it was taken on bus sim0 resolver node 1 motor node 2, \
@@ -256,24 +252,12 @@ fn a_restart_says_why_it_discarded_a_stored_homing() {
         ),
         "{log}"
     );
-    drop(d);
+
     // The soft limits were narrowed below where the record puts the joint: discarded, and the log said nothing
     // of it before (only the angle mismatch was logged).
-    write_config(&dir, sim);
-    let mut d = Daemon::spawn_in("discard", dir.clone(), &args, &[]);
-    home_and_stop(&mut d, 1.0);
-    drop(d);
-    write_config(
-        &dir,
-        &sim.replace("position_max_rad = 10.0", "position_max_rad = 0.5"),
-    );
-    let mut d = Daemon::spawn_in("discard", dir.clone(), &args, &[]);
-    let j = joint0(&mut d);
+    let (j, log) = restart(&sim.replace("position_max_rad = 10.0", "position_max_rad = 0.5"));
     assert!(!j.homed());
     assert_eq!(j.homing_restore(), Ok(HomingRestore::OutsideLimits));
-    d.signal(Signal::SIGTERM);
-    d.wait(Duration::from_secs(5));
-    let log = d.stderr();
     assert!(
         log.contains("joint 0: stored homing discarded: it puts the joint at 1")
             && log.contains("outside its soft limits"),

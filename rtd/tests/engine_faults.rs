@@ -2,6 +2,8 @@
 //! the cycle that detects it, the fault survives until an explicit clear, and the clear works once the cause
 //! is gone. Deterministic: SimBus + ManualClock through `rtd::rig::Rig`.
 
+mod rig_support;
+
 use core::time::Duration;
 
 use rtd::engine::{JointSettings, safety::Fault};
@@ -421,13 +423,7 @@ fn the_motor_boards_watchdog_expiring_latches_watchdog() {
 
 #[test]
 fn a_motor_board_that_does_not_enable_latches_a_state_mismatch() {
-    let mut rig = Rig::single(
-        JointSettings::paper_wrist("j"),
-        SimJointConfig::default(),
-        Duration::from_millis(1),
-    )
-    .unwrap();
-    rig.run(3);
+    let mut rig = rig_support::wrist();
     rig.sim(0).unwrap().joints_mut()[0]
         .faults_mut()
         .motor_ignores_enable = true;

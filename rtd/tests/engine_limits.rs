@@ -3,6 +3,8 @@
 //! it would put a non-finite or out-of-range value into the reference, and what is accepted keeps the reference
 //! finite and within the soft limits (homed) or the unhomed travel (before). Deterministic rig.
 
+mod rig_support;
+
 use core::f64::consts::PI;
 use core::time::Duration;
 
@@ -19,15 +21,7 @@ const MIN: f64 = -10.0;
 const MAX: f64 = 10.0;
 
 fn enabled_unhomed() -> Rig {
-    let mut rig = Rig::single(
-        JointSettings::paper_wrist("j"),
-        SimJointConfig::default(),
-        Duration::from_millis(1),
-    )
-    .unwrap();
-    rig.run(3);
-    rig.command(0, Command::Enable).unwrap();
-    rig.run(3);
+    let rig = rig_support::enabled_unhomed_with(JointSettings::paper_wrist("j"));
     assert!(!rig.state(0).homed());
     rig
 }

@@ -4,7 +4,9 @@
 //! through `rtd::rig::Rig`; samples are handed in before the cycle that applies them, as the RT
 //! loop does.
 
-use core::time::Duration;
+mod rig_support;
+
+use rig_support::enabled_homed;
 
 use rtd::engine::JointSettings;
 use rtd::rig::Rig;
@@ -12,25 +14,10 @@ use rtd_ipc_types::{
     Command, CommandRequest, JointCommand, JointMode, JointSetpoint, MotionKind, RejectReason,
     SetpointSample, StopAction, StopEvent, StopTarget,
 };
-use rtd_joint_sim::SimJointConfig;
 
 const MOTOR_NODE: u8 = 2;
 const PLANNER: u64 = 0xA11CE;
 const OTHER: u64 = 0xB0B;
-
-fn enabled_homed() -> Rig {
-    let mut rig = Rig::single(
-        JointSettings::paper_wrist("j"),
-        SimJointConfig::default(),
-        Duration::from_millis(1),
-    )
-    .unwrap();
-    rig.run(3);
-    rig.command(0, Command::Enable).unwrap();
-    rig.command(0, Command::SetZero { position_rad: 0.0 }).unwrap();
-    rig.run(3);
-    rig
-}
 
 fn request(rig: &mut Rig, client: u64, command: JointCommand) -> Result<(), RejectReason> {
     let now = rig.now();

@@ -5,6 +5,8 @@
 //! too many, and a stall that ends in another fault (the board's watchdog, the following error) is named in
 //! the fault record.
 
+mod rig_support;
+
 use core::time::Duration;
 
 use rtd::engine::{JointSettings, OverrunBudget, safety::Fault};
@@ -16,12 +18,7 @@ const MOTOR_NODE: u8 = 2;
 const MS: u64 = 1_000_000;
 
 fn rig_with(settings: JointSettings) -> Rig {
-    let mut rig = Rig::single(settings, SimJointConfig::default(), Duration::from_millis(1)).unwrap();
-    rig.run(3);
-    rig.command(0, Command::Enable).unwrap();
-    rig.command(0, Command::SetZero { position_rad: 0.0 }).unwrap();
-    rig.run(3);
-    rig
+    rig_support::enabled_homed_with(settings, 0.0)
 }
 
 fn rig() -> Rig {
@@ -234,16 +231,7 @@ fn a_following_error_after_a_stall_keeps_the_stall_in_its_record() {
 #[test]
 fn one_stall_under_the_watchdog_anywhere_in_a_move_trips_nothing() {
     for k in (0..760).step_by(9) {
-        let mut rig = Rig::single(
-            JointSettings::paper_wrist("j"),
-            SimJointConfig::default(),
-            Duration::from_millis(1),
-        )
-        .unwrap();
-        rig.run(3);
-        rig.command(0, Command::Enable).unwrap();
-        rig.command(0, Command::SetZero { position_rad: -1.0 }).unwrap();
-        rig.run(3);
+        let mut rig = rig_support::enabled_homed_with(JointSettings::paper_wrist("j"), -1.0);
         start_move(&mut rig, 1.0);
         rig.run(k);
         rig.stall(15);

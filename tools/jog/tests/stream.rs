@@ -11,8 +11,8 @@ use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 use rtd_ipc::{IpcConfig, Subscription, Viewer};
-use rtd_ipc_types::{DaemonStats, JointCanCounters, MotionKind, StateSample};
-use support::sim::Sim;
+use rtd_ipc_types::{MotionKind, StateSample};
+use support::sim::{Sim, counters_after};
 use support::{FakeDaemon, jog, json, stderr, unique_instance};
 
 /// Writes `text` to a file of its own and returns its path.
@@ -92,18 +92,8 @@ fn a_played_file_claims_and_releases_the_stream_and_a_held_one_is_refused_with_i
         (Some(1), Some(0)),
         "{v}"
     );
-    let claims: Vec<u16> = d
-        .shared
-        .commands(CommandKind::StreamClaim)
-        .iter()
-        .map(|c| c.0)
-        .collect();
-    let releases: Vec<u16> = d
-        .shared
-        .commands(CommandKind::StreamRelease)
-        .iter()
-        .map(|c| c.0)
-        .collect();
+    let claims: Vec<u16> = d.shared.joints_of(CommandKind::StreamClaim);
+    let releases: Vec<u16> = d.shared.joints_of(CommandKind::StreamRelease);
     assert_eq!((claims, releases), (vec![1, 0], vec![1, 0]));
     let samples = v["samples"].as_u64().unwrap();
     assert!(samples >= 100, "{v}");
@@ -127,28 +117,9 @@ fn a_played_file_claims_and_releases_the_stream_and_a_held_one_is_refused_with_i
         )),
         "{err}"
     );
-    let releases: Vec<u16> = d
-        .shared
-        .commands(CommandKind::StreamRelease)
-        .iter()
-        .map(|c| c.0)
-        .collect();
+    let releases: Vec<u16> = d.shared.joints_of(CommandKind::StreamRelease);
     assert_eq!(releases, vec![1, 0, 0], "wrist's claim was not given back");
     let _ = std::fs::remove_file(&path);
-}
-
-/// Joint 0's counters from a statistics snapshot newer than state `seq` (the stats come a few times a second).
-fn counters_after(stats: &Subscription<DaemonStats>, seq: u64) -> JointCanCounters {
-    let deadline = Instant::now() + Duration::from_secs(5);
-    loop {
-        if let Some(s) = stats.latest().unwrap()
-            && s.cycles > seq + 2
-        {
-            return s.joints()[0];
-        }
-        assert!(Instant::now() < deadline, "no statistics after seq {seq}");
-        std::thread::sleep(Duration::from_millis(5));
-    }
 }
 
 #[test]

@@ -10,10 +10,8 @@ mod support;
 use std::time::{Duration, Instant};
 
 use rtd_ipc::{Client, IpcConfig, SetpointPublisher, Subscription, Viewer};
-use rtd_ipc_types::{
-    DaemonStats, JointCanCounters, JointSetpoint, RejectReason, SetpointSample, StateSample,
-};
-use support::sim::Sim;
+use rtd_ipc_types::{JointSetpoint, RejectReason, SetpointSample, StateSample};
+use support::sim::{Sim, counters_after};
 
 const T: Duration = Duration::from_secs(2);
 
@@ -34,20 +32,6 @@ fn next_state(sub: &Subscription<StateSample>, after: u64) -> StateSample {
         }
         assert!(Instant::now() < deadline, "no state after seq {after}");
         std::thread::sleep(Duration::from_micros(20));
-    }
-}
-
-/// Joint 0's counters from a statistics snapshot taken after state `seq` (the stats are a few Hz).
-fn counters_after(stats: &Subscription<DaemonStats>, seq: u64) -> JointCanCounters {
-    let deadline = Instant::now() + Duration::from_secs(5);
-    loop {
-        if let Some(s) = stats.latest().unwrap()
-            && s.cycles > seq + 2
-        {
-            return s.joints()[0];
-        }
-        assert!(Instant::now() < deadline, "no statistics after seq {seq}");
-        std::thread::sleep(Duration::from_millis(5));
     }
 }
 

@@ -100,6 +100,11 @@ impl Shared {
             .map(|(j, _, v)| (*j, *v))
             .collect()
     }
+
+    /// The joints of the handled commands of `kind`, in order.
+    pub fn joints_of(&self, kind: CommandKind) -> Vec<u16> {
+        self.commands(kind).iter().map(|c| c.0).collect()
+    }
 }
 
 #[derive(Clone, Copy)]

@@ -4,8 +4,10 @@
 
 use std::ffi::OsStr;
 use std::ops::Deref;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
+use rtd_ipc::Subscription;
+use rtd_ipc_types::{DaemonStats, JointCanCounters};
 use rtd_test_support::daemon::{Daemon, rtd_binary};
 
 use super::{JOG, jog, unique_instance};
@@ -85,5 +87,19 @@ impl Deref for Sim {
 
     fn deref(&self) -> &Daemon {
         &self.daemon
+    }
+}
+
+/// Joint 0's counters from a statistics snapshot taken after state `seq` (the stats come a few times a second).
+pub fn counters_after(stats: &Subscription<DaemonStats>, seq: u64) -> JointCanCounters {
+    let deadline = Instant::now() + Duration::from_secs(5);
+    loop {
+        if let Some(s) = stats.latest().unwrap()
+            && s.cycles > seq + 2
+        {
+            return s.joints()[0];
+        }
+        assert!(Instant::now() < deadline, "no statistics after seq {seq}");
+        std::thread::sleep(Duration::from_millis(5));
     }
 }
