@@ -80,11 +80,16 @@ pub mod qos {
     /// polls. With 64, `rtd-log` at SCHED_FIFO 10 still lost 31 samples in one gap in 60 s at 1 kHz ×
     /// 6 joints on a loaded machine while the daemon dropped none, which is what such a burst does
     /// (docs/recorder.md); with 256, none in any run. Cost: the state publisher's shared memory holds
-    /// `MAX_SUBSCRIBERS × (this + SUBSCRIBER_MAX_BORROWED_SAMPLES) + history + loans` samples, about
-    /// 11.8 MB of `/dev/shm` per daemon (it was 3.0 MB).
+    /// `MAX_SUBSCRIBERS × (this + SUBSCRIBER_MAX_BORROWED_SAMPLES) + history + loans` samples: with 72
+    /// subscribers of 5680-byte samples, 106.5 MB of `/dev/shm` per daemon (measured 2026-12-18: `rtd --sim`'s
+    /// state data segment; the 11.8 MB once written here was for 8 subscribers), mapped and locked by the daemon
+    /// (most of its 128 MB RSS in the one-hour soak).
     pub const STATE_SUBSCRIBER_MAX_BUFFER_SIZE: usize = 256;
-    // (The figures above were measured with the publisher in a SCHED_OTHER thread; issue 12 moves it into the RT
-    // cycle, after which a burst no longer happens; see `rtd_ipc`'s docs for the figure now.)
+    // Since issue 12 the RT cycle publishes every sample itself, so the burst above no longer happens: a queue now
+    // only has to hold what arrives while its own subscriber does not poll (the longest stall seen on the loaded
+    // 2-core VM: 38.5 ms of the RT thread's lateness in the one-hour soak). 128 would halve the 106.5 MB and still
+    // hold 3× that; not changed until a soak with it shows the recorder's files without gaps. The 16-subscriber
+    // p99 tail of `rtd-bench e2e` (19–44 ms) was not this buffer but the harness's backlog (docs/benchmarks.md).
     /// Stats: a late joiner gets the latest snapshot.
     pub const STATS_HISTORY_SIZE: usize = 1;
     /// Stats: a subscriber's queue.
