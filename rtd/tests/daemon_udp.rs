@@ -22,7 +22,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
-use daemon_support::{Daemon, RTD, collect, command_ok, rtd, temp_dir, write_config};
+use daemon_support::{Daemon, collect, command_ok, joint_sim_binary, rtd, temp_dir, write_config};
 use nix::sys::signal::Signal;
 use rtd_ipc_types::{FaultBits, JointCommand, JointMode, JointState, MoveTarget};
 
@@ -147,41 +147,6 @@ fn chrt_fifo_or_skip(test: &str) -> bool {
             false
         }
     }
-}
-
-/// The `joint-sim` binary of the same target dir and profile as `rtd`, built if missing.
-fn joint_sim_binary() -> PathBuf {
-    let rtd = Path::new(RTD);
-    let path = rtd.with_file_name("joint-sim");
-    if path.exists() {
-        return path;
-    }
-    let profile_dir = rtd.parent().unwrap();
-    let target_dir = profile_dir.parent().unwrap();
-    let mut cmd = Command::new(env!("CARGO"));
-    cmd.args([
-        "build",
-        "-p",
-        "rtd-joint-sim",
-        "--bin",
-        "joint-sim",
-        "--target-dir",
-    ])
-    .arg(target_dir)
-    .current_dir(env!("CARGO_MANIFEST_DIR"));
-    match profile_dir.file_name().and_then(|n| n.to_str()) {
-        Some("debug") => {}
-        Some("release") => {
-            cmd.arg("--release");
-        }
-        Some(other) => {
-            cmd.args(["--profile", other]);
-        }
-        None => {}
-    }
-    let status = cmd.status().unwrap();
-    assert!(status.success() && path.exists(), "building joint-sim failed");
-    path
 }
 
 /// `joint-sim` over UDP with run-time control on its stdin; killed on drop.

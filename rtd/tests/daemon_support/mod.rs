@@ -194,3 +194,38 @@ pub fn write_config(dir: &Path, text: &str) -> PathBuf {
     std::fs::write(&p, text).unwrap();
     p
 }
+
+/// The `joint-sim` binary of the same target dir and profile as `rtd`, built if missing.
+pub fn joint_sim_binary() -> PathBuf {
+    let rtd = Path::new(RTD);
+    let path = rtd.with_file_name("joint-sim");
+    if path.exists() {
+        return path;
+    }
+    let profile_dir = rtd.parent().unwrap();
+    let target_dir = profile_dir.parent().unwrap();
+    let mut cmd = Command::new(env!("CARGO"));
+    cmd.args([
+        "build",
+        "-p",
+        "rtd-joint-sim",
+        "--bin",
+        "joint-sim",
+        "--target-dir",
+    ])
+    .arg(target_dir)
+    .current_dir(env!("CARGO_MANIFEST_DIR"));
+    match profile_dir.file_name().and_then(|n| n.to_str()) {
+        Some("debug") => {}
+        Some("release") => {
+            cmd.arg("--release");
+        }
+        Some(other) => {
+            cmd.args(["--profile", other]);
+        }
+        None => {}
+    }
+    let status = cmd.status().unwrap();
+    assert!(status.success() && path.exists(), "building joint-sim failed");
+    path
+}

@@ -1,0 +1,300 @@
+//! The daemon's bus, captured and decoded by a third party: a tap between `rtd` and `joint-sim --protocol
+//! cia402` on CAN over UDP (cannelloni's datagrams), which forwards every datagram unchanged both ways and
+//! records each frame in it with the time it passed, and a SocketCAN pcap of the record that Wireshark's
+//! CANopen dissector (`tshark`) decodes.
+//!
+//! The tap is the bus: nothing reaches the drive or the daemon except through it, so the record is every
+//! frame either side sent, in the order it went. What it does not do: judge the frames (the tests do), or
+//! touch the datagrams' sequence numbers (each side's loss counters see what they would see without it).
+#![allow(dead_code)] // each test file uses a different subset
+
+use std::net::{SocketAddr, UdpSocket};
+use std::path::Path;
+use std::sync::atomic::{AtomicBool, AtomicU8, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use rtd_can::CanFrame;
+use rtd_can::bus::udp::wire::{self, Record, Records};
+
+/// One frame on the bus: when the tap passed it on (since the tap started), who sent it.
+#[derive(Clone, Copy, Debug)]
+pub struct Captured {
+    /// Time since the tap started.
+    pub at: Duration,
+    /// Sent by the daemon (else by the drive, or injected by the test: see [`Captured::injected`]).
+    pub from_rtd: bool,
+    /// Sent by the test through [`Tap::inject`].
+    pub injected: bool,
+    /// The frame.
+    pub frame: CanFrame,
+}
+
+/// The tap: `rtd_side` faces the daemon, `sim_side` the drive.
+pub struct Tap {
+    /// The address the daemon's `remote` is set to.
+    pub rtd_side: SocketAddr,
+    /// The address joint-sim's `--udp-remote` is set to.
+    pub sim_side: SocketAddr,
+    sim_socket: UdpSocket,
+    sim_addr: SocketAddr,
+    start: Instant,
+    seq: Arc<AtomicU8>,
+    stop: Arc<AtomicBool>,
+    frames: Arc<Mutex<Vec<Captured>>>,
+    /// Datagrams that did not parse (a malformed datagram is not forwarded).
+    pub malformed: Arc<Mutex<u64>>,
+    threads: Vec<std::thread::JoinHandle<()>>,
+}
+
+/// A free loopback address (bound and released: a race with another test is possible, not likely).
+pub fn free_addr() -> SocketAddr {
+    UdpSocket::bind("127.0.0.1:0").unwrap().local_addr().unwrap()
+}
+
+impl Tap {
+    /// A tap between the daemon bound at `rtd_addr` and joint-sim bound at `sim_addr`.
+    pub fn start(rtd_addr: SocketAddr, sim_addr: SocketAddr) -> Tap {
+        let to_rtd = UdpSocket::bind("127.0.0.1:0").unwrap();
+        let to_sim = UdpSocket::bind("127.0.0.1:0").unwrap();
+        let start = Instant::now();
+        let stop = Arc::new(AtomicBool::new(false));
+        let frames = Arc::new(Mutex::new(Vec::new()));
+        let malformed = Arc::new(Mutex::new(0));
+        let seq = Arc::new(AtomicU8::new(0));
+        let mut threads = vec![];
+        for (from_rtd, rx, tx, dest) in [
+            (
+                true,
+                to_rtd.try_clone().unwrap(),
+                to_sim.try_clone().unwrap(),
+                sim_addr,
+            ),
+            (
+                false,
+                to_sim.try_clone().unwrap(),
+                to_rtd.try_clone().unwrap(),
+                rtd_addr,
+            ),
+        ] {
+            let (stop, frames, malformed, seq) =
+                (stop.clone(), frames.clone(), malformed.clone(), seq.clone());
+            threads.push(std::thread::spawn(move || {
+                rx.set_read_timeout(Some(Duration::from_millis(20))).unwrap();
+                let mut buf = [0u8; 2048];
+                while !stop.load(Ordering::Relaxed) {
+                    let Ok((n, _)) = rx.recv_from(&mut buf) else {
+                        continue;
+                    };
+                    let at = start.elapsed();
+                    let datagram = &buf[..n];
+                    match Records::new(datagram) {
+                        Ok((summary, records)) => {
+                            if from_rtd {
+                                seq.store(summary.header.seq, Ordering::Relaxed);
+                            }
+                            let mut f = frames.lock().unwrap();
+                            for r in records {
+                                if let Record::Data(frame) = r {
+                                    f.push(Captured {
+                                        at,
+                                        from_rtd,
+                                        injected: false,
+                                        frame,
+                                    });
+                                }
+                            }
+                        }
+                        Err(_) => *malformed.lock().unwrap() += 1,
+                    }
+                    let _ = tx.send_to(datagram, dest);
+                }
+            }));
+        }
+        Tap {
+            rtd_side: to_rtd.local_addr().unwrap(),
+            sim_side: to_sim.local_addr().unwrap(),
+            sim_socket: to_sim,
+            sim_addr,
+            start,
+            seq,
+            stop,
+            frames,
+            malformed,
+            threads,
+        }
+    }
+
+    /// The frames so far.
+    pub fn frames(&self) -> Vec<Captured> {
+        self.frames.lock().unwrap().clone()
+    }
+
+    /// Sends `frames` to the drive as a master would (after the daemon is gone), recorded as injected.
+    pub fn inject(&self, frames: &[CanFrame]) {
+        let seq = self.seq.fetch_add(1, Ordering::Relaxed).wrapping_add(1);
+        let mut out = [0u8; 256];
+        let n = wire::encode_datagram(seq, frames, &mut out).unwrap();
+        let at = self.start.elapsed();
+        {
+            let mut f = self.frames.lock().unwrap();
+            for frame in frames {
+                f.push(Captured {
+                    at,
+                    from_rtd: false,
+                    injected: true,
+                    frame: *frame,
+                });
+            }
+        }
+        self.sim_socket.send_to(&out[..n], self.sim_addr).unwrap();
+    }
+
+    /// Stops forwarding; the frames stay.
+    pub fn stop(&mut self) {
+        self.stop.store(true, Ordering::Relaxed);
+        for t in self.threads.drain(..) {
+            let _ = t.join();
+        }
+    }
+}
+
+impl Drop for Tap {
+    fn drop(&mut self) {
+        self.stop();
+    }
+}
+
+/// Writes `frames` as a pcap, LINKTYPE_CAN_SOCKETCAN (227): one 16-byte SocketCAN frame per packet, stamped
+/// with the time the tap passed it.
+pub fn write_pcap(path: &Path, frames: &[Captured]) {
+    let mut pcap = vec![];
+    for w in [
+        0xa1b2_c3d4u32.to_le_bytes().to_vec(),
+        vec![2, 0, 4, 0],
+        vec![0; 8],
+        65535u32.to_le_bytes().to_vec(),
+        227u32.to_le_bytes().to_vec(),
+    ] {
+        pcap.extend(w);
+    }
+    for c in frames {
+        let f = c.frame;
+        let mut pkt = u32::from(f.id()).to_be_bytes().to_vec();
+        pkt.extend([f.len() as u8, 0, 0, 0]);
+        pkt.extend(f.raw_data());
+        let us = u64::try_from(c.at.as_micros()).unwrap();
+        let (sec, usec) = (u32::try_from(us / 1_000_000).unwrap(), (us % 1_000_000) as u32);
+        for v in [sec, usec, 16, 16] {
+            pcap.extend(v.to_le_bytes());
+        }
+        pcap.extend(pkt);
+    }
+    std::fs::write(path, pcap).unwrap();
+}
+
+/// One frame as tshark's CANopen dissector decoded it.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct Decoded {
+    /// CANopen function code (0 NMT, 1 SYNC/EMCY, 3..=10 PDOs, 11 SDO tx, 12 SDO rx, 14 NMT error control).
+    pub function: u8,
+    /// The node id of the COB-ID (0 for NMT and SYNC).
+    pub node: u8,
+    /// NMT: the command specifier and the target node.
+    pub nmt: Option<(u8, u8)>,
+    /// Heartbeat: the state byte.
+    pub state: Option<u8>,
+    /// SDO: index and subindex.
+    pub sdo: Option<(u16, u8)>,
+    /// EMCY: error code and register.
+    pub emcy: Option<(u16, u8)>,
+    /// PDO: the data bytes, hex.
+    pub pdo: Option<String>,
+    /// Wireshark flagged the packet: malformed, or an expert item of warning or error severity.
+    pub flagged: Option<String>,
+}
+
+/// Runs tshark's CANopen dissector over the pcap at `path`: one [`Decoded`] per packet, in order.
+///
+/// # Panics
+/// If tshark fails.
+pub fn tshark(path: &Path) -> Vec<Decoded> {
+    let fields = [
+        "canopen.function_code",
+        "canopen.node_id",
+        "canopen.nmt_ctrl.cd",
+        "canopen.nmt_ctrl.node_id",
+        "canopen.nmt_guard.state",
+        "canopen.sdo.main_idx",
+        "canopen.sdo.sub_idx",
+        "canopen.em.err_code",
+        "canopen.em.err_reg",
+        "canopen.pdo.data.bytes",
+        "_ws.malformed",
+        "_ws.expert.severity",
+        "_ws.expert.message",
+    ];
+    let mut cmd = std::process::Command::new("tshark");
+    cmd.arg("-r").arg(path).args([
+        "-d",
+        "can.subdissector,canopen",
+        "-T",
+        "fields",
+        "-E",
+        "separator=|",
+        "-E",
+        "occurrence=f",
+    ]);
+    for f in fields {
+        cmd.args(["-e", f]);
+    }
+    let out = cmd.output().unwrap();
+    assert!(
+        out.status.success(),
+        "tshark: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stdout)
+        .unwrap()
+        .lines()
+        .map(|l| {
+            let c: Vec<&str> = l.split('|').collect();
+            let s = |i: usize| c.get(i).copied().unwrap_or("");
+            let hex = |i: usize| u32::from_str_radix(s(i).trim_start_matches("0x"), 16).ok();
+            let dec = |i: usize| s(i).parse::<u32>().ok().or_else(|| hex(i));
+            // Expert severities: 0x00400000 warning, 0x00800000 error (comment, chat and note are not flags).
+            let severe = dec(11).is_some_and(|v| v >= 0x0040_0000);
+            let flagged = (!s(10).is_empty() || severe).then(|| format!("{} {} {}", s(10), s(11), s(12)));
+            Decoded {
+                function: u8::try_from(hex(0).unwrap_or(0xFF)).unwrap_or(0xFF),
+                node: u8::try_from(hex(1).unwrap_or(0xFF)).unwrap_or(0xFF),
+                nmt: hex(2).map(|cd| (cd as u8, hex(3).unwrap_or(0) as u8)),
+                state: hex(4).map(|v| v as u8),
+                sdo: hex(5).map(|i| (i as u16, hex(6).unwrap_or(0) as u8)),
+                emcy: hex(7).map(|e| (e as u16, hex(8).unwrap_or(0) as u8)),
+                pdo: (!s(9).is_empty()).then(|| s(9).replace(':', "")),
+                flagged,
+            }
+        })
+        .collect()
+}
+
+/// Whether tshark is installed; under CI its absence is a failure, else the test skips.
+pub fn have_tshark(test: &str) -> bool {
+    if std::process::Command::new("tshark")
+        .arg("--version")
+        .output()
+        .is_ok()
+    {
+        return true;
+    }
+    rtd_test_support::skip(test, "tshark is not installed (apt-get install tshark)");
+    false
+}
+
+/// Median and 99th percentile of `xs` (sorted here), nearest rank.
+pub fn median_p99(xs: &mut [f64]) -> (f64, f64) {
+    xs.sort_by(f64::total_cmp);
+    let at = |q: f64| xs[((q * xs.len() as f64).ceil() as usize).clamp(1, xs.len()) - 1];
+    (at(0.5), at(0.99))
+}
