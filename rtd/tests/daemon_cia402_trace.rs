@@ -21,84 +21,26 @@ mod daemon_support;
 use std::f64::consts::{PI, TAU};
 use std::time::Duration;
 
-use cia402_trace::{Captured, Decoded, Tap, free_addr, have_tshark, median_p99, tshark, write_pcap};
-use daemon_support::{Daemon, collect, command_ok, joint_sim_binary, temp_dir, write_config};
+use cia402_trace::{
+    Captured, Decoded, GEAR, KT, NODE, Tap, config, free_addr, have_tshark, median_p99, spawn_joint_sim,
+    tshark, write_pcap,
+};
+use daemon_support::{Daemon, collect, command_ok, temp_dir, write_config};
 use nix::sys::signal::Signal;
 use rtd_can::CanFrame;
-use rtd_canopen::boot::{BootConfig, BootTimeouts};
+use rtd_canopen::boot::{BootConfig, BootTimeouts, MasterWatch};
 use rtd_canopen::cia402::Mode;
 use rtd_canopen::message::{self, Message};
 use rtd_canopen::sdo::{SdoRequest, SdoResponse};
 use rtd_ipc_types::{CommandRequest, FaultBits, JointCommand, JointMode, MoveTarget, StateSample};
 use rtd_joint_sim::SimDriveConfig;
 
-const NODE: u8 = 5;
 const PERIOD_US: u32 = 2000;
 const DRIVE_HEARTBEAT_MS: u16 = 20;
 const TARGET: f64 = 1.5 * PI;
-const GEAR: f64 = 80.0;
-const KT: f64 = 0.132;
 
 /// One cycle on the bus: the TPDO1 answering its SYNC, and rtd's RPDO1 (raw bytes).
 type Cycle = (Option<[u8; 8]>, Option<[u8; 8]>);
-
-/// The joint-sim child, killed on drop.
-struct Sim(std::process::Child);
-
-impl Drop for Sim {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
-
-fn config(bind: std::net::SocketAddr, remote: std::net::SocketAddr) -> String {
-    let d = SimDriveConfig::default();
-    format!(
-        r#"period_us = {PERIOD_US}
-rx_window_us = 1000
-
-[rt]
-strictness = "warn"
-
-[[bus]]
-name = "udp0"
-transport = {{ kind = "udp", bind = "{bind}", remote = "{remote}", batching = "until-flush" }}
-
-[[joint]]
-name = "wrist"
-bus = "udp0"
-gear_ratio = {GEAR}
-feedback_timeout_ms = 50.0
-drive = {{ kind = "cia402", node = {NODE}, mode = "cst", counts_per_turn = {cpt}, rated_torque_nm = {rated}, heartbeat_ms = {DRIVE_HEARTBEAT_MS}, pdo_miss_cycles = 5 }}
-
-[joint.limits]
-position_min_rad = -10.0
-position_max_rad = 10.0
-max_velocity_rad_s = 8.0
-max_acceleration_rad_s2 = 200.0
-max_current_a = 10.0
-
-[joint.following_error]
-floor_rad = 0.05
-per_speed_s = 0.1
-
-[joint.feedforward]
-enabled = true
-inertia_kgm2 = 9.6e-6
-torque_constant_nm_per_a = {KT}
-viscous_damping_nms_per_rad = 2e-5
-oil_damping_nms_per_rad = 0.0
-
-# K_r alone: the paper's loop. (With the disturbance observer at its default 800 rad/s, above 1/period at
-# 500 Hz, one run in four lost the move to a following error over UDP: not this test's subject.)
-[joint.observer]
-enabled = false
-"#,
-        cpt = d.increments_per_motor_rev,
-        rated = f64::from(d.rated_torque_mnm) / 1000.0,
-    )
-}
 
 /// What the sender meant by `f`, in [`Decoded`]'s terms (rtd-canopen's decoder).
 fn meant(f: &CanFrame) -> Decoded {
@@ -149,29 +91,12 @@ fn the_daemons_bus_decodes_in_tshark_as_what_was_meant() {
     }
     let (rtd_addr, sim_addr) = (free_addr(), free_addr());
     let tap = Tap::start(rtd_addr, sim_addr);
-    // Under SCHED_FIFO 40 (below the daemon's 50) when chrt may (root), so that a loaded machine does not starve
-    // the drive past the receive window; else at normal priority.
-    let fifo = std::process::Command::new("chrt")
-        .args(["-f", "40", "true"])
-        .status()
-        .is_ok_and(|s| s.success());
-    let mut sim = if fifo {
-        let mut c = std::process::Command::new("chrt");
-        c.args(["-f", "40"]).arg(joint_sim_binary());
-        c
-    } else {
-        std::process::Command::new(joint_sim_binary())
-    };
-    let sim = sim
-        .args(["--protocol", "cia402", "--udp-bind", &sim_addr.to_string()])
-        .args(["--udp-remote", &tap.sim_side.to_string()])
-        .stdout(std::process::Stdio::null())
-        .stderr(std::process::Stdio::null())
-        .spawn()
-        .unwrap();
-    let _sim = Sim(sim);
+    let _sim = spawn_joint_sim(sim_addr, tap.sim_side);
     let dir = temp_dir("cia402trace");
-    let cfg = write_config(&dir, &config(rtd_addr, tap.rtd_side));
+    let cfg = write_config(
+        &dir,
+        &config(rtd_addr, tap.rtd_side, PERIOD_US, DRIVE_HEARTBEAT_MS),
+    );
     let mut d = Daemon::spawn_in(
         "cia402trace",
         dir.clone(),
@@ -272,7 +197,7 @@ fn the_daemons_bus_decodes_in_tshark_as_what_was_meant() {
     let master_node = rtd_master_node(&d);
     check_decoded(&frames, &decoded, master_node);
     check_boot(&frames, &decoded, master_node);
-    check_sync(&frames, &decoded);
+    check_sync(&frames, &decoded, master_node);
     check_pdos(&frames, &states, missed);
 }
 
@@ -332,6 +257,10 @@ fn check_boot(frames: &[Captured], decoded: &[Decoded], master_node: u8) {
         mode: Mode::CyclicSyncTorque,
         sync_period_us: PERIOD_US,
         heartbeat_ms: DRIVE_HEARTBEAT_MS,
+        master: Some(MasterWatch {
+            node: rtd_canopen::NodeId::new(master_node).expect("rtd names its master node"),
+            timeout_ms: 50,
+        }),
         timeouts: BootTimeouts::default(),
     };
     let mut want: Vec<String> = vec![
@@ -376,8 +305,26 @@ fn check_boot(frames: &[Captured], decoded: &[Decoded], master_node: u8) {
     assert_eq!(boot_seen, want, "the boot");
 }
 
-/// SYNC at the configured period: the median interval within 2 % of it.
-fn check_sync(frames: &[Captured], decoded: &[Decoded]) {
+/// SYNC at the configured period: the median interval within 2 % of it; rtd's heartbeat every 10 ms (the default
+/// `canopen.heartbeat_ms`), its median interval within 2 % too.
+fn check_sync(frames: &[Captured], decoded: &[Decoded], master_node: u8) {
+    let beats: Vec<f64> = frames
+        .iter()
+        .zip(decoded)
+        .filter(|(c, t)| c.from_rtd && t.function == 14 && t.node == master_node)
+        .map(|(c, _)| c.at.as_secs_f64())
+        .collect();
+    let mut gaps: Vec<f64> = beats.windows(2).map(|w| (w[1] - w[0]) * 1e3).collect();
+    assert!(gaps.len() >= 200, "{} heartbeats of rtd", beats.len());
+    let (median, p99) = median_p99(&mut gaps);
+    eprintln!(
+        "rtd's heartbeat (node {master_node}): {} sent, interval median {median:.2} ms, p99 {p99:.2} ms",
+        beats.len()
+    );
+    assert!(
+        (median - 10.0).abs() <= 0.2,
+        "median heartbeat interval {median} ms"
+    );
     let syncs: Vec<f64> = frames
         .iter()
         .zip(decoded)

@@ -30,6 +30,21 @@ pub fn decode(frame: &CanFrame) -> Option<(NodeId, NmtState)> {
     Some((node, NmtState::from_raw(state)?))
 }
 
+/// The value of a consumer heartbeat time entry (0x1016:n): watch `node`'s heartbeat with a timeout of `ms`.
+#[must_use]
+pub const fn consumer_entry(node: NodeId, ms: u16) -> u32 {
+    ((node.get() as u32) << 16) | ms as u32
+}
+
+/// The node and the time of a consumer heartbeat time entry; `None` when it watches nothing (node 0 or
+/// outside 1..=127, or a time of 0: CiA 301's "not used").
+#[must_use]
+pub fn decode_consumer_entry(entry: u32) -> Option<(NodeId, Nanos)> {
+    let ms = entry & 0xFFFF;
+    let node = NodeId::new(u8::try_from((entry >> 16) & 0xFF).ok()?)?;
+    (ms != 0).then(|| (node, Nanos::from_millis(u64::from(ms))))
+}
+
 /// What the consumer knows about its node's heartbeat.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum HeartbeatStatus {
@@ -152,6 +167,14 @@ mod tests {
         c.reset();
         assert_eq!(c.check(Nanos::from_millis(28)), HeartbeatStatus::Waiting);
         assert_eq!(decode(&CanFrame::new(0x705, &[3]).unwrap()), None);
+        let master = NodeId::new(127).unwrap();
+        assert_eq!(consumer_entry(master, 50), 0x007F_0032);
+        assert_eq!(
+            decode_consumer_entry(0x007F_0032),
+            Some((master, Nanos::from_millis(50)))
+        );
+        assert_eq!(decode_consumer_entry(0x007F_0000), None, "time 0: not used");
+        assert_eq!(decode_consumer_entry(0x0000_0032), None, "node 0: not used");
         assert_eq!(decode(&CanFrame::new(0x705, &[5, 0]).unwrap()), None);
     }
 }

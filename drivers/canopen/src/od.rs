@@ -171,6 +171,24 @@ pub const HEARTBEAT_TIME: Variable = var(
     DataType::Unsigned16,
     Mapping::None,
 );
+/// Consumer heartbeat time, entry 1: the watched node in bits 16..=22, the time in ms in bits 0..=15 (CiA 301;
+/// see [`crate::heartbeat::consumer_entry`]).
+pub const CONSUMER_HEARTBEAT_TIME: Variable = var(
+    0x1016,
+    1,
+    "consumer heartbeat time",
+    DataType::Unsigned32,
+    Mapping::None,
+);
+/// CiA 402 abort connection option code: what the drive does when it loses its master (a lost heartbeat):
+/// 0 nothing, 1 fault, 2 disable voltage, 3 quick stop ([`crate::cia402::ABORT_CONNECTION_FAULT`]).
+pub const ABORT_CONNECTION: Variable = var(
+    0x6007,
+    0,
+    "abort connection option code",
+    DataType::Integer16,
+    Mapping::None,
+);
 /// CiA 402 controlword.
 pub const CONTROLWORD: Variable = var(0x6040, 0, "controlword", DataType::Unsigned16, Mapping::Rpdo);
 /// CiA 402 statusword.
@@ -264,6 +282,8 @@ pub const VARIABLES: &[Variable] = &[
     COB_ID_SYNC,
     CYCLE_PERIOD,
     HEARTBEAT_TIME,
+    CONSUMER_HEARTBEAT_TIME,
+    ABORT_CONNECTION,
     CONTROLWORD,
     STATUSWORD,
     MODES_OF_OPERATION,

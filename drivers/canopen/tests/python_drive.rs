@@ -123,6 +123,7 @@ fn the_master_boots_enables_moves_and_clears_a_fault_of_a_python_canopen_drive()
         mode: Mode::CyclicSyncTorque,
         sync_period_us: 5000,
         heartbeat_ms: 20,
+        master: None,
         timeouts: BootTimeouts {
             boot_up: Nanos::from_secs(5),
             sdo: Nanos::from_secs(2),

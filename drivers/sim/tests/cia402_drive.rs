@@ -271,3 +271,91 @@ fn the_sim_drive_matches_its_eds() {
         }
     }
 }
+
+/// 0x1016 and 0x6007 as rtd's boot writes them: a drive in operation enabled that hears no heartbeat of its master
+/// for its consumer time goes to "fault" (EMCY 0x8130) with zero torque, and stays there, heartbeats back or not,
+/// until a fault reset; a drive whose power stage is off only disarms.
+#[test]
+fn a_drive_that_loses_its_masters_heartbeat_faults_and_latches() {
+    use rtd_canopen::NodeId;
+    use rtd_canopen::boot::MasterWatch;
+    use rtd_canopen::heartbeat;
+    use rtd_canopen::nmt::NmtState;
+    let master = NodeId::new(127).unwrap();
+    let hb = heartbeat::encode(master, NmtState::Operational);
+    let mut rig = Rig::new(SimDriveConfig::default());
+    let config = rtd_canopen::boot::BootConfig {
+        master: Some(MasterWatch {
+            node: master,
+            timeout_ms: 30,
+        }),
+        ..boot_config(5)
+    };
+    assert_eq!(rig.boot(config), BootPoll::Done);
+    assert_eq!(rig.drive.od().consumer_heartbeat, 0x007F_001E);
+    assert_eq!(rig.drive.od().abort_connection, 1);
+    let mut pm = PowerMaster::new();
+    rig.send(&hb);
+    enable(&mut rig, &mut pm);
+    // Moving, the master's heartbeat every 10 ms.
+    let mut last_hb = rig.now;
+    for k in 0..100 {
+        if k % 10 == 0 {
+            rig.send(&hb);
+            last_hb = rig.now;
+        }
+        let cw = pm.next(State::OperationEnabled, Want::Enabled);
+        rig.cycle(cw, Target::Torque(300));
+    }
+    assert_eq!(rig.drive.power_state(), State::OperationEnabled);
+    assert!(
+        rig.drive.model().current_loop().output_a() > 0.2,
+        "300 ‰ of 0.132 N·m: 0.3 A"
+    );
+    // The master is gone: its RPDOs too, but a drive sees no SYNC then either; the time passes.
+    let mut emcy_at = None;
+    while emcy_at.is_none() && rig.now < last_hb + Nanos::from_millis(100) {
+        let t = rig.now + Nanos::from_millis(1);
+        rig.advance(t);
+        for f in std::mem::take(&mut rig.rx) {
+            if let Some((_, e)) = Emcy::decode(&f) {
+                emcy_at = Some((rig.now, e.error_code));
+            }
+        }
+    }
+    let (at, code) = emcy_at.expect("an EMCY after the master fell silent");
+    assert_eq!(code, 0x8130, "heartbeat error");
+    let after = at.saturating_sub(last_hb);
+    assert!(
+        after > Nanos::from_millis(30) && after <= Nanos::from_millis(32),
+        "detected {after:?} after the last heartbeat (consumer time 30 ms)"
+    );
+    assert_eq!(rig.drive.power_state(), State::Fault);
+    assert_eq!(
+        rig.drive.model().current_loop().output_a(),
+        0.0,
+        "torque off at once"
+    );
+    assert_eq!(rig.drive.stats().master_lost, 1);
+    // A master back with heartbeats and enable commands: the fault holds until a fault reset.
+    for _ in 0..20 {
+        rig.send(&hb);
+        let cw = pm.next(State::OperationEnabled, Want::Enabled);
+        let (t1, _) = feedback(&rig.cycle(cw, Target::Torque(300)));
+        assert_eq!(State::from_statusword(t1.unwrap().statusword), Some(State::Fault));
+        assert_eq!(t1.unwrap().torque, 0);
+    }
+    let mut state = State::Fault;
+    for _ in 0..4 {
+        let cw = pm.next(state, Want::FaultReset);
+        let (t1, _) = feedback(&rig.cycle(cw, Target::Torque(0)));
+        state = State::from_statusword(t1.unwrap().statusword).unwrap();
+    }
+    assert_eq!(state, State::SwitchOnDisabled, "a fault reset clears it");
+    // Disabled, the loss only disarms.
+    rig.send(&hb);
+    let t = rig.now + Nanos::from_millis(100);
+    rig.advance(t);
+    assert_eq!(rig.drive.power_state(), State::SwitchOnDisabled);
+    assert_eq!(rig.drive.stats().master_lost, 2);
+}

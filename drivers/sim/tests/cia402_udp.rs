@@ -70,6 +70,7 @@ fn joint_sim_serves_a_cia402_drive_over_udp() {
         mode: Mode::CyclicSyncTorque,
         sync_period_us: 2000,
         heartbeat_ms: 20,
+        master: None,
         timeouts: BootTimeouts::default(),
     });
     let end = loop {

@@ -39,6 +39,20 @@ pub struct RawConfig {
     /// The joints.
     #[serde(default, rename = "joint")]
     pub joints: Vec<RawJoint>,
+    /// rtd as the CANopen master of the buses with CiA 402 drives.
+    pub canopen: Option<RawCanopen>,
+}
+
+/// `[canopen]`: rtd's node id and heartbeat on buses with CiA 402 drives, and the drives' consumer time for it.
+#[derive(Clone, Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawCanopen {
+    /// rtd's node id, 1..=127. Default 127.
+    pub master_node: Option<i64>,
+    /// rtd's heartbeat producer time, ms. Default 10.
+    pub heartbeat_ms: Option<i64>,
+    /// Each drive's consumer time for rtd's heartbeat (0x1016), ms. Default 5 × heartbeat_ms.
+    pub drive_timeout_ms: Option<i64>,
 }
 
 /// `[rt]`.

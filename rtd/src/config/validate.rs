@@ -158,7 +158,9 @@ pub(super) fn validate(raw: &RawConfig, mode: Mode) -> Result<Config, Vec<Violat
     let mut rt = rt_config(&mut c, raw, mode);
     rt.overrun_budget = budgets::overrun_budget(&mut c, &raw.rt, period);
     let buses = buses::buses(&mut c, &raw.buses);
-    let joints = joints::joints(&mut c, &raw.joints, &raw.buses, &buses, period);
+    let master = drive::master(&mut c, raw.canopen.as_ref(), period);
+    let joints = joints::joints(&mut c, &raw.joints, &raw.buses, &buses, period, master);
+    drive::master_node_free(&mut c, &joints, master);
     if timing_valid {
         buses::bus_budget(&mut c, &buses, &joints, period, rx_window);
     }

@@ -10,6 +10,7 @@ use rtd_can::bus::{BusError, BusErrorEvent, CanBus};
 use rtd_can::protocol::{MessageKind, NodeId};
 use rtd_ipc_types::BusCounters;
 
+use super::cia402::master::MasterBeat;
 use super::foreign::ForeignMaster;
 use rtd_time::Nanos;
 
@@ -48,6 +49,8 @@ pub(super) struct BusSlot {
     pub counters: BusCounters,
     /// Frames of another master seen on this bus.
     pub foreign: ForeignMaster,
+    /// rtd's own CANopen heartbeat on a bus with drives (`super::cia402::master`).
+    pub master: Option<MasterBeat>,
 }
 
 impl BusSlot {
@@ -62,6 +65,7 @@ impl BusSlot {
             condition: BusCondition::default(),
             counters: BusCounters::ZERO,
             foreign: ForeignMaster::new(),
+            master: None,
         }
     }
 

@@ -104,9 +104,14 @@ impl Engine {
             }
             if let (Some(bus), Ok(index)) = (buses.get_mut(js.bus), u8::try_from(j)) {
                 // Validation claimed the same ids on the same buses: both claims succeed.
-                if js.drive.cia402().is_some() {
+                if let Some(drive) = js.drive.cia402() {
                     bus.claim(MessageKind::MotorStatus, built.motor, index);
                     bus.drives += 1;
+                    if bus.master.is_none() {
+                        bus.master = drive
+                            .master
+                            .and_then(|m| cia402::master::MasterBeat::new(m, settings.period));
+                    }
                 } else {
                     bus.claim(MessageKind::ResolverSample, built.resolver, index);
                     bus.claim(MessageKind::MotorStatus, built.motor, index);
@@ -242,6 +247,9 @@ impl Engine {
             };
             slot.sync_counter = slot.sync_counter.wrapping_add(1);
             slot.send(bus, &frame);
+            if let Some(heartbeat) = slot.master.as_mut().and_then(cia402::master::MasterBeat::tick) {
+                slot.send(bus, &heartbeat);
+            }
             // A batching transport (CAN over UDP) sends the SYNC now: the answers are awaited next.
             slot.flush(bus);
         }

@@ -1,6 +1,7 @@
 //! The CiA 402 drives' boot at startup, before the RT loop: for every drive, rtd-canopen's boot (NMT reset
 //! communication and the boot-up, the device type, the SDO configuration of rtd's PDO map, communication
-//! parameters, SYNC period, heartbeat producer time and mode of operation, NMT start and an operational
+//! parameters, SYNC period, heartbeat producer time, the consumer time of rtd's own heartbeat (0x1016) and the
+//! abort connection option (0x6007 = fault), mode of operation, NMT start and an operational
 //! heartbeat), all drives at once, each step bounded by its timeout. A failure is a [`DriveBootError`] naming the
 //! joint, the bus and, for an SDO abort, the object and the abort code's meaning.
 //!
@@ -45,6 +46,20 @@ impl DriveBootError {
             | BootErrorKind::Rebooted => false,
         }
     }
+}
+
+/// What the log says about rtd as the drives' master: its node id, its heartbeat, and the drives' consumer time
+/// (written to each drive's 0x1016 with 0x6007 = fault); `None` without drives.
+#[must_use]
+pub fn master_summary(cfg: &Config) -> Option<String> {
+    let m = cfg
+        .joints()
+        .iter()
+        .find_map(|j| j.settings.drive.cia402()?.master)?;
+    Some(format!(
+        "CANopen master node {}: heartbeat every {} ms; each drive faults (0x6007 = 1) after {} ms without it (0x1016)",
+        m.node, m.heartbeat_ms, m.drive_timeout_ms
+    ))
 }
 
 struct Booting {

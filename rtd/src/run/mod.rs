@@ -200,6 +200,9 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<(), RunError> {
     if drives > 0 {
         tracing::info!("{drives} CiA 402 drive(s) booted: configured and operational");
     }
+    if let Some(master) = boot::master_summary(cfg) {
+        tracing::info!("{master}");
+    }
     let mut engine = Engine::new(cfg.engine_settings());
     let state = state_target(cfg, &opts.instance)?;
     let identities = joint_identities(cfg);

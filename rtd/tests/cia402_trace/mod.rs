@@ -15,6 +15,14 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use rtd_can::CanFrame;
+use rtd_joint_sim::SimDriveConfig;
+
+/// The drive's node id (joint-sim's first drive).
+pub const NODE: u8 = 5;
+/// The joint's gear ratio (the paper's).
+pub const GEAR: f64 = 80.0;
+/// The feedforward's torque constant, N·m/A (the paper's).
+pub const KT: f64 = 0.132;
 use rtd_can::bus::udp::wire::{self, Record, Records};
 
 /// One frame on the bus: when the tap passed it on (since the tap started), who sent it.
@@ -45,6 +53,22 @@ pub struct Tap {
     /// Datagrams that did not parse (a malformed datagram is not forwarded).
     pub malformed: Arc<Mutex<u64>>,
     threads: Vec<std::thread::JoinHandle<()>>,
+}
+
+/// Runs the calling thread under SCHED_FIFO `priority` if it may (root), so that a loaded machine does not
+/// starve the bus (the daemon runs at 50, joint-sim at 40); else it stays at normal priority.
+pub fn fifo(priority: u8) {
+    use thread_priority::{
+        RealtimeThreadSchedulePolicy, ThreadPriority, ThreadPriorityValue, ThreadSchedulePolicy,
+        set_thread_priority_and_policy, thread_native_id,
+    };
+    if let Ok(value) = ThreadPriorityValue::try_from(priority) {
+        let _ = set_thread_priority_and_policy(
+            thread_native_id(),
+            ThreadPriority::Crossplatform(value),
+            ThreadSchedulePolicy::Realtime(RealtimeThreadSchedulePolicy::Fifo),
+        );
+    }
 }
 
 /// A free loopback address (bound and released: a race with another test is possible, not likely).
@@ -80,6 +104,7 @@ impl Tap {
             let (stop, frames, malformed, seq) =
                 (stop.clone(), frames.clone(), malformed.clone(), seq.clone());
             threads.push(std::thread::spawn(move || {
+                fifo(45);
                 rx.set_read_timeout(Some(Duration::from_millis(20))).unwrap();
                 let mut buf = [0u8; 2048];
                 while !stop.load(Ordering::Relaxed) {
@@ -125,6 +150,11 @@ impl Tap {
         }
     }
 
+    /// The tap's clock: time since it started (the [`Captured::at`] scale).
+    pub fn now(&self) -> Duration {
+        self.start.elapsed()
+    }
+
     /// The frames so far.
     pub fn frames(&self) -> Vec<Captured> {
         self.frames.lock().unwrap().clone()
@@ -163,6 +193,92 @@ impl Drop for Tap {
     fn drop(&mut self) {
         self.stop();
     }
+}
+
+/// The joint-sim child, killed on drop.
+pub struct Sim(pub std::process::Child);
+
+impl Drop for Sim {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+/// The daemon's configuration: one CST joint (the paper's wrist, K_r alone) on drive node [`NODE`] over CAN over
+/// UDP, bound at `bind`, sending to `remote` (the tap), at `period_us`, the drive's heartbeat every `heartbeat_ms`.
+pub fn config(bind: SocketAddr, remote: SocketAddr, period_us: u32, heartbeat_ms: u16) -> String {
+    let d = SimDriveConfig::default();
+    format!(
+        r#"period_us = {period_us}
+rx_window_us = 1000
+
+[rt]
+strictness = "warn"
+
+[[bus]]
+name = "udp0"
+transport = {{ kind = "udp", bind = "{bind}", remote = "{remote}", batching = "until-flush" }}
+
+[[joint]]
+name = "wrist"
+bus = "udp0"
+gear_ratio = {GEAR}
+feedback_timeout_ms = 50.0
+drive = {{ kind = "cia402", node = {NODE}, mode = "cst", counts_per_turn = {cpt}, rated_torque_nm = {rated}, heartbeat_ms = {heartbeat_ms}, pdo_miss_cycles = 5 }}
+
+[joint.limits]
+position_min_rad = -10.0
+position_max_rad = 10.0
+max_velocity_rad_s = 8.0
+max_acceleration_rad_s2 = 200.0
+max_current_a = 10.0
+
+[joint.following_error]
+floor_rad = 0.05
+per_speed_s = 0.1
+
+[joint.feedforward]
+enabled = true
+inertia_kgm2 = 9.6e-6
+torque_constant_nm_per_a = {KT}
+viscous_damping_nms_per_rad = 2e-5
+oil_damping_nms_per_rad = 0.0
+
+# K_r alone: the paper's loop. (With the disturbance observer at its default 800 rad/s, above 1/period at
+# 500 Hz, one run in four lost the move to a following error over UDP: not this test's subject.)
+[joint.observer]
+enabled = false
+"#,
+        cpt = d.increments_per_motor_rev,
+        rated = f64::from(d.rated_torque_mnm) / 1000.0,
+    )
+}
+
+/// `joint-sim --protocol cia402` (drive node 5) bound at `bind`, sending to `remote` (the tap), under SCHED_FIFO 40
+/// (below the daemon's 50) when chrt may (root), so that a loaded machine does not starve the drive past the
+/// receive window; else at normal priority.
+pub fn spawn_joint_sim(bind: SocketAddr, remote: SocketAddr) -> Sim {
+    let binary = crate::daemon_support::joint_sim_binary();
+    let fifo = std::process::Command::new("chrt")
+        .args(["-f", "40", "true"])
+        .status()
+        .is_ok_and(|s| s.success());
+    let mut cmd = if fifo {
+        let mut c = std::process::Command::new("chrt");
+        c.args(["-f", "40"]).arg(binary);
+        c
+    } else {
+        std::process::Command::new(binary)
+    };
+    let child = cmd
+        .args(["--protocol", "cia402", "--udp-bind", &bind.to_string()])
+        .args(["--udp-remote", &remote.to_string()])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    Sim(child)
 }
 
 /// Writes `frames` as a pcap, LINKTYPE_CAN_SOCKETCAN (227): one 16-byte SocketCAN frame per packet, stamped

@@ -18,7 +18,7 @@ mod error;
 mod plan;
 
 pub use error::{BootError, BootErrorKind};
-pub use plan::{BootConfig, BootTimeouts, SdoWrite};
+pub use plan::{BootConfig, BootTimeouts, MasterWatch, SdoWrite};
 
 use crate::heartbeat;
 use crate::nmt::{NmtCommand, NmtState};

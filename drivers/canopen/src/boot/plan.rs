@@ -1,8 +1,9 @@
 //! What the boot sequence writes: the configuration of one drive as a list of SDO writes, built once
 //! at startup from rtd's process-data map ([`crate::cia402::process`]).
 
-use crate::cia402::{Mode, process};
+use crate::cia402::{ABORT_CONNECTION_FAULT, Mode, process};
 use crate::cob::{Function, NodeId};
+use crate::heartbeat;
 use crate::od::{self, Variable};
 use crate::pdo::{COB_ID_INVALID, MapEntry, TRANSMISSION_SYNC_EVERY};
 use crate::sdo::Addr;
@@ -31,6 +32,16 @@ impl Default for BootTimeouts {
     }
 }
 
+/// The master whose heartbeat a drive watches (its consumer heartbeat time, 0x1016:01), and how long it may be
+/// silent before the drive's abort connection option (0x6007, [`ABORT_CONNECTION_FAULT`]) quenches the torque.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct MasterWatch {
+    /// The master's node id (its heartbeat's COB-ID is 0x700 + node).
+    pub node: NodeId,
+    /// The drive's consumer heartbeat time, ms (> the master's producer time).
+    pub timeout_ms: u16,
+}
+
 /// One drive's boot: its node, mode, the cycle and heartbeat it is told, and the timeouts.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct BootConfig {
@@ -43,6 +54,8 @@ pub struct BootConfig {
     /// The drive's heartbeat producer time (0x1017), ms; 0 switches its heartbeat off (then the boot
     /// does not wait for an operational heartbeat).
     pub heartbeat_ms: u16,
+    /// The master heartbeat the drive watches, and its reaction to losing it; `None` writes neither object.
+    pub master: Option<MasterWatch>,
     /// The steps' timeouts.
     pub timeouts: BootTimeouts,
 }
@@ -108,7 +121,7 @@ fn pdo_writes(out: &mut Vec<SdoWrite>, comm: u16, map: u16, cob: u32, vars: &[Va
 
 impl BootConfig {
     /// The SDO writes, in order: every PDO rtd does not use switched off, TPDO1, TPDO2 and RPDO1 mapped
-    /// and synchronous, then 0x1006, 0x1017 and 0x6060.
+    /// and synchronous, then 0x1006, 0x1017, with a [`MasterWatch`] 0x1016:01 and 0x6007, and 0x6060.
     #[must_use]
     pub fn writes(&self) -> Vec<SdoWrite> {
         let n = self.node;
@@ -153,6 +166,18 @@ impl BootConfig {
         );
         out.push(SdoWrite::var(&od::CYCLE_PERIOD, self.sync_period_us));
         out.push(SdoWrite::u16(od::HEARTBEAT_TIME.addr, self.heartbeat_ms));
+        if let Some(m) = self.master {
+            out.push(SdoWrite::var(
+                &od::CONSUMER_HEARTBEAT_TIME,
+                heartbeat::consumer_entry(m.node, m.timeout_ms),
+            ));
+            // The i16's two bytes.
+            #[allow(clippy::cast_sign_loss)]
+            out.push(SdoWrite::u16(
+                od::ABORT_CONNECTION.addr,
+                ABORT_CONNECTION_FAULT as u16,
+            ));
+        }
         // The mode's i8 value as its byte.
         #[allow(clippy::cast_sign_loss)]
         out.push(SdoWrite::u8(od::MODES_OF_OPERATION.addr, self.mode.raw() as u8));

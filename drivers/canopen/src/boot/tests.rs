@@ -73,6 +73,7 @@ fn config() -> BootConfig {
         mode: Mode::CyclicSyncTorque,
         sync_period_us: 1000,
         heartbeat_ms: 10,
+        master: None,
         timeouts: BootTimeouts::default(),
     }
 }
@@ -195,4 +196,33 @@ fn an_sdo_answer_that_never_comes_times_out_and_is_aborted() {
         e.to_string(),
         "CANopen node 5: SDO read of 0x1000:00 (device type) got no answer in time"
     );
+}
+
+#[test]
+fn a_master_watch_writes_the_consumer_heartbeat_time_and_the_abort_connection_option() {
+    let master = NodeId::new(127).unwrap();
+    let plain = config().writes();
+    let watched = BootConfig {
+        master: Some(crate::boot::MasterWatch {
+            node: master,
+            timeout_ms: 50,
+        }),
+        ..config()
+    }
+    .writes();
+    assert_eq!(watched.len(), plain.len() + 2);
+    let at = |a: crate::sdo::Addr| watched.iter().find(|w| w.addr == a).copied();
+    let consumer = at(crate::od::CONSUMER_HEARTBEAT_TIME.addr).expect("0x1016:01");
+    assert_eq!((consumer.value, consumer.len), (0x007F_0032, 4));
+    let abort = at(crate::od::ABORT_CONNECTION.addr).expect("0x6007");
+    assert_eq!((abort.value, abort.len), (1, 2), "fault signal, an i16");
+    assert!(
+        plain
+            .iter()
+            .all(|w| w.addr.index != 0x1016 && w.addr.index != 0x6007),
+        "without a master watch neither is written"
+    );
+    // Before the mode, as the last of the communication settings.
+    let pos = |i: u16| watched.iter().position(|w| w.addr.index == i).unwrap();
+    assert!(pos(0x1017) < pos(0x1016) && pos(0x6007) < pos(0x6060));
 }

@@ -39,6 +39,16 @@ pub const SW_TARGET_REACHED: u16 = 1 << 10;
 /// Statusword bit 12 in the cyclic synchronous modes: the drive follows the command value.
 pub const SW_FOLLOWS_COMMAND: u16 = 1 << 12;
 
+/// 0x6007 abort connection option code "fault signal": a drive that loses its master (a lost heartbeat) goes
+/// to "fault", its torque off, and stays there until a fault reset. What rtd writes at boot.
+pub const ABORT_CONNECTION_FAULT: i16 = 1;
+/// 0x6007 "disable voltage": the power stage off, no fault.
+pub const ABORT_CONNECTION_DISABLE: i16 = 2;
+/// 0x6007 "quick stop".
+pub const ABORT_CONNECTION_QUICK_STOP: i16 = 3;
+/// The EMCY error code of a heartbeat consumer's timeout (CiA 301: life guard or heartbeat error).
+pub const EMCY_HEARTBEAT_ERROR: u16 = 0x8130;
+
 /// A controlword command (CiA 402 Table 25).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Command {

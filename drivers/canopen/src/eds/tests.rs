@@ -12,6 +12,7 @@ fn config(mode: Mode) -> BootConfig {
         mode,
         sync_period_us: 1000,
         heartbeat_ms: 10,
+        master: None,
         timeouts: BootTimeouts::default(),
     }
 }

@@ -4,7 +4,8 @@
 //! It has an object dictionary ([`od::DriveOd`]) served by an SDO server, NMT (boot-up after power-up
 //! and after each reset), PDOs by their mapping (synchronous TPDOs sampled at SYNC, synchronous RPDOs
 //! applied at the next SYNC, or on receipt with [`SimDriveConfig::rpdo_on_receipt`]), the power state
-//! machine, a heartbeat producer (0x1017), EMCY on a fault and its reset, and fault knobs
+//! machine, a heartbeat producer (0x1017), a consumer of its master's heartbeat (0x1016) with the abort connection
+//! option (0x6007: fault, disable or quick stop on its loss, [`guard`]), EMCY on a fault and its reset, and fault knobs
 //! ([`DriveFaultKnobs`]).
 //!
 //! Sans-I/O like [`crate::SimJoint`]: [`SimDrive::handle_frame`] and [`SimDrive::advance_to`] take
@@ -17,16 +18,18 @@
 //! What it does not do: SDO block transfer, node guarding, LSS, the profile modes, homing.
 
 pub mod config;
+pub mod guard;
 pub mod od;
 
 pub use config::{DriveFaultKnobs, SimDriveConfig};
 
 use crate::config::SimConfigError;
 use crate::outbox::Outbox;
+use guard::{MasterGuard, Reaction};
 use od::{DriveOd, pack, unpack};
 use rtd_can::CanFrame;
 use rtd_canopen::cia402::drive::PowerStateMachine;
-use rtd_canopen::cia402::{Mode, SW_FOLLOWS_COMMAND, State};
+use rtd_canopen::cia402::{EMCY_HEARTBEAT_ERROR, Mode, SW_FOLLOWS_COMMAND, State};
 use rtd_canopen::cob::{Function, classify};
 use rtd_canopen::emcy::{ERROR_REGISTER_GENERIC, Emcy};
 use rtd_canopen::nmt::{NmtCommand, NmtEffect, NmtSlave, NmtState};
@@ -59,6 +62,8 @@ pub struct SimDriveStats {
     pub emcys: u64,
     /// Heartbeats (and boot-ups) sent.
     pub heartbeats: u64,
+    /// Times the master's heartbeat (0x1016) was lost.
+    pub master_lost: u64,
 }
 
 /// One simulated CiA 402 drive.
@@ -79,6 +84,7 @@ pub struct SimDrive {
     physics_time: Option<Nanos>,
     now: Nanos,
     next_heartbeat: Option<Nanos>,
+    master: MasterGuard,
     outbox: Outbox,
     stats: SimDriveStats,
 }
@@ -121,6 +127,7 @@ impl SimDrive {
             physics_time: None,
             now: Nanos::ZERO,
             next_heartbeat: None,
+            master: MasterGuard::default(),
             outbox: Outbox::new(),
             stats: SimDriveStats::default(),
             config,
@@ -194,10 +201,14 @@ impl SimDrive {
         if self.physics_time.is_none() {
             return Some(Nanos::ZERO);
         }
-        match (self.outbox.next_release(), self.next_heartbeat) {
-            (Some(a), Some(b)) => Some(a.min(b)),
-            (a, b) => a.or(b),
-        }
+        [
+            self.outbox.next_release(),
+            self.next_heartbeat,
+            self.master.deadline(),
+        ]
+        .into_iter()
+        .flatten()
+        .min()
     }
 
     /// Release time of the earliest queued frame.
@@ -255,7 +266,30 @@ impl SimDrive {
                 break;
             }
         }
+        self.watch_master(now);
         self.apply_knobs();
+    }
+
+    /// The master's heartbeat lost (0x1016) while the power stage is on: 0x6007's reaction.
+    fn watch_master(&mut self, now: Nanos) {
+        let on = matches!(
+            self.power.state(),
+            State::OperationEnabled | State::QuickStopActive
+        );
+        let losses = self.master.losses;
+        let reaction = self.master.check(now, self.od.abort_connection, on);
+        self.stats.master_lost += self.master.losses - losses;
+        let Some(reaction) = reaction else {
+            return;
+        };
+        match reaction {
+            Reaction::Fault => self.fault(EMCY_HEARTBEAT_ERROR),
+            Reaction::Disable => {
+                self.power.force(State::SwitchOnDisabled);
+                self.model.cut_current();
+            }
+            Reaction::QuickStop => self.power.force(State::QuickStopActive),
+        }
     }
 
     fn apply_knobs(&mut self) {
@@ -315,6 +349,7 @@ impl SimDrive {
     /// Feeds one frame seen on the bus at `now`.
     pub fn handle_frame(&mut self, now: Nanos, frame: &CanFrame) {
         self.advance_to(now);
+        self.master.handle_frame(now, frame);
         let id = frame.id();
         if u32::from(id) == self.od.cob_sync & 0x7FF {
             self.on_sync();
@@ -327,6 +362,7 @@ impl SimDrive {
                     self.emit(answer, self.config.reply_latency_ns);
                     self.stats.sdo_answers += 1;
                 }
+                self.master.configure(self.od.consumer_heartbeat);
                 // A new producer time (0x1017) takes effect at once.
                 let period = Nanos::from_millis(u64::from(self.od.heartbeat_ms));
                 if self.od.heartbeat_ms == 0 {
@@ -343,8 +379,10 @@ impl SimDrive {
         match self.nmt.handle_command(frame) {
             NmtEffect::Reset(command) => {
                 self.od.reset_communication(self.node);
+                self.master.configure(self.od.consumer_heartbeat);
                 self.pending_rpdo = [None; 4];
                 if command == NmtCommand::ResetNode {
+                    self.od.abort_connection = rtd_canopen::cia402::ABORT_CONNECTION_FAULT;
                     self.power = PowerStateMachine::new();
                     self.model.cut_current();
                 }

@@ -73,6 +73,10 @@ pub struct DriveOd {
     pub cob_sync: u32,
     pub cycle_period_us: u32,
     pub heartbeat_ms: u16,
+    /// 0x1016:01, the consumer heartbeat time entry (master node << 16 | ms; 0: not used).
+    pub consumer_heartbeat: u32,
+    /// 0x6007, the abort connection option code (reset by a reset node, not by a reset communication).
+    pub abort_connection: i16,
     pub rpdo: [PdoParams; 4],
     pub tpdo: [PdoParams; 4],
     pub controlword: u16,
@@ -135,6 +139,8 @@ impl DriveOd {
             cob_sync: 0x80,
             cycle_period_us: 0,
             heartbeat_ms: 0,
+            consumer_heartbeat: 0,
+            abort_connection: rtd_canopen::cia402::ABORT_CONNECTION_FAULT,
             rpdo,
             tpdo,
             controlword: 0,
@@ -163,6 +169,7 @@ impl DriveOd {
         self.cob_sync = 0x80;
         self.cycle_period_us = 0;
         self.heartbeat_ms = 0;
+        self.consumer_heartbeat = 0;
     }
 
     fn pdo_slot(&mut self, index: u16) -> Option<(&mut PdoParams, bool, bool)> {
@@ -198,7 +205,10 @@ impl DriveOd {
             (0x1001, 0) => v(T::Unsigned8, Ro, i64::from(self.error_register)),
             (0x1005, 0) => v(T::Unsigned32, Rw, i64::from(self.cob_sync)),
             (0x1006, 0) => v(T::Unsigned32, Rw, i64::from(self.cycle_period_us)),
+            (0x1016, 0) => v(T::Unsigned8, Ro, 1),
+            (0x1016, 1) => v(T::Unsigned32, Rw, i64::from(self.consumer_heartbeat)),
             (0x1017, 0) => v(T::Unsigned16, Rw, i64::from(self.heartbeat_ms)),
+            (0x6007, 0) => v(T::Integer16, Rw, i64::from(self.abort_connection)),
             (0x6040, 0) => v(T::Unsigned16, Rw, i64::from(self.controlword)),
             (0x6041, 0) => v(T::Unsigned16, Ro, i64::from(self.statusword)),
             (0x6060, 0) => v(T::Integer8, Rw, i64::from(self.mode)),
@@ -245,7 +255,9 @@ impl DriveOd {
         match (addr.index, addr.sub) {
             (0x1005, 0) => self.cob_sync = x as u32,
             (0x1006, 0) => self.cycle_period_us = x as u32,
+            (0x1016, 1) => self.consumer_heartbeat = x as u32,
             (0x1017, 0) => self.heartbeat_ms = x as u16,
+            (0x6007, 0) => self.abort_connection = x as i16,
             (0x6040, 0) => self.controlword = x as u16,
             (0x6060, 0) => self.mode = x as i8,
             (0x6071, 0) => self.target_torque = x as i16,

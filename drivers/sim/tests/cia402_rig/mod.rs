@@ -103,6 +103,7 @@ pub fn boot_config(node: u8) -> BootConfig {
         mode: Mode::CyclicSyncTorque,
         sync_period_us: 1000,
         heartbeat_ms: 10,
+        master: None,
         timeouts: BootTimeouts::default(),
     }
 }

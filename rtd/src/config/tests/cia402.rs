@@ -2,6 +2,7 @@
 //! the bus budget of its PDOs.
 
 use super::*;
+use crate::engine::cia402::settings::MasterHeartbeat;
 
 /// Joint 0 becomes a CiA 402 drive at `node` (CST, 4096 counts, 0.5 N·m).
 fn make_drive(t: &mut Table, node: i64) -> &mut Table {
@@ -79,6 +80,11 @@ fn a_cia402_joint_loads_with_its_defaults() {
     assert_eq!(d.heartbeat_producer_ms, 10);
     assert_eq!(d.heartbeat_timeout, Duration::from_millis(50));
     assert_eq!(d.pdo_miss_cycles, 1);
+    assert_eq!(
+        d.master,
+        Some(MasterHeartbeat::DEFAULT),
+        "rtd's heartbeat, node 127, every 10 ms, 50 ms"
+    );
     // The boards' kind is the default, and may be written out.
     let mut t = base();
     let mut d = Table::new();
@@ -208,7 +214,7 @@ fn rule_the_eds_types_and_access_are_what_rtd_maps_and_writes() {
 /// Drives `nodes` on the one bus, at `period_us`.
 fn drives_on_one_bus(t: &mut Table, period_us: i64, nodes: &[i64]) {
     t.insert("period_us".into(), period_us.into());
-    t.insert("rx_window_us".into(), (period_us * 7 / 10).into());
+    t.insert("rx_window_us".into(), (period_us * 8 / 10).into());
     make_drive(t, nodes[0]);
     for (i, n) in nodes.iter().enumerate().skip(1) {
         let mut j = joint0(t).clone();
@@ -223,22 +229,22 @@ fn drives_on_one_bus(t: &mut Table, period_us: i64, nodes: &[i64]) {
 
 #[test]
 fn rule_the_bus_budget_counts_the_pdo_traffic() {
-    // A drive in CST: SYNC 55 + TPDO1 135 + TPDO2 105 + heartbeat 65 + RPDO 95 bits; two fit 1 kHz at 1 Mbit/s
-    // (855 us), three do not (1255 us).
+    // A drive in CST: SYNC 55 + rtd's heartbeat 65, and per drive TPDO1 135 + TPDO2 105 + heartbeat 65 + RPDO 95
+    // bits; two fit 1 kHz at 1 Mbit/s (920 us), three do not (1320 us).
     let mut t = base();
     drives_on_one_bus(&mut t, 1000, &[5, 6]);
     validate_table(&t, Mode::Sim).unwrap();
     let v = violations(|t| drives_on_one_bus(t, 1000, &[5, 6, 7]));
     let budget = v.iter().find(|v| v.key == "bus[0]").expect("bus budget");
-    assert!(budget.message.contains("1255 us"), "{budget}");
-    // At 500 Hz, four fit (1655 us), five do not (2055 us).
+    assert!(budget.message.contains("1320 us"), "{budget}");
+    // At 500 Hz, four fit (1720 us), five do not (2120 us).
     let mut t = base();
     drives_on_one_bus(&mut t, 2000, &[5, 6, 7, 8]);
     validate_table(&t, Mode::Sim).unwrap();
     let v = violations(|t| drives_on_one_bus(t, 2000, &[5, 6, 7, 8, 9]));
     assert!(
         v.iter()
-            .any(|v| v.key == "bus[0]" && v.message.contains("2055 us")),
+            .any(|v| v.key == "bus[0]" && v.message.contains("2120 us")),
         "{v:#?}"
     );
 }
@@ -246,7 +252,7 @@ fn rule_the_bus_budget_counts_the_pdo_traffic() {
 /// The wrist on its boards (node 1, 2) and `drives` CST drives at nodes 5.. on the same bus, at `period_us`.
 fn wrist_and_drives(t: &mut Table, period_us: i64, drives: i64) {
     t.insert("period_us".into(), period_us.into());
-    t.insert("rx_window_us".into(), (period_us * 7 / 10).into());
+    t.insert("rx_window_us".into(), (period_us * 8 / 10).into());
     let mut j = joint0(t).clone();
     j.remove("resolver_node");
     j.remove("motor_node");
@@ -266,21 +272,22 @@ fn wrist_and_drives(t: &mut Table, period_us: i64, drives: i64) {
 
 #[test]
 fn a_drive_beside_the_boards_adds_its_pdos_to_their_cycle() {
-    // The wrist's boards take 615 us with their SYNC, a CST drive 400 us more: 1015 us, over a 1 ms period.
+    // The wrist's boards take 615 us with their SYNC, a CST drive 400 us and rtd's heartbeat 65 us more: 1080 us,
+    // over a 1 ms period.
     let v = violations(|t| wrist_and_drives(t, 1000, 1));
     assert!(
         v.iter()
-            .any(|v| v.key == "bus[0]" && v.message.contains("1015 us")),
+            .any(|v| v.key == "bus[0]" && v.message.contains("1080 us")),
         "{v:#?}"
     );
-    // At 500 Hz the wrist and three drives fit (1815 us), four do not (2215 us).
+    // At 500 Hz the wrist and three drives fit (1880 us), four do not (2280 us).
     let mut t = base();
     wrist_and_drives(&mut t, 2000, 3);
     validate_table(&t, Mode::Sim).unwrap();
     let v = violations(|t| wrist_and_drives(t, 2000, 4));
     assert!(
         v.iter()
-            .any(|v| v.key == "bus[0]" && v.message.contains("2215 us")),
+            .any(|v| v.key == "bus[0]" && v.message.contains("2280 us")),
         "{v:#?}"
     );
 }
@@ -306,4 +313,68 @@ fn the_sim_default_on_cia402_drives_keeps_the_joint_and_takes_the_sim_drives_sca
     assert_eq!(c.period(), boards.period());
     assert_eq!(SimProtocol::from_name("cia402"), Some(SimProtocol::Cia402));
     assert_eq!(SimProtocol::from_name("canopen"), None);
+}
+
+#[test]
+fn rule_canopen_master_keys_with_key_value_and_fix() {
+    let canopen = |t: &mut Table, k: &str, v: i64| {
+        let c = t.entry("canopen").or_insert_with(|| Value::Table(Table::new()));
+        c.as_table_mut().unwrap().insert(k.into(), v.into());
+    };
+    let mut t = base();
+    make_drive(&mut t, 5);
+    canopen(&mut t, "master_node", 3);
+    canopen(&mut t, "heartbeat_ms", 20);
+    let c = validate_table(&t, Mode::Sim).unwrap();
+    let DriveSettings::Cia402(d) = c.joints()[0].settings.drive else {
+        panic!()
+    };
+    let m = d.master.unwrap();
+    assert_eq!(
+        (m.node, m.heartbeat_ms, m.drive_timeout_ms),
+        (3, 20, 100),
+        "timeout 5 x heartbeat_ms"
+    );
+    let v = one_violation("canopen.master_node", |t| {
+        make_drive(t, 5);
+        canopen(t, "master_node", 0);
+    });
+    assert!(v.value == "0" && v.message.contains("1..=127"), "{v}");
+    let v = one_violation("canopen.master_node", |t| {
+        make_drive(t, 5);
+        canopen(t, "master_node", 5);
+    });
+    assert!(
+        v.message.contains("joint[0]") && v.message.contains("node id"),
+        "{v}"
+    );
+    let v = one_violation("canopen.heartbeat_ms", |t| {
+        t.insert("period_us".into(), 2000.into());
+        t.insert("rx_window_us".into(), 1000.into());
+        make_drive(t, 5);
+        canopen(t, "heartbeat_ms", 1);
+        canopen(t, "drive_timeout_ms", 50);
+    });
+    assert!(v.message.contains("one control period (2 ms)"), "{v}");
+    let v = one_violation("canopen.drive_timeout_ms", |t| {
+        make_drive(t, 5);
+        canopen(t, "drive_timeout_ms", 10);
+    });
+    assert!(
+        v.value == "10" && v.message.contains("longer than canopen.heartbeat_ms (10 ms)"),
+        "{v}"
+    );
+    // A board with rtd's node id on a bus without drives is no conflict.
+    let mut t = base();
+    canopen(&mut t, "master_node", 1);
+    validate_table(&t, Mode::Sim).unwrap();
+    // The drive's EDS must list both objects the boot writes for it.
+    let no_consumer = write_eds(
+        "no-1016.eds",
+        &drop_section(&drop_section(FULL_EDS, "1016sub1"), "1016"),
+    );
+    let v = one_violation("joint[0].drive.eds", |t| {
+        make_drive(t, 5).insert("eds".into(), no_consumer.display().to_string().into());
+    });
+    assert!(v.message.contains("0x1016"), "{v}");
 }

@@ -289,7 +289,13 @@ pub(super) fn bus_budget(
         };
         let drive_modes = drives.iter().filter_map(|s| s.drive.cia402()).map(|d| d.mode);
         let drive_bits: u32 = drive_modes.clone().map(cia402_budget::drive_bits).sum();
-        let bits = sync_bits.saturating_add(drive_bits);
+        // rtd's own heartbeat goes out with a SYNC on a bus with drives.
+        let master_bits = if drives.is_empty() {
+            0
+        } else {
+            cia402_budget::master_bits()
+        };
+        let bits = sync_bits.saturating_add(drive_bits).saturating_add(master_bits);
         let drive_rpdo_bits: u32 = drive_modes.map(cia402_budget::rpdo_bits).sum();
         let needed_ns = protocol::bits_to_ns(bits, u32::try_from(b.bitrate_bit_s).unwrap_or(u32::MAX));
         let period_ns = u64::try_from(period.as_nanos()).unwrap_or(u64::MAX);

@@ -5,8 +5,10 @@
 use core::time::Duration;
 use std::path::PathBuf;
 
+use super::super::JointConfig;
 use super::Checker;
-use crate::engine::cia402::settings::MIN_ENABLE_PERIODS;
+use crate::config::raw::RawCanopen;
+use crate::engine::cia402::settings::{MIN_ENABLE_PERIODS, MasterHeartbeat};
 use crate::engine::{Cia402Mode, Cia402Settings};
 use rtd_canopen::boot::BootTimeouts;
 use rtd_canopen::eds::{Eds, ProblemKind};
@@ -23,16 +25,89 @@ pub(super) struct RawCia402<'a> {
     pub enable_timeout_ms: Option<f64>,
 }
 
-/// The drive's settings for node `node` (already checked), and its EDS path; `key` is `joint[i].drive`.
+/// `[canopen]`: rtd's node id and heartbeat as the drives' master, and the drives' consumer time for it.
+pub(super) fn master(c: &mut Checker, raw: Option<&RawCanopen>, period: Duration) -> MasterHeartbeat {
+    let d = MasterHeartbeat::DEFAULT;
+    let raw = raw.cloned().unwrap_or_default();
+    let mut m = d;
+    let node = raw.master_node.unwrap_or(i64::from(d.node));
+    match u8::try_from(node) {
+        Ok(n @ 1..=127) => m.node = n,
+        _ => c.report(
+            "canopen.master_node",
+            node,
+            "must be 1..=127 (rtd's CANopen node id: its heartbeat is 0x700 + node), a node no drive or board on a \
+             bus with drives has",
+        ),
+    }
+    let period_ms = period.as_secs_f64() * 1e3;
+    // The default is 10 ms, or one period for a slower loop (a heartbeat goes out with a SYNC).
+    #[allow(clippy::cast_possible_truncation)]
+    let default_hb = i64::from(d.heartbeat_ms).max(period_ms.ceil() as i64);
+    let hb = raw.heartbeat_ms.unwrap_or(default_hb);
+    match u16::try_from(hb) {
+        Ok(ms) if ms > 0 && f64::from(ms) >= period_ms => m.heartbeat_ms = ms,
+        _ => c.report(
+            "canopen.heartbeat_ms",
+            hb,
+            format!(
+                "must be 1..=65535 ms and at least one control period ({period_ms} ms): rtd's heartbeat goes out with \
+                 a cycle's SYNC (default {default_hb})"
+            ),
+        ),
+    }
+    let timeout = raw.drive_timeout_ms.unwrap_or(5 * i64::from(m.heartbeat_ms));
+    match u16::try_from(timeout) {
+        Ok(ms) if ms > m.heartbeat_ms => m.drive_timeout_ms = ms,
+        _ => c.report(
+            "canopen.drive_timeout_ms",
+            timeout,
+            format!(
+                "must be longer than canopen.heartbeat_ms ({} ms) and at most 65535 ms: each drive's consumer time for \
+                 rtd's heartbeat, after which it faults (default 5 x heartbeat_ms)",
+                m.heartbeat_ms
+            ),
+        ),
+    }
+    m
+}
+
+/// rtd's node id is nobody else's on a bus with drives: no drive and no board there has it.
+pub(super) fn master_node_free(c: &mut Checker, joints: &[JointConfig], master: MasterHeartbeat) {
+    let drive_buses: Vec<usize> = joints
+        .iter()
+        .filter(|j| j.settings.drive.cia402().is_some())
+        .map(|j| j.settings.bus)
+        .collect();
+    for (i, j) in joints.iter().enumerate() {
+        let s = &j.settings;
+        if drive_buses.contains(&s.bus) && (s.resolver_node == master.node || s.motor_node == master.node) {
+            c.report(
+                "canopen.master_node",
+                master.node,
+                format!(
+                    "is joint[{i}] {:?}'s node id on its bus, which has CiA 402 drives: give rtd a node id no drive \
+                     or board on that bus has (default 127)",
+                    s.name
+                ),
+            );
+        }
+    }
+}
+
+/// The drive's settings for node `node` (already checked) under master `master`, and its EDS path; `key` is
+/// `joint[i].drive`.
 pub(super) fn cia402(
     c: &mut Checker,
     key: &str,
     node: u8,
     raw: &RawCia402<'_>,
     period: Duration,
+    master: MasterHeartbeat,
 ) -> (Cia402Settings, Option<PathBuf>) {
     let k = |f: &str| format!("{key}.{f}");
     let mut s = Cia402Settings::cst(node);
+    s.master = Some(master);
     s.mode = match raw.mode {
         None | Some("cst") => Cia402Mode::Cst,
         Some("csp") => Cia402Mode::Csp,

@@ -12,6 +12,7 @@ use super::{
     JERK_RAD_S3, MAX_NAME_BYTES, OFFSET_RAD, POSITION_RAD, TIMEOUT_MS, UNCERTAINTY_REL, VELOCITY_RAD_S,
     WATCHDOG_MS, budgets, control, drive,
 };
+use crate::engine::cia402::settings::MasterHeartbeat;
 use crate::engine::{DriveSettings, FollowingErrorSettings, JointLimits, JointSettings, ProfileShape};
 use rtd_ipc_types::MAX_JOINTS;
 
@@ -21,6 +22,7 @@ pub(super) fn joints(
     raw_buses: &[RawBus],
     buses: &[BusConfig],
     period: Duration,
+    master: MasterHeartbeat,
 ) -> Vec<JointConfig> {
     if raw.is_empty() {
         c.report("joint", "[]", "at least one [[joint]] table is needed");
@@ -113,7 +115,7 @@ pub(super) fn joints(
                     pdo_miss_cycles: *pdo_miss_cycles,
                     enable_timeout_ms: *enable_timeout_ms,
                 };
-                let (settings, eds) = drive::cia402(c, &key("drive"), n, &raw, period);
+                let (settings, eds) = drive::cia402(c, &key("drive"), n, &raw, period, master);
                 (n, n, DriveSettings::Cia402(settings), eds)
             }
         };

@@ -1,6 +1,7 @@
 //! A CiA 402 drive's share of a bus cycle, worst case: its two TPDOs and its RPDO (rtd-canopen's
 //! `cycle_bits_per_drive`, at the lengths of rtd's PDO map) and a heartbeat (each drive's may fall into the same
-//! cycle); a bus of drives only carries CANopen's SYNC (DLC 0) instead of the boards'. EMCY frames are not
+//! cycle); a bus with drives carries rtd's own heartbeat too ([`master_bits`]), and a bus of drives only CANopen's
+//! SYNC (DLC 0) instead of the boards'. EMCY frames are not
 //! counted: they come once per fault, not per cycle.
 
 use rtd_can::protocol::frame_bits_worst_case;
@@ -20,6 +21,13 @@ fn heartbeat_bits() -> u32 {
 #[must_use]
 pub fn drive_bits(mode: Cia402Mode) -> u32 {
     process::cycle_bits_per_drive(mode.canopen()) + heartbeat_bits()
+}
+
+/// Bits of rtd's own heartbeat on a bus with drives (`super::master`), counted in every cycle: it goes out with a
+/// cycle's SYNC.
+#[must_use]
+pub fn master_bits() -> u32 {
+    heartbeat_bits()
 }
 
 /// Bits of one drive's RPDO1 in `mode`.
@@ -49,6 +57,7 @@ mod tests {
             (95, 115)
         );
         assert_eq!(sync_bits(), 55);
+        assert_eq!(master_bits(), 65);
     }
 
     /// The table of docs/cia402.md: `cargo test -p rtd --lib cia402::budget -- --nocapture`.
@@ -71,10 +80,10 @@ mod tests {
                 "| {} | {per} | {} | {} | {} | {} | {} |",
                 mode.as_str(),
                 bits_to_ns(per, BITRATE_BPS) / 1000,
-                fit(1_000_000, sync_bits()),
-                fit(2_000_000, sync_bits()),
-                fit(1_000_000, cycle_bits(1)),
-                fit(2_000_000, cycle_bits(1)),
+                fit(1_000_000, sync_bits() + master_bits()),
+                fit(2_000_000, sync_bits() + master_bits()),
+                fit(1_000_000, cycle_bits(1) + master_bits()),
+                fit(2_000_000, cycle_bits(1) + master_bits()),
             );
         }
         assert_eq!(drive_bits(Cia402Mode::Cst), 400);

@@ -5,7 +5,7 @@
 use core::time::Duration;
 
 use rtd_canopen::NodeId;
-use rtd_canopen::boot::{BootConfig, BootTimeouts};
+use rtd_canopen::boot::{BootConfig, BootTimeouts, MasterWatch};
 
 /// CiA 402's cyclic synchronous modes rtd runs (object 0x6060, modes of operation).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -36,6 +36,27 @@ impl Cia402Mode {
     }
 }
 
+/// rtd as the CANopen master of a bus with drives: its node id, its heartbeat producer time, and the consumer
+/// time each drive is told (0x1016) before its abort connection option (0x6007 = fault) quenches the torque.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct MasterHeartbeat {
+    /// rtd's node id on the bus, 1..=127 (its heartbeat is 0x700 + node), unique among the bus's nodes.
+    pub node: u8,
+    /// rtd's heartbeat producer time, ms (>= 1 control period).
+    pub heartbeat_ms: u16,
+    /// The drives' consumer time for it, ms (> `heartbeat_ms`).
+    pub drive_timeout_ms: u16,
+}
+
+impl MasterHeartbeat {
+    /// Node 127, a heartbeat every 10 ms, drives that fall silent after 50 ms (5 × the producer time).
+    pub const DEFAULT: Self = Self {
+        node: 127,
+        heartbeat_ms: 10,
+        drive_timeout_ms: 50,
+    };
+}
+
 /// A CiA 402 drive on the joint's bus.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Cia402Settings {
@@ -57,6 +78,8 @@ pub struct Cia402Settings {
     /// transitions (shutdown, switch on, enable operation), each an RPDO applied at the next SYNC and seen in the
     /// TPDO after it, so at least [`MIN_ENABLE_PERIODS`] periods.
     pub enable_timeout: Duration,
+    /// rtd's own heartbeat on the bus, which the drive is told to watch; `None`: none is sent or watched.
+    pub master: Option<MasterHeartbeat>,
 }
 
 /// The fewest periods [`Cia402Settings::enable_timeout`] may be: 3 transitions × 2 cycles each, and 2 to spare.
@@ -93,12 +116,20 @@ impl Cia402Settings {
             mode: self.mode.canopen(),
             sync_period_us: u32::try_from(period.as_micros()).unwrap_or(u32::MAX),
             heartbeat_ms: self.heartbeat_producer_ms,
+            master: match self.master {
+                Some(m) => Some(MasterWatch {
+                    node: NodeId::new(m.node)?,
+                    timeout_ms: m.drive_timeout_ms,
+                }),
+                None => None,
+            },
             timeouts,
         })
     }
 
     /// A CST drive at `node` with the defaults: 4096 counts per turn, 0.5 N·m rated, heartbeat every 10 ms
-    /// and a 50 ms consumer timeout, a PDO missing in one cycle latches, 100 ms to reach operation enabled.
+    /// and a 50 ms consumer timeout, a PDO missing in one cycle latches, 100 ms to reach operation enabled, rtd's
+    /// heartbeat [`MasterHeartbeat::DEFAULT`].
     #[must_use]
     pub const fn cst(node: u8) -> Self {
         Self {
@@ -110,6 +141,7 @@ impl Cia402Settings {
             heartbeat_timeout: Duration::from_millis(50),
             pdo_miss_cycles: 1,
             enable_timeout: Duration::from_millis(100),
+            master: Some(MasterHeartbeat::DEFAULT),
         }
     }
 
