@@ -145,6 +145,9 @@ bit_set! {
         DRIVE_STATE = 18, "drive-state";
         /// A CiA 402 drive's TPDO did not arrive in the cycle's receive window.
         PDO_MISSING = 19, "pdo-missing";
+        /// A CiA 402 drive sent no TPDO1 (statusword, position, torque) or no TPDO2 (velocity) within the feedback
+        /// timeout: the drive's counterpart of the boards' two feedback-lost bits.
+        DRIVE_FEEDBACK_LOST = 20, "drive-feedback-lost";
 }
 
 bit_set! {

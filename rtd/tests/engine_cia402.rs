@@ -380,3 +380,30 @@ fn a_slow_drive_is_given_the_enable_timeout_to_leave_fault_after_a_clear() {
         r.state().faults
     );
 }
+
+/// A drive that falls silent (no TPDO for longer than the feedback timeout) latches the drive's own
+/// `drive-feedback-lost`, naming the TPDO, not the boards' `resolver-feedback-lost|motor-status-lost`.
+#[test]
+fn a_silent_drive_latches_drive_feedback_lost_not_the_boards_names() {
+    let mut r = DriveRig::new(Cia402Settings::cst(NODE));
+    r.run(20);
+    assert!(r.state().faults.is_empty(), "{}", r.state().faults);
+    r.drive().drop_tpdos = u32::MAX;
+    r.run(30);
+    let faults = r.state().faults;
+    assert!(faults.contains(FaultBits::DRIVE_FEEDBACK_LOST), "{faults}");
+    assert!(
+        !faults.intersects(FaultBits::RESOLVER_FEEDBACK_LOST | FaultBits::MOTOR_STATUS_LOST),
+        "the boards' names on a drive: {faults}"
+    );
+    assert_eq!(faults.to_string(), "drive-feedback-lost");
+    assert!(
+        matches!(r.engine.first_fault(0), Some(Fault::DriveFeedbackLost { tpdo: 1, silent_ns }) if silent_ns > 10_000_000),
+        "{:?}",
+        r.engine.first_fault(0)
+    );
+    // While it stays silent the clear is refused, naming the drive's bit.
+    assert!(
+        matches!(r.command(Command::ClearFaults), Err(RejectReason::Faulted { faults }) if faults == FaultBits::DRIVE_FEEDBACK_LOST)
+    );
+}

@@ -22,7 +22,7 @@ use super::cia402::Cia402Mode;
 use super::detectors::FaultSet;
 use super::joint::LoopOutput;
 use super::runtime::JointRuntime;
-use super::safety::{Fault, FaultPolicy, Reaction};
+use super::safety::{FaultPolicy, Reaction};
 use super::timing::OverrunWindow;
 
 /// What [`JointRuntime::control`] reports to the engine.
@@ -92,7 +92,7 @@ impl JointRuntime {
         let Some(position) = self.tracker.position_rad() else {
             // Enabled without a position cannot happen (enable needs one); treat it as lost feedback.
             let silent_ns = now.saturating_sub(started).as_nanos();
-            faults.push(Fault::ResolverFeedbackLost { silent_ns });
+            faults.push(self.position_lost(silent_ns));
             return;
         };
         let (reference, w) = self.motion.update(now, &self.motion_limits());

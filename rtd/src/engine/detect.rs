@@ -35,6 +35,22 @@ impl JointRuntime {
         (silent.as_duration() > self.settings.feedback_timeout).then_some(silent.as_nanos())
     }
 
+    /// The fault of a position feedback silent for `silent_ns`: the resolver board's, or a drive's TPDO1.
+    pub(super) fn position_lost(&self, silent_ns: u64) -> Fault {
+        match self.cia402 {
+            Some(_) => Fault::DriveFeedbackLost { tpdo: 1, silent_ns },
+            None => Fault::ResolverFeedbackLost { silent_ns },
+        }
+    }
+
+    /// The bits of a silent position feedback and a silent status: the boards' two, or a drive's one.
+    fn feedback_lost_bits(&self) -> [FaultBits; 2] {
+        match self.cia402 {
+            Some(_) => [FaultBits::DRIVE_FEEDBACK_LOST; 2],
+            None => [FaultBits::RESOLVER_FEEDBACK_LOST, FaultBits::MOTOR_STATUS_LOST],
+        }
+    }
+
     /// Faults whose cause can be seen right now without running the loop (for enable and clear-faults).
     pub(super) fn present_faults(
         &self,
@@ -46,14 +62,15 @@ impl JointRuntime {
         let fb = &self.feedback;
         let mut bits = FaultBits::empty();
         fault_if(&mut bits, FaultBits::TIMING, overruns.over_budget);
+        let [position_lost, status_lost] = self.feedback_lost_bits();
         fault_if(
             &mut bits,
-            FaultBits::RESOLVER_FEEDBACK_LOST,
+            position_lost,
             self.silent_ns(now, fb.last_resolver_at, started).is_some(),
         );
         fault_if(
             &mut bits,
-            FaultBits::MOTOR_STATUS_LOST,
+            status_lost,
             self.silent_ns(now, fb.last_motor_at, started).is_some(),
         );
         fault_if(
@@ -112,10 +129,13 @@ impl JointRuntime {
         );
 
         if let Some(silent_ns) = self.silent_ns(now, fb.last_resolver_at, started) {
-            faults.push(Fault::ResolverFeedbackLost { silent_ns });
+            faults.push(self.position_lost(silent_ns));
         }
         if let Some(silent_ns) = self.silent_ns(now, fb.last_motor_at, started) {
-            faults.push(Fault::MotorStatusLost { silent_ns });
+            faults.push(match self.cia402 {
+                Some(_) => Fault::DriveFeedbackLost { tpdo: 2, silent_ns },
+                None => Fault::MotorStatusLost { silent_ns },
+            });
         }
         if fb.resolver_fresh && fb.resolver_faults.intersects(RESOLVER_FAULTS) {
             faults.push(Fault::ResolverBoard {

@@ -35,6 +35,14 @@ pub enum Fault {
         /// Time since the last status frame (or since start), ns.
         silent_ns: u64,
     },
+    /// A CiA 402 drive's TPDO (1: statusword, position, torque; 2: velocity) not received for longer than the
+    /// feedback timeout.
+    DriveFeedbackLost {
+        /// Which TPDO, 1 or 2.
+        tpdo: u8,
+        /// Time since it last arrived (or since start), ns.
+        silent_ns: u64,
+    },
     /// The resolver board reported an AD2S1210 fault-register bit that invalidates the angle (or a
     /// configuration parity error).
     ResolverBoard {
@@ -148,6 +156,7 @@ impl Fault {
         match self {
             Self::ResolverFeedbackLost { .. } => FaultBits::RESOLVER_FEEDBACK_LOST,
             Self::MotorStatusLost { .. } => FaultBits::MOTOR_STATUS_LOST,
+            Self::DriveFeedbackLost { .. } => FaultBits::DRIVE_FEEDBACK_LOST,
             Self::ResolverBoard { .. } => FaultBits::RESOLVER_BOARD_FAULT,
             Self::MotorBoard { .. } => FaultBits::MOTOR_BOARD_FAULT,
             Self::FollowingError { .. } => FaultBits::FOLLOWING_ERROR,
@@ -192,6 +201,7 @@ impl FaultPolicy {
         match fault {
             Fault::ResolverFeedbackLost { .. }
             | Fault::MotorStatusLost { .. }
+            | Fault::DriveFeedbackLost { .. }
             | Fault::ResolverBoard { .. }
             | Fault::MotorBoard { .. }
             | Fault::FollowingError { .. }
@@ -495,6 +505,10 @@ mod tests {
         let all = [
             Fault::ResolverFeedbackLost { silent_ns: 1 },
             Fault::MotorStatusLost { silent_ns: 1 },
+            Fault::DriveFeedbackLost {
+                tpdo: 1,
+                silent_ns: 1,
+            },
             Fault::ResolverBoard { register: 1 },
             Fault::MotorBoard { bits: 1 },
             Fault::FollowingError {
