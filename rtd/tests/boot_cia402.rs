@@ -54,6 +54,8 @@ struct NodeBus {
     rx: VecDeque<CanFrame>,
     clock: Arc<ManualClock>,
     silent: bool,
+    /// Another master's CANopen SYNC arrives after the boot-up.
+    foreign_sync: bool,
 }
 
 impl CanBus for NodeBus {
@@ -62,7 +64,12 @@ impl CanBus for NodeBus {
             return Ok(());
         }
         match self.nmt.handle_command(frame) {
-            NmtEffect::Reset(_) => self.rx.push_back(self.nmt.boot_up()),
+            NmtEffect::Reset(_) => {
+                self.rx.push_back(self.nmt.boot_up());
+                if self.foreign_sync {
+                    self.rx.push_back(rtd_canopen::sync::encode(None));
+                }
+            }
             NmtEffect::Changed(NmtState::Operational) => {
                 self.rx
                     .push_back(heartbeat::encode(self.node, NmtState::Operational));
@@ -117,6 +124,7 @@ fn bus(refuse: Option<u16>, silent: bool, clock: &Arc<ManualClock>) -> NodeBus {
         rx: VecDeque::new(),
         clock: Arc::clone(clock),
         silent,
+        foreign_sync: false,
     }
 }
 
@@ -141,6 +149,28 @@ fn a_drive_is_reset_configured_and_started() {
     assert_eq!(value(0x1006, 0), 1000u32.to_le_bytes());
     assert_eq!(value(0x1017, 0), 10u16.to_le_bytes());
     assert_eq!(value(0x1A00, 3), 0x6077_0010u32.to_le_bytes());
+    // rtd's heartbeat watched by the drive: node 127, 50 ms; on its loss, fault (0x6007 = 1).
+    assert_eq!(value(0x1016, 1), 0x007F_0032u32.to_le_bytes());
+    assert_eq!(value(0x6007, 0), 1i16.to_le_bytes());
+}
+
+#[test]
+fn a_sync_during_the_boot_is_another_masters_and_stops_the_start() {
+    let clock = Arc::new(ManualClock::new(Nanos::from_secs(1)));
+    let mut b = bus(None, false, &clock);
+    b.foreign_sync = true;
+    let mut buses = vec![b];
+    let e = boot_drives(&config(), &mut buses, clock.as_ref(), BootTimeouts::default()).unwrap_err();
+    let text = e.to_string();
+    println!("{text}");
+    assert!(
+        text.contains(
+            "bus sim0: another master is driving it: a CANopen SYNC during the drives' boot (CAN id 0x080)"
+        ),
+        "{text}"
+    );
+    assert!(e.is_config(), "another master: exit 2");
+    assert!(rtd::run::RunError::from(e).is_config());
 }
 
 #[test]

@@ -20,6 +20,12 @@ pub(super) fn frame(
     late: bool,
 ) {
     bus.counters.rx_frames = bus.counters.rx_frames.wrapping_add(1);
+    // Another master's CANopen SYNC, on any bus: the boards' decoder would only count it as unclaimed.
+    if cia402_wire::is_canopen_sync(frame) {
+        bus.foreign.observe(frame.id(), now);
+        bus.counters.rx_unclaimed = bus.counters.rx_unclaimed.wrapping_add(1);
+        return;
+    }
     if bus.drives > 0 && cia402_frame(bus, joints, frame, now, late) {
         return;
     }
@@ -78,7 +84,7 @@ pub(super) fn frame(
     }
 }
 
-/// A frame from a CiA 402 drive of this bus (TPDO, EMCY, heartbeat), or another master's CANopen SYNC: handled
+/// A frame from a CiA 402 drive of this bus (TPDO, EMCY, heartbeat): handled
 /// here (true), else left to the boards' protocol (false: the node is a board's, or the function is not one of
 /// a drive's cyclic frames).
 fn cia402_frame(
@@ -89,12 +95,7 @@ fn cia402_frame(
     late: bool,
 ) -> bool {
     if frame.id() == cia402_wire::SYNC_ID {
-        // The paper's SYNC (DLC 2, CRC) is the boards' decoder's; a CANopen SYNC (DLC 0 or 1) is another master's.
-        if frame.len() <= 1 {
-            bus.foreign.observe(frame.id(), now);
-            bus.counters.rx_unclaimed = bus.counters.rx_unclaimed.wrapping_add(1);
-            return true;
-        }
+        // The paper's SYNC (DLC 2, CRC) is the boards' decoder's (a CANopen SYNC was taken above).
         return false;
     }
     let Some(node) = protocol::NodeId::new(cia402_wire::node_of(frame.id())) else {

@@ -5,7 +5,8 @@
 //! heartbeat), all drives at once, each step bounded by its timeout. A failure is a [`DriveBootError`] naming the
 //! joint, the bus and, for an SDO abort, the object and the abort code's meaning.
 //!
-//! Not real time: it allocates its plan and waits on the buses. It sends no SYNC, so nothing moves.
+//! Not real time: it allocates its plan and waits on the buses. It sends no SYNC, so nothing moves, and a SYNC it
+//! receives is another master's: the start stops as the listen before it would have ([`BootStop::ForeignMaster`]).
 
 use core::time::Duration;
 
@@ -14,7 +15,9 @@ use rtd_canopen::boot::{Boot, BootError, BootErrorKind, BootPoll, BootTimeouts};
 use rtd_canopen::sdo::client::SdoErrorKind;
 use rtd_time::{Clock, Nanos};
 
+use super::bus::{FOREIGN_MASTER_LISTEN, OpenError};
 use crate::config::Config;
+use crate::engine::cia402::wire::master_sync;
 
 /// Longest single wait on one bus between polls (the boots' own deadlines bound the whole).
 const POLL_SLICE: Duration = Duration::from_millis(2);
@@ -62,6 +65,28 @@ pub fn master_summary(cfg: &Config) -> Option<String> {
     ))
 }
 
+/// Why the boot stopped the start.
+#[derive(Debug, thiserror::Error)]
+pub enum BootStop {
+    /// A drive did not boot.
+    #[error(transparent)]
+    Drive(#[from] DriveBootError),
+    /// Another master's SYNC arrived on a bus while the drives booted (rtd sends none before the RT loop).
+    #[error(transparent)]
+    ForeignMaster(super::bus::OpenError),
+}
+
+impl BootStop {
+    /// Whether a restart will not fix it (exit 2): see [`DriveBootError::is_config`]; another master is one.
+    #[must_use]
+    pub fn is_config(&self) -> bool {
+        match self {
+            Self::Drive(e) => e.is_config(),
+            Self::ForeignMaster(_) => true,
+        }
+    }
+}
+
 struct Booting {
     joint: usize,
     bus: usize,
@@ -73,13 +98,15 @@ struct Booting {
 /// `clock`. Returns the number of drives booted.
 ///
 /// # Errors
-/// The first drive that failed, with its joint and bus.
+/// The first drive that failed, with its joint and bus; or another master's SYNC on a drive's bus
+/// ([`BootStop::ForeignMaster`], as the listen before it would have reported it).
 pub fn boot_drives<B: CanBus>(
     cfg: &Config,
     buses: &mut [B],
     clock: &dyn Clock,
     timeouts: BootTimeouts,
-) -> Result<usize, DriveBootError> {
+) -> Result<usize, BootStop> {
+    let started = clock.now();
     let mut boots: Vec<Booting> = cfg
         .joints()
         .iter()
@@ -124,7 +151,7 @@ pub fn boot_drives<B: CanBus>(
                         b.done = true;
                         break;
                     }
-                    BootPoll::Failed(e) => return Err(fail(b, e)),
+                    BootPoll::Failed(e) => return Err(fail(b, e).into()),
                 }
             }
         }
@@ -139,6 +166,19 @@ pub fn boot_drives<B: CanBus>(
             while let Ok(Some(event)) = bus.try_recv() {
                 let BusEvent::Frame(frame) = event else { continue };
                 let at = clock.now();
+                if let Some(what) = master_sync(&frame) {
+                    let booting = at.saturating_sub(started).as_duration();
+                    return Err(BootStop::ForeignMaster(OpenError::ForeignMaster {
+                        bus: cfg
+                            .buses()
+                            .get(i)
+                            .map_or_else(|| i.to_string(), |c| c.name.clone()),
+                        id: frame.id(),
+                        what: format!("{what} during the drives' boot"),
+                        listen_ms: u64::try_from((FOREIGN_MASTER_LISTEN + booting).as_millis())
+                            .unwrap_or(u64::MAX),
+                    }));
+                }
                 for b in boots.iter_mut().filter(|b| b.bus == i && !b.done) {
                     b.boot.handle_frame(at, &frame);
                 }

@@ -25,6 +25,7 @@ use crate::config::{
     Config, JointConfig, OilCase, SimJointConfig as SimPlant, TcpConfig, TcpRole, Transport,
 };
 use crate::engine::Cia402Settings;
+use crate::engine::cia402::wire::master_sync;
 
 /// One bus of the daemon, whatever its transport.
 #[derive(Debug)]
@@ -198,10 +199,11 @@ pub fn listen_for_other_master(
         for (index, bus) in buses.iter_mut().enumerate() {
             while let Ok(Some(event)) = bus.try_recv() {
                 let BusEvent::Frame(frame) = event else { continue };
-                // What the boards would obey: frames that decode (length, CRC), as the engine detects them.
-                let what = match protocol::decode(&frame) {
-                    Ok(Message::Sync(_)) => "SYNC".to_owned(),
-                    Ok(Message::MotorCommand(node, _)) if ours(index, node.get()) => {
+                // What the boards or a drive would obey: a SYNC of either protocol, or a command that decodes
+                // (length, CRC), as the engine detects them.
+                let what = match (master_sync(&frame), protocol::decode(&frame)) {
+                    (Some(sync), _) => sync.to_owned(),
+                    (None, Ok(Message::MotorCommand(node, _))) if ours(index, node.get()) => {
                         format!("motor command to node {node}")
                     }
                     _ => continue,

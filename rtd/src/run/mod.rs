@@ -137,6 +137,15 @@ impl RunError {
     }
 }
 
+impl From<boot::BootStop> for RunError {
+    fn from(e: boot::BootStop) -> Self {
+        match e {
+            boot::BootStop::Drive(e) => Self::DriveBoot(e),
+            boot::BootStop::ForeignMaster(e) => Self::Bus(e),
+        }
+    }
+}
+
 fn startup(what: &'static str) -> impl FnOnce(std::io::Error) -> RunError {
     move |e| RunError::Startup {
         what,

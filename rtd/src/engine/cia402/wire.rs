@@ -83,6 +83,27 @@ pub fn node_of(id: u16) -> u8 {
 /// SYNC's COB-ID (the same in both protocols).
 pub const SYNC_ID: u16 = rtd_canopen::cob::SYNC_ID;
 
+/// Whether `frame` is a CANopen SYNC (`0x080`, no data or a one-byte counter): never one of this daemon's on a
+/// bus it received it from (no transport hands a node its own frames back), so another master's.
+#[must_use]
+pub fn is_canopen_sync(frame: &CanFrame) -> bool {
+    frame.id() == SYNC_ID && frame.len() <= 1
+}
+
+/// What kind of master's SYNC `frame` is: the paper's boards' (`0x080`, counter and a valid CRC) or CANopen's;
+/// `None` for any other frame (a `0x080` frame that is neither, e.g. a bad CRC, is nobody's SYNC).
+#[must_use]
+pub fn master_sync(frame: &CanFrame) -> Option<&'static str> {
+    if is_canopen_sync(frame) {
+        return Some("CANopen SYNC");
+    }
+    matches!(
+        rtd_can::protocol::decode(frame),
+        Ok(rtd_can::protocol::Message::Sync(_))
+    )
+    .then_some("SYNC")
+}
+
 /// RPDO1 to `node`.
 #[must_use]
 pub fn rpdo1(node: u8, controlword: u16, target: Target) -> Option<CanFrame> {
@@ -150,6 +171,17 @@ mod tests {
             Err(DriveFrameError::NotCyclic)
         );
         assert_eq!(node_of(0x705), 5);
+        assert!(is_canopen_sync(&sync()) && is_canopen_sync(&CanFrame::new(0x080, &[7]).unwrap()));
+        let boards = rtd_can::protocol::Sync { counter: 3 }.encode();
+        assert!(!is_canopen_sync(&boards));
+        assert_eq!(master_sync(&boards), Some("SYNC"));
+        assert_eq!(master_sync(&sync()), Some("CANopen SYNC"));
+        assert_eq!(
+            master_sync(&CanFrame::new(0x080, &[0, 0]).unwrap()),
+            None,
+            "a bad CRC"
+        );
+        assert_eq!(master_sync(&CanFrame::new(0x081, &[]).unwrap()), None);
         assert_eq!(power_state(0x0237), PowerState::OperationEnabled);
         assert_eq!(power_state(0xFFFF), PowerState::NotReadyToSwitchOn);
     }
