@@ -14,6 +14,7 @@
 pub mod loopback;
 pub mod socketcan;
 pub mod tcp;
+pub mod tcp_link;
 pub mod udp;
 
 #[cfg(any(test, feature = "conformance"))]

@@ -10,9 +10,12 @@
 //! frames: they are counted ([`TcpBus::foreign`]) and dropped. A length byte above 8 means the stream
 //! is out of step: the byte is skipped (as the python side does) and counted.
 //!
-//! What it does not do: reconnect (a closed peer is [`BusError::Closed`]; the caller decides), TLS, or
-//! cannelloni's UDP/SCTP framing.
+//! A peer that goes away is [`BusError::Closed`] for every call until the connection is back: the bus then
+//! accepts the next client (listening) or connects again (connecting), without blocking, with a backoff
+//! between attempts from 10 ms doubling to 1 s ([`super::tcp_link`]); the frames of the outage are lost and
+//! the buffers start empty. What it does not do: TLS, or cannelloni's UDP/SCTP framing.
 
+use super::tcp_link::{Endpoint, Link};
 use super::{BusError, BusEvent, CanBus};
 use crate::frame::CanFrame;
 use core::time::Duration;
@@ -34,7 +37,13 @@ const FLAGS: u32 = 0xE000_0000;
 /// A CAN bus over one cannelloni TCP connection.
 #[derive(Debug)]
 pub struct TcpBus {
-    stream: TcpStream,
+    /// The connection; `None` while it is being made again (`link`).
+    stream: Option<TcpStream>,
+    /// Where a new connection comes from, while up.
+    endpoint: Option<Endpoint>,
+    /// The connection being made again, while down.
+    link: Option<Link>,
+    reconnects: u64,
     name: String,
     rx: Box<[u8; RX_BUF]>,
     rx_len: usize,
@@ -95,6 +104,8 @@ impl TcpBus {
     /// banner, others as the socket reports them.
     pub fn accept(listener: &TcpListener, timeout: Duration) -> io::Result<TcpBus> {
         listener.set_nonblocking(true)?;
+        // The bus keeps the listener (a duplicate of its descriptor) for the next client after a loss.
+        let own = listener.try_clone()?;
         let start = Instant::now();
         let stream = loop {
             match listener.accept() {
@@ -111,7 +122,7 @@ impl TcpBus {
                 Err(e) => return Err(e),
             }
         };
-        Self::handshake(stream, timeout)
+        Self::handshake(stream, timeout, Endpoint::Listen(own))
     }
 
     /// Connects to a cannelloni TCP server at `addr` and shakes hands.
@@ -119,10 +130,14 @@ impl TcpBus {
     /// # Errors
     /// As [`TcpBus::accept`].
     pub fn connect(addr: SocketAddr, timeout: Duration) -> io::Result<TcpBus> {
-        Self::handshake(TcpStream::connect_timeout(&addr, timeout)?, timeout)
+        Self::handshake(
+            TcpStream::connect_timeout(&addr, timeout)?,
+            timeout,
+            Endpoint::Connect(addr),
+        )
     }
 
-    fn handshake(mut stream: TcpStream, timeout: Duration) -> io::Result<TcpBus> {
+    fn handshake(mut stream: TcpStream, timeout: Duration, endpoint: Endpoint) -> io::Result<TcpBus> {
         stream.set_nonblocking(false)?;
         stream.set_nodelay(true)?;
         stream.set_read_timeout(Some(timeout.max(Duration::from_millis(1))))?;
@@ -144,7 +159,10 @@ impl TcpBus {
             .peer_addr()
             .map_or_else(|_| "tcp".to_owned(), |a| format!("cannelloni-tcp:{a}"));
         Ok(TcpBus {
-            stream,
+            stream: Some(stream),
+            endpoint: Some(endpoint),
+            link: None,
+            reconnects: 0,
             name,
             rx: Box::new([0; RX_BUF]),
             rx_len: 0,
@@ -160,10 +178,51 @@ impl TcpBus {
         self.foreign
     }
 
+    /// Connections made again after a loss so far.
+    #[must_use]
+    pub const fn reconnects(&self) -> u64 {
+        self.reconnects
+    }
+
+    /// Whether the connection is up now (a lost one is tried again here, never blocking).
+    pub fn is_up(&mut self) -> bool {
+        if self.stream.is_some() {
+            return true;
+        }
+        let Some(link) = self.link.as_mut() else {
+            return false;
+        };
+        let Some(stream) = link.poll(Instant::now()) else {
+            return false;
+        };
+        self.stream = Some(stream);
+        self.endpoint = self.link.take().map(Link::into_endpoint);
+        self.reconnects += 1;
+        true
+    }
+
+    /// `r`, and a [`BusError::Closed`] in it drops the connection: the next calls make it again.
+    fn watch<T>(&mut self, r: Result<T, BusError>) -> Result<T, BusError> {
+        if matches!(r, Err(BusError::Closed)) && self.stream.take().is_some() {
+            self.rx_len = 0;
+            self.tx_len = 0;
+            self.link = self.endpoint.take().map(|e| Link::lost(e, Instant::now()));
+        }
+        r
+    }
+
     fn write_pending(&mut self) -> Result<(), BusError> {
+        let r = self.write_some();
+        self.watch(r)
+    }
+
+    fn write_some(&mut self) -> Result<(), BusError> {
+        let Some(stream) = self.stream.as_mut() else {
+            return Err(BusError::Closed);
+        };
         while self.tx_len > 0 {
             let pending = self.tx.get(..self.tx_len).unwrap_or(&[]);
-            match self.stream.write(pending) {
+            match stream.write(pending) {
                 Ok(0) => return Err(BusError::Closed),
                 Ok(n) => {
                     self.tx.copy_within(n..self.tx_len, 0);
@@ -199,13 +258,21 @@ impl TcpBus {
 
     /// Reads what the socket has into the buffer; `Ok(false)` if nothing was there.
     fn fill(&mut self) -> Result<bool, BusError> {
+        let r = self.read_some();
+        self.watch(r)
+    }
+
+    fn read_some(&mut self) -> Result<bool, BusError> {
+        let Some(stream) = self.stream.as_mut() else {
+            return Err(BusError::Closed);
+        };
         let Some(free) = self.rx.get_mut(self.rx_len..) else {
             return Ok(false);
         };
         if free.is_empty() {
             return Ok(false);
         }
-        match self.stream.read(free) {
+        match stream.read(free) {
             Ok(0) => Err(BusError::Closed),
             Ok(n) => {
                 self.rx_len += n;
@@ -230,6 +297,9 @@ impl TcpBus {
 
 impl CanBus for TcpBus {
     fn send(&mut self, frame: &CanFrame) -> Result<(), BusError> {
+        if !self.is_up() {
+            return Err(BusError::Closed);
+        }
         let len = frame.len();
         if self.tx_len + HEADER + len > TX_BUF {
             self.write_pending()?;
@@ -255,10 +325,16 @@ impl CanBus for TcpBus {
     }
 
     fn flush(&mut self) -> Result<(), BusError> {
+        if !self.is_up() {
+            return Err(BusError::Closed);
+        }
         self.write_pending()
     }
 
     fn try_recv(&mut self) -> Result<Option<BusEvent>, BusError> {
+        if !self.is_up() {
+            return Err(BusError::Closed);
+        }
         if let Some(f) = self.take_buffered() {
             return Ok(Some(BusEvent::Frame(f)));
         }
@@ -272,6 +348,9 @@ impl CanBus for TcpBus {
 
     fn wait_rx(&mut self, timeout: Duration) -> Result<bool, BusError> {
         use nix::poll::{PollFd, PollFlags, PollTimeout, poll};
+        if !self.is_up() {
+            return Err(BusError::Closed);
+        }
         self.write_pending()?;
         let start = Instant::now();
         loop {
@@ -288,7 +367,10 @@ impl CanBus for TcpBus {
                 return Ok(false);
             }
             let ms = u16::try_from(left.as_millis().max(1)).unwrap_or(u16::MAX);
-            let mut fds = [PollFd::new(self.stream.as_fd(), PollFlags::POLLIN)];
+            let Some(stream) = self.stream.as_ref() else {
+                return Err(BusError::Closed);
+            };
+            let mut fds = [PollFd::new(stream.as_fd(), PollFlags::POLLIN)];
             match poll(&mut fds, PollTimeout::from(ms)) {
                 Ok(0) | Err(nix::errno::Errno::EINTR) => return Ok(false),
                 Ok(_) => {}
@@ -297,8 +379,14 @@ impl CanBus for TcpBus {
         }
     }
 
+    /// The connection's descriptor; while it is being made again, the link's (the listener, or the socket
+    /// connecting), so the caller's poll wakes when it can progress.
     fn poll_fd(&self) -> Option<BorrowedFd<'_>> {
-        Some(self.stream.as_fd())
+        match (&self.stream, &self.link) {
+            (Some(s), _) => Some(s.as_fd()),
+            (None, Some(link)) => link.poll_fd(),
+            (None, None) => None,
+        }
     }
 
     fn name(&self) -> &str {
@@ -348,5 +436,72 @@ mod tests {
         let e = TcpBus::accept(&listener, Duration::from_secs(5)).unwrap_err();
         assert_eq!(e.kind(), io::ErrorKind::InvalidData);
         client.join().unwrap();
+    }
+
+    /// Calls `f` until it returns `Some`, at most 5 s.
+    fn within<T>(mut f: impl FnMut() -> Option<T>) -> T {
+        let start = Instant::now();
+        loop {
+            if let Some(x) = f() {
+                return x;
+            }
+            assert!(start.elapsed() < Duration::from_secs(5), "timed out");
+            std::thread::sleep(Duration::from_millis(1));
+        }
+    }
+
+    /// The frame `bus` receives next (5 s at most).
+    fn next_frame(bus: &mut TcpBus) -> CanFrame {
+        within(|| match bus.try_recv() {
+            Ok(Some(BusEvent::Frame(f))) => Some(f),
+            _ => None,
+        })
+    }
+
+    #[test]
+    fn a_peer_that_goes_away_and_comes_back_is_served_again_both_ways() {
+        let f = CanFrame::new(0x185, &[1, 2, 3]).unwrap();
+        // rtd listens: its client goes away; the bus is closed until the next client, then frames flow.
+        let listener = TcpListener::bind("127.0.0.1:0").unwrap();
+        let addr = listener.local_addr().unwrap();
+        let (mut server, client) = {
+            let c = std::thread::spawn(move || TcpBus::connect(addr, Duration::from_secs(5)).unwrap());
+            (
+                TcpBus::accept(&listener, Duration::from_secs(5)).unwrap(),
+                c.join().unwrap(),
+            )
+        };
+        drop(client);
+        within(|| server.try_recv().err());
+        assert_eq!(
+            server.try_recv(),
+            Err(BusError::Closed),
+            "closed until a client is back"
+        );
+        assert_eq!(server.send(&f), Err(BusError::Closed));
+        assert!(
+            server.poll_fd().is_some(),
+            "the listener, to wake on the next client"
+        );
+        let connecting = std::thread::spawn(move || TcpBus::connect(addr, Duration::from_secs(5)).unwrap());
+        within(|| server.is_up().then_some(()));
+        let mut client = connecting.join().unwrap();
+        assert_eq!(server.reconnects(), 1);
+        server.send(&f).unwrap();
+        assert_eq!(next_frame(&mut client), f);
+        client.send(&f).unwrap();
+        assert_eq!(next_frame(&mut server), f);
+
+        // rtd connects: the server goes away and comes back on the same port; the bus connects again.
+        drop(listener);
+        drop(server);
+        within(|| client.try_recv().err());
+        let listener = TcpListener::bind(addr).unwrap();
+        let accept = std::thread::spawn(move || TcpBus::accept(&listener, Duration::from_secs(5)).unwrap());
+        within(|| client.is_up().then_some(()));
+        let mut server = accept.join().unwrap();
+        assert_eq!(client.reconnects(), 1);
+        client.send(&f).unwrap();
+        assert_eq!(next_frame(&mut server), f);
     }
 }

@@ -378,3 +378,27 @@ fn rule_canopen_master_keys_with_key_value_and_fix() {
     });
     assert!(v.message.contains("0x1016"), "{v}");
 }
+
+/// The quarter-turn rule holds for a drive too (rtd unwraps the drive's angle within a turn as the resolver's):
+/// at 1 kHz and I = 80 a limit above 19.63 rad/s is refused at its key, naming the rule.
+#[test]
+fn rule_a_drives_velocity_limit_keeps_a_quarter_motor_turn_per_cycle() {
+    let v = one_violation("joint[0].limits.max_velocity_rad_s", |t| {
+        make_drive(t, 5);
+        joint0(t)["limits"]
+            .as_table_mut()
+            .unwrap()
+            .insert("max_velocity_rad_s".into(), 20.0.into());
+    });
+    assert!(
+        v.message.contains("<= 19.635 rad/s") && v.message.contains("quarter turn"),
+        "{v}"
+    );
+    let mut t = base();
+    make_drive(&mut t, 5);
+    joint0(&mut t)["limits"]
+        .as_table_mut()
+        .unwrap()
+        .insert("max_velocity_rad_s".into(), 19.6.into());
+    validate_table(&t, Mode::Sim).unwrap();
+}
