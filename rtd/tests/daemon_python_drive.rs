@@ -2,7 +2,8 @@
 //! write: python-canopen's LocalNode with `drivers/canopen/tests/peers/python_drive.py` (the CiA 402 state
 //! machine, a first-order torque-to-motion model on the motor shaft). The daemon checks the drive's EDS, boots
 //! it, enables it over iceoryx2, follows a move, latches the EMCY the drive reports with zero current, and a
-//! clear plus an enable bring it back to operation enabled.
+//! clear plus an enable bring it back to operation enabled. Killed (SIGKILL) with the drive enabled, rtd's heartbeat
+//! stops and the drive faults on its own (EMCY 0x8130), as rtd's boot told it to (0x1016, 0x6007).
 //!
 //! Needs python3 with `canopen` and `can-cannelloni` (PyPI; `.ci/run` installs them); skips without them, fails
 //! under CI.
@@ -166,6 +167,10 @@ fn the_daemon_boots_enables_moves_and_clears_a_python_canopen_drive_over_tcp() {
     let client = d.client(Duration::from_secs(30));
     let operational = peer.until("\"operational\"");
     assert!(operational.contains("\"mode\": 10"), "CST: {operational}");
+    assert!(
+        operational.contains("\"master\": [127, 0.05]") && operational.contains("\"abort_connection\": 1"),
+        "rtd's heartbeat watched, 50 ms, fault on its loss: {operational}"
+    );
     let sub = client.subscribe_state().unwrap();
 
     // Home where the drive stands once its first TPDO is in, enable, then move and hold.
@@ -234,10 +239,32 @@ fn the_daemon_boots_enables_moves_and_clears_a_python_canopen_drive_over_tcp() {
     let j = again.last().unwrap().joints()[0];
     assert_eq!(j.mode(), Ok(JointMode::Enabled), "{}", j.faults);
     peer.until("\"operation enabled\"");
-
-    d.signal(Signal::SIGTERM);
-    assert_eq!(d.wait(Duration::from_secs(5)).code(), Some(0), "{}", d.stderr());
     let stderr = d.stderr();
     assert!(stderr.contains("1 CiA 402 drive(s) booted"), "{stderr}");
+
+    // The daemon dies with the drive enabled: the python drive, told at boot to watch rtd's heartbeat (0x1016:01,
+    // 50 ms) and to fault on its loss (0x6007 = 1), goes to fault with EMCY 0x8130 on its own. (A drive that
+    // never does is ended after 5 s, so the wait below fails instead of hanging.)
+    d.signal(Signal::SIGKILL);
+    assert_eq!(d.wait(Duration::from_secs(5)).code(), None, "killed");
+    let python = nix::unistd::Pid::from_raw(i32::try_from(peer.child.id()).unwrap());
+    let done = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let guard = {
+        let done = done.clone();
+        std::thread::spawn(move || {
+            let end = Instant::now() + Duration::from_secs(5);
+            while !done.load(std::sync::atomic::Ordering::Relaxed) && Instant::now() < end {
+                std::thread::sleep(Duration::from_millis(20));
+            }
+            if !done.load(std::sync::atomic::Ordering::Relaxed) {
+                let _ = nix::sys::signal::kill(python, Signal::SIGKILL);
+            }
+        })
+    };
+    let fault = peer.until(&format!("\"error_code\": {}", 0x8130));
+    done.store(true, std::sync::atomic::Ordering::Relaxed);
+    assert!(fault.contains("\"state\": \"fault\""), "{fault}");
     peer.say("quit");
+    drop(peer);
+    guard.join().unwrap();
 }

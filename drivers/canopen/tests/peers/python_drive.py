@@ -5,7 +5,9 @@ python-canopen's LocalNode serves the object dictionary of an EDS file (SDO serv
 heartbeat, and packs/unpacks the PDOs as their mapping says; this script adds what a drive does on
 top: the boot-up after an NMT reset, the CiA 402 power state machine driven by the controlword, a
 first-order torque-to-motion model (J dw/dt = T - b w, on the motor shaft), synchronous TPDOs sent
-on SYNC, RPDOs applied at the next SYNC, and EMCY on a fault.
+on SYNC, RPDOs applied at the next SYNC, EMCY on a fault, and the watch on its master that rtd's boot sets up:
+the consumer heartbeat time 0x1016:01 (master node, ms) and the abort connection option 0x6007 (1: fault) --
+a drive in operation enabled whose master's heartbeat stops goes to fault with EMCY 0x8130.
 
 It reaches rtd over python-can's `cannelloni` interface (the can-cannelloni package: cannelloni's TCP
 mode), connecting to HOST:PORT. Commands on stdin, one per line: `fault 0x2310` (go to fault with this
@@ -17,6 +19,7 @@ import json
 import struct
 import sys
 import threading
+import time
 
 import canopen
 
@@ -80,6 +83,8 @@ class Drive:
         self.speed = 0.0         # rad/s
         self.torque = 0.0        # N m applied
         self.configured = False
+        self.master = None       # (node, timeout s) from 0x1016:01, once operational
+        self.master_seen = None  # monotonic time of the master's last heartbeat (None: not armed)
 
     def od(self, index, sub=0):
         return self.node.sdo[index].raw if sub == 0 else self.node.sdo[index][sub].raw
@@ -108,10 +113,28 @@ class Drive:
                 if m.enabled:
                     m.add_callback(self.on_rpdo)
             self.configured = True
-            say(event="operational", mode=self.od(0x6060), sync_period_us=self.od(0x1006),
+            entry = self.od(0x1016, 1)
+            if entry & 0xFFFF and (entry >> 16) & 0x7F:
+                self.master = ((entry >> 16) & 0x7F, (entry & 0xFFFF) / 1000)
+                self.network.subscribe(0x700 + self.master[0], self.on_master_heartbeat)
+            say(event="operational", master=self.master, abort_connection=self.od(0x6007), mode=self.od(0x6060), sync_period_us=self.od(0x1006),
                 heartbeat_ms=self.od(0x1017),
                 tpdo1=[hex(v.index) for v in self.node.tpdo[1].map],
                 rpdo1=[hex(v.index) for v in self.node.rpdo[1].map])
+
+    def on_master_heartbeat(self, can_id, data, timestamp):
+        self.master_seen = time.monotonic()
+
+    def watch_master(self):
+        """CiA 301's heartbeat consumer, armed by the first heartbeat; CiA 402's 0x6007 on its loss."""
+        while True:
+            time.sleep(0.01)
+            seen, master = self.master_seen, self.master
+            if seen is None or master is None or time.monotonic() - seen <= master[1]:
+                continue
+            self.master_seen = None
+            if self.state in ("operation enabled", "quick stop active") and self.od(0x6007) == 1:
+                self.fault(0x8130)
 
     def on_rpdo(self, pdo_map):
         with self.lock:
@@ -166,8 +189,11 @@ class Drive:
         with self.lock:
             self.state = "fault"
             self.torque = 0.0
-            self.node.emcy.send(code, 0x01 | (0x02 if code >> 12 == 2 else 0x80))
         say(event="state", state="fault", error_code=code)
+        try:
+            self.node.emcy.send(code, 0x01 | (0x02 if code >> 12 == 2 else 0x80))
+        except Exception as e:  # the master's link may be gone (0x8130): the fault stands without the EMCY
+            say(event="emcy not sent", error=str(e))
 
 
 def main():
@@ -178,6 +204,7 @@ def main():
     drive = Drive(network, node)
     network.subscribe(0x000, drive.on_nmt)
     network.subscribe(0x080, drive.on_sync)
+    threading.Thread(target=drive.watch_master, daemon=True).start()
     # Connect only once the dictionary is loaded and the NMT handler listens: a master that resets the node
     # as soon as it connects (rtd) must not reach a drive still reading its EDS.
     network.connect(interface="cannelloni", channel=channel)
