@@ -33,7 +33,19 @@ fn the_daemon_boots_enables_and_moves_cia402_drives_beside_the_boards() {
     let client = d.client(Duration::from_secs(20));
     let sub = client.subscribe_state().unwrap();
     for j in 0..3 {
-        ok(&client, j, JointCommand::set_zero(0.0));
+        // Home where each joint stands once its first feedback is in (the client may connect before it).
+        let start = std::time::Instant::now();
+        while !client
+            .command(
+                &CommandRequest::new(j, JointCommand::set_zero(0.0)),
+                Duration::from_secs(2),
+            )
+            .unwrap()
+            .is_accepted()
+        {
+            assert!(start.elapsed() < Duration::from_secs(5), "joint {j}: no position");
+            std::thread::sleep(Duration::from_millis(20));
+        }
         ok(&client, j, JointCommand::enable());
     }
     let settled = collect(&sub, Duration::from_millis(200));

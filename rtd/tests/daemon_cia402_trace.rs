@@ -6,12 +6,15 @@
 //! - every frame decodes, none is flagged malformed or with a warning, and each decodes as what its sender
 //!   meant (rtd-canopen's reading of the same bytes: function, node, NMT command, SDO object, PDO bytes);
 //! - nobody sent a frame that is not theirs to send: rtd only NMT to node 5, SDO requests, SYNC, RPDO1 and its
-//!   own heartbeat; the drive only its heartbeat, SDO answers, TPDO1 and TPDO2 (no EMCY: the run has no fault);
+//!   own heartbeat; the drive only its heartbeat, SDO answers, TPDO1, TPDO2 and EMCY;
 //! - the boot as rtd-canopen's plan has it: NMT reset communication, the boot-up, the device type, every SDO
 //!   write of the plan in order and each acknowledged, NMT start, an operational heartbeat; only then SYNC;
 //! - SYNC at the configured period: the median interval within 2 % of it (the p99 is printed);
 //! - the PDOs agree with the state the daemon published for the same cycles: the target torque in each RPDO is
-//!   the published current command, and the position actual in TPDO1 moves as the published position does.
+//!   the published current command, and the position actual in TPDO1 moves as the published position does;
+//! - a fault and its reset: the tap keeps rtd's heartbeat from the drive for 150 ms, the enabled drive faults on
+//!   its own (EMCY 0x8130), rtd latches `drive-emcy`, and the clear's fault reset (controlword bit 7) and the
+//!   drive's error-reset EMCY are on the bus, then the enable brings it back.
 //!
 //! Needs Debian's `tshark`; skips without it, fails under CI.
 
@@ -79,6 +82,7 @@ fn allowed(d: &Decoded, from_rtd: bool, master_node: u8) -> bool {
         (true, 1) => d.node == 0,
         (true, 4) | (true, 12) => d.node == NODE,
         (true, 14) => d.node == master_node && d.state == Some(0x05),
+        (false, 1) => d.node == NODE && d.emcy.is_some(),
         (false, 3) | (false, 5) | (false, 11) | (false, 14) => d.node == NODE,
         _ => false,
     }
@@ -139,6 +143,25 @@ fn the_daemons_bus_decodes_in_tshark_as_what_was_meant() {
     } else {
         states = moved;
     }
+    // A fault and its reset: rtd's heartbeat does not reach the drive for 150 ms (the tap drops it), so the enabled
+    // drive faults on its own (EMCY 0x8130); rtd latches it; a clear sends the fault reset, an enable brings it back.
+    tap.drop_from_rtd(0x77F);
+    let lost = collect(&sub, Duration::from_millis(150));
+    tap.drop_from_rtd(0);
+    let j = lost.last().unwrap().joints()[0];
+    assert!(
+        j.faults.contains(FaultBits::DRIVE_EMCY),
+        "the drive's own fault: {}",
+        j.faults
+    );
+    assert_eq!(j.drive_emcy().map(|(code, _)| code), Some(0x8130));
+    assert_eq!(j.iq_command_a, 0.0);
+    command_ok(&client, JointCommand::clear_faults());
+    collect(&sub, Duration::from_millis(200));
+    command_ok(&client, JointCommand::enable());
+    let again = collect(&sub, Duration::from_millis(300));
+    let j = again.last().unwrap().joints()[0];
+    assert_eq!(j.mode(), Ok(JointMode::Enabled), "{}", j.faults);
     // The daemon's own count of the frames that missed their cycle (a TPDO1 that reached the tap before the
     // RPDO but the daemon after its window: that cycle's published position is not the TPDO's).
     let mut missed = None;
@@ -199,6 +222,36 @@ fn the_daemons_bus_decodes_in_tshark_as_what_was_meant() {
     check_boot(&frames, &decoded, master_node);
     check_sync(&frames, &decoded, master_node);
     check_pdos(&frames, &states, missed);
+    check_fault_and_reset(&frames, &decoded);
+}
+
+/// The fault and its reset on the bus, as tshark read them: the drive's EMCY 0x8130 (heartbeat error), then an
+/// RPDO with the fault reset bit (0x0080) from rtd, then the drive's EMCY 0x0000 (error reset).
+fn check_fault_and_reset(frames: &[Captured], decoded: &[Decoded]) {
+    let emcy = |code: u16| {
+        decoded
+            .iter()
+            .position(|t| t.emcy.is_some_and(|(c, _)| c == code))
+    };
+    let fault = emcy(0x8130).expect("the drive's EMCY 0x8130 on the bus");
+    let reset = frames
+        .iter()
+        .enumerate()
+        .skip(fault)
+        .find(|(_, c)| c.from_rtd && c.frame.id() == 0x200 + u16::from(NODE) && c.frame.data()[0] & 0x80 != 0)
+        .map(|(k, _)| k)
+        .expect("rtd's fault reset after the EMCY");
+    let cleared = decoded
+        .iter()
+        .skip(reset)
+        .position(|t| t.emcy == Some((0, 0)))
+        .expect("the drive's error reset EMCY after the fault reset");
+    eprintln!(
+        "EMCY 0x8130 at frame {}, fault reset at {}, EMCY 0x0000 at {}",
+        fault + 1,
+        reset + 1,
+        reset + cleared + 1
+    );
 }
 
 /// tshark read every frame, flagged none, and read each as its sender meant it; each was its sender's to send.

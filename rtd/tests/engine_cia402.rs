@@ -407,3 +407,29 @@ fn a_silent_drive_latches_drive_feedback_lost_not_the_boards_names() {
         matches!(r.command(Command::ClearFaults), Err(RejectReason::Faulted { faults }) if faults == FaultBits::DRIVE_FEEDBACK_LOST)
     );
 }
+
+/// A stalled cycle while the motor turns on: the drive's next TPDO1 is 2.75 motor turns on. Its 32-bit position
+/// actual gives the move whole, so the joint's position follows it exactly (the boards' short-way-round unwrap of
+/// a 16-bit angle would have put it a quarter turn back, 3 turns off).
+#[test]
+fn a_drives_position_follows_a_move_of_several_turns_between_two_tpdos() {
+    use core::f64::consts::TAU;
+    use rtd_model::plant::PlantState;
+    let mut r = DriveRig::new(Cia402Settings::cst(NODE));
+    r.run(10);
+    let before = r.state().position_rad;
+    let s = r.drive().plant.state();
+    let turns = 2.75;
+    let gear = 80.0;
+    r.drive().plant.set_state(PlantState {
+        position_rad: s.position_rad + turns * TAU / gear,
+        velocity_rad_s: s.velocity_rad_s,
+    });
+    r.run(2);
+    let moved = r.state().position_rad - before;
+    assert!(
+        (moved - turns * TAU / gear).abs() < 1e-3,
+        "moved {moved} rad, the drive {} rad",
+        turns * TAU / gear
+    );
+}

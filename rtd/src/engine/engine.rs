@@ -247,9 +247,6 @@ impl Engine {
             };
             slot.sync_counter = slot.sync_counter.wrapping_add(1);
             slot.send(bus, &frame);
-            if let Some(heartbeat) = slot.master.as_mut().and_then(cia402::master::MasterBeat::tick) {
-                slot.send(bus, &heartbeat);
-            }
             // A batching transport (CAN over UDP) sends the SYNC now: the answers are awaited next.
             slot.flush(bus);
         }
@@ -356,6 +353,12 @@ impl Engine {
             }
             if let Some(state) = states.get_mut(j) {
                 slot.fill_state(self.seq, at, state);
+            }
+        }
+        // rtd's own CANopen heartbeat, after the commands (it does not delay the replies in the receive window).
+        for (bus, slot) in buses.iter_mut().zip(&mut self.buses) {
+            if let Some(heartbeat) = slot.master.as_mut().and_then(cia402::master::MasterBeat::tick) {
+                slot.send(bus, &heartbeat);
             }
         }
         // Batching transports (CAN over UDP) send the cycle's commands now, not next cycle.

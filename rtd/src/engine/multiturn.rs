@@ -146,6 +146,20 @@ impl PositionTracker {
         outcome
     }
 
+    /// Feed one sample whose exact move since the previous one is known (`step`, counts: a CiA 402 drive's
+    /// multi-turn position actual): the count follows it, however far, instead of the short way round; without a
+    /// previous sample (or `step` `None`) as [`Self::update`].
+    pub fn update_by(&mut self, raw: u16, step: Option<i64>) -> Option<RestoreOutcome> {
+        match (self.count, step) {
+            (Some(count), Some(step)) => {
+                self.count = Some(count.wrapping_add(step));
+                self.last_raw = raw;
+                None
+            }
+            _ => self.update(raw),
+        }
+    }
+
     fn unwrap_sample(&mut self, raw: u16) -> Option<RestoreOutcome> {
         match self.count {
             Some(count) => {

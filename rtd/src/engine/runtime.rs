@@ -146,12 +146,13 @@ impl JointRuntime {
             .feedback
             .on_resolver(now, &sample, late, self.settings.model.gear_ratio);
         self.count_rx(late, skipped);
-        self.on_motor_angle(sample.angle_raw);
+        self.on_motor_angle(sample.angle_raw, None);
     }
 
     /// A new motor angle (16 bits per motor turn) for the multi-turn position, and the homing restore's outcome.
-    fn on_motor_angle(&mut self, angle_raw: u16) {
-        if let Some(mut outcome) = self.tracker.update(angle_raw) {
+    /// A motor angle, and (a drive's) the exact move since the last one.
+    fn on_motor_angle(&mut self, angle_raw: u16, step: Option<i64>) {
+        if let Some(mut outcome) = self.tracker.update_by(angle_raw, step) {
             // A record that puts the joint outside its soft limits (another joint's, a planted or stale file, changed
             // limits) is refused like one whose motor angle disagrees.
             let (min, max) = (self.limits.position_min_rad, self.limits.position_max_rad);
@@ -179,7 +180,7 @@ impl JointRuntime {
                 self.feedback
                     .on_drive_position(now, late, link.current_a(t.torque));
                 self.count_rx(late, false);
-                self.on_motor_angle(link.tracker_angle(t.position));
+                self.on_motor_angle(link.tracker_angle(t.position), link.tracker_step);
             }
             DriveFrame::Tpdo2(t) => {
                 self.feedback

@@ -360,6 +360,8 @@ fn check_joint(js: &JointSettings, period_s: f64, at: &mut impl FnMut(JointField
         at(JointField::Velocity, Problem::NotPositive);
     } else if pos(gear_ratio)
         && period_s > 0.0
+        // A CiA 402 drive's multi-turn position actual gives the tracker each move whole: no unwrapping margin.
+        && js.drive.cia402().is_none()
         && let Err(max_rad_s) = multiturn::check_velocity_limit(l.velocity_rad_s, gear_ratio, period_s)
     {
         at(

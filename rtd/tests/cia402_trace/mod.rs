@@ -10,7 +10,7 @@
 
 use std::net::{SocketAddr, UdpSocket};
 use std::path::Path;
-use std::sync::atomic::{AtomicBool, AtomicU8, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU8, AtomicU16, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
@@ -48,6 +48,8 @@ pub struct Tap {
     sim_addr: SocketAddr,
     start: Instant,
     seq: Arc<AtomicU8>,
+    /// A CAN id of the daemon's that the tap does not pass on (0: none), as a lossy cable would.
+    drop_id: Arc<AtomicU16>,
     stop: Arc<AtomicBool>,
     frames: Arc<Mutex<Vec<Captured>>>,
     /// Datagrams that did not parse (a malformed datagram is not forwarded).
@@ -86,6 +88,7 @@ impl Tap {
         let frames = Arc::new(Mutex::new(Vec::new()));
         let malformed = Arc::new(Mutex::new(0));
         let seq = Arc::new(AtomicU8::new(0));
+        let drop_id = Arc::new(AtomicU16::new(0));
         let mut threads = vec![];
         for (from_rtd, rx, tx, dest) in [
             (
@@ -101,8 +104,13 @@ impl Tap {
                 rtd_addr,
             ),
         ] {
-            let (stop, frames, malformed, seq) =
-                (stop.clone(), frames.clone(), malformed.clone(), seq.clone());
+            let (stop, frames, malformed, seq, drop_id) = (
+                stop.clone(),
+                frames.clone(),
+                malformed.clone(),
+                seq.clone(),
+                drop_id.clone(),
+            );
             threads.push(std::thread::spawn(move || {
                 fifo(45);
                 rx.set_read_timeout(Some(Duration::from_millis(20))).unwrap();
@@ -112,15 +120,25 @@ impl Tap {
                         continue;
                     };
                     let at = start.elapsed();
-                    let datagram = &buf[..n];
-                    match Records::new(datagram) {
+                    let mut datagram = buf[..n].to_vec();
+                    match Records::new(&buf[..n]) {
                         Ok((summary, records)) => {
                             if from_rtd {
                                 seq.store(summary.header.seq, Ordering::Relaxed);
                             }
+                            let drop = if from_rtd {
+                                drop_id.load(Ordering::Relaxed)
+                            } else {
+                                0
+                            };
                             let mut f = frames.lock().unwrap();
+                            let mut kept = vec![];
                             for r in records {
                                 if let Record::Data(frame) = r {
+                                    if drop != 0 && frame.id() == drop {
+                                        continue;
+                                    }
+                                    kept.push(frame);
                                     f.push(Captured {
                                         at,
                                         from_rtd,
@@ -129,10 +147,15 @@ impl Tap {
                                     });
                                 }
                             }
+                            if drop != 0 {
+                                let mut out = [0u8; 2048];
+                                let n = wire::encode_datagram(summary.header.seq, &kept, &mut out).unwrap();
+                                datagram = out[..n].to_vec();
+                            }
                         }
                         Err(_) => *malformed.lock().unwrap() += 1,
                     }
-                    let _ = tx.send_to(datagram, dest);
+                    let _ = tx.send_to(&datagram, dest);
                 }
             }));
         }
@@ -143,6 +166,7 @@ impl Tap {
             sim_addr,
             start,
             seq,
+            drop_id,
             stop,
             frames,
             malformed,
@@ -153,6 +177,11 @@ impl Tap {
     /// The tap's clock: time since it started (the [`Captured::at`] scale).
     pub fn now(&self) -> Duration {
         self.start.elapsed()
+    }
+
+    /// From now on, frames of the daemon's with CAN id `id` do not reach the drive (0: all do again).
+    pub fn drop_from_rtd(&self, id: u16) {
+        self.drop_id.store(id, Ordering::Relaxed);
     }
 
     /// The frames so far.

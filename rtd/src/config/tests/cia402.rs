@@ -214,7 +214,7 @@ fn rule_the_eds_types_and_access_are_what_rtd_maps_and_writes() {
 /// Drives `nodes` on the one bus, at `period_us`.
 fn drives_on_one_bus(t: &mut Table, period_us: i64, nodes: &[i64]) {
     t.insert("period_us".into(), period_us.into());
-    t.insert("rx_window_us".into(), (period_us * 8 / 10).into());
+    t.insert("rx_window_us".into(), (period_us * 7 / 10).into());
     make_drive(t, nodes[0]);
     for (i, n) in nodes.iter().enumerate().skip(1) {
         let mut j = joint0(t).clone();
@@ -252,7 +252,7 @@ fn rule_the_bus_budget_counts_the_pdo_traffic() {
 /// The wrist on its boards (node 1, 2) and `drives` CST drives at nodes 5.. on the same bus, at `period_us`.
 fn wrist_and_drives(t: &mut Table, period_us: i64, drives: i64) {
     t.insert("period_us".into(), period_us.into());
-    t.insert("rx_window_us".into(), (period_us * 8 / 10).into());
+    t.insert("rx_window_us".into(), (period_us * 7 / 10).into());
     let mut j = joint0(t).clone();
     j.remove("resolver_node");
     j.remove("motor_node");
@@ -379,26 +379,24 @@ fn rule_canopen_master_keys_with_key_value_and_fix() {
     assert!(v.message.contains("0x1016"), "{v}");
 }
 
-/// The quarter-turn rule holds for a drive too (rtd unwraps the drive's angle within a turn as the resolver's):
-/// at 1 kHz and I = 80 a limit above 19.63 rad/s is refused at its key, naming the rule.
+/// The quarter-turn rule is the resolver's (its 16-bit angle is unwrapped the short way round): at 1 kHz and I = 80
+/// the boards' joint is refused above 19.63 rad/s at its key, a drive's joint is not (its 32-bit position actual
+/// gives each move whole).
 #[test]
-fn rule_a_drives_velocity_limit_keeps_a_quarter_motor_turn_per_cycle() {
-    let v = one_violation("joint[0].limits.max_velocity_rad_s", |t| {
-        make_drive(t, 5);
+fn rule_the_quarter_turn_velocity_limit_is_the_boards_not_a_drives() {
+    let fast = |t: &mut Table| {
         joint0(t)["limits"]
             .as_table_mut()
             .unwrap()
-            .insert("max_velocity_rad_s".into(), 20.0.into());
-    });
+            .insert("max_velocity_rad_s".into(), 40.0.into());
+    };
+    let v = one_violation("joint[0].limits.max_velocity_rad_s", fast);
     assert!(
         v.message.contains("<= 19.635 rad/s") && v.message.contains("quarter turn"),
         "{v}"
     );
     let mut t = base();
     make_drive(&mut t, 5);
-    joint0(&mut t)["limits"]
-        .as_table_mut()
-        .unwrap()
-        .insert("max_velocity_rad_s".into(), 19.6.into());
+    fast(&mut t);
     validate_table(&t, Mode::Sim).unwrap();
 }

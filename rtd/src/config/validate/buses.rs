@@ -289,7 +289,7 @@ pub(super) fn bus_budget(
         };
         let drive_modes = drives.iter().filter_map(|s| s.drive.cia402()).map(|d| d.mode);
         let drive_bits: u32 = drive_modes.clone().map(cia402_budget::drive_bits).sum();
-        // rtd's own heartbeat goes out with a SYNC on a bus with drives.
+        // rtd's own heartbeat on a bus with drives, sent after the cycle's commands: in the period, not the window.
         let master_bits = if drives.is_empty() {
             0
         } else {
@@ -313,7 +313,8 @@ pub(super) fn bus_budget(
             );
         }
         let reply_ns = protocol::bits_to_ns(
-            protocol::reply_bits(bits, boards.len()).saturating_sub(drive_rpdo_bits),
+            protocol::reply_bits(bits.saturating_sub(master_bits), boards.len())
+                .saturating_sub(drive_rpdo_bits),
             u32::try_from(b.bitrate_bit_s).unwrap_or(u32::MAX),
         );
         let window_ns = u64::try_from(rx_window.as_nanos()).unwrap_or(u64::MAX);

@@ -41,7 +41,7 @@ pub(super) fn master(c: &mut Checker, raw: Option<&RawCanopen>, period: Duration
         ),
     }
     let period_ms = period.as_secs_f64() * 1e3;
-    // The default is 10 ms, or one period for a slower loop (a heartbeat goes out with a SYNC).
+    // The default is 10 ms, or one period for a slower loop (a heartbeat goes out with a cycle).
     #[allow(clippy::cast_possible_truncation)]
     let default_hb = i64::from(d.heartbeat_ms).max(period_ms.ceil() as i64);
     let hb = raw.heartbeat_ms.unwrap_or(default_hb);
@@ -51,8 +51,8 @@ pub(super) fn master(c: &mut Checker, raw: Option<&RawCanopen>, period: Duration
             "canopen.heartbeat_ms",
             hb,
             format!(
-                "must be 1..=65535 ms and at least one control period ({period_ms} ms): rtd's heartbeat goes out with \
-                 a cycle's SYNC (default {default_hb})"
+                "must be 1..=65535 ms and at least one control period ({period_ms} ms): rtd sends its heartbeat at most \
+                 once a cycle (default {default_hb})"
             ),
         ),
     }

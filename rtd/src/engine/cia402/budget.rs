@@ -23,8 +23,8 @@ pub fn drive_bits(mode: Cia402Mode) -> u32 {
     process::cycle_bits_per_drive(mode.canopen()) + heartbeat_bits()
 }
 
-/// Bits of rtd's own heartbeat on a bus with drives (`super::master`), counted in every cycle: it goes out with a
-/// cycle's SYNC.
+/// Bits of rtd's own heartbeat on a bus with drives (`super::master`), counted in every cycle's period (it goes
+/// out after the cycle's commands, so not in the receive window).
 #[must_use]
 pub fn master_bits() -> u32 {
     heartbeat_bits()

@@ -29,6 +29,11 @@ pub struct Cia402Link {
     pub statusword: u16,
     /// The last position actual (0x6064), increments.
     pub position_counts: i32,
+    /// The position actual unwrapped across the i32's wrap (a move of less than 2³¹ increments per TPDO), and the
+    /// engine's tracker counts of it; `None` before the first TPDO1.
+    unwrapped: Option<(i64, i64)>,
+    /// The tracker counts moved by the last TPDO1 (`None` for the first).
+    pub tracker_step: Option<i64>,
     /// When the last heartbeat arrived, and its NMT state.
     pub last_heartbeat: Option<(Nanos, NmtState)>,
     /// An EMCY with a non-zero code not yet judged (the latest one wins).
@@ -63,6 +68,8 @@ impl Cia402Link {
             torque_constant_nm_per_a,
             statusword: 0,
             position_counts: 0,
+            unwrapped: None,
+            tracker_step: None,
             last_heartbeat: None,
             pending_emcy: None,
             latched_emcy: None,
@@ -93,6 +100,16 @@ impl Cia402Link {
         let cpt = i64::from(self.settings.counts_per_turn.max(1));
         let within = i64::from(counts).rem_euclid(cpt);
         u16::try_from(within * TRACKER_COUNTS / cpt).unwrap_or(0)
+    }
+
+    /// The engine's tracker counts (2^16 per motor turn) of `counts` unwrapped increments: whole turns, and within
+    /// the turn as [`Self::tracker_angle`] has it, so a step between two of them agrees with the angles.
+    fn tracker_count(&self, counts: i64) -> i64 {
+        let cpt = i64::from(self.settings.counts_per_turn.max(1));
+        counts
+            .div_euclid(cpt)
+            .wrapping_mul(TRACKER_COUNTS)
+            .wrapping_add(counts.rem_euclid(cpt) * TRACKER_COUNTS / cpt)
     }
 
     /// Joint velocity, rad/s, from velocity actual increments/s.
@@ -127,6 +144,13 @@ impl Cia402Link {
         match frame {
             DriveFrame::Tpdo1(t) => {
                 self.statusword = t.statusword;
+                let counts = match self.unwrapped {
+                    Some((u, _)) => u.wrapping_add(i64::from(t.position.wrapping_sub(self.position_counts))),
+                    None => i64::from(t.position),
+                };
+                let tracker = self.tracker_count(counts);
+                self.tracker_step = self.unwrapped.map(|(_, before)| tracker.wrapping_sub(before));
+                self.unwrapped = Some((counts, tracker));
                 self.position_counts = t.position;
                 if !wire::is_fault(self.power_state()) {
                     self.reset_until = None;
@@ -214,6 +238,30 @@ mod tests {
         // One motor turn per second = 2π/80 rad/s at the joint.
         assert!((l.joint_velocity_rad_s(4096) - TAU / 80.0).abs() < 1e-12);
         assert_eq!(l.target_counts(TAU / 80.0), 4096);
+    }
+
+    #[test]
+    fn the_tracker_step_is_the_drives_whole_move_across_turns_and_the_i32_wrap() {
+        let mut l = link();
+        let t1 = |position| {
+            DriveFrame::Tpdo1(rtd_canopen::cia402::process::Tpdo1 {
+                statusword: 0x0237,
+                position,
+                torque: 0,
+            })
+        };
+        l.on_frame(Nanos(0), t1(100));
+        assert_eq!(l.tracker_step, None);
+        // 2.75 turns in one TPDO (a stalled master): the whole of it, not the short way round (-0.25 turn).
+        l.on_frame(Nanos(1), t1(100 + 4096 * 11 / 4));
+        assert_eq!(l.tracker_step, Some(65536 * 11 / 4));
+        l.on_frame(Nanos(2), t1(i32::MAX - 10));
+        l.on_frame(Nanos(3), t1(i32::MIN + 9));
+        assert_eq!(
+            l.tracker_step,
+            Some(20 * 16),
+            "20 increments across the i32's wrap"
+        );
     }
 
     #[test]

@@ -1,5 +1,5 @@
 //! rtd's own heartbeat as the CANopen master of a bus with drives ([`MasterBeat`]): the frame (0x700 + rtd's
-//! node, NMT state operational), sent with the cycle's SYNC every so many cycles that its interval is the
+//! node, NMT state operational), sent after the cycle's commands every so many cycles that its interval is the
 //! configured producer time, so each drive's consumer (0x1016, written at boot) sees rtd alive, and a drive whose
 //! master died quenches its torque by its abort connection option (0x6007).
 //!
