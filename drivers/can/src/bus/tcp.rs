@@ -24,8 +24,8 @@ use std::net::{SocketAddr, TcpListener, TcpStream};
 use std::os::fd::{AsFd, BorrowedFd};
 use std::time::Instant;
 
-/// The banner both ends send first.
-pub const HANDSHAKE: &[u8; 12] = b"CANNELLONIv1";
+/// The banner both ends send first (defined with the link that exchanges it again after a loss).
+pub use super::tcp_link::HANDSHAKE;
 /// Bytes of one record's header (id + length).
 const HEADER: usize = 5;
 /// Receive buffer, bytes (hundreds of frames).

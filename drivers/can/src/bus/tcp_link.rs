@@ -13,7 +13,8 @@ use std::net::{SocketAddr, TcpListener, TcpStream};
 use std::os::fd::{AsFd, AsRawFd, BorrowedFd};
 use std::time::Instant;
 
-use super::tcp::HANDSHAKE;
+/// The banner both ends send first (cannelloni's TCP mode).
+pub const HANDSHAKE: &[u8; 12] = b"CANNELLONIv1";
 
 /// The first wait after a loss, and after each failed attempt the wait doubles up to [`BACKOFF_MAX`].
 pub const BACKOFF_MIN: Duration = Duration::from_millis(10);
