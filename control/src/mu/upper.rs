@@ -104,7 +104,7 @@ fn osborne(m: &CMatrix, s: &Structure) -> Vec<f64> {
 }
 
 /// The smoothed objective `(1/t) log Σ σ_i^t` (in log σ) and its gradient in `x`.
-fn smooth(m: &CMatrix, s: &Structure, x: &[f64], t: f64) -> Result<(f64, f64, Vec<f64>), MuError> {
+pub(super) fn smooth(m: &CMatrix, s: &Structure, x: &[f64], t: f64) -> Result<(f64, f64, Vec<f64>), MuError> {
     let a = scaled(m, s, x);
     let svd = a
         .try_svd(true, true, f64::EPSILON, 10_000)
