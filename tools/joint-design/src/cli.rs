@@ -151,6 +151,8 @@ pub enum Command {
 pub enum SynthesisMethod {
     /// H∞ mixed sensitivity, γ-iteration on the two-Riccati formulas.
     Hinf,
+    /// μ-synthesis by D-K iteration against the ±20 % on J, k_t, k_b ([mu] in the parameters).
+    Dk,
 }
 
 /// `--rule` values.

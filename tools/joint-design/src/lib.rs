@@ -177,9 +177,11 @@ pub fn run(cli: &Cli) -> anyhow::Result<ExitCode> {
             if let Some(n) = random {
                 params.random_plants = *n;
             }
-            match method {
-                SynthesisMethod::Hinf => emit(cli, &synthesize::run(params, joint.as_deref())?)?,
-            }
+            let method = match method {
+                SynthesisMethod::Hinf => synthesize::Method::Hinf,
+                SynthesisMethod::Dk => synthesize::Method::Dk,
+            };
+            emit(cli, &synthesize::run(params, method, joint.as_deref())?)?;
         }
     }
     Ok(ExitCode::SUCCESS)

@@ -12,6 +12,7 @@ use crate::analysis::margins::{Margins, margins};
 use crate::analysis::metrics::{StepMetrics, step_metrics, value_at};
 use crate::analysis::model::{self, CurrentLoop, Loop, LoopKind};
 use crate::cmd::Report;
+use crate::identify::snippet::Identified;
 use crate::plot::{Panel, Series};
 use crate::table::{num, render};
 
@@ -79,6 +80,10 @@ pub struct AnalyzeParams {
     pub plot_horizon_s: f64,
     /// The disturbance-observer section (`[observer]`; default on, rtd's bandwidth).
     pub observer: observer::ObserverParams,
+    /// identify's `[identified]` table when the file is its snippet: carried along (and echoed), not
+    /// used: the fit's values are in `[joint]` and `[current_loop]` already.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub identified: Option<Identified>,
 }
 
 impl Default for AnalyzeParams {
@@ -100,6 +105,7 @@ impl Default for AnalyzeParams {
             margin_band_rad_s: (1e-5, 1e5),
             plot_horizon_s: 2.0,
             observer: observer::ObserverParams::default(),
+            identified: None,
         }
     }
 }

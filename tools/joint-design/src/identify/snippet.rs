@@ -165,6 +165,13 @@ mod tests {
         }
         let j: JointOnly = toml::from_str(&text).unwrap();
         assert_eq!(j.joint, s.joint);
+        // The snippet is a parameter file of analyze and synthesize as it is: their [joint] and
+        // [current_loop] are its, and its [identified] table is taken along, not refused.
+        let a: crate::cmd::analyze::AnalyzeParams = toml::from_str(&text).unwrap();
+        assert_eq!((a.joint, a.current_loop), (s.joint, s.current_loop));
+        assert_eq!(a.identified.as_ref(), Some(&s.identified));
+        let y: crate::synthesize::SynthesizeParams = toml::from_str(&text).unwrap();
+        assert_eq!((y.joint, y.current_loop), (s.joint, s.current_loop));
         assert!(e.covers(1.1) && !e.covers(1.2) && (e.rel_half_width() - 0.196).abs() < 1e-3);
     }
 }

@@ -13,11 +13,16 @@
 //! (`--joint FILE`: the keys of rtd-model's `JointParams` are read, other keys such as confidence
 //! intervals are listed as ignored).
 //!
-//! What it does not do: μ-synthesis (`--method dk` is where D-K iteration plugs in), the current loop in
-//! the design model (it is in the analysis).
+//! `--method dk` designs by D-K iteration instead (rtd-control's `mu::dk`: the ±20 % on J, k_t, k_b as
+//! a real block, D-scales fitted and absorbed, H∞ K steps), then reduces the same way. Either method
+//! reports μ (robust stability, robust performance) of the full, the reduced controller and K_r
+//! (`robust.rs`), so the reduction's effect on robustness is a μ figure.
+//!
+//! What it does not do: the current loop in the design model (it is in the analysis).
 
 mod joint_file;
 mod report;
+mod robust;
 
 use std::path::Path;
 
@@ -25,16 +30,30 @@ use rtd_control::TransferFunction;
 use rtd_control::balred::{balanced_truncation, parallel};
 use rtd_control::hinf::mixsens::{Weights, generalized_plant};
 use rtd_control::hinf::{HinfOptions, hinf_norm, synthesize};
+use rtd_control::mu::joint::UncertainJoint;
 use rtd_control::ss::StateSpace;
 use rtd_model::params::JointParams;
 use rtd_model::plant::LinearCoefficients;
 use serde::{Deserialize, Serialize};
+
+use crate::identify::snippet::Identified;
 
 use crate::analysis::model::{self, CurrentLoop};
 use crate::cmd::analyze::{self, AnalyzeParams, AnalyzeReport, ControllerTf};
 use crate::cmd::discretize::{self, DiscretizeParams, DiscretizeReport};
 
 pub use joint_file::read_joint_snippet;
+pub use robust::{DkReport, LoopMu, MuSettings};
+
+/// The design method (`--method`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Method {
+    /// H∞ mixed sensitivity on the nominal joint.
+    Hinf,
+    /// μ-synthesis by D-K iteration against the ±uncertainty_rel block.
+    Dk,
+}
 
 /// The weights as coefficients (the key names of `[joint.controller]`: numerator, denominator).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -100,6 +119,12 @@ pub struct SynthesizeParams {
     pub current_loop: CurrentLoop,
     /// Simulation horizon of the analysis (s). Default analyze's 20 s.
     pub horizon_s: f64,
+    /// The μ figures' grid and the D-K settings.
+    pub mu: MuSettings,
+    /// identify's `[identified]` table when the file is its snippet (`--params snippet.toml`): carried
+    /// along, not used (its values are in `[joint]` and `[current_loop]`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub identified: Option<Identified>,
 }
 
 impl Default for SynthesizeParams {
@@ -116,6 +141,8 @@ impl Default for SynthesizeParams {
             seed: a.seed,
             current_loop: a.current_loop,
             horizon_s: a.horizon_s,
+            mu: MuSettings::default(),
+            identified: None,
         }
     }
 }
@@ -138,16 +165,20 @@ pub struct LoopNorm {
 pub struct SynthesizeReport {
     /// The parameters used.
     pub params: SynthesizeParams,
+    /// The design method.
+    pub method: Method,
     /// Keys of `--joint`'s file that are not joint parameters (ignored).
     pub ignored_joint_keys: Vec<String>,
     /// Plant coefficients a (1/s), b (rad/s² per A).
     pub plant_a_b: (f64, f64),
-    /// The smallest feasible γ found.
+    /// The smallest feasible γ found (D-K: the chosen K step's, on its scaled plant).
     pub gamma: f64,
-    /// The largest infeasible γ found.
-    pub gamma_infeasible: f64,
-    /// Bisection steps.
-    pub iterations: usize,
+    /// The largest infeasible γ found (H∞ only).
+    pub gamma_infeasible: Option<f64>,
+    /// Bisection steps (H∞ only).
+    pub iterations: Option<usize>,
+    /// D-K's steps (D-K only).
+    pub dk: Option<DkReport>,
     /// Hankel singular values of the full controller's stable part.
     pub hankel_singular_values: Vec<f64>,
     /// The reduction's a-priori bound 2 Σ discarded σ.
@@ -156,6 +187,8 @@ pub struct SynthesizeReport {
     pub reduction_error: Option<f64>,
     /// Closed-loop norms on P: full, reduced, K_r.
     pub norms: Vec<LoopNorm>,
+    /// μ (RS, RP) of the loops: full, reduced, K_r.
+    pub mu: Vec<LoopMu>,
     /// The controller rtd runs (reduced), continuous coefficients.
     pub controller: ControllerTf,
     /// `discretize`'s checks and snippet at the period.
@@ -206,7 +239,11 @@ fn analyze_params(params: &SynthesizeParams, controller: ControllerTf) -> Analyz
 /// # Errors
 /// Invalid parameters, a failed assumption of the synthesis (named), a reduction or discretization that
 /// fails, or a reduced controller that does not stabilize the joint.
-pub fn run(mut params: SynthesizeParams, joint_file: Option<&Path>) -> anyhow::Result<SynthesizeReport> {
+pub fn run(
+    mut params: SynthesizeParams,
+    method: Method,
+    joint_file: Option<&Path>,
+) -> anyhow::Result<SynthesizeReport> {
     let ignored_joint_keys = match joint_file {
         Some(path) => {
             let (joint, ignored) = read_joint_snippet(path, params.joint)?;
@@ -216,18 +253,40 @@ pub fn run(mut params: SynthesizeParams, joint_file: Option<&Path>) -> anyhow::R
         None => Vec::new(),
     };
     params.joint.validate()?;
+    let omegas = params.mu.omegas()?;
     if !(params.gamma_rel_tol > 0.0 && params.gamma_rel_tol < 0.5) {
         anyhow::bail!("gamma_rel_tol = {} must be in (0, 0.5)", params.gamma_rel_tol);
     }
     let coeff = LinearCoefficients::from_params(&params.joint);
     let g = model::plant(&params.joint)?;
     let p = generalized_plant(&g, &params.weights.weights()?, true)?;
+
     let options = HinfOptions {
         gamma_rel_tol: params.gamma_rel_tol,
         ..HinfOptions::default()
     };
-    let syn = synthesize(&p, &options)?;
-    let full = &syn.controller;
+    let weights = params.weights.weights()?;
+    let uncertain = UncertainJoint {
+        nominal: params.joint,
+        relative: [params.uncertainty_rel; 3],
+    };
+    let (full, gamma, gamma_infeasible, iterations, dk) = match method {
+        Method::Hinf => {
+            let syn = synthesize(&p, &options)?;
+            (
+                syn.controller,
+                syn.gamma,
+                Some(syn.gamma_infeasible),
+                Some(syn.iterations),
+                None,
+            )
+        }
+        Method::Dk => {
+            let (k, gamma, report) = robust::design(&uncertain, &weights, &params.mu, options)?;
+            (k, gamma, None, None, Some(report))
+        }
+    };
+    let full = &full;
     let order = if params.order == 0 {
         full.states()
     } else {
@@ -239,10 +298,21 @@ pub fn run(mut params: SynthesizeParams, joint_file: Option<&Path>) -> anyhow::R
         .and_then(|d| hinf_norm(&d).ok())
         .map(|n| n.value);
     let kr = TransferFunction::paper_kr();
+    let name = match method {
+        Method::Hinf => "H∞",
+        Method::Dk => "D-K",
+    };
+    let (full_name, red_name) = (format!("{name} (full order)"), format!("{name} reduced"));
+    let kr_ss = StateSpace::controllable(&kr);
     let norms = vec![
-        loop_norm(p.sys(), full, "H∞ (full order)")?,
-        loop_norm(p.sys(), &red.reduced, "H∞ reduced")?,
-        loop_norm(p.sys(), &StateSpace::controllable(&kr), "K_r (paper)")?,
+        loop_norm(p.sys(), full, &full_name)?,
+        loop_norm(p.sys(), &red.reduced, &red_name)?,
+        loop_norm(p.sys(), &kr_ss, "K_r (paper)")?,
+    ];
+    let mu = vec![
+        robust::loop_mu(&uncertain, &weights, full, &full_name, &omegas)?,
+        robust::loop_mu(&uncertain, &weights, &red.reduced, &red_name, &omegas)?,
+        robust::loop_mu(&uncertain, &weights, &kr_ss, "K_r (paper)", &omegas)?,
     ];
     if norms.get(1).is_some_and(|n| n.closed_loop_norm.is_none()) {
         anyhow::bail!(
@@ -268,13 +338,16 @@ pub fn run(mut params: SynthesizeParams, joint_file: Option<&Path>) -> anyhow::R
     Ok(SynthesizeReport {
         ignored_joint_keys,
         plant_a_b: (coeff.a_per_s, coeff.b_rad_s2_per_a),
-        gamma: syn.gamma,
-        gamma_infeasible: syn.gamma_infeasible,
-        iterations: syn.iterations,
+        method,
+        gamma,
+        gamma_infeasible,
+        iterations,
+        dk,
         hankel_singular_values: red.hankel_singular_values,
         reduction_bound: red.error_bound,
         reduction_error,
         norms,
+        mu,
         controller,
         discretize,
         analyze,
