@@ -20,6 +20,7 @@
 //!   (default 1.25 ms, i.e. the paper's ~5 ms settling).
 //! - `--plants N` (any mode): N random plants (seeds 0..N) instead of 20; with `--observer` the summary gives the
 //!   fraction of random plants that meet the figure with its exact (Clopper–Pearson) binomial 95 % interval.
+//! - `--controller N/D` (any mode): that controller instead of K_r (e.g. `joint-design synthesize`'s).
 //! - `--help`: this list.
 
 use core::time::Duration;
@@ -51,6 +52,7 @@ struct Options {
     model_kd_scale: f64,
     summary: bool,
     plants: u64,
+    controller: Option<rtd_control::TransferFunction>,
 }
 
 const HELP: &str =
@@ -66,7 +68,9 @@ const HELP: &str =
   --current-delay-ms D   the board's current loop as a pure delay of D ms
   --current-tau-ms T     the board's current loop as a first-order lag of T ms (default 1.25)
   --model-kd-scale S     the nominal model assumes S × the plant's oil loss (default 1)
-  --period-ms P          loop period (default 1)";
+  --period-ms P          loop period (default 1)
+  --controller N/D       the controller instead of K_r: comma-separated coefficients, descending powers
+                         (joint-design synthesize's K(s), e.g. 173.7,362.6,95.88/1,61.22,2430,2.414)";
 
 fn options() -> Result<Options, String> {
     let mut o = Options {
@@ -80,6 +84,7 @@ fn options() -> Result<Options, String> {
         model_kd_scale: 1.0,
         summary: false,
         plants: PLANTS,
+        controller: None,
     };
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
@@ -105,6 +110,23 @@ fn options() -> Result<Options, String> {
                     .collect::<Result<_, _>>()?;
             }
             "--summary" => o.summary = true,
+            "--controller" => {
+                let v = args.next().ok_or("--controller needs N/D")?;
+                let coeffs = |part: &str| -> Result<Vec<f64>, String> {
+                    part.split(',')
+                        .map(|c| {
+                            c.trim()
+                                .parse::<f64>()
+                                .map_err(|e| format!("--controller {c}: {e}"))
+                        })
+                        .collect()
+                };
+                let (n, d) = v.split_once('/').ok_or("--controller needs N/D")?;
+                o.controller = Some(
+                    rtd_control::TransferFunction::new(&coeffs(n)?, &coeffs(d)?)
+                        .map_err(|e| format!("--controller: {e}"))?,
+                );
+            }
             "--plants" => {
                 o.plants = args
                     .next()
@@ -125,6 +147,9 @@ fn options() -> Result<Options, String> {
 /// The `--sim` wrist for `oil`, with the observer at `observer` rad/s (None = off) and the profile of `o`.
 fn settings(oil: OilCase, observer: Option<f64>, o: &Options) -> JointSettings {
     let mut s = experiment::wrist_settings(oil);
+    if let Some(k) = &o.controller {
+        s.controller = k.clone();
+    }
     s.model.oil_damping_nms_per_rad *= o.model_kd_scale;
     s.observer = observer.map_or_else(ObserverSettings::off, |bandwidth_rad_s| ObserverSettings {
         enabled: true,

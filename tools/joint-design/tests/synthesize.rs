@@ -189,6 +189,11 @@ fn dk_lowers_rp_mu_below_hinf_and_rtd_accepts_its_reduced_controller() {
 #[test]
 fn a_mu_band_that_is_not_increasing_is_a_usage_error_naming_the_key() {
     let dir = temp_dir("synth-mu-band");
-    assert_usage_error(&dir, "synthesize", "[mu]\nband_rad_s = [10.0, 1.0]\n", "mu.band_rad_s");
+    assert_usage_error(
+        &dir,
+        "synthesize",
+        "[mu]\nband_rad_s = [10.0, 1.0]\n",
+        "mu.band_rad_s",
+    );
     std::fs::remove_dir_all(&dir).unwrap();
 }
