@@ -131,7 +131,6 @@ fn cost(d: &DScale, omegas: &[f64], log_d: &[f64], weights: &[f64]) -> f64 {
 
 /// Levenberg–Marquardt from `start`, the log-parameters kept in `[lo, hi]` (the gain free).
 fn refine(start: &DScale, omegas: &[f64], log_d: &[f64], weights: &[f64], lo: f64, hi: f64) -> DScale {
-    let n = start.order();
     let clamp = |x: &mut [f64]| x.iter_mut().skip(1).for_each(|v| *v = v.clamp(lo, hi));
     let mut x = start.params();
     clamp(&mut x);
@@ -149,20 +148,12 @@ fn refine(start: &DScale, omegas: &[f64], log_d: &[f64], weights: &[f64], lo: f6
             data.len(),
             data.iter().map(|&(w, l, sq)| sq * (d.magnitude(w).ln() - l)),
         );
+        let grads: Vec<Vec<f64>> = data
+            .iter()
+            .map(|&(w, _, sq)| d.log_magnitude_gradient(w).iter().map(|g| sq * g).collect())
+            .collect();
         let jac = DMatrix::from_fn(data.len(), x.len(), |i, j| {
-            let (w, _, sq) = data.get(i).copied().unwrap_or((1.0, 0.0, 0.0));
-            let at = |v: &[f64], k: usize| v.get(k).copied().unwrap_or(0.0);
-            match j {
-                0 => sq,
-                j if j <= n => {
-                    let z = at(&d.zeros, j - 1);
-                    sq * z * z / (w * w + z * z)
-                }
-                j => {
-                    let p = at(&d.poles, j - 1 - n);
-                    -sq * p * p / (w * w + p * p)
-                }
-            }
+            grads.get(i).and_then(|g| g.get(j)).copied().unwrap_or(0.0)
         });
         let jtj = jac.transpose() * &jac;
         let g = jac.transpose() * &r;
