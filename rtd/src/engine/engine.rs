@@ -104,9 +104,14 @@ impl Engine {
             }
             if let (Some(bus), Ok(index)) = (buses.get_mut(js.bus), u8::try_from(j)) {
                 // Validation claimed the same ids on the same buses: both claims succeed.
-                if js.drive.cia402().is_some() {
+                if let Some(drive) = js.drive.cia402() {
                     bus.claim(MessageKind::MotorStatus, built.motor, index);
                     bus.drives += 1;
+                    if bus.master.is_none() {
+                        bus.master = drive
+                            .master
+                            .and_then(|m| cia402::master::MasterBeat::new(m, settings.period));
+                    }
                 } else {
                     bus.claim(MessageKind::ResolverSample, built.resolver, index);
                     bus.claim(MessageKind::MotorStatus, built.motor, index);
@@ -348,6 +353,12 @@ impl Engine {
             }
             if let Some(state) = states.get_mut(j) {
                 slot.fill_state(self.seq, at, state);
+            }
+        }
+        // rtd's own CANopen heartbeat, after the commands (it does not delay the replies in the receive window).
+        for (bus, slot) in buses.iter_mut().zip(&mut self.buses) {
+            if let Some(heartbeat) = slot.master.as_mut().and_then(cia402::master::MasterBeat::tick) {
+                slot.send(bus, &heartbeat);
             }
         }
         // Batching transports (CAN over UDP) send the cycle's commands now, not next cycle.

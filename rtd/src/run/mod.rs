@@ -137,6 +137,15 @@ impl RunError {
     }
 }
 
+impl From<boot::BootStop> for RunError {
+    fn from(e: boot::BootStop) -> Self {
+        match e {
+            boot::BootStop::Drive(e) => Self::DriveBoot(e),
+            boot::BootStop::ForeignMaster(e) => Self::Bus(e),
+        }
+    }
+}
+
 fn startup(what: &'static str) -> impl FnOnce(std::io::Error) -> RunError {
     move |e| RunError::Startup {
         what,
@@ -199,6 +208,9 @@ pub fn run(cfg: &Config, opts: &RunOptions) -> Result<(), RunError> {
     )?;
     if drives > 0 {
         tracing::info!("{drives} CiA 402 drive(s) booted: configured and operational");
+    }
+    if let Some(master) = boot::master_summary(cfg) {
+        tracing::info!("{master}");
     }
     let mut engine = Engine::new(cfg.engine_settings());
     let state = state_target(cfg, &opts.instance)?;
