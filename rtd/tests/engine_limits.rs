@@ -3,6 +3,8 @@
 //! it would put a non-finite or out-of-range value into the reference, and what is accepted keeps the reference
 //! finite and within the soft limits (homed) or the unhomed travel (before). Deterministic rig.
 
+mod rig_support;
+
 use core::f64::consts::PI;
 use core::time::Duration;
 
@@ -10,7 +12,8 @@ use rtd::engine::motion::MAX_MOVE_DURATION_S;
 use rtd::engine::{HomingRecord, JointSettings, RestoreOutcome};
 use rtd::rig::Rig;
 use rtd_ipc_types::{
-    Command, CommandField, FaultBits, JointMode, MotionKind, MoveTarget, RejectReason, WarningBits,
+    Command, CommandField, FaultBits, HomingRestore, JointMode, MotionKind, MoveTarget, RejectReason,
+    WarningBits,
 };
 use rtd_joint_sim::SimJointConfig;
 
@@ -18,15 +21,7 @@ const MIN: f64 = -10.0;
 const MAX: f64 = 10.0;
 
 fn enabled_unhomed() -> Rig {
-    let mut rig = Rig::single(
-        JointSettings::paper_wrist("j"),
-        SimJointConfig::default(),
-        Duration::from_millis(1),
-    )
-    .unwrap();
-    rig.run(3);
-    rig.command(0, Command::Enable).unwrap();
-    rig.run(3);
+    let rig = rig_support::enabled_unhomed_with(JointSettings::paper_wrist("j"));
     assert!(!rig.state(0).homed());
     rig
 }
@@ -302,6 +297,8 @@ fn a_stored_homing_that_puts_the_joint_outside_its_limits_is_not_restored() {
         other => panic!("{other:?}"),
     }
     assert!(!rig.state(0).homed());
+    // Tools see why (`jog status`): the state carries the reason.
+    assert_eq!(rig.state(0).homing_restore(), Ok(HomingRestore::OutsideLimits));
     assert_eq!(rig.engine.homing_record(0), None);
     // The agreeing record still restores.
     let mut rig = Rig::single(

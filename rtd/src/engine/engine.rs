@@ -35,7 +35,7 @@ use rtd_time::Nanos;
 
 use super::bus::BusSlot;
 use super::cia402;
-use super::cycle::CycleInputs;
+use super::cycle::{ControlTotals, CycleInputs};
 use super::dispatch;
 use super::multiturn::{HomingRecord, RestoreOutcome};
 use super::runtime::JointRuntime;
@@ -104,9 +104,14 @@ impl Engine {
             }
             if let (Some(bus), Ok(index)) = (buses.get_mut(js.bus), u8::try_from(j)) {
                 // Validation claimed the same ids on the same buses: both claims succeed.
-                if js.drive.cia402().is_some() {
+                if let Some(drive) = js.drive.cia402() {
                     bus.claim(MessageKind::MotorStatus, built.motor, index);
                     bus.drives += 1;
+                    if bus.master.is_none() {
+                        bus.master = drive
+                            .master
+                            .and_then(|m| cia402::master::MasterBeat::new(m, settings.period));
+                    }
                 } else {
                     bus.claim(MessageKind::ResolverSample, built.resolver, index);
                     bus.claim(MessageKind::MotorStatus, built.motor, index);
@@ -254,9 +259,12 @@ impl Engine {
     pub fn handle_frame(&mut self, now: Nanos, bus: usize, event: BusEvent) {
         let late = self.cycle_now.is_none();
         match event {
-            BusEvent::Frame(frame) => {
+            // By reference into the event: moving the frame out first copied it with an 8-byte load over the
+            // transport's narrower stores, a store-to-load forwarding stall on every frame (7 % of
+            // `Engine::cycle` in `perf` of `rtd-bench cost`, issue 13).
+            BusEvent::Frame(ref frame) => {
                 if let Some(slot) = self.buses.get_mut(bus) {
-                    dispatch::frame(slot, &mut self.joints, &frame, now, late);
+                    dispatch::frame(slot, &mut self.joints, frame, now, late);
                 }
             }
             BusEvent::Error(e) => {
@@ -319,6 +327,7 @@ impl Engine {
             ..CycleReport::default()
         };
         let overruns = self.timing.window(at);
+        let mut totals = ControlTotals::default();
         for (j, slot) in self.joints.iter_mut().enumerate() {
             let bus_index = slot.settings.bus;
             let condition = self
@@ -332,15 +341,9 @@ impl Engine {
                 started,
                 bus: condition,
                 overruns,
+                joint: j,
             };
-            let outcome = slot.control(inputs, &self.policy);
-            report.new_faults = report.new_faults.saturating_add(outcome.new_faults);
-            report.missed_frames = report.missed_frames.saturating_add(outcome.missed);
-            if outcome.homing_changed {
-                report.homing_changed |= 1u64
-                    .checked_shl(u32::try_from(j).unwrap_or(u32::MAX))
-                    .unwrap_or(0);
-            }
+            slot.control(inputs, &self.policy, &mut totals);
             let cmd = slot.command_frame();
             if let (Some(bus), Some(bslot)) = (buses.get_mut(bus_index), self.buses.get_mut(bus_index)) {
                 let sent = cmd.is_some_and(|frame| bslot.send(bus, &frame));
@@ -348,6 +351,15 @@ impl Engine {
             }
             if let Some(state) = states.get_mut(j) {
                 slot.fill_state(self.seq, at, state);
+            }
+        }
+        report.new_faults = report.new_faults.saturating_add(totals.new_faults);
+        report.missed_frames = totals.missed;
+        report.homing_changed = totals.homing_changed;
+        // rtd's own CANopen heartbeat, after the commands (it does not delay the replies in the receive window).
+        for (bus, slot) in buses.iter_mut().zip(&mut self.buses) {
+            if let Some(heartbeat) = slot.master.as_mut().and_then(cia402::master::MasterBeat::tick) {
+                slot.send(bus, &heartbeat);
             }
         }
         // Batching transports (CAN over UDP) send the cycle's commands now, not next cycle.

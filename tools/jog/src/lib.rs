@@ -26,6 +26,7 @@ pub mod metrics;
 mod remote;
 pub mod render;
 pub mod session;
+pub mod status;
 pub mod stop;
 pub mod stream;
 mod wait;

@@ -24,6 +24,7 @@ pub enum Link {
     Remote(rtd_bridge::Remote),
 }
 
+#[cfg(feature = "remote")]
 fn no_state(waited: Duration) -> anyhow::Error {
     anyhow::anyhow!("no state from the daemon within {waited:?}")
 }
