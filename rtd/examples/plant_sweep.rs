@@ -70,7 +70,7 @@ const HELP: &str =
   --model-kd-scale S     the nominal model assumes S × the plant's oil loss (default 1)
   --period-ms P          loop period (default 1)
   --controller N/D       the controller instead of K_r: comma-separated coefficients, descending powers
-                         (joint-design synthesize's K(s), e.g. 173.7,362.6,95.88/1,61.22,2430,2.414)";
+                         (as joint-design synthesize prints K(s), e.g. 1,2/1,3,4 for (s+2)/(s^2+3s+4))";
 
 fn options() -> Result<Options, String> {
     let mut o = Options {
