@@ -7,7 +7,7 @@
 use rtd_can::CanFrame;
 use rtd_can::protocol::{MotorHealth, MotorStatus, NodeId, ResolverSample};
 use rtd_ipc_types::{
-    FaultBits, JointCanCounters, JointMode, JointSetpoint, JointState, MotionKind, WarningBits,
+    FaultBits, HomingRestore, JointCanCounters, JointMode, JointSetpoint, JointState, MotionKind, WarningBits,
 };
 use rtd_time::Nanos;
 
@@ -146,12 +146,13 @@ impl JointRuntime {
             .feedback
             .on_resolver(now, &sample, late, self.settings.model.gear_ratio);
         self.count_rx(late, skipped);
-        self.on_motor_angle(sample.angle_raw);
+        self.on_motor_angle(sample.angle_raw, None);
     }
 
     /// A new motor angle (16 bits per motor turn) for the multi-turn position, and the homing restore's outcome.
-    fn on_motor_angle(&mut self, angle_raw: u16) {
-        if let Some(mut outcome) = self.tracker.update(angle_raw) {
+    /// A motor angle, and (a drive's) the exact move since the last one.
+    fn on_motor_angle(&mut self, angle_raw: u16, step: Option<i64>) {
+        if let Some(mut outcome) = self.tracker.update_by(angle_raw, step) {
             // A record that puts the joint outside its soft limits (another joint's, a planted or stale file, changed
             // limits) is refused like one whose motor angle disagrees.
             let (min, max) = (self.limits.position_min_rad, self.limits.position_max_rad);
@@ -179,7 +180,7 @@ impl JointRuntime {
                 self.feedback
                     .on_drive_position(now, late, link.current_a(t.torque));
                 self.count_rx(late, false);
-                self.on_motor_angle(link.tracker_angle(t.position));
+                self.on_motor_angle(link.tracker_angle(t.position), link.tracker_step);
             }
             DriveFrame::Tpdo2(t) => {
                 self.feedback
@@ -272,7 +273,14 @@ impl JointRuntime {
             MotionKind::Idle
         });
         s.set_homed(self.tracker.is_homed());
-        let emcy = self.cia402.and_then(|l| l.latched_emcy);
+        s.set_homing_restore(match self.restore_outcome {
+            None => HomingRestore::None,
+            Some(RestoreOutcome::Restored) => HomingRestore::Restored,
+            Some(RestoreOutcome::Mismatch { .. }) => HomingRestore::AngleMismatch,
+            Some(RestoreOutcome::OutsideLimits { .. }) => HomingRestore::OutsideLimits,
+        });
+        // By reference: `Option<Cia402Link>` by value copied the whole link on every cycle of every joint.
+        let emcy = self.cia402.as_ref().and_then(|l| l.latched_emcy);
         s.set_drive_emcy(emcy.filter(|_| self.latch.bits().contains(FaultBits::DRIVE_EMCY)));
     }
 }
