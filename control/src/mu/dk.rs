@@ -20,8 +20,9 @@
 //! report. The μ figures are upper bounds on the complex μ on a grid; `tools/joint-design/crosscheck/
 //! check_mu.py` checks them independently. Not here: order reduction (`balred`), discretization.
 
-use super::analysis::{AnalysisError, MuPoint, log_grid, sweep};
-use super::dfit::{DScale, FitError};
+use super::analysis::{MuPoint, log_grid, sweep};
+use super::dfit::DScale;
+pub use super::dk_error::DkError;
 use super::dstep::{DStep, d_step};
 use super::joint::{UNCERTAIN_PARAMETERS, UncertainJoint, Weights};
 use crate::hinf::{GeneralizedPlant, HinfError, HinfOptions, mixsens, synthesize};
@@ -111,35 +112,6 @@ pub struct DkResult {
     pub sweep: Vec<MuPoint>,
     /// Why it stopped.
     pub stop: DkStop,
-}
-
-/// Why the iteration failed.
-#[derive(Clone, Debug, PartialEq, thiserror::Error)]
-#[non_exhaustive]
-pub enum DkError {
-    /// A K step failed (an assumption, infeasibility or its check).
-    #[error("D-K iteration {iteration}: K step: {source}")]
-    Hinf {
-        /// The iteration.
-        iteration: usize,
-        /// The synthesis's error.
-        source: HinfError,
-    },
-    /// A μ sweep failed.
-    #[error("D-K: μ sweep: {0}")]
-    Analysis(#[from] AnalysisError),
-    /// A D-scale fit failed.
-    #[error("D-K: {0}")]
-    Fit(#[from] FitError),
-    /// An interconnection failed.
-    #[error("D-K: {0}")]
-    Ss(#[from] SsError),
-    /// The options are out of range.
-    #[error("D-K: {what}")]
-    Options {
-        /// What is wrong.
-        what: &'static str,
-    },
 }
 
 /// The block-diagonal system `diag(blocks)`.

@@ -15,7 +15,7 @@
 use super::analysis::AnalysisError;
 use super::analysis::{MuPoint, closed_loop_at, rp_structure};
 use super::dfit::{DScale, FitError, fit};
-use super::dk::DkError;
+use super::dk_error::DkError;
 use super::joint::UNCERTAIN_PARAMETERS;
 use super::structure::{CMatrix, MuError};
 use super::upper::{scaled, sigma_max, smooth};

@@ -16,6 +16,7 @@
 pub mod analysis;
 pub mod dfit;
 pub mod dk;
+pub mod dk_error;
 pub mod dstep;
 pub mod joint;
 pub mod lower;
