@@ -20,5 +20,6 @@ pub mod reaction;
 pub mod replay;
 pub mod report;
 pub mod rtenv;
+#[cfg(feature = "topside")]
 pub mod topside;
 pub mod wakeup;

@@ -86,10 +86,18 @@ fn main() -> ExitCode {
     }
 }
 
+/// Why `topside` is refused by a build without its feature, and the fix.
+#[cfg(not(feature = "topside"))]
+const WITHOUT_TOPSIDE: &str = "this rtd-bench was built without its `topside` feature (Zenoh); \
+     rebuild with `cargo build --release -p rtd-bench` (the feature is on by default)";
+
 /// Runs the measurements `cli` asks for and prints the report.
 fn run(cli: &Cli) -> anyhow::Result<()> {
     if cli.which == Which::TopsidePeer {
+        #[cfg(feature = "topside")]
         return rtd_bench::topside::peer::serve_stdin();
+        #[cfg(not(feature = "topside"))]
+        anyhow::bail!("{WITHOUT_TOPSIDE}");
     }
     if !(cli.duration.is_finite() && cli.duration > 0.0) || cli.period == 0 {
         anyhow::bail!("--duration and --period must be positive");
@@ -123,6 +131,7 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
         reaction: None,
         load: None,
         e2e: None,
+        #[cfg(feature = "topside")]
         topside: None,
         errors: Vec::new(),
     };
@@ -186,10 +195,13 @@ fn run(cli: &Cli) -> anyhow::Result<()> {
     }
     if cli.which == Which::Topside {
         rtd_cli_support::errln!("rtd-bench: topside…");
+        #[cfg(feature = "topside")]
         match rtd_bench::topside::measure(cli.rtd.as_deref(), duration) {
             Ok(t) => report.topside = Some(t),
             Err(e) => fail("topside", e),
         }
+        #[cfg(not(feature = "topside"))]
+        fail("topside", anyhow::anyhow!("{WITHOUT_TOPSIDE}"));
     }
     if let Some(dir) = &cli.plot {
         match rtd_bench::plot::render(&report, dir) {

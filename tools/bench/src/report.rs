@@ -13,6 +13,7 @@ use crate::hist::{PERCENTILES, Summary, ratios};
 use crate::ipc::IpcReport;
 use crate::machine::Machine;
 use crate::reaction::ReactionReport;
+#[cfg(feature = "topside")]
 use crate::topside::TopsideReport;
 use crate::wakeup::{LoadReport, WakeupReport};
 
@@ -53,6 +54,7 @@ pub struct Report {
     /// End to end: the daemon's paths beside bare iceoryx2 (`rtd-bench e2e`).
     pub e2e: Option<E2eReport>,
     /// rtd-bridge beside a plain UDP relay (`rtd-bench topside`).
+    #[cfg(feature = "topside")]
     pub topside: Option<TopsideReport>,
     /// Measurements that failed, with the reason.
     pub errors: Vec<String>,
@@ -167,6 +169,7 @@ impl Report {
         if let Some(e) = &self.e2e {
             crate::e2e::markdown(&mut o, e);
         }
+        #[cfg(feature = "topside")]
         if let Some(t) = &self.topside {
             crate::topside::markdown(&mut o, t);
         }
