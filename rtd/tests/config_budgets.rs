@@ -1,5 +1,5 @@
 //! Issue 14's two configuration budgets: `[joint.limits]` `unhomed_travel_rad` and `[rt]` `overrun_budget`,
-//! `overrun_window_ms`: their defaults reach the engine, and each rule reports key, value and fix.
+//! `overrun_stall_ms`, `overrun_window_ms`: their defaults reach the engine, and each rule reports key, value and fix.
 
 use core::time::Duration;
 
@@ -40,6 +40,7 @@ fn the_defaults_reach_the_engine() {
     limits(&mut t).remove("unhomed_travel_rad");
     rt(&mut t).remove("overrun_budget");
     rt(&mut t).remove("overrun_window_ms");
+    rt(&mut t).remove("overrun_stall_ms");
     let settings = validate(&t).unwrap().engine_settings().clone();
     assert_eq!(
         settings.joints[0].limits.unhomed_travel_rad,
@@ -66,9 +67,14 @@ fn the_defaults_reach_the_engine() {
         settings.overrun_budget,
         OverrunBudget {
             max_overruns: 2,
+            max_stalled: Duration::from_millis(125),
             window: Duration::from_millis(250)
-        }
+        },
+        "the stalled time defaults to half the window given"
     );
+    rt(&mut t).insert("overrun_stall_ms".into(), Value::Float(40.0));
+    let settings = validate(&t).unwrap().engine_settings().clone();
+    assert_eq!(settings.overrun_budget.max_stalled, Duration::from_millis(40));
 }
 
 #[test]
@@ -103,6 +109,13 @@ fn an_overrun_budget_outside_its_range_is_refused() {
             rt(t).insert("overrun_window_ms".into(), Value::Float(bad));
         });
         assert_eq!(v.key, "rt.overrun_window_ms", "{v}");
+    }
+    for bad in [0.0, -5.0, 1e9, f64::NAN, f64::INFINITY] {
+        let v = one_violation(|t| {
+            rt(t).insert("overrun_stall_ms".into(), Value::Float(bad));
+        });
+        assert_eq!(v.key, "rt.overrun_stall_ms", "{v}");
+        assert!(v.message.contains("> 0"), "{v}");
     }
 }
 
@@ -142,4 +155,5 @@ fn a_slow_loop_without_the_keys_gets_a_window_long_enough_to_trip() {
     let budget = cfg.engine_settings().overrun_budget;
     assert_eq!(budget.max_overruns, OverrunBudget::DEFAULT.max_overruns);
     assert_eq!(budget.window, Duration::from_millis(280));
+    assert_eq!(budget.max_stalled, Duration::from_millis(140), "half the window");
 }

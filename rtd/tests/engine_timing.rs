@@ -93,9 +93,10 @@ fn a_burst_over_the_budget_latches_timing_until_the_window_drains() {
         rig.engine.first_fault(0),
         Some(Fault::Timing {
             overruns: budget.max_overruns + 1,
-            worst_late_ns: 3 * MS
+            worst_late_ns: 3 * MS,
+            stalled_ns: 18 * MS,
         }),
-        "the record holds the count and the worst lateness"
+        "the record holds the count, the worst lateness and the stalled time (2+3+2+3+2+3+3 ms)"
     );
     assert_eq!(
         rig.state(0).faults,
@@ -244,5 +245,42 @@ fn one_stall_under_the_watchdog_anywhere_in_a_move_trips_nothing() {
                 s.faults
             );
         }
+    }
+}
+
+/// The soak's burst (issue 14): six stalls of 10–14 ms within 98 ms on a moving joint. Never more than six
+/// overruns in any 50 ms, so the count's budget never trips; but from the third stall on, more than half of the
+/// last 50 ms stood still. The stalled time latches `timing` first, with the stall in its record, instead of
+/// the following error that named the wrong cause in the soak (before the stalled-time rule: no `timing` at
+/// all).
+#[test]
+fn a_burst_of_long_stalls_latches_timing_by_its_stalled_time() {
+    let mut rig = rig_support::enabled_homed_with(JointSettings::paper_wrist("j"), -1.0);
+    start_move(&mut rig, 1.0);
+    rig.run(200);
+    let mut first = None;
+    for (k, stall) in [10, 14, 12, 13, 10, 14].into_iter().enumerate() {
+        rig.stall(stall);
+        for _ in 0..5 {
+            rig.step();
+            if first.is_none() && !rig.state(0).faults.is_empty() {
+                first = Some(k);
+            }
+        }
+    }
+    let s = rig.state(0);
+    assert!(s.faults.contains(FaultBits::TIMING), "{}", s.faults);
+    assert_eq!(first, Some(2), "the third stall takes the window past 25 ms");
+    match rig.engine.first_fault(0) {
+        Some(Fault::Timing {
+            overruns,
+            worst_late_ns,
+            stalled_ns,
+        }) => {
+            assert!(overruns <= OverrunBudget::DEFAULT.max_overruns, "{overruns}");
+            assert_eq!(worst_late_ns, 14 * MS);
+            assert_eq!(stalled_ns, 36 * MS, "10 + 14 + 12 ms");
+        }
+        other => panic!("first fault {other:?}, not timing"),
     }
 }

@@ -426,11 +426,12 @@ impl fmt::Display for Config {
         writeln!(
             f,
             "rt: SCHED_FIFO {}, cpus {:?}, lock memory {}, strictness {strict}, timing fault past {} overrun(s) \
-             in {} ms",
+             or {} ms stalled in {} ms",
             self.rt.thread.priority,
             self.rt.thread.cpus,
             self.rt.thread.lock_memory,
             self.rt.overrun_budget.max_overruns,
+            self.rt.overrun_budget.max_stalled.as_secs_f64() * 1e3,
             self.rt.overrun_budget.window.as_secs_f64() * 1e3
         )?;
         for (i, b) in self.buses.iter().enumerate() {

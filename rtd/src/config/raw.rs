@@ -70,8 +70,11 @@ pub struct RawRt {
     pub lock_memory: Option<bool>,
     /// Overruns of the loop tolerated within `overrun_window_ms`; one more faults every joint. Default 6.
     pub overrun_budget: Option<i64>,
-    /// The sliding window of `overrun_budget`, ms. Default 50.
+    /// The sliding window of `overrun_budget` and `overrun_stall_ms`, ms. Default 50.
     pub overrun_window_ms: Option<f64>,
+    /// Stalled time tolerated within `overrun_window_ms` (the overruns' lateness summed), ms; more faults every
+    /// joint. Default half the window (25).
+    pub overrun_stall_ms: Option<f64>,
 }
 
 /// `rt.strictness`.

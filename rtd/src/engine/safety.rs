@@ -137,6 +137,8 @@ pub enum Fault {
         overruns: u32,
         /// The worst of them: how long after its due time the overrunning cycle finished, ns.
         worst_late_ns: u64,
+        /// Their lateness summed: how long the loop stood still within the window, ns.
+        stalled_ns: u64,
     },
 }
 
@@ -147,6 +149,7 @@ impl Fault {
         Self::Timing {
             overruns: window.overruns,
             worst_late_ns: window.worst_late_ns,
+            stalled_ns: window.stalled_ns,
         }
     }
 
@@ -464,6 +467,7 @@ mod tests {
             overruns: 2,
             worst_late_ns: 3_000_000,
             skipped_periods: 5,
+            stalled_ns: 5_000_000,
             over_budget: false,
             recent: true,
         };
@@ -536,6 +540,7 @@ mod tests {
             Fault::Timing {
                 overruns: 4,
                 worst_late_ns: 3_000_000,
+                stalled_ns: 9_000_000,
             },
         ];
         let mut acc = FaultBits::empty();

@@ -34,6 +34,8 @@ pub enum FieldPath {
     OverrunBudget,
     /// `overrun_budget.window`.
     OverrunWindow,
+    /// `overrun_budget.max_stalled`.
+    OverrunStall,
     /// `joints[index].<field>`.
     Joint {
         /// Index into `joints`.
@@ -119,6 +121,7 @@ impl fmt::Display for FieldPath {
             Self::RxWindow => f.write_str("rx_window"),
             Self::OverrunBudget => f.write_str("overrun_budget.max_overruns"),
             Self::OverrunWindow => f.write_str("overrun_budget.window"),
+            Self::OverrunStall => f.write_str("overrun_budget.max_stalled"),
             Self::Joint { index, field } => write!(f, "joints[{index}].{}", field.path()),
         }
     }
@@ -148,6 +151,9 @@ pub enum Problem {
     /// The overrun window is zero.
     #[error("must be > 0")]
     OverrunWindow,
+    /// The stalled-time budget is zero.
+    #[error("must be > 0 (the stalled time a window tolerates)")]
+    OverrunStall,
     /// A bus index is `MAX_BUSES` or more.
     #[error("bus index {0} is not below {MAX_BUSES}")]
     BusIndex(usize),
@@ -507,8 +513,8 @@ pub fn shortest_overrun_window(max_overruns: u32, period: Duration) -> Duration 
     period.saturating_mul(max_overruns.saturating_add(1).saturating_mul(2))
 }
 
-/// The overrun budget's rules: `1..TimingMonitor::CAPACITY` overruns (the monitor must see one more) in a
-/// window > 0.
+/// The overrun budget's rules: `1..TimingMonitor::CAPACITY` overruns (the monitor must see one more) and a
+/// stalled time > 0 in a window > 0.
 #[must_use]
 pub fn check_overrun_budget(budget: OverrunBudget) -> Option<SettingsViolation> {
     let n = budget.max_overruns;
@@ -516,6 +522,8 @@ pub fn check_overrun_budget(budget: OverrunBudget) -> Option<SettingsViolation> 
         (FieldPath::OverrunBudget, Problem::OverrunBudget(n))
     } else if budget.window.is_zero() {
         (FieldPath::OverrunWindow, Problem::OverrunWindow)
+    } else if budget.max_stalled.is_zero() {
+        (FieldPath::OverrunStall, Problem::OverrunStall)
     } else {
         return None;
     };

@@ -1,5 +1,6 @@
 //! Two budgets that keep motion and timing honest: a joint's unhomed travel (`[joint.limits]`
-//! `unhomed_travel_rad`) and the loop's overrun budget (`[rt]` `overrun_budget`, `overrun_window_ms`).
+//! `unhomed_travel_rad`) and the loop's overrun budget (`[rt]` `overrun_budget`, `overrun_stall_ms`,
+//! `overrun_window_ms`).
 //! Defaults come from the engine (`JointLimits::default_unhomed_travel_rad`, `OverrunBudget::DEFAULT`).
 
 use core::time::Duration;
@@ -39,25 +40,62 @@ pub(super) fn unhomed_travel(c: &mut Checker, key: &str, raw: Option<f64>, min: 
 /// The longest overrun window, ms.
 const MAX_WINDOW_MS: f64 = 60_000.0;
 
-/// `rt.overrun_budget` and `rt.overrun_window_ms` as the engine's [`OverrunBudget`]. The count's range and a
-/// window > 0 are the engine's rules (`valid::check_overrun_budget`, reported with the engine's other
-/// violations; a count the settings' type cannot hold becomes 0, which the engine refuses, and the report shows
-/// the file's value). The file's own: a window of at most a minute, long enough to hold one more overrun than
-/// the budget at `period` (`valid::shortest_overrun_window`); left out, the window is the default, lengthened
-/// for slow loops to that shortest one (280 ms at a 20 ms period with the default budget).
+/// `rt.overrun_budget`, `rt.overrun_stall_ms` and `rt.overrun_window_ms` as the engine's [`OverrunBudget`]. The
+/// count's range, a stalled time > 0 and a window > 0 are the engine's rules (`valid::check_overrun_budget`,
+/// reported with the engine's other violations; a count the settings' type cannot hold becomes 0, which the
+/// engine refuses, and the report shows the file's value). The file's own: a window of at most a minute, long
+/// enough to hold one more overrun than the budget at `period` (`valid::shortest_overrun_window`), and a stalled
+/// time of at most a minute. Left out, the window is the default, lengthened for slow loops to that shortest
+/// one (280 ms at a 20 ms period with the default budget), and the stalled time half the window.
 pub(super) fn overrun_budget(c: &mut Checker, raw: &RawRt, period: Duration) -> OverrunBudget {
     let default = OverrunBudget::DEFAULT;
     let max_overruns = raw
         .overrun_budget
         .map_or(default.max_overruns, |n| u32::try_from(n).unwrap_or(0));
     let shortest = valid::shortest_overrun_window(max_overruns, period);
-    let ms = |d: Duration| d.as_secs_f64() * 1e3;
+    let window = overrun_window(c, raw, max_overruns, period, default.window.max(shortest));
+    let max_stalled = raw.overrun_stall_ms.map_or_else(
+        || OverrunBudget::default_max_stalled(window),
+        |stall_ms| {
+            if stall_ms.is_finite() && stall_ms <= MAX_WINDOW_MS {
+                Duration::try_from_secs_f64(stall_ms.max(0.0) / 1e3).unwrap_or(Duration::ZERO)
+            } else {
+                c.report(
+                    "rt.overrun_stall_ms",
+                    stall_ms,
+                    format!(
+                        "must be a finite number within 0..={MAX_WINDOW_MS} ms, > 0 (default half of \
+                         rt.overrun_window_ms: {} ms)",
+                        ms(OverrunBudget::default_max_stalled(window))
+                    ),
+                );
+                OverrunBudget::default_max_stalled(window)
+            }
+        },
+    );
+    OverrunBudget {
+        max_overruns,
+        max_stalled,
+        window,
+    }
+}
+
+fn ms(d: Duration) -> f64 {
+    d.as_secs_f64() * 1e3
+}
+
+/// `rt.overrun_window_ms` (`default` when left out or unusable).
+fn overrun_window(
+    c: &mut Checker,
+    raw: &RawRt,
+    max_overruns: u32,
+    period: Duration,
+    default: Duration,
+) -> Duration {
     let Some(window_ms) = raw.overrun_window_ms else {
-        return OverrunBudget {
-            max_overruns,
-            window: default.window.max(shortest),
-        };
+        return default;
     };
+    let shortest = valid::shortest_overrun_window(max_overruns, period);
     let window = if window_ms.is_finite() && window_ms <= MAX_WINDOW_MS {
         Duration::try_from_secs_f64(window_ms.max(0.0) / 1e3).unwrap_or(Duration::ZERO)
     } else {
@@ -66,12 +104,17 @@ pub(super) fn overrun_budget(c: &mut Checker, raw: &RawRt, period: Duration) -> 
             window_ms,
             format!(
                 "must be a finite number within 0..={MAX_WINDOW_MS} ms, > 0 (default {})",
-                ms(default.window)
+                ms(OverrunBudget::DEFAULT.window)
             ),
         );
-        default.window.max(shortest)
+        default
     };
-    let counts = valid::check_overrun_budget(OverrunBudget { max_overruns, window }).is_none();
+    let counts = valid::check_overrun_budget(OverrunBudget {
+        max_overruns,
+        max_stalled: OverrunBudget::default_max_stalled(window),
+        window,
+    })
+    .is_none();
     if counts && window < shortest {
         c.report(
             "rt.overrun_window_ms",
@@ -85,5 +128,5 @@ pub(super) fn overrun_budget(c: &mut Checker, raw: &RawRt, period: Duration) -> 
             ),
         );
     }
-    OverrunBudget { max_overruns, window }
+    window
 }

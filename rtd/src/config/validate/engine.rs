@@ -32,6 +32,7 @@ fn key(raw: &RawConfig, path: FieldPath) -> String {
         FieldPath::RxWindow => return "rx_window_us".to_owned(),
         FieldPath::OverrunBudget => return "rt.overrun_budget".to_owned(),
         FieldPath::OverrunWindow => return "rt.overrun_window_ms".to_owned(),
+        FieldPath::OverrunStall => return "rt.overrun_stall_ms".to_owned(),
         FieldPath::Joint { index, field } => (index, field),
     };
     let field = match field {
@@ -69,6 +70,10 @@ fn value_in_file(raw: &RawConfig, settings: &EngineSettings, path: FieldPath) ->
         ),
         FieldPath::OverrunWindow => raw.rt.overrun_window_ms.map_or_else(
             || (settings.overrun_budget.window.as_secs_f64() * 1e3).to_string(),
+            |ms| ms.to_string(),
+        ),
+        FieldPath::OverrunStall => raw.rt.overrun_stall_ms.map_or_else(
+            || (settings.overrun_budget.max_stalled.as_secs_f64() * 1e3).to_string(),
             |ms| ms.to_string(),
         ),
         FieldPath::Joint { index, field } => match field {
