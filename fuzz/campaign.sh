@@ -16,11 +16,12 @@ cargo fuzz run -O -a "$target" "$work" "corpus/$target" -- \
     -max_total_time="$secs" -runs="$runs" -timeout=10 -rss_limit_mb=4096 -print_final_stats=1 \
     > "$log" 2>&1 || status=$?
 elapsed=$(( $(date +%s) - start ))
-done_line=$(grep -E '^#[0-9]+ +(DONE|pulse|NEW|REDUCE)' "$log" | tail -n 1)
+done_line=$(grep -E '^#[0-9]+[[:space:]]+(DONE|pulse|NEW|REDUCE)' "$log" | tail -n 1)
 execs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$log")
 rate=$(sed -n 's/^stat::average_exec_per_sec: *//p' "$log")
 cov=$(sed -nE 's/.* cov: ([0-9]+) ft: ([0-9]+).*/\1 \/ \2/p' <<<"$done_line")
 corp=$(sed -nE 's/.* corp: ([0-9]+\/[0-9A-Za-z]+).*/\1/p' <<<"$done_line")
-crashes=$(ls artifacts/"$target"/crash-* 2>/dev/null | wc -l)
-hangs=$(ls artifacts/"$target"/timeout-* 2>/dev/null | wc -l)
+# (find, not ls: with no file, ls fails and pipefail would end the script before its row)
+crashes=$(find artifacts/"$target" -maxdepth 1 -name 'crash-*' 2>/dev/null | wc -l)
+hangs=$(find artifacts/"$target" -maxdepth 1 -name 'timeout-*' 2>/dev/null | wc -l)
 echo "| \`$target\` | ${execs:-?} | ${rate:-?} | ${elapsed} s | $corp | $cov | $crashes | $hangs | exit $status |"

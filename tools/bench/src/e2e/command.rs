@@ -19,7 +19,7 @@ use rtd::rt::{monotonic_now, sleep_until};
 use rtd_ipc::{Client, IpcConfig};
 use rtd_ipc_types::{CommandReply, CommandRequest, JointCommand};
 
-use super::{Side, SideResult};
+use super::SideResult;
 use crate::hist::Samples;
 use crate::rtenv::Sched;
 
@@ -80,10 +80,23 @@ fn paced(
     })
 }
 
+/// The daemon side's name in the report.
+pub const DAEMON: &str = "daemon (Client::command)";
+/// The bare side's name in the report.
+pub const BARE: &str = "bare iceoryx2";
+
 /// The daemon side, through `Client::command`.
-pub fn daemon(config: &IpcConfig, rt: &Sched, period: Duration, duration: Duration) -> Side {
+///
+/// # Errors
+/// The client could not connect, or a command failed otherwise than by timing out.
+pub fn daemon(
+    config: &IpcConfig,
+    rt: &Sched,
+    period: Duration,
+    duration: Duration,
+) -> anyhow::Result<SideResult> {
     let (config, sched) = (config.clone(), client_sched(rt));
-    let r = thread::spawn(move || {
+    thread::spawn(move || {
         let label = crate::rtenv::apply(&sched);
         let client = Client::connect(&config).map_err(|e| anyhow!("{e}"))?;
         let first = AtomicU64::new(0);
@@ -99,8 +112,7 @@ pub fn daemon(config: &IpcConfig, rt: &Sched, period: Duration, duration: Durati
     })
     .join()
     .map_err(|_| anyhow!("the client thread panicked"))
-    .and_then(|r| r);
-    Side::from_result("daemon (Client::command)", r)
+    .and_then(|r| r)
 }
 
 fn iox<T: core::fmt::Debug>(what: &'static str) -> impl FnOnce(T) -> anyhow::Error {
@@ -132,7 +144,10 @@ fn node() -> anyhow::Result<Node<Svc>> {
 
 /// The bare side: iceoryx2 request-response between a paced server at the RT priority and a spinning
 /// client.
-pub fn bare(rt: &Sched, period: Duration, duration: Duration) -> Side {
+///
+/// # Errors
+/// The server or client could not be set up, or a request failed.
+pub fn bare(rt: &Sched, period: Duration, duration: Duration) -> anyhow::Result<SideResult> {
     let first = Arc::new(AtomicU64::new(0));
     let done = Arc::new(AtomicBool::new(false));
     let (ready_tx, ready_rx) = std::sync::mpsc::sync_channel::<anyhow::Result<()>>(1);
@@ -216,5 +231,5 @@ pub fn bare(rt: &Sched, period: Duration, duration: Duration) -> Side {
         .join()
         .map_err(|_| anyhow!("the server thread panicked"))
         .and_then(|r| r);
-    Side::from_result("bare iceoryx2", r.and_then(|r| s.map(|()| r)))
+    r.and_then(|r| s.map(|()| r))
 }

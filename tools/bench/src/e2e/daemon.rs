@@ -8,11 +8,14 @@ use std::time::{Duration, Instant};
 
 use anyhow::{Context, anyhow};
 use rtd_ipc::{Client, IpcConfig};
+use rtd_ipc_types::{CommandRequest, JointCommand, RejectReason};
 
 /// How long the daemon may take to serve its first client.
 const START_TIMEOUT: Duration = Duration::from_secs(20);
 /// How long it may take to stop after SIGINT.
 const STOP_TIMEOUT: Duration = Duration::from_secs(5);
+/// How long a joint may take to report its first position (a command is refused `NoPosition` until then).
+const PREPARE_TIMEOUT: Duration = Duration::from_secs(5);
 
 /// The `rtd` binary: `explicit`, else the one beside this executable (both are built into the same
 /// target directory).
@@ -48,6 +51,40 @@ pub struct Daemon {
 }
 
 impl Daemon {
+    /// Clears joint `joint`'s faults and enables it (the operator's part, not measured); with `home`, also
+    /// sets its zero at the position it is at. Called before each measurement that streams to the joint, as
+    /// a fault of the last one (a watchdog trip in an RT stall) may have latched.
+    ///
+    /// # Errors
+    /// A client could not connect, or the daemon refused a command for another reason than having no
+    /// position yet (within [`PREPARE_TIMEOUT`]).
+    pub fn prepare(&self, joint: u16, home: bool) -> anyhow::Result<()> {
+        let client = Client::connect(&self.config).map_err(|e| anyhow!("{e}"))?;
+        let mut cmds = vec![
+            ("clear_faults", JointCommand::clear_faults()),
+            ("enable", JointCommand::enable()),
+        ];
+        if home {
+            cmds.push(("set_zero 0", JointCommand::set_zero(0.0)));
+        }
+        for (name, cmd) in cmds {
+            let until = Instant::now() + PREPARE_TIMEOUT;
+            loop {
+                let reply = client
+                    .command(&CommandRequest::new(joint, cmd), Duration::from_secs(2))
+                    .map_err(|e| anyhow!("{e}"))?;
+                match reply.outcome() {
+                    Ok(_) => break,
+                    Err(RejectReason::NoPosition) if Instant::now() < until => {
+                        std::thread::sleep(Duration::from_millis(50));
+                    }
+                    Err(why) => return Err(anyhow!("the daemon refused {name} of joint {joint}: {why:?}")),
+                }
+            }
+        }
+        Ok(())
+    }
+
     /// Starts `rtd --sim --instance <instance>` and waits until a client can connect.
     ///
     /// # Errors

@@ -2,15 +2,17 @@
 //!
 //! Starts `rtd --sim` under a unique instance ([`daemon`]) and measures each path of [`PATHS`] on
 //! both sides: [`state`] (cycle end → subscriber for 1, 4 and 16 subscribers, plus the eventfd
-//! wake-up route), [`command`] (request → reply). Each row holds the bare baseline, the measured
+//! wake-up route), [`setpoint`] (a planner's setpoint → the cycle that applies it), [`command`]
+//! (request → reply). Each row holds the bare baseline, the measured
 //! sides and their ratios to the baseline per percentile; a side that could not run (the daemon
 //! refusing a 16th subscriber, say) carries its error instead of figures and the run goes on.
 //!
-//! Adding a path is one function of type [`PathFn`] and one line in [`PATHS`] (the planner's
-//! setpoint → the cycle that applies it, once the setpoint service exists).
+//! Adding a path is one function of type [`PathFn`] and one line in [`PATHS`].
 
+pub mod applied;
 mod command;
 mod daemon;
+mod setpoint;
 mod state;
 
 use std::fmt::Write as _;
@@ -32,6 +34,11 @@ const SETTLE: Duration = Duration::from_millis(500);
 /// Subscriber counts of the state path.
 pub const SUBSCRIBERS: [usize; 3] = [1, 4, 16];
 
+/// Rounds per row: the sides take turns, `duration / ROUNDS` each, and each side's rounds are pooled. On a
+/// shared 2-CPU VM a row's ratio moved 0.5–2.1× between runs when each side ran once for the whole duration
+/// (which CPU each thread landed on, what else ran that second); alternating spreads that over every side.
+pub const ROUNDS: u32 = 5;
+
 /// What a path measures with.
 #[derive(Debug)]
 pub struct Ctx<'a> {
@@ -49,7 +56,11 @@ pub struct Ctx<'a> {
 pub type PathFn = fn(&Ctx<'_>) -> Vec<Row>;
 
 /// The paths, in report order.
-pub const PATHS: &[(&str, PathFn)] = &[("state", state_rows), ("command", command_rows)];
+pub const PATHS: &[(&str, PathFn)] = &[
+    ("state", state_rows),
+    ("setpoint", setpoint_rows),
+    ("command", command_rows),
+];
 
 /// A measured side's raw result.
 #[derive(Debug)]
@@ -78,6 +89,27 @@ pub struct Side {
 }
 
 impl Side {
+    /// A side from its rounds, pooled: every latency, the losses summed; the first error, if any, makes the
+    /// side's figures void (a round that failed is not silently left out).
+    #[must_use]
+    pub fn pooled(name: &str, rounds: Vec<anyhow::Result<SideResult>>) -> Self {
+        let mut pooled: Option<SideResult> = None;
+        for r in rounds {
+            match r {
+                Err(e) => return Self::from_result(name, Err(e)),
+                Ok(r) => match &mut pooled {
+                    None => pooled = Some(r),
+                    Some(p) => {
+                        p.lat.extend(&r.lat);
+                        p.lost += r.lost;
+                        p.sched = r.sched.or(p.sched.take());
+                    }
+                },
+            }
+        }
+        Self::from_result(name, pooled.ok_or_else(|| anyhow::anyhow!("no round ran")))
+    }
+
     /// A side from its result.
     #[must_use]
     pub fn from_result(name: &str, r: anyhow::Result<SideResult>) -> Self {
@@ -152,24 +184,77 @@ impl Row {
     }
 }
 
+impl Ctx<'_> {
+    /// How long each round of a side runs.
+    fn round(&self) -> Duration {
+        self.duration / ROUNDS
+    }
+}
+
+/// Runs `sides` in turn, [`ROUNDS`] times, and pools each side's rounds.
+fn alternated(sides: &[(&str, &dyn Fn() -> anyhow::Result<SideResult>)]) -> Vec<Side> {
+    let mut rounds: Vec<Vec<anyhow::Result<SideResult>>> = sides.iter().map(|_| Vec::new()).collect();
+    for _ in 0..ROUNDS {
+        for ((_, run), acc) in sides.iter().zip(&mut rounds) {
+            acc.push(run());
+        }
+    }
+    sides
+        .iter()
+        .zip(rounds)
+        .map(|((name, _), r)| Side::pooled(name, r))
+        .collect()
+}
+
 fn state_rows(c: &Ctx<'_>) -> Vec<Row> {
     SUBSCRIBERS
         .iter()
         .map(|&n| {
-            eprintln!("rtd-bench: e2e state, {n} subscriber(s)…");
-            let bare = state::bare(&c.rt, c.period, c.duration, n);
-            let daemon = state::daemon(&c.daemon.config, &c.rt, c.period, c.duration, n);
-            let wake = state::eventfd(&c.rt, c.period, c.duration, n);
-            Row::new("cycle end → subscriber", Some(n), bare, vec![daemon, wake])
+            eprintln!("rtd-bench: e2e state, {n} subscriber(s), {ROUNDS} alternated rounds…");
+            let t = c.round();
+            let mut sides = alternated(&[
+                (state::BARE, &|| state::bare(&c.rt, c.period, t, n)),
+                (state::DAEMON, &|| {
+                    state::daemon(&c.daemon.config, &c.rt, c.period, t, n)
+                }),
+                (state::EVENTFD, &|| state::eventfd(&c.rt, c.period, t, n)),
+            ])
+            .into_iter();
+            let bare = sides.next().expect("three sides");
+            Row::new("cycle end → subscriber", Some(n), bare, sides.collect())
         })
         .collect()
 }
 
+fn setpoint_rows(c: &Ctx<'_>) -> Vec<Row> {
+    eprintln!("rtd-bench: e2e setpoint, {ROUNDS} alternated rounds…");
+    let t = c.round();
+    let mut sides = alternated(&[
+        (setpoint::BARE, &|| setpoint::bare(&c.rt, c.period, t)),
+        (setpoint::DAEMON, &|| setpoint::daemon(c.daemon, &c.rt, t)),
+    ])
+    .into_iter();
+    let bare = sides.next().expect("two sides");
+    vec![Row::new(
+        "planner setpoint → applying cycle",
+        None,
+        bare,
+        sides.collect(),
+    )]
+}
+
 fn command_rows(c: &Ctx<'_>) -> Vec<Row> {
-    eprintln!("rtd-bench: e2e command…");
-    let bare = command::bare(&c.rt, c.period, c.duration);
-    let daemon = command::daemon(&c.daemon.config, &c.rt, c.period, c.duration);
-    vec![Row::new("command request → reply", None, bare, vec![daemon])]
+    eprintln!("rtd-bench: e2e command, {ROUNDS} alternated rounds…");
+    let t = c.round();
+    let mut sides = alternated(&[
+        (command::BARE, &|| command::bare(&c.rt, c.period, t)),
+        (command::DAEMON, &|| {
+            command::daemon(&c.daemon.config, &c.rt, c.period, t)
+        }),
+    ])
+    .into_iter();
+    let bare = sides.next().expect("two sides");
+    vec![Row::new("command request → reply", None, bare, sides.collect())]
 }
 
 /// The e2e measurement's result.
@@ -203,7 +288,22 @@ pub fn measure(
         "rtd-bench: e2e: starting {} --sim --instance {instance}…",
         rtd.display()
     );
-    let daemon = Daemon::start(&rtd, &instance)?;
+    // The setpoint path homes the joint: its state file goes to a directory of the run's own.
+    let dir = std::env::temp_dir().join(format!("rtd-bench-{instance}"));
+    std::fs::create_dir_all(&dir)?;
+    let state_file = dir.join("homing.toml");
+    let daemon = Daemon::start_with(
+        &rtd,
+        &instance,
+        &["--state-file".as_ref(), state_file.as_os_str()],
+    );
+    let daemon = match daemon {
+        Ok(d) => d,
+        Err(e) => {
+            let _ = std::fs::remove_dir_all(&dir);
+            return Err(e);
+        }
+    };
     // Let its first cycles (page faults, connection set-up, the recorder of nothing) pass unmeasured.
     std::thread::sleep(SETTLE);
     let ctx = Ctx {
@@ -214,6 +314,7 @@ pub fn measure(
     };
     let rows = PATHS.iter().flat_map(|(_, f)| f(&ctx)).collect();
     drop(daemon);
+    let _ = std::fs::remove_dir_all(&dir);
     Ok(E2eReport {
         rtd,
         instance,
@@ -240,8 +341,9 @@ fn us(ns: u64) -> String {
 pub fn markdown(o: &mut String, r: &E2eReport) {
     let _ = writeln!(
         o,
-        "## End to end: the daemon's paths beside bare iceoryx2\n\n`{} --sim --instance {}`, period {} µs, {} s per side and row. \
-         Ratio = side / bare iceoryx2 at the same percentile, same run.\n",
+        "## End to end: the daemon's paths beside bare iceoryx2\n\n`{} --sim --instance {}`, period {} µs, {} s per side and row in {ROUNDS} \
+         alternated rounds (the sides take turns, each side's rounds pooled). Ratio = side / bare iceoryx2 at the \
+         same percentile, same run.\n",
         r.rtd.display(),
         r.instance,
         r.period_ns / 1000,

@@ -28,7 +28,7 @@ use rtd::rt::{monotonic_now, sleep_until};
 use rtd_ipc::{Client, IpcConfig, Subscription};
 use rtd_ipc_types::StateSample;
 
-use super::{Side, SideResult};
+use super::SideResult;
 use crate::hist::Samples;
 use crate::ipc::service_builder;
 use crate::rtenv::{Sched, SchedLabel};
@@ -178,27 +178,38 @@ fn idle(last_t: Option<u64>, period_ns: u64) {
 /// How often the receiver polls for a sample that is later than half a period.
 const LATE_POLL_NS: u64 = 50_000;
 
+/// The sides' names in the report.
+pub const BARE: &str = "bare iceoryx2";
+/// See [`BARE`].
+pub const DAEMON: &str = "daemon";
+/// See [`BARE`].
+pub const EVENTFD: &str = "eventfd wake-up + publish";
+
 fn finish(
-    name: &str,
     rx: thread::JoinHandle<anyhow::Result<(Samples, u64)>>,
     publisher: Option<SchedLabel>,
-) -> Side {
-    let result = rx
-        .join()
+) -> anyhow::Result<SideResult> {
+    rx.join()
         .map_err(|_| anyhow!("the receiver thread panicked"))
-        .and_then(|r| r);
-    Side::from_result(
-        name,
-        result.map(|(lat, lost)| SideResult {
+        .and_then(|r| r)
+        .map(|(lat, lost)| SideResult {
             lat,
             lost,
             sched: publisher,
-        }),
-    )
+        })
 }
 
 /// The daemon side: `n` subscribers of the running daemon's `rtd/state` for `duration`.
-pub fn daemon(config: &IpcConfig, rt: &Sched, period: Duration, duration: Duration, n: usize) -> Side {
+///
+/// # Errors
+/// The subscribers could not be opened, or a receive failed.
+pub fn daemon(
+    config: &IpcConfig,
+    rt: &Sched,
+    period: Duration,
+    duration: Duration,
+    n: usize,
+) -> anyhow::Result<SideResult> {
     let (ready, done) = (Arc::new(Barrier::new(2)), Arc::new(AtomicBool::new(false)));
     let config = config.clone();
     let expected = samples_in(duration, period);
@@ -219,7 +230,7 @@ pub fn daemon(config: &IpcConfig, rt: &Sched, period: Duration, duration: Durati
     ready.wait();
     thread::sleep(duration);
     done.store(true, Ordering::Release);
-    finish("daemon", rx, None)
+    finish(rx, None)
 }
 
 fn samples_in(duration: Duration, period: Duration) -> usize {
@@ -283,7 +294,10 @@ fn periodic(
 }
 
 /// The bare side: a publisher at the RT priority, `n` subscribers.
-pub fn bare(rt: &Sched, period: Duration, duration: Duration, n: usize) -> Side {
+///
+/// # Errors
+/// iceoryx2 failed to set up, publish or receive.
+pub fn bare(rt: &Sched, period: Duration, duration: Duration, n: usize) -> anyhow::Result<SideResult> {
     let tag = format!("bare{n}");
     let (ready, done) = (Arc::new(Barrier::new(2)), Arc::new(AtomicBool::new(false)));
     let rx = receive(
@@ -325,22 +339,21 @@ pub fn bare(rt: &Sched, period: Duration, duration: Duration, n: usize) -> Side 
         .map_err(|_| anyhow!("the publisher thread panicked"))
         .and_then(|r| r);
     match label {
-        Ok(l) => finish("bare iceoryx2", rx, Some(l)),
+        Ok(l) => finish(rx, Some(l)),
         Err(e) => {
             let _ = rx.join();
-            Side::from_result("bare iceoryx2", Err(e))
+            Err(e)
         }
     }
 }
 
 /// The eventfd route: the 1 kHz thread at the RT priority signals an eventfd; a `SCHED_FIFO` thread
 /// one below, blocked in `read(2)`, wakes and publishes what the 1 kHz thread stamped.
-pub fn eventfd(rt: &Sched, period: Duration, duration: Duration, n: usize) -> Side {
-    let name = "eventfd wake-up + publish";
-    let efd = match EventFd::from_flags(EfdFlags::EFD_CLOEXEC) {
-        Ok(e) => Arc::new(e),
-        Err(e) => return Side::from_result(name, Err(anyhow!("eventfd: {e}"))),
-    };
+///
+/// # Errors
+/// The eventfd or iceoryx2 failed, or a thread did.
+pub fn eventfd(rt: &Sched, period: Duration, duration: Duration, n: usize) -> anyhow::Result<SideResult> {
+    let efd = Arc::new(EventFd::from_flags(EfdFlags::EFD_CLOEXEC).map_err(|e| anyhow!("eventfd: {e}"))?);
     let tag = format!("eventfd{n}");
     let (ready, done) = (Arc::new(Barrier::new(3)), Arc::new(AtomicBool::new(false)));
     let rx = receive(
@@ -410,10 +423,10 @@ pub fn eventfd(rt: &Sched, period: Duration, duration: Duration, n: usize) -> Si
         .map_err(|_| anyhow!("the woken thread panicked"))
         .and_then(|r| r);
     match label.and_then(|l| woke.map(|()| l)) {
-        Ok(l) => finish(name, rx, Some(l)),
+        Ok(l) => finish(rx, Some(l)),
         Err(e) => {
             let _ = rx.join();
-            Side::from_result(name, Err(e))
+            Err(e)
         }
     }
 }

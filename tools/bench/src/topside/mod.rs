@@ -18,7 +18,6 @@
 //! What it does not do: judge the figures (no thresholds), or shape a tether in user space (an honest
 //! stand-in for netem would be a second measurement of something else).
 
-pub mod applied;
 pub mod netns;
 pub mod peer;
 pub mod relay;
@@ -35,7 +34,7 @@ use rtd_ipc::Client;
 use rtd_ipc_types::{CommandRequest, JointCommand, RejectReason};
 use serde::Serialize;
 
-use crate::e2e::{Compared, Daemon, Side, SideResult, locate};
+use crate::e2e::{Compared, Daemon, Side, SideResult, applied, locate};
 use crate::hist::{Samples, ratios};
 use netns::{Netns, TOPSIDE_IP, VEHICLE_IP};
 
@@ -47,8 +46,6 @@ pub const TETHER_NETEM: [&str; 6] = ["rate", "10mbit", "delay", "5ms", "loss", "
 const ZENOH_PORT: u16 = 7447;
 /// The relay's UDP port in the namespaces.
 const RELAY_PORT: u16 = 7448;
-/// How long the joint may take to report its first position.
-const PREPARE_TIMEOUT: Duration = Duration::from_secs(5);
 /// How long the bridge may take to stop after SIGINT.
 const STOP_TIMEOUT: Duration = Duration::from_secs(5);
 
@@ -168,37 +165,6 @@ impl Drop for Proc {
     }
 }
 
-/// Clears the joint's faults, enables and homes it (locally: the operator's part, not measured); before
-/// each placement, as a fault of the last one (a watchdog trip in an RT stall) may have latched.
-/// `home`: also set the zero (once: homing stays through a fault).
-fn prepare(daemon: &Daemon, home: bool) -> anyhow::Result<()> {
-    let client = Client::connect(&daemon.config).map_err(|e| anyhow!("{e}"))?;
-    let mut cmds = vec![
-        ("clear_faults", JointCommand::clear_faults()),
-        ("enable", JointCommand::enable()),
-    ];
-    if home {
-        cmds.push(("set_zero 0", JointCommand::set_zero(0.0)));
-    }
-    for (name, cmd) in cmds {
-        // Right after start the joint may not have reported a position yet.
-        let until = Instant::now() + PREPARE_TIMEOUT;
-        loop {
-            let reply = client
-                .command(&CommandRequest::new(JOINT, cmd), Duration::from_secs(2))
-                .map_err(|e| anyhow!("{e}"))?;
-            match reply.outcome() {
-                Ok(_) => break,
-                Err(RejectReason::NoPosition) if Instant::now() < until => {
-                    std::thread::sleep(Duration::from_millis(50));
-                }
-                Err(why) => return Err(anyhow!("the daemon refused {name} of joint {JOINT}: {why:?}")),
-            }
-        }
-    }
-    Ok(())
-}
-
 /// Starts the daemon and measures every placement of [`PLACEMENTS`].
 ///
 /// # Errors
@@ -224,7 +190,7 @@ pub fn measure(rtd: Option<&Path>, duration: Duration) -> anyhow::Result<Topside
         let mut placements = Vec::new();
         for p in PLACEMENTS {
             eprintln!("rtd-bench: topside: {}…", p.label());
-            prepare(&daemon, placements.is_empty())?;
+            daemon.prepare(JOINT, placements.is_empty())?;
             let mut report = PlacementReport {
                 placement: p,
                 label: p.label(),

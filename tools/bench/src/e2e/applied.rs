@@ -10,7 +10,8 @@
 //! log saw the state just before it (no `seq` gap): otherwise an earlier cycle could have applied it
 //! unseen, and the setpoint is counted `inexact` and left out.
 //!
-//! What it does not do: judge anything about the tether (it sees only shared memory).
+//! What it does not do: judge anything about the path the setpoint came by (it sees only the daemon's
+//! shared memory). Used by `rtd-bench e2e` (the planner's setpoint path) and `rtd-bench topside`.
 
 use std::collections::HashMap;
 use std::sync::Arc;
