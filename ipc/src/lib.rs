@@ -73,6 +73,6 @@ pub use error::ClientError;
 pub use found::{Found, Looked, LookedIn};
 pub use root::{IpcRoot, RootError, RootKind};
 pub use rt_ports::{RtPortCounters, RtPorts};
-pub use services::TopicPayload;
+pub use services::{TopicPayload, setpoint_builder};
 pub use subscription::Subscription;
 pub use viewer::Viewer;

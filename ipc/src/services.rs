@@ -93,11 +93,9 @@ pub(crate) fn command_builder(
 }
 
 /// The builder of the setpoint service with the rtd QoS applied: many planners publish, the daemon
-/// subscribes; safe overflow (a planner never waits for the daemon), no history.
-pub(crate) fn setpoint_builder(
-    node: &Node<Svc>,
-    name: &ServiceName,
-) -> PubSubBuilder<SetpointSample, (), Svc> {
+/// subscribes; safe overflow (a planner never waits for the daemon), no history. Public so that a bare
+/// iceoryx2 baseline (`rtd-bench e2e`) runs with exactly the daemon's QoS.
+pub fn setpoint_builder(node: &Node<Svc>, name: &ServiceName) -> PubSubBuilder<SetpointSample, (), Svc> {
     node.service_builder(name)
         .publish_subscribe::<SetpointSample>()
         .max_publishers(qos::SETPOINT_MAX_PUBLISHERS)

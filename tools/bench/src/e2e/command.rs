@@ -30,7 +30,9 @@ const WARMUP: u64 = 10;
 /// The longest a reply may take before the request counts as lost.
 const REPLY_TIMEOUT: Duration = Duration::from_secs(1);
 
-fn client_sched(rt: &Sched) -> Sched {
+/// A client's scheduling (the command client here, the planner of [`super::setpoint`]): `SCHED_FIFO` two
+/// below the RT thread.
+pub(super) fn client_sched(rt: &Sched) -> Sched {
     Sched {
         fifo_priority: rt.fifo_priority.map(|p| p.saturating_sub(2).max(1)),
         cpu: None,

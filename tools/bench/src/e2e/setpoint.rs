@@ -30,10 +30,10 @@ use anyhow::anyhow;
 use iceoryx2::prelude::*;
 use rtd::rt::{monotonic_now, sleep_until};
 use rtd_ipc::Client;
-use rtd_ipc_types::service::qos;
 use rtd_ipc_types::{JointSetpoint, SetpointSample, StateSample};
 
 use super::applied;
+use super::command::client_sched;
 use super::{Daemon, SideResult};
 use crate::hist::Samples;
 use crate::ipc::service_builder;
@@ -56,15 +56,6 @@ const WARMUP: usize = 20;
 const POLL: Duration = Duration::from_micros(20);
 /// How long a command of the daemon side may take.
 const COMMAND_TIMEOUT: Duration = Duration::from_secs(2);
-
-/// The planner's scheduling: below the RT thread, like the command client of [`super::command`].
-fn planner_sched(rt: &Sched) -> Sched {
-    Sched {
-        fifo_priority: rt.fifo_priority.map(|p| p.saturating_sub(2).max(1)),
-        cpu: None,
-        lock_memory: false,
-    }
-}
 
 /// What the planner sent: each setpoint's position bits and send time.
 type Sent = Vec<(u64, u64)>;
@@ -116,7 +107,7 @@ fn judged(sent: &Sent, applied_at: impl Fn(u64) -> Option<Option<u64>>) -> (Samp
 pub fn daemon(daemon: &Daemon, rt: &Sched, duration: Duration) -> anyhow::Result<SideResult> {
     daemon.prepare(JOINT, true)?;
     let (log_stop, log) = applied::start(&daemon.config, JOINT);
-    let (config, sched) = (daemon.config.clone(), planner_sched(rt));
+    let (config, sched) = (daemon.config.clone(), client_sched(rt));
     let planner = thread::spawn(move || -> anyhow::Result<(Sent, crate::rtenv::SchedLabel)> {
         let label = crate::rtenv::apply(&sched);
         let client = Client::connect(&config).map_err(|e| anyhow!("{e}"))?;
@@ -212,15 +203,7 @@ fn bare_services(tag: &str) -> anyhow::Result<(Node<Svc>, Factory<StateSample>, 
     let state = service_builder::<StateSample>(&node, &name("state")?, 1)
         .open_or_create()
         .map_err(|e| iox("state service")(&e))?;
-    let setpoint = node
-        .service_builder(&name("setpoint")?)
-        .publish_subscribe::<SetpointSample>()
-        .max_publishers(qos::SETPOINT_MAX_PUBLISHERS)
-        .max_subscribers(qos::SETPOINT_MAX_SUBSCRIBERS)
-        .history_size(qos::SETPOINT_HISTORY_SIZE)
-        .subscriber_max_buffer_size(qos::SETPOINT_SUBSCRIBER_MAX_BUFFER_SIZE)
-        .subscriber_max_borrowed_samples(qos::SUBSCRIBER_MAX_BORROWED_SAMPLES)
-        .enable_safe_overflow(true)
+    let setpoint = rtd_ipc::setpoint_builder(&node, &name("setpoint")?)
         .open_or_create()
         .map_err(|e| iox("setpoint service")(&e))?;
     Ok((node, state, setpoint))
@@ -283,7 +266,7 @@ pub fn bare(rt: &Sched, period: Duration, duration: Duration) -> anyhow::Result<
         }
         Ok(applied)
     });
-    let sched = planner_sched(rt);
+    let sched = client_sched(rt);
     let planner = thread::spawn(move || -> anyhow::Result<(Sent, crate::rtenv::SchedLabel)> {
         let _done = super::SetOnDrop(done);
         let setup = (|| {
