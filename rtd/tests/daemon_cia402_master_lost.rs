@@ -17,7 +17,7 @@ use std::f64::consts::PI;
 use std::time::Duration;
 
 use cia402_trace::{NODE, Tap, config, free_addr, spawn_joint_sim};
-use daemon_support::{Daemon, collect, command_ok, temp_dir, write_config};
+use daemon_support::{Daemon, collect, command_ok, home_once_positioned, temp_dir, write_config};
 use nix::sys::signal::Signal;
 use rtd_can::CanFrame;
 use rtd_canopen::cia402::process::{Rpdo1, Target, Tpdo1};
@@ -25,29 +25,11 @@ use rtd_canopen::cia402::{Command, State};
 use rtd_canopen::emcy::Emcy;
 use rtd_canopen::nmt::NmtState;
 use rtd_canopen::{NodeId, heartbeat, sync};
-use rtd_ipc_types::{CommandRequest, FaultBits, JointCommand, JointMode, MoveTarget};
+use rtd_ipc_types::{FaultBits, JointCommand, JointMode, MoveTarget};
 
 const PERIOD_US: u32 = 2000;
 /// `canopen.drive_timeout_ms`'s default: 5 × the default 10 ms heartbeat.
 const CONSUMER_MS: u64 = 50;
-
-fn home(client: &rtd_ipc::Client) {
-    let start = std::time::Instant::now();
-    while !client
-        .command(
-            &CommandRequest::new(0, JointCommand::set_zero(0.0)),
-            Duration::from_secs(2),
-        )
-        .unwrap()
-        .is_accepted()
-    {
-        assert!(
-            start.elapsed() < Duration::from_secs(5),
-            "no position from the drive"
-        );
-        std::thread::sleep(Duration::from_millis(20));
-    }
-}
 
 #[test]
 fn a_drive_whose_daemon_is_killed_quenches_its_torque_and_latches_until_the_next_boot() {
@@ -64,7 +46,7 @@ fn a_drive_whose_daemon_is_killed_quenches_its_torque_and_latches_until_the_next
     );
     let client = d.client(Duration::from_secs(30));
     let sub = client.subscribe_state().unwrap();
-    home(&client);
+    home_once_positioned(&client);
     command_ok(&client, JointCommand::enable());
     command_ok(
         &client,

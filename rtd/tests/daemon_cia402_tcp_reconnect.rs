@@ -13,12 +13,12 @@ use std::sync::atomic::{AtomicBool, AtomicU32, Ordering};
 use std::time::{Duration, Instant};
 
 use cia402_trace::{NODE, free_addr, spawn_joint_sim};
-use daemon_support::{Daemon, collect, command_ok, temp_dir, write_config};
+use daemon_support::{Daemon, collect, command_ok, home_once_positioned, temp_dir, write_config};
 use nix::sys::signal::Signal;
 use rtd_can::bus::tcp::TcpBus;
 use rtd_can::bus::udp::{UdpBus, UdpOptions};
 use rtd_can::bus::{BusEvent, CanBus};
-use rtd_ipc_types::{CommandRequest, FaultBits, JointCommand, JointMode};
+use rtd_ipc_types::{FaultBits, JointCommand, JointMode};
 
 /// The gateway: serves one TCP client at a time, bridging it to the drive's UDP bus, until `up` is cleared (then
 /// it drops the client and waits for `up` again). `sessions` counts the clients served.
@@ -107,21 +107,7 @@ fn a_tcp_drive_side_that_goes_away_and_comes_back_is_reconnected_with_the_faults
     let mut d = Daemon::spawn_in("cia402tcp", dir, &["--config", cfg.to_str().unwrap()], &[]);
     let client = d.client(Duration::from_secs(30));
     let sub = client.subscribe_state().unwrap();
-    let start = Instant::now();
-    while !client
-        .command(
-            &CommandRequest::new(0, JointCommand::set_zero(0.0)),
-            Duration::from_secs(2),
-        )
-        .unwrap()
-        .is_accepted()
-    {
-        assert!(
-            start.elapsed() < Duration::from_secs(5),
-            "no position from the drive"
-        );
-        std::thread::sleep(Duration::from_millis(20));
-    }
+    home_once_positioned(&client);
     command_ok(&client, JointCommand::enable());
     let s = collect(&sub, Duration::from_millis(300));
     let j = s.last().unwrap().joints()[0];

@@ -28,14 +28,14 @@ use cia402_trace::{
     Captured, Decoded, GEAR, KT, NODE, Tap, config, free_addr, have_tshark, median_p99, spawn_joint_sim,
     tshark, write_pcap,
 };
-use daemon_support::{Daemon, collect, command_ok, temp_dir, write_config};
+use daemon_support::{Daemon, collect, command_ok, home_once_positioned, temp_dir, write_config};
 use nix::sys::signal::Signal;
 use rtd_can::CanFrame;
 use rtd_canopen::boot::{BootConfig, BootTimeouts, MasterWatch};
 use rtd_canopen::cia402::Mode;
 use rtd_canopen::message::{self, Message};
 use rtd_canopen::sdo::{SdoRequest, SdoResponse};
-use rtd_ipc_types::{CommandRequest, FaultBits, JointCommand, JointMode, MoveTarget, StateSample};
+use rtd_ipc_types::{FaultBits, JointCommand, JointMode, MoveTarget, StateSample};
 use rtd_joint_sim::SimDriveConfig;
 
 const PERIOD_US: u32 = 2000;
@@ -111,21 +111,7 @@ fn the_daemons_bus_decodes_in_tshark_as_what_was_meant() {
     let sub = client.subscribe_state().unwrap();
     let stats = client.subscribe_stats().unwrap();
     // Home where the drive stands once its first TPDO is in.
-    let start = std::time::Instant::now();
-    while !client
-        .command(
-            &CommandRequest::new(0, JointCommand::set_zero(0.0)),
-            Duration::from_secs(2),
-        )
-        .unwrap()
-        .is_accepted()
-    {
-        assert!(
-            start.elapsed() < Duration::from_secs(5),
-            "no position from the drive"
-        );
-        std::thread::sleep(Duration::from_millis(20));
-    }
+    home_once_positioned(&client);
     command_ok(&client, JointCommand::enable());
     let mut states = collect(&sub, Duration::from_millis(300));
     let j = states.last().unwrap().joints()[0];

@@ -15,7 +15,7 @@ use std::net::TcpListener;
 use std::process::{Child, ChildStdout, Command, Stdio};
 use std::time::{Duration, Instant};
 
-use daemon_support::{Daemon, collect, temp_dir, write_config};
+use daemon_support::{Daemon, collect, home_once_positioned, temp_dir, write_config};
 use nix::sys::signal::Signal;
 use rtd_ipc::Client;
 use rtd_ipc_types::{CommandRequest, FaultBits, JointCommand, JointMode, MoveTarget, StateSample};
@@ -174,21 +174,7 @@ fn the_daemon_boots_enables_moves_and_clears_a_python_canopen_drive_over_tcp() {
     let sub = client.subscribe_state().unwrap();
 
     // Home where the drive stands once its first TPDO is in, enable, then move and hold.
-    let start = Instant::now();
-    while !client
-        .command(
-            &CommandRequest::new(0, JointCommand::set_zero(0.0)),
-            Duration::from_secs(2),
-        )
-        .unwrap()
-        .is_accepted()
-    {
-        assert!(
-            start.elapsed() < Duration::from_secs(5),
-            "no position from the drive"
-        );
-        std::thread::sleep(Duration::from_millis(20));
-    }
+    home_once_positioned(&client);
     ok(&client, JointCommand::enable());
     let enabled = collect(&sub, Duration::from_millis(300));
     let s = enabled.last().expect("states").joints()[0];

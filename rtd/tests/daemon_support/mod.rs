@@ -156,6 +156,26 @@ pub fn command_ok(client: &Client, command: JointCommand) -> CommandReply {
     reply
 }
 
+/// Sets joint 0's zero where it stands as soon as it has a position (a drive's first TPDO); panics after 5 s
+/// without one.
+pub fn home_once_positioned(client: &Client) {
+    let start = Instant::now();
+    while !client
+        .command(
+            &CommandRequest::new(0, JointCommand::set_zero(0.0)),
+            Duration::from_secs(2),
+        )
+        .unwrap()
+        .is_accepted()
+    {
+        assert!(
+            start.elapsed() < Duration::from_secs(5),
+            "no position from the drive"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
 /// Collects every state sample for `duration`, polling often enough that the subscriber's buffer never
 /// overflows; panics on a gap in `seq`.
 ///
