@@ -17,7 +17,9 @@ use std::f64::consts::PI;
 use std::time::Duration;
 
 use cia402_trace::{NODE, Tap, config, free_addr, spawn_joint_sim};
-use daemon_support::{Daemon, collect, command_ok, home_once_positioned, temp_dir, write_config};
+use daemon_support::{
+    Daemon, clear_and_enable, collect, command_ok, home_once_positioned, temp_dir, write_config,
+};
 use nix::sys::signal::Signal;
 use rtd_can::CanFrame;
 use rtd_canopen::cia402::process::{Rpdo1, Target, Tpdo1};
@@ -155,12 +157,7 @@ fn a_drive_whose_daemon_is_killed_quenches_its_torque_and_latches_until_the_next
         j.faults
     );
     assert_eq!(j.iq_command_a, 0.0);
-    command_ok(&client, JointCommand::clear_faults());
-    collect(&sub, Duration::from_millis(200));
-    command_ok(&client, JointCommand::enable());
-    let again = collect(&sub, Duration::from_millis(300));
-    let j = again.last().unwrap().joints()[0];
-    assert_eq!(j.mode(), Ok(JointMode::Enabled), "{}", j.faults);
+    clear_and_enable(&client, &sub);
     d.signal(Signal::SIGTERM);
     assert_eq!(d.wait(Duration::from_secs(5)).code(), Some(0), "{}", d.stderr());
 }

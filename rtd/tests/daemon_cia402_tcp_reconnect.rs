@@ -13,7 +13,9 @@ use std::sync::atomic::{AtomicBool, AtomicU32, Ordering};
 use std::time::{Duration, Instant};
 
 use cia402_trace::{NODE, free_addr, spawn_joint_sim};
-use daemon_support::{Daemon, collect, command_ok, home_once_positioned, temp_dir, write_config};
+use daemon_support::{
+    Daemon, clear_and_enable, collect, command_ok, home_once_positioned, temp_dir, write_config,
+};
 use nix::sys::signal::Signal;
 use rtd_can::bus::tcp::TcpBus;
 use rtd_can::bus::udp::{UdpBus, UdpOptions};
@@ -147,12 +149,7 @@ fn a_tcp_drive_side_that_goes_away_and_comes_back_is_reconnected_with_the_faults
     assert_eq!(j.iq_command_a, 0.0);
 
     // Clear (the drive's own fault, from losing rtd's heartbeat, is reset with it) and enable.
-    command_ok(&client, JointCommand::clear_faults());
-    collect(&sub, Duration::from_millis(200));
-    command_ok(&client, JointCommand::enable());
-    let again = collect(&sub, Duration::from_millis(300));
-    let j = again.last().unwrap().joints()[0];
-    assert_eq!(j.mode(), Ok(JointMode::Enabled), "{}", j.faults);
+    clear_and_enable(&client, &sub);
     d.signal(Signal::SIGTERM);
     assert_eq!(d.wait(Duration::from_secs(5)).code(), Some(0), "{}", d.stderr());
     stop.store(true, Ordering::Relaxed);

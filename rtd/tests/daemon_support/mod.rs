@@ -176,6 +176,16 @@ pub fn home_once_positioned(client: &Client) {
     }
 }
 
+/// Clears joint 0's faults and enables it again, and asserts that it is enabled 0.3 s later.
+pub fn clear_and_enable(client: &Client, sub: &rtd_ipc::Subscription<StateSample>) {
+    command_ok(client, JointCommand::clear_faults());
+    collect(sub, Duration::from_millis(200));
+    command_ok(client, JointCommand::enable());
+    let again = collect(sub, Duration::from_millis(300));
+    let j = again.last().expect("states after the enable").joints()[0];
+    assert_eq!(j.mode(), Ok(rtd_ipc_types::JointMode::Enabled), "{}", j.faults);
+}
+
 /// Collects every state sample for `duration`, polling often enough that the subscriber's buffer never
 /// overflows; panics on a gap in `seq`.
 ///

@@ -76,17 +76,10 @@ impl Daemon {
         wait: Duration,
         mut answers: impl FnMut(&str) -> bool,
     ) -> Self {
-        std::fs::create_dir_all(&dir).expect("the daemon's temp dir");
-        let log = std::fs::File::create(dir.join("rtd.log")).expect("the daemon's log file");
-        let child = Command::new(binary)
-            .args(args)
-            .args(["--rt-strictness", "warn", "--instance", &instance])
-            .arg("--state-file")
-            .arg(dir.join("state.toml"))
-            .env("RUST_LOG", "warn")
-            .env_remove("RTD_INSTANCE")
-            .stdout(Stdio::null())
-            .stderr(Stdio::from(log))
+        let mut command = Command::new(binary);
+        command.args(args);
+        as_test_daemon(&mut command, &instance, &dir);
+        let child = command
             .spawn()
             .unwrap_or_else(|e| panic!("{} does not start: {e}", binary.display()));
         let mut daemon = Self { child, instance, dir };
@@ -123,6 +116,25 @@ impl Drop for Daemon {
     fn drop(&mut self) {
         stop(&mut self.child, &self.dir);
     }
+}
+
+/// Makes `command` (an `rtd` command line, perhaps run through `ip netns exec`) a test's daemon: on
+/// `instance`, `--rt-strictness warn`, its state file and its stderr (`rtd.log`) in `dir` (created if
+/// missing), `RUST_LOG=warn`, no inherited `RTD_INSTANCE`, stdout discarded. What [`Daemon::start`] runs.
+///
+/// # Panics
+/// If `dir` or the log file cannot be created.
+pub fn as_test_daemon<'c>(command: &'c mut Command, instance: &str, dir: &Path) -> &'c mut Command {
+    std::fs::create_dir_all(dir).expect("the daemon's temp dir");
+    let log = std::fs::File::create(dir.join("rtd.log")).expect("the daemon's log file");
+    command
+        .args(["--rt-strictness", "warn", "--instance", instance])
+        .arg("--state-file")
+        .arg(dir.join("state.toml"))
+        .env("RUST_LOG", "warn")
+        .env_remove("RTD_INSTANCE")
+        .stdout(Stdio::null())
+        .stderr(Stdio::from(log))
 }
 
 /// Stops a test's daemon `child` (what its `Drop` does): SIGTERM, up to 5 s for a clean stop, then its

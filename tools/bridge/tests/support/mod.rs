@@ -43,21 +43,9 @@ impl Sim {
         let dir = std::env::temp_dir().join(format!("bridge-test-{instance}"));
         let _ = std::fs::remove_dir_all(&dir);
         std::fs::create_dir_all(&dir).unwrap();
-        let child = Command::new(rtd_test_support::daemon::rtd_binary(BRIDGE))
-            .args([
-                "--sim",
-                "--rt-strictness",
-                "warn",
-                "--duration",
-                "300",
-                "--instance",
-                &instance,
-            ])
-            .arg("--state-file")
-            .arg(dir.join("state.toml"))
-            .env("RUST_LOG", "warn")
-            .stdout(Stdio::null())
-            .stderr(Stdio::from(std::fs::File::create(dir.join("rtd.log")).unwrap()))
+        let mut rtd = Command::new(rtd_test_support::daemon::rtd_binary(BRIDGE));
+        rtd.args(["--sim", "--duration", "300"]);
+        let child = rtd_test_support::daemon::as_test_daemon(&mut rtd, &instance, &dir)
             .spawn()
             .expect("rtd starts");
         let mut sim = Self { child, instance, dir };

@@ -193,21 +193,9 @@ impl Vehicle {
         let dir = std::env::temp_dir().join(format!("jog-netns-{instance}"));
         let _ = std::fs::remove_dir_all(&dir);
         std::fs::create_dir_all(&dir).unwrap();
-        let rtd = Netns::exec(&ns.vehicle, &rtd_test_support::daemon::rtd_binary(super::JOG))
-            .args([
-                "--sim",
-                "--rt-strictness",
-                "warn",
-                "--duration",
-                "300",
-                "--instance",
-                &instance,
-            ])
-            .arg("--state-file")
-            .arg(dir.join("state.toml"))
-            .env("RUST_LOG", "warn")
-            .stdout(Stdio::null())
-            .stderr(Stdio::from(std::fs::File::create(dir.join("rtd.log")).unwrap()))
+        let mut rtd = Netns::exec(&ns.vehicle, &rtd_test_support::daemon::rtd_binary(super::JOG));
+        rtd.args(["--sim", "--duration", "300"]);
+        let rtd = rtd_test_support::daemon::as_test_daemon(&mut rtd, &instance, &dir)
             .spawn()
             .expect("rtd starts");
         let rtd = Proc(rtd);
