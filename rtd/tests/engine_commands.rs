@@ -592,3 +592,50 @@ fn enable_catches_a_coasting_joint_and_brakes_it_to_rest() {
     assert!(s.velocity_rad_s.abs() < 0.05, "at rest: {s:?}");
     assert!(max_error < 0.05, "following error while braking: {max_error} rad");
 }
+
+/// Found by the `engine_commands` fuzz target (`fuzz/corpus/engine_commands/regress-enable-catch-beyond-velocity-
+/// limit`): a joint enabled while it coasts faster than its velocity limit started its reference at that
+/// velocity, beyond the limit. The reference now starts at the limit and the joint is pulled back to it at
+/// once, then braked to rest.
+#[test]
+fn enable_on_a_joint_coasting_beyond_the_velocity_limit_keeps_the_reference_within_it() {
+    let mut rig = enabled_homed();
+    let limit = JointSettings::paper_wrist("j").limits.velocity_rad_s;
+    rig.command(0, Command::Disable).unwrap();
+    rig.run(5);
+    // Driven from outside (a load on the disabled joint) past the limit.
+    rig.sim(0).unwrap().joints_mut()[0].set_disturbance(rtd_model::DisturbanceTorques {
+        load_nm: -2.0,
+        ..rtd_model::DisturbanceTorques::default()
+    });
+    let mut cycles = 0;
+    while rig.state(0).velocity_rad_s < 1.2 * limit {
+        rig.step();
+        cycles += 1;
+        assert!(
+            cycles < 5000,
+            "the load did not spin the joint up: {:?}",
+            rig.state(0)
+        );
+    }
+    rig.sim(0).unwrap().joints_mut()[0].set_disturbance(rtd_model::DisturbanceTorques::default());
+    let coasting = rig.state(0).velocity_rad_s;
+    rig.command(0, Command::Enable).unwrap();
+    for _ in 0..1500 {
+        rig.step();
+        let s = rig.state(0);
+        assert!(
+            s.setpoint_velocity_rad_s.abs() <= limit,
+            "enabled at {coasting} rad/s: reference {} rad/s beyond the {limit} rad/s limit",
+            s.setpoint_velocity_rad_s
+        );
+        assert!(
+            s.faults.is_empty(),
+            "enable at {coasting} rad/s latched {}: {s:?}",
+            s.faults
+        );
+    }
+    let s = rig.state(0);
+    assert_eq!(s.motion(), Ok(MotionKind::Idle), "{s:?}");
+    assert!(s.velocity_rad_s.abs() < 0.05, "at rest: {s:?}");
+}

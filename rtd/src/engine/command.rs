@@ -150,10 +150,17 @@ impl JointRuntime {
             if !present.is_empty() {
                 return Err(RejectReason::Faulted { faults: present });
             }
-            // A joint still coasting (re-enabled right after a fault) is caught at its velocity and braked.
+            // A joint still coasting (re-enabled right after a fault) is caught at its velocity and braked. The
+            // reference never starts beyond the velocity limit (a joint that coasts faster, after an overshoot
+            // or driven from outside, is pulled back to it at once: found by the engine_commands fuzz target);
+            // the observer starts at the velocity the joint really has.
             let velocity = self.feedback.velocity_rad_s;
-            self.motion
-                .catch(position, velocity, self.limits.acceleration_rad_s2);
+            let limit = self.limits.velocity_rad_s;
+            self.motion.catch(
+                position,
+                velocity.clamp(-limit, limit),
+                self.limits.acceleration_rad_s2,
+            );
             self.control.reset_moving(velocity);
         }
         self.drive = next;
