@@ -30,8 +30,6 @@ use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, anyhow};
-use rtd_ipc::Client;
-use rtd_ipc_types::{CommandRequest, JointCommand, RejectReason};
 use serde::Serialize;
 
 use crate::e2e::{Compared, Daemon, Side, SideResult, applied, locate};
