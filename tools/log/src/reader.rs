@@ -215,7 +215,13 @@ impl Recording {
                 _ => {}
             }
         }
-        Ok((footer, None, has_state_channel))
+        // Closed means written to the end: the footer and the closing magic after it (the reader skips the end
+        // magic, so a file cut inside it would otherwise read as closed; found by the mcap_reader fuzz target).
+        Ok((
+            footer && self.bytes.ends_with(mcap::MAGIC),
+            None,
+            has_state_channel,
+        ))
     }
 
     fn foreign(&self) -> ReadError {

@@ -464,3 +464,25 @@ fn a_closed_stderr_keeps_every_exit_code() {
         assert_eq!(code, Some(want), "rtd-log {args:?}: {stdout}");
     }
 }
+
+/// Found by the `mcap_reader` fuzz target: a closed file cut inside its closing magic (the last 8 bytes) read as
+/// cleanly closed, because the reader skips the end magic. It reads as not closed now, with every state.
+#[test]
+fn a_closed_file_cut_inside_its_end_magic_is_not_clean() {
+    let dir = temp_dir("endmagic");
+    let path = dir.join("r.mcap");
+    let mut w = RecordingWriter::create(&path, Rotation::default(), metadata(), names()).unwrap();
+    for seq in 1..=300 {
+        w.write_state(&sample(seq)).unwrap();
+    }
+    w.finish().unwrap();
+    let whole = std::fs::read(&path).unwrap();
+    assert!(Recording::open(&path).unwrap().info().unwrap().clean);
+    for short in 1..=mcap::MAGIC.len() {
+        let cut = dir.join(format!("cut{short}.mcap"));
+        std::fs::write(&cut, &whole[..whole.len() - short]).unwrap();
+        let info = Recording::open(&cut).unwrap().info().unwrap();
+        assert!(!info.clean, "{short} byte(s) short reads as closed");
+        assert_eq!(info.states.samples, 300, "{short} byte(s) short");
+    }
+}
