@@ -35,6 +35,14 @@ pub enum Damage {
         /// Where the chunk record starts in the file.
         offset: usize,
     },
+    /// A record of an opcode MCAP does not define. MCAP readers skip such records, but rtd-log writes none:
+    /// here it is a damaged opcode byte, and skipping it would drop a whole chunk of states without a word
+    /// (found by the `mcap_reader` fuzz target).
+    #[error("a record of unknown opcode {opcode:#04x} (rtd-log writes none): damaged")]
+    UnknownRecord {
+        /// The opcode read.
+        opcode: u8,
+    },
 }
 
 /// The records of an MCAP file in file order, chunks unpacked; an `Err` ends the stream.
@@ -97,6 +105,10 @@ impl Iterator for Records<'_> {
                 }
                 Ok(LinearReadEvent::Record { data, opcode }) => {
                     return Some(match mcap::parse_record(opcode, data) {
+                        Ok(Record::Unknown { opcode, .. }) => {
+                            self.done = true;
+                            Err(Damage::UnknownRecord { opcode })
+                        }
                         Ok(record) => Ok(record.into_owned()),
                         Err(e) => {
                             self.done = true;
@@ -222,6 +234,21 @@ mod tests {
         let (n, err) = walk(&bytes);
         assert_eq!(n, before, "the chunks before it, nothing of it");
         assert!(matches!(err, Some(Damage::Mcap(_))), "{err:?}");
+    }
+
+    #[test]
+    fn a_chunk_whose_opcode_is_damaged_ends_the_walk_before_it() {
+        let mut bytes = recording();
+        let third = chunks(&bytes)[2];
+        let before = walk(&bytes[..third.offset]).0;
+        // The chunk's opcode (0x06) with a bit flipped: an opcode MCAP does not define, which its readers skip.
+        bytes[third.offset] ^= 0x80;
+        let (n, err) = walk(&bytes);
+        assert_eq!(n, before, "nothing after the damaged record");
+        assert!(
+            matches!(err, Some(Damage::UnknownRecord { opcode: 0x86 })),
+            "{err:?}"
+        );
     }
 
     #[test]
