@@ -35,6 +35,15 @@ pub enum Damage {
         /// Where the chunk record starts in the file.
         offset: usize,
     },
+    /// A top-level record that rtd-log never writes at that place in the data section: a damaged opcode byte
+    /// (see `first_damage`).
+    #[error("a record of opcode {opcode:#04x} at byte {offset}, where rtd-log writes none: damaged")]
+    UnexpectedRecord {
+        /// Where the record starts in the file.
+        offset: usize,
+        /// Its opcode.
+        opcode: u8,
+    },
     /// A record of an opcode MCAP does not define. MCAP readers skip such records, but rtd-log writes none:
     /// here it is a damaged opcode byte, and skipping it would drop a whole chunk of states without a word
     /// (found by the `mcap_reader` fuzz target).
@@ -68,11 +77,8 @@ impl<'a> Records<'a> {
     /// The records of `bytes`, a whole MCAP file (magic first; the end magic may be missing).
     #[must_use]
     pub fn new(bytes: &'a [u8]) -> Self {
-        let (rest, cut) = match first_chunk_without_crc(bytes) {
-            Some(offset) => (
-                bytes.get(..offset).unwrap_or(bytes),
-                Some(Damage::ChunkWithoutCrc { offset }),
-            ),
+        let (rest, cut) = match first_damage(bytes) {
+            Some((offset, damage)) => (bytes.get(..offset).unwrap_or(bytes), Some(damage)),
             None => (bytes, None),
         };
         let options = LinearReaderOptions::default()
@@ -127,14 +133,72 @@ impl Iterator for Records<'_> {
     }
 }
 
-/// The offset of the first top-level chunk record whose CRC field is zero; the chunk body's CRC field
-/// follows its start time, end time and uncompressed size (MCAP spec).
-fn first_chunk_without_crc(bytes: &[u8]) -> Option<usize> {
+/// The first place where the data section is not what rtd-log writes, and why: a chunk whose CRC field is
+/// zero (the chunk body's CRC field follows its start time, end time and uncompressed size, MCAP spec), or a
+/// top-level record rtd-log never writes there. rtd-log's data section is the header, then chunks, each
+/// followed by at most one message index per channel, with metadata records between them, then the data
+/// end. Any other record (a summary record, a channel or message outside a chunk, a footer before the data
+/// end, an opcode MCAP does not define) or a message index that follows no chunk or repeats a channel is a
+/// damaged opcode byte: MCAP readers would skip such a record, and with it a whole chunk of states (found by
+/// the `mcap_reader` fuzz target: a chunk's opcode 0x06 flipped to 0x07 read as a message index).
+///
+/// The structure is checked only in files whose header names rtd-log's profile (`writer::PROFILE`); another
+/// writer's file (a foreign recording) is read as MCAP allows, and the chunk CRC rule alone applies.
+fn first_damage(bytes: &[u8]) -> Option<(usize, Damage)> {
     const CRC_AT: usize = 24;
-    frames(bytes)
-        .filter(|f| f.opcode == op::CHUNK)
-        .find(|f| bytes.get(f.body + CRC_AT..f.body + CRC_AT + 4) == Some(&[0; 4][..]))
-        .map(|f| f.offset)
+    let no_crc = |f: &Frame| bytes.get(f.body + CRC_AT..f.body + CRC_AT + 4) == Some(&[0; 4][..]);
+    let mut indexed: Vec<u16> = Vec::new();
+    let mut after_chunk = false;
+    let mut strict = false;
+    for (k, f) in frames(bytes).enumerate() {
+        if k == 0 && f.opcode == op::HEADER {
+            strict = header_profile(bytes, f.body) == Some(crate::writer::PROFILE.as_bytes());
+            continue;
+        }
+        if !strict {
+            if f.opcode == op::CHUNK && no_crc(&f) {
+                return Some((f.offset, Damage::ChunkWithoutCrc { offset: f.offset }));
+            }
+            continue;
+        }
+        let unexpected = Some((
+            f.offset,
+            Damage::UnexpectedRecord {
+                offset: f.offset,
+                opcode: f.opcode,
+            },
+        ));
+        match f.opcode {
+            op::DATA_END => return None,
+            op::CHUNK => {
+                if no_crc(&f) {
+                    return Some((f.offset, Damage::ChunkWithoutCrc { offset: f.offset }));
+                }
+                indexed.clear();
+                after_chunk = true;
+            }
+            op::MESSAGE_INDEX => {
+                let channel = bytes
+                    .get(f.body..f.body + 2)
+                    .and_then(|b| <[u8; 2]>::try_from(b).ok())
+                    .map(u16::from_le_bytes);
+                match channel {
+                    Some(c) if after_chunk && !indexed.contains(&c) => indexed.push(c),
+                    _ => return unexpected,
+                }
+            }
+            op::METADATA => after_chunk = false,
+            _ => return unexpected,
+        }
+    }
+    None
+}
+
+/// The profile string of the header record whose body starts at `body` (a u32 length, then the bytes).
+fn header_profile(bytes: &[u8], body: usize) -> Option<&[u8]> {
+    let len: [u8; 4] = bytes.get(body..body + 4)?.try_into().ok()?;
+    let len = usize::try_from(u32::from_le_bytes(len)).ok()?;
+    bytes.get(body + 4..body.checked_add(4)?.checked_add(len)?)
 }
 
 /// A top-level record's place in the file.
@@ -246,9 +310,31 @@ mod tests {
         let (n, err) = walk(&bytes);
         assert_eq!(n, before, "nothing after the damaged record");
         assert!(
-            matches!(err, Some(Damage::UnknownRecord { opcode: 0x86 })),
+            matches!(err, Some(Damage::UnexpectedRecord { opcode: 0x86, offset }) if offset == third.offset),
             "{err:?}"
         );
+    }
+
+    #[test]
+    fn a_chunk_read_as_another_known_record_ends_the_walk_before_it() {
+        // 0x06 (chunk) with one bit flipped is a message index (0x07), a channel (0x04), a footer (0x02) or
+        // a summary offset (0x0e): each a record MCAP readers accept and would skip with the chunk's states.
+        for opcode in [0x07, 0x04, 0x02, 0x0e] {
+            let mut bytes = recording();
+            let third = chunks(&bytes)[2];
+            let before = walk(&bytes[..third.offset]).0;
+            bytes[third.offset] = opcode;
+            let (n, err) = walk(&bytes);
+            assert_eq!(
+                n, before,
+                "opcode {opcode:#04x}: nothing after the damaged record"
+            );
+            // A message index is told from the chunk's own index records after it (a repeated channel).
+            assert!(
+                matches!(err, Some(Damage::UnexpectedRecord { offset, .. }) if offset >= third.offset),
+                "opcode {opcode:#04x}: {err:?}"
+            );
+        }
     }
 
     #[test]
