@@ -37,9 +37,12 @@
 //! at the bottom of `rtd/src/run/rt_loop.rs` runs ≥ 10 000 publishing cycles with real ports and proves no
 //! call reaches past the pool.
 //!
-//! Measured (`rtd-bench e2e`, release, the 2-core VM, `docs/benchmarks.md`): cycle end → subscriber 9–29 µs at
-//! the median for 1–16 subscribers (was 128–193 µs), 0.7–1.7× bare iceoryx2 in the same run; command request →
-//! reply 0.43–0.53 ms (was 1.19 ms).
+//! Measured (`rtd-bench e2e`, release, the 2-core VM, `docs/benchmarks.md`; three runs at an idle machine,
+//! each side in 5 alternated rounds): cycle end → subscriber 5–18 µs at the median and 8–45 µs at p99 for
+//! 1–16 subscribers (was 128–193 µs at the median before the RT thread published), **0.62–1.39× bare
+//! iceoryx2's p50 and 0.24–1.26× its p99** in the same run, so issue 12's goal (≤ 1.5×, ≤ 2×) holds in every
+//! run. A planner's setpoint is applied in the cycle after the state it answers, 0.98× the bare loop's
+//! latency, with 0 lost. Command request → reply is 0.63–0.74 ms (was 1.19 ms).
 //!
 //! The other route, an IPC thread at SCHED_FIFO below the RT thread woken by an eventfd, was not taken: a
 //! wake-up of another thread costs tens of µs on this VM, against a target of p50 ≤ 1.5× bare iceoryx2.
