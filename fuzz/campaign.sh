@@ -13,7 +13,7 @@ log=logs/$target.log
 start=$(date +%s)
 status=0
 cargo fuzz run -O -a "$target" "$work" "corpus/$target" -- \
-    -max_total_time="$secs" -runs="$runs" -timeout=10 -rss_limit_mb=4096 -print_final_stats=1 \
+    -max_total_time="$secs" -runs="$runs" -timeout=10 -rss_limit_mb=4096 -malloc_limit_mb=256 -print_final_stats=1 \
     > "$log" 2>&1 || status=$?
 elapsed=$(( $(date +%s) - start ))
 done_line=$(grep -E '^#[0-9]+[[:space:]]+(DONE|pulse|NEW|REDUCE)' "$log" | tail -n 1)

@@ -12,6 +12,9 @@
 //! assert_eq!(counted.allocations, 0);
 //! ```
 //!
+//! [`largest`] gives the largest single request instead: the corpus replay of the fuzz targets bounds it, as
+//! libFuzzer's `-malloc_limit_mb` does in a campaign.
+//!
 //! Counts are per thread (const-initialised thread-locals without destructors, so counting never
 //! allocates itself): libtest's harness and the other tests of the binary allocate concurrently on
 //! their own threads and do not disturb the measurement. Frees are not counted; a reallocation counts as
@@ -49,12 +52,14 @@ impl core::ops::Sub for Allocations {
 thread_local! {
     static ALLOCATIONS: Cell<u64> = const { Cell::new(0) };
     static BYTES: Cell<u64> = const { Cell::new(0) };
+    static LARGEST: Cell<usize> = const { Cell::new(0) };
 }
 
 fn note(size: usize) {
     // `try_with`: a thread's last allocations may come while its thread-locals are being torn down.
     let _ = ALLOCATIONS.try_with(|a| a.set(a.get().wrapping_add(1)));
     let _ = BYTES.try_with(|b| b.set(b.get().wrapping_add(size as u64)));
+    let _ = LARGEST.try_with(|l| l.set(l.get().max(size)));
 }
 
 /// Everything the calling thread allocated so far (while [`CountingAllocator`] was the global allocator).
@@ -71,6 +76,15 @@ pub fn count<R>(f: impl FnOnce() -> R) -> (R, Allocations) {
     let before = this_thread();
     let result = f();
     (result, this_thread() - before)
+}
+
+/// Runs `f` and returns its result with the largest single allocation (bytes; the new size for `realloc`) it
+/// asked for on the calling thread. Nested calls each see their own largest.
+pub fn largest<R>(f: impl FnOnce() -> R) -> (R, usize) {
+    let outer = LARGEST.with(|l| l.replace(0));
+    let result = f();
+    let inner = LARGEST.with(|l| l.replace(outer.max(l.get())));
+    (result, inner)
 }
 
 /// True if [`CountingAllocator`] is the global allocator of this binary: a test that asserts "zero
@@ -135,5 +149,22 @@ mod tests {
                 .unwrap_or(());
         });
         assert!(here.bytes < 1 << 20, "{here:?}");
+    }
+
+    #[test]
+    fn largest_is_the_biggest_single_request_of_this_thread() {
+        let ((), big) = largest(|| {
+            let small = std::hint::black_box(vec![0u8; 10]);
+            let ((), inner) = largest(|| drop(std::hint::black_box(vec![0u8; 3000])));
+            assert_eq!(inner, 3000);
+            drop(std::hint::black_box(vec![0u8; 2000]));
+            drop(small);
+        });
+        assert_eq!(
+            big, 3000,
+            "the nested call's request counts for the outer one too"
+        );
+        let ((), none) = largest(|| std::hint::black_box(()));
+        assert_eq!(none, 0);
     }
 }

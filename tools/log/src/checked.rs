@@ -6,12 +6,14 @@
 //! it has yielded the chunk's records, so a bit flipped inside a chunk reached the caller as a sample
 //! that was never recorded (the fuzz target `mcap_reader` found one). Here the chunk is decompressed
 //! and checked whole first (the crate's `prevalidate_chunk_crcs`), with every record and chunk length
-//! bounded before it is allocated. A chunk whose CRC field is zero ("not computed" in MCAP) is not
-//! trusted either: rtd-log's writer computes one for every chunk, so zero means damage, and the file
-//! is read up to that chunk.
+//! bounded before it is allocated, and every string of a record before `mcap` parses it ([`strings`]).
+//! A chunk whose CRC field is zero ("not computed" in MCAP) is not trusted either: rtd-log's writer
+//! computes one for every chunk, so zero means damage, and the file is read up to that chunk.
 //!
 //! What it does not do: check the data section's or the summary's CRC (they come at the end, after
 //! every message; the chunks carry all the messages), or interpret records.
+
+mod strings;
 
 use mcap::McapError;
 use mcap::records::{Record, op};
@@ -50,6 +52,13 @@ pub enum Damage {
     #[error("a record of unknown opcode {opcode:#04x} (rtd-log writes none): damaged")]
     UnknownRecord {
         /// The opcode read.
+        opcode: u8,
+    },
+    /// A record with a string longer than the record itself: a damaged length field, refused before the
+    /// MCAP parser would reserve its length (up to 4 GiB; found by the `mcap_reader` fuzz target).
+    #[error("a record of opcode {opcode:#04x} holds a string longer than the record: damaged")]
+    OverlongString {
+        /// The record's opcode.
         opcode: u8,
     },
 }
@@ -110,6 +119,10 @@ impl Iterator for Records<'_> {
                     self.rest = later;
                 }
                 Ok(LinearReadEvent::Record { data, opcode }) => {
+                    if !strings::fit(opcode, data) {
+                        self.done = true;
+                        return Some(Err(Damage::OverlongString { opcode }));
+                    }
                     return Some(match mcap::parse_record(opcode, data) {
                         Ok(Record::Unknown { opcode, .. }) => {
                             self.done = true;
@@ -350,6 +363,59 @@ mod tests {
             "{err:?}"
         );
         assert!(err.unwrap().to_string().contains("carries no CRC"));
+    }
+
+    /// A record: opcode, u64 LE length, body.
+    fn record(opcode: u8, body: &[u8]) -> Vec<u8> {
+        let mut r = vec![opcode];
+        r.extend((body.len() as u64).to_le_bytes());
+        r.extend_from_slice(body);
+        r
+    }
+
+    fn string(s: &str) -> Vec<u8> {
+        let mut b = (s.len() as u32).to_le_bytes().to_vec();
+        b.extend_from_slice(s.as_bytes());
+        b
+    }
+
+    #[test]
+    fn a_string_longer_than_its_record_is_refused_before_it_is_parsed() {
+        // A foreign file (another profile: read as MCAP allows) with an attachment whose name claims 4 GiB:
+        // `mcap`'s parser reserved all of it before finding the record's end (the fuzz target's input).
+        let mut bytes = mcap::MAGIC.to_vec();
+        bytes.extend(record(op::HEADER, &[string("ros2"), string("x")].concat()));
+        let mut attachment = vec![0; 16];
+        attachment.extend(u32::MAX.to_le_bytes());
+        attachment.extend(b"a.bin");
+        bytes.extend(record(op::ATTACHMENT, &attachment));
+        let (n, err) = walk(&bytes);
+        assert_eq!(n, 0);
+        assert!(
+            matches!(
+                err,
+                Some(Damage::OverlongString {
+                    opcode: op::ATTACHMENT
+                })
+            ),
+            "{err:?}"
+        );
+        assert!(err.unwrap().to_string().contains("longer than the record"));
+    }
+
+    #[test]
+    fn a_recording_whose_header_string_is_damaged_yields_nothing() {
+        let mut bytes = recording();
+        let header = frames(&bytes).next().unwrap();
+        let profile = header_profile(&bytes, header.body).unwrap().len();
+        // The top byte of the library string's length.
+        bytes[header.body + 4 + profile + 3] = 0x7f;
+        let (n, err) = walk(&bytes);
+        assert_eq!(n, 0);
+        assert!(
+            matches!(err, Some(Damage::OverlongString { opcode: op::HEADER })),
+            "{err:?}"
+        );
     }
 
     #[test]
