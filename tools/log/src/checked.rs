@@ -146,23 +146,29 @@ impl Iterator for Records<'_> {
     }
 }
 
-/// The first place where the data section is not what rtd-log writes, and why: a chunk whose CRC field is
-/// zero (the chunk body's CRC field follows its start time, end time and uncompressed size, MCAP spec), or a
-/// top-level record rtd-log never writes there. rtd-log's data section is the header, then chunks, each
-/// followed by at most one message index per channel, with metadata records between them, then the data
-/// end. Any other record (a summary record, a channel or message outside a chunk, a footer before the data
-/// end, an opcode MCAP does not define) or a message index that follows no chunk or repeats a channel is a
-/// damaged opcode byte: MCAP readers would skip such a record, and with it a whole chunk of states (found by
-/// the `mcap_reader` fuzz target: a chunk's opcode 0x06 flipped to 0x07 read as a message index).
+/// The first place where the file is not what rtd-log writes, and why: a chunk whose CRC field is zero (the
+/// chunk body's CRC field follows its start time, end time and uncompressed size, MCAP spec), or a top-level
+/// record rtd-log never writes there. rtd-log's data section is the header, then chunks, each followed by at
+/// most one message index per channel, with metadata records between them, then the data end (a 4-byte
+/// body); after it only summary records (schemas, channels, statistics, indexes, summary offsets) up to the
+/// footer. Any other record (a summary record before the data end, a chunk or message after it, a channel or
+/// message outside a chunk, a footer before the data end, an opcode MCAP does not define, a data end of
+/// another length) or a message index that follows no chunk or repeats a channel is a damaged opcode byte:
+/// MCAP readers would skip such a record, and with it a whole chunk of states (found by the `mcap_reader`
+/// fuzz target: a chunk's opcode 0x06 flipped to 0x07 read as a message index, and to 0x0f as the data end,
+/// after which the next chunk was read as if nothing was missing).
 ///
 /// The structure is checked only in files whose header names rtd-log's profile (`writer::PROFILE`); another
 /// writer's file (a foreign recording) is read as MCAP allows, and the chunk CRC rule alone applies.
 fn first_damage(bytes: &[u8]) -> Option<(usize, Damage)> {
     const CRC_AT: usize = 24;
+    /// A data end record's body: the data section's CRC.
+    const DATA_END_LEN: u64 = 4;
     let no_crc = |f: &Frame| bytes.get(f.body + CRC_AT..f.body + CRC_AT + 4) == Some(&[0; 4][..]);
     let mut indexed: Vec<u16> = Vec::new();
     let mut after_chunk = false;
     let mut strict = false;
+    let mut summary = false;
     for (k, f) in frames(bytes).enumerate() {
         if k == 0 && f.opcode == op::HEADER {
             strict = header_profile(bytes, f.body) == Some(crate::writer::PROFILE.as_bytes());
@@ -181,8 +187,21 @@ fn first_damage(bytes: &[u8]) -> Option<(usize, Damage)> {
                 opcode: f.opcode,
             },
         ));
+        if summary {
+            match f.opcode {
+                op::SCHEMA
+                | op::CHANNEL
+                | op::STATISTICS
+                | op::CHUNK_INDEX
+                | op::ATTACHMENT_INDEX
+                | op::METADATA_INDEX
+                | op::SUMMARY_OFFSET => continue,
+                op::FOOTER => return None,
+                _ => return unexpected,
+            }
+        }
         match f.opcode {
-            op::DATA_END => return None,
+            op::DATA_END if f.len == DATA_END_LEN => summary = true,
             op::CHUNK => {
                 if no_crc(&f) {
                     return Some((f.offset, Damage::ChunkWithoutCrc { offset: f.offset }));
@@ -221,6 +240,8 @@ struct Frame {
     opcode: u8,
     /// Where its body starts.
     body: usize,
+    /// Its body's length as its record says.
+    len: u64,
 }
 
 /// The top-level records by their framing (opcode u8, length u64 LE, body), from after the magic to
@@ -231,13 +252,17 @@ fn frames(bytes: &[u8]) -> impl Iterator<Item = Frame> + '_ {
         let offset = at.take()?;
         let opcode = *bytes.get(offset)?;
         let len: [u8; 8] = bytes.get(offset + 1..offset + 9)?.try_into().ok()?;
+        let len = u64::from_le_bytes(len);
         let body = offset + 9;
         if opcode != op::FOOTER {
-            at = usize::try_from(u64::from_le_bytes(len))
-                .ok()
-                .and_then(|len| body.checked_add(len));
+            at = usize::try_from(len).ok().and_then(|len| body.checked_add(len));
         }
-        Some(Frame { offset, opcode, body })
+        Some(Frame {
+            offset,
+            opcode,
+            body,
+            len,
+        })
     })
 }
 
@@ -348,6 +373,39 @@ mod tests {
                 "opcode {opcode:#04x}: {err:?}"
             );
         }
+    }
+
+    #[test]
+    fn a_chunk_read_as_the_data_end_ends_the_walk_before_it() {
+        // 0x06 ^ 0x09 = 0x0f (the fuzz target's input): MCAP readers took the chunk for the data end, read the
+        // next chunk as a summary record would be, and so lost one chunk of states without a word.
+        let mut bytes = recording();
+        let third = chunks(&bytes)[2];
+        let before = walk(&bytes[..third.offset]).0;
+        bytes[third.offset] = op::DATA_END;
+        let (n, err) = walk(&bytes);
+        assert_eq!(n, before, "nothing after the damaged record");
+        assert!(
+            matches!(err, Some(Damage::UnexpectedRecord { opcode: op::DATA_END, offset }) if offset == third.offset),
+            "{err:?}"
+        );
+    }
+
+    #[test]
+    fn a_chunk_after_the_data_end_is_damage() {
+        // A well-formed data end (a 4-byte body) before the third chunk: what follows it is the summary, where
+        // rtd-log writes no chunk.
+        let bytes = recording();
+        let third = chunks(&bytes)[2];
+        let data_end = record(op::DATA_END, &[0; 4]);
+        let moved = third.offset + data_end.len();
+        let bytes = [&bytes[..third.offset], &data_end, &bytes[third.offset..]].concat();
+        let (n, err) = walk(&bytes);
+        assert_eq!(n, walk(&bytes[..third.offset]).0);
+        assert!(
+            matches!(err, Some(Damage::UnexpectedRecord { opcode: op::CHUNK, offset }) if offset == moved),
+            "{err:?}"
+        );
     }
 
     #[test]
