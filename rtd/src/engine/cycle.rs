@@ -58,13 +58,23 @@ impl JointRuntime {
     /// homing change are added to `totals` in place. (Returned as a small struct and added by the caller, the
     /// two `u32` counts were read back as one 8-byte load over two 4-byte stores, a store-to-load forwarding stall
     /// on every joint of every cycle: 2 % of `Engine::cycle` in `perf`, issue 13.)
-    pub(super) fn control(&mut self, cycle: CycleInputs, policy: &FaultPolicy, totals: &mut ControlTotals) {
+    ///
+    /// `faults` is the engine's scratch set, emptied here: one set for every joint instead of a fresh one per step,
+    /// whose 16 slots were initialised on every step (17 instructions per joint and cycle in callgrind; 10 fewer
+    /// per joint and cycle in all at 64 joints, docs/benchmarks.md, issue 13).
+    pub(super) fn control(
+        &mut self,
+        cycle: CycleInputs,
+        faults: &mut FaultSet,
+        policy: &FaultPolicy,
+        totals: &mut ControlTotals,
+    ) {
         let now = cycle.now;
         (self.cycle_at, self.overruns) = (now, cycle.overruns);
-        let mut faults = FaultSet::default();
+        faults.clear();
         let mut warnings = WarningBits::empty();
 
-        let missed = self.detect_conditions(now, cycle.started, cycle.bus, &mut faults, &mut warnings);
+        let missed = self.detect_conditions(now, cycle.started, cycle.bus, faults, &mut warnings);
         if let Some(pending) = self.stream.take_pending() {
             if faults.is_empty() {
                 self.apply_setpoint(now, cycle.seq, pending);
@@ -73,9 +83,9 @@ impl JointRuntime {
             }
         }
         if self.drive.is_closed_loop() && faults.is_empty() {
-            self.run_loop(now, cycle.started, &mut faults, &mut warnings);
+            self.run_loop(now, cycle.started, faults, &mut warnings);
         }
-        let new_faults = self.react(&faults, policy);
+        let new_faults = self.react(faults, policy);
         if !self.drive.is_closed_loop() {
             self.rest(now);
         }

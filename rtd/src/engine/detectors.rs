@@ -31,6 +31,11 @@ impl FaultSet {
         }
     }
 
+    /// Empties the set for the next step; the slots keep their old faults, unread (only the first `len` are).
+    pub(super) fn clear(&mut self) {
+        self.len = 0;
+    }
+
     pub(super) fn is_empty(&self) -> bool {
         self.len == 0
     }

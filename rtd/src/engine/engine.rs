@@ -36,6 +36,7 @@ use rtd_time::Nanos;
 use super::bus::BusSlot;
 use super::cia402;
 use super::cycle::{ControlTotals, CycleInputs};
+use super::detectors::FaultSet;
 use super::dispatch;
 use super::multiturn::{HomingRecord, RestoreOutcome};
 use super::runtime::JointRuntime;
@@ -328,6 +329,7 @@ impl Engine {
         };
         let overruns = self.timing.window(at);
         let mut totals = ControlTotals::default();
+        let mut faults = FaultSet::default();
         for (j, slot) in self.joints.iter_mut().enumerate() {
             let bus_index = slot.settings.bus;
             let condition = self
@@ -343,7 +345,7 @@ impl Engine {
                 overruns,
                 joint: j,
             };
-            slot.control(inputs, &self.policy, &mut totals);
+            slot.control(inputs, &mut faults, &self.policy, &mut totals);
             let cmd = slot.command_frame();
             if let (Some(bus), Some(bslot)) = (buses.get_mut(bus_index), self.buses.get_mut(bus_index)) {
                 let sent = cmd.is_some_and(|frame| bslot.send(bus, &frame));
