@@ -90,20 +90,24 @@ fn string(bytes: &[u8]) -> Step {
     }
 }
 
-/// A map of strings: `mcap` reads key and value strings while fewer than its byte length are read, each
-/// against the rest of the record (not of the map), so each is checked against that.
+/// A map of strings: `mcap` reads a key and its value, both, while fewer than the map's byte length are read,
+/// each against the rest of the record (not of the map), so each is checked against that. (Checked per string
+/// instead of per pair, a map whose length ends after a key let its value through: a 1 GB value, found by the
+/// `mcap_reader` fuzz target after the first fix.)
 fn string_map(bytes: &[u8]) -> Step {
     let Some(map_len) = length(bytes) else {
         return Step::Short;
     };
     let mut at = 4;
     while at - 4 < map_len {
-        let Some(tail) = bytes.get(at..) else {
-            return Step::Short;
-        };
-        match string(tail) {
-            Step::Over(n) => at += n,
-            other => return other,
+        for _key_then_value in 0..2 {
+            let Some(tail) = bytes.get(at..) else {
+                return Step::Short;
+            };
+            match string(tail) {
+                Step::Over(n) => at += n,
+                other => return other,
+            }
         }
     }
     Step::Over(at)
@@ -152,6 +156,17 @@ mod tests {
         map.extend(string_bytes(0xfff0_0000, b"v"));
         metadata.extend((map.len() as u32).to_le_bytes());
         metadata.extend(map);
+        assert!(!fit(op::METADATA, &metadata));
+    }
+
+    #[test]
+    fn a_value_after_the_maps_length_is_still_checked() {
+        // The map's length covers its key only; `mcap` reads the value anyway.
+        let mut metadata = string_bytes(1, b"m");
+        let key = string_bytes(1, b"k");
+        metadata.extend((key.len() as u32).to_le_bytes());
+        metadata.extend(key);
+        metadata.extend(string_bytes(0x4143_4d00, b"v"));
         assert!(!fit(op::METADATA, &metadata));
     }
 
