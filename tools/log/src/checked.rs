@@ -6,14 +6,14 @@
 //! it has yielded the chunk's records, so a bit flipped inside a chunk reached the caller as a sample
 //! that was never recorded (the fuzz target `mcap_reader` found one). Here the chunk is decompressed
 //! and checked whole first (the crate's `prevalidate_chunk_crcs`), with every record and chunk length
-//! bounded before it is allocated, and every string of a record before `mcap` parses it ([`strings`]).
+//! bounded before it is allocated, and the fields `mcap` trusts before it parses a record ([`fields`]).
 //! A chunk whose CRC field is zero ("not computed" in MCAP) is not trusted either: rtd-log's writer
 //! computes one for every chunk, so zero means damage, and the file is read up to that chunk.
 //!
 //! What it does not do: check the data section's or the summary's CRC (they come at the end, after
 //! every message; the chunks carry all the messages), or interpret records.
 
-mod strings;
+mod fields;
 
 use mcap::McapError;
 use mcap::records::{Record, op};
@@ -61,6 +61,10 @@ pub enum Damage {
         /// The record's opcode.
         opcode: u8,
     },
+    /// An attachment record that ends before its CRC (rtd-log writes no attachments): refused before the MCAP
+    /// parser, which would panic on it (found by the `mcap_reader` fuzz target).
+    #[error("an attachment record ends before its CRC: damaged")]
+    ShortAttachment,
 }
 
 /// The records of an MCAP file in file order, chunks unpacked; an `Err` ends the stream.
@@ -119,9 +123,13 @@ impl Iterator for Records<'_> {
                     self.rest = later;
                 }
                 Ok(LinearReadEvent::Record { data, opcode }) => {
-                    if !strings::fit(opcode, data) {
+                    if !fields::fit(opcode, data) {
                         self.done = true;
                         return Some(Err(Damage::OverlongString { opcode }));
+                    }
+                    if opcode == op::ATTACHMENT && fields::attachment_too_short(data) {
+                        self.done = true;
+                        return Some(Err(Damage::ShortAttachment));
                     }
                     return Some(match mcap::parse_record(opcode, data) {
                         Ok(Record::Unknown { opcode, .. }) => {
@@ -459,6 +467,21 @@ mod tests {
             "{err:?}"
         );
         assert!(err.unwrap().to_string().contains("longer than the record"));
+    }
+
+    #[test]
+    fn an_attachment_that_ends_before_its_crc_is_damage_not_a_panic() {
+        // mcap 0.26 slices such an attachment without a check ("slice index starts at 42 but ends at 38").
+        let mut bytes = mcap::MAGIC.to_vec();
+        bytes.extend(record(op::HEADER, &[string("ros2"), string("x")].concat()));
+        let mut attachment = vec![0; 16];
+        attachment.extend([string("a"), string("")].concat());
+        attachment.extend(0u64.to_le_bytes());
+        attachment.extend([0; 2]);
+        bytes.extend(record(op::ATTACHMENT, &attachment));
+        let (n, err) = walk(&bytes);
+        assert_eq!(n, 0);
+        assert!(matches!(err, Some(Damage::ShortAttachment)), "{err:?}");
     }
 
     #[test]

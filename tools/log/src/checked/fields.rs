@@ -1,12 +1,17 @@
-//! Whether every length-prefixed string of an MCAP record fits inside the record, checked before `mcap`
-//! parses the record: its parser reserves a string's whole claimed length before it reads a byte of it,
-//! so one damaged u32 made a 132-byte file ask for 4 GiB (the `mcap_reader` fuzz target found eight such
-//! inputs, in attachment, metadata and channel records).
+//! The fields of an MCAP record that `mcap` 0.26 trusts, checked before it parses the record:
 //!
-//! Only the string fields are walked: fixed fields are stepped over by size, and the byte-length-prefixed
-//! maps of integers (which `mcap` parses element by element, reserving nothing) by their length. What it
-//! does not do: parse values, or check what `mcap` checks itself (a schema's data, a chunk's header and
-//! records, an attachment's data). A record too short for its fixed fields passes: `mcap` reports the
+//! - **every length-prefixed string fits inside the record** ([`fit`]): its parser reserves a string's
+//!   whole claimed length before it reads a byte of it, so one damaged u32 made a 132-byte file ask for
+//!   4 GiB (the `mcap_reader` fuzz target found such inputs in attachment, metadata, channel and header
+//!   records);
+//! - **an attachment holds its header, data length and CRC** ([`attachment_too_short`]): its parser
+//!   slices the record without a check and panics when the CRC's 4 bytes are missing (found by the same
+//!   target).
+//!
+//! Only these fields are walked: fixed fields are stepped over by size, and the byte-length-prefixed maps of
+//! integers (which `mcap` parses element by element, reserving nothing) by their length. What it does not
+//! do: parse values, or check what `mcap` checks itself (a schema's data, a chunk's header and records, an
+//! attachment's data length). A record too short for its fixed fields passes [`fit`]: `mcap` reports the
 //! truncation without allocating.
 
 use mcap::records::op;
@@ -43,8 +48,33 @@ fn layout(opcode: u8) -> &'static [Field] {
 
 /// `false` when a string of the record `body` of `opcode` claims more bytes than the record has left.
 pub(super) fn fit(opcode: u8, body: &[u8]) -> bool {
+    !matches!(walk(layout(opcode), body), Walk::Overlong)
+}
+
+/// `true` when the attachment record `body` ends before its data length and the 4-byte CRC after its data,
+/// where `mcap` would panic instead of reporting it.
+pub(super) fn attachment_too_short(body: &[u8]) -> bool {
+    const CRC_LEN: usize = 4;
+    use Field::{Fixed, Str};
+    match walk(&[Fixed(16), Str, Str, Fixed(8)], body) {
+        Walk::Ends(header_len) => body.len() - header_len < CRC_LEN,
+        Walk::Short | Walk::Overlong => false,
+    }
+}
+
+/// How a walk over a record's fields ended.
+enum Walk {
+    /// Every field inside the record; this many bytes taken.
+    Ends(usize),
+    /// The record ends inside a field (a fixed one or a length).
+    Short,
+    /// A string claims more than the record has left.
+    Overlong,
+}
+
+fn walk(fields: &[Field], body: &[u8]) -> Walk {
     let mut rest = body;
-    for field in layout(opcode) {
+    for field in fields {
         let step = match field {
             Field::Fixed(n) => Step::Over(*n),
             Field::Str => string(rest),
@@ -57,13 +87,13 @@ pub(super) fn fit(opcode: u8, body: &[u8]) -> bool {
         match step {
             Step::Over(n) => match rest.get(n..) {
                 Some(after) => rest = after,
-                None => return true,
+                None => return Walk::Short,
             },
-            Step::Short => return true,
-            Step::Overlong => return false,
+            Step::Short => return Walk::Short,
+            Step::Overlong => return Walk::Overlong,
         }
     }
-    true
+    Walk::Ends(body.len() - rest.len())
 }
 
 /// What one field does to the walk.
@@ -168,6 +198,20 @@ mod tests {
         metadata.extend(key);
         metadata.extend(string_bytes(0x4143_4d00, b"v"));
         assert!(!fit(op::METADATA, &metadata));
+    }
+
+    #[test]
+    fn an_attachment_without_room_for_its_crc_is_too_short() {
+        let mut attachment = vec![0; 16];
+        attachment.extend(string_bytes(1, b"a"));
+        attachment.extend(string_bytes(0, b""));
+        attachment.extend(0u64.to_le_bytes());
+        assert!(attachment_too_short(&attachment), "no CRC");
+        attachment.extend([0; 3]);
+        assert!(attachment_too_short(&attachment), "3 of its 4 bytes");
+        attachment.push(0);
+        assert!(!attachment_too_short(&attachment));
+        assert!(!attachment_too_short(&[0; 10]), "a short header: mcap reports it");
     }
 
     #[test]
