@@ -61,13 +61,20 @@ pub enum Damage {
         /// The record's opcode.
         opcode: u8,
     },
-    /// An attachment record that ends before its CRC (rtd-log writes no attachments): refused before the MCAP
-    /// parser, which would panic on it (found by the `mcap_reader` fuzz target).
-    #[error("an attachment record ends before its CRC: damaged")]
-    ShortAttachment,
 }
 
-/// The records of an MCAP file in file order, chunks unpacked; an `Err` ends the stream.
+/// The records rtd-log's reader interprets: schemas, channels, messages, metadata and the footer. Every
+/// other record MCAP defines is stepped over unparsed (its framing is the reader's), so `mcap`'s parsers for
+/// records nobody reads here never see damaged bytes: they trusted fields they should not have (a chunk
+/// index's compression string, an attachment's CRC that panicked the parser when missing; found by the
+/// `mcap_reader` fuzz target).
+const INTERPRETED: [u8; 5] = [op::SCHEMA, op::CHANNEL, op::MESSAGE, op::METADATA, op::FOOTER];
+
+/// The opcodes MCAP defines (header 0x01 to data end 0x0f).
+const DEFINED: std::ops::RangeInclusive<u8> = op::HEADER..=op::DATA_END;
+
+/// The records of an MCAP file that the reader interprets ([`INTERPRETED`]), in file order, chunks unpacked;
+/// an `Err` ends the stream.
 pub struct Records<'a> {
     rest: &'a [u8],
     reader: LinearReader,
@@ -123,19 +130,18 @@ impl Iterator for Records<'_> {
                     self.rest = later;
                 }
                 Ok(LinearReadEvent::Record { data, opcode }) => {
+                    if !INTERPRETED.contains(&opcode) {
+                        if DEFINED.contains(&opcode) {
+                            continue;
+                        }
+                        self.done = true;
+                        return Some(Err(Damage::UnknownRecord { opcode }));
+                    }
                     if !fields::fit(opcode, data) {
                         self.done = true;
                         return Some(Err(Damage::OverlongString { opcode }));
                     }
-                    if opcode == op::ATTACHMENT && fields::attachment_too_short(data) {
-                        self.done = true;
-                        return Some(Err(Damage::ShortAttachment));
-                    }
                     return Some(match mcap::parse_record(opcode, data) {
-                        Ok(Record::Unknown { opcode, .. }) => {
-                            self.done = true;
-                            Err(Damage::UnknownRecord { opcode })
-                        }
                         Ok(record) => Ok(record.into_owned()),
                         Err(e) => {
                             self.done = true;
@@ -447,31 +453,43 @@ mod tests {
 
     #[test]
     fn a_string_longer_than_its_record_is_refused_before_it_is_parsed() {
-        // A foreign file (another profile: read as MCAP allows) with an attachment whose name claims 4 GiB:
-        // `mcap`'s parser reserved all of it before finding the record's end (the fuzz target's input).
+        // A foreign file (another profile: read as MCAP allows) with a metadata record whose name claims 4 GiB:
+        // `mcap`'s parser reserved all of it before finding the record's end (the fuzz target's inputs).
         let mut bytes = mcap::MAGIC.to_vec();
         bytes.extend(record(op::HEADER, &[string("ros2"), string("x")].concat()));
-        let mut attachment = vec![0; 16];
-        attachment.extend(u32::MAX.to_le_bytes());
-        attachment.extend(b"a.bin");
-        bytes.extend(record(op::ATTACHMENT, &attachment));
+        let mut metadata = u32::MAX.to_le_bytes().to_vec();
+        metadata.extend(b"name");
+        bytes.extend(record(op::METADATA, &metadata));
         let (n, err) = walk(&bytes);
         assert_eq!(n, 0);
         assert!(
-            matches!(
-                err,
-                Some(Damage::OverlongString {
-                    opcode: op::ATTACHMENT
-                })
-            ),
+            matches!(err, Some(Damage::OverlongString { opcode: op::METADATA })),
             "{err:?}"
         );
         assert!(err.unwrap().to_string().contains("longer than the record"));
     }
 
     #[test]
-    fn an_attachment_that_ends_before_its_crc_is_damage_not_a_panic() {
-        // mcap 0.26 slices such an attachment without a check ("slice index starts at 42 but ends at 38").
+    fn a_recording_whose_metadata_string_is_damaged_ends_the_walk_there() {
+        let mut bytes = recording();
+        let meta = frames(&bytes)
+            .find(|f| f.opcode == op::METADATA)
+            .expect("a metadata record");
+        let before = walk(&bytes[..meta.offset]).0;
+        // The top byte of the metadata name's length.
+        bytes[meta.body + 3] = 0x7f;
+        let (n, err) = walk(&bytes);
+        assert_eq!(n, before);
+        assert!(
+            matches!(err, Some(Damage::OverlongString { opcode: op::METADATA })),
+            "{err:?}"
+        );
+    }
+
+    #[test]
+    fn records_the_reader_does_not_interpret_are_stepped_over_unparsed() {
+        // In a foreign file: an attachment that ends before its CRC, which panicked mcap 0.26's parser ("slice
+        // index starts at 42 but ends at 38"), and a chunk index whose compression string claims 1 GB.
         let mut bytes = mcap::MAGIC.to_vec();
         bytes.extend(record(op::HEADER, &[string("ros2"), string("x")].concat()));
         let mut attachment = vec![0; 16];
@@ -479,23 +497,21 @@ mod tests {
         attachment.extend(0u64.to_le_bytes());
         attachment.extend([0; 2]);
         bytes.extend(record(op::ATTACHMENT, &attachment));
-        let (n, err) = walk(&bytes);
-        assert_eq!(n, 0);
-        assert!(matches!(err, Some(Damage::ShortAttachment)), "{err:?}");
-    }
-
-    #[test]
-    fn a_recording_whose_header_string_is_damaged_yields_nothing() {
-        let mut bytes = recording();
-        let header = frames(&bytes).next().unwrap();
-        let profile = header_profile(&bytes, header.body).unwrap().len();
-        // The top byte of the library string's length.
-        bytes[header.body + 4 + profile + 3] = 0x7f;
-        let (n, err) = walk(&bytes);
-        assert_eq!(n, 0);
+        let mut chunk_index = vec![0; 32];
+        chunk_index.extend(0u32.to_le_bytes());
+        chunk_index.extend(0u64.to_le_bytes());
+        chunk_index.extend(0x4141_4141u32.to_le_bytes());
+        bytes.extend(record(op::CHUNK_INDEX, &chunk_index));
+        bytes.extend(record(
+            op::METADATA,
+            &[string("m"), 0u32.to_le_bytes().to_vec()].concat(),
+        ));
+        let seen: Vec<_> = Records::new(&bytes)
+            .map(|r| r.map(|r| matches!(r, Record::Metadata(_))))
+            .collect();
         assert!(
-            matches!(err, Some(Damage::OverlongString { opcode: op::HEADER })),
-            "{err:?}"
+            matches!(seen.as_slice(), [Ok(true)]),
+            "only the metadata: {seen:?}"
         );
     }
 

@@ -1,18 +1,11 @@
-//! The fields of an MCAP record that `mcap` 0.26 trusts, checked before it parses the record:
+//! Whether every length-prefixed string of an MCAP record fits inside the record, checked before `mcap`
+//! parses one of the records the reader interprets (`super::INTERPRETED`; the others are not parsed at
+//! all): `mcap`'s parser reserves a string's whole claimed length before it reads a byte of it, so one
+//! damaged u32 made a 132-byte file ask for 4 GiB (the `mcap_reader` fuzz target found such inputs).
 //!
-//! - **every length-prefixed string fits inside the record** ([`fit`]): its parser reserves a string's
-//!   whole claimed length before it reads a byte of it, so one damaged u32 made a 132-byte file ask for
-//!   4 GiB (the `mcap_reader` fuzz target found such inputs in attachment, metadata, channel and header
-//!   records);
-//! - **an attachment holds its header, data length and CRC** ([`attachment_too_short`]): its parser
-//!   slices the record without a check and panics when the CRC's 4 bytes are missing (found by the same
-//!   target).
-//!
-//! Only these fields are walked: fixed fields are stepped over by size, and the byte-length-prefixed maps of
-//! integers (which `mcap` parses element by element, reserving nothing) by their length. What it does not
-//! do: parse values, or check what `mcap` checks itself (a schema's data, a chunk's header and records, an
-//! attachment's data length). A record too short for its fixed fields passes [`fit`]: `mcap` reports the
-//! truncation without allocating.
+//! Only the string fields are walked; fixed fields are stepped over by size. What it does not do: parse
+//! values, or check what `mcap` checks itself (a schema's data). A record too short for its fixed fields
+//! passes: `mcap` reports the truncation without allocating.
 
 use mcap::records::op;
 
@@ -25,75 +18,39 @@ enum Field {
     Str,
     /// A u32 byte length, then key and value strings up to that length.
     StrMap,
-    /// A u32 byte length, then a map of integers: stepped over.
-    IntMap,
 }
 
-/// The fields of `opcode`'s record up to its last string; records without strings have none.
+/// The fields of `opcode`'s record up to its last string, for the interpreted records that hold strings;
+/// the others have none here.
 fn layout(opcode: u8) -> &'static [Field] {
-    use Field::{Fixed, IntMap, Str, StrMap};
+    use Field::{Fixed, Str, StrMap};
     match opcode {
-        op::HEADER => &[Str, Str],
         op::SCHEMA => &[Fixed(2), Str, Str],
         op::CHANNEL => &[Fixed(4), Str, Str, StrMap],
-        op::CHUNK => &[Fixed(28), Str],
-        op::CHUNK_INDEX => &[Fixed(32), IntMap, Fixed(8), Str],
-        op::ATTACHMENT => &[Fixed(16), Str, Str],
-        op::ATTACHMENT_INDEX => &[Fixed(40), Str, Str],
         op::METADATA => &[Str, StrMap],
-        op::METADATA_INDEX => &[Fixed(16), Str],
         _ => &[],
     }
 }
 
 /// `false` when a string of the record `body` of `opcode` claims more bytes than the record has left.
 pub(super) fn fit(opcode: u8, body: &[u8]) -> bool {
-    !matches!(walk(layout(opcode), body), Walk::Overlong)
-}
-
-/// `true` when the attachment record `body` ends before its data length and the 4-byte CRC after its data,
-/// where `mcap` would panic instead of reporting it.
-pub(super) fn attachment_too_short(body: &[u8]) -> bool {
-    const CRC_LEN: usize = 4;
-    use Field::{Fixed, Str};
-    match walk(&[Fixed(16), Str, Str, Fixed(8)], body) {
-        Walk::Ends(header_len) => body.len() - header_len < CRC_LEN,
-        Walk::Short | Walk::Overlong => false,
-    }
-}
-
-/// How a walk over a record's fields ended.
-enum Walk {
-    /// Every field inside the record; this many bytes taken.
-    Ends(usize),
-    /// The record ends inside a field (a fixed one or a length).
-    Short,
-    /// A string claims more than the record has left.
-    Overlong,
-}
-
-fn walk(fields: &[Field], body: &[u8]) -> Walk {
     let mut rest = body;
-    for field in fields {
+    for field in layout(opcode) {
         let step = match field {
             Field::Fixed(n) => Step::Over(*n),
             Field::Str => string(rest),
-            Field::IntMap => match length(rest) {
-                Some(n) => Step::Over(4 + n),
-                None => Step::Short,
-            },
             Field::StrMap => string_map(rest),
         };
         match step {
             Step::Over(n) => match rest.get(n..) {
                 Some(after) => rest = after,
-                None => return Walk::Short,
+                None => return true,
             },
-            Step::Short => return Walk::Short,
-            Step::Overlong => return Walk::Overlong,
+            Step::Short => return true,
+            Step::Overlong => return false,
         }
     }
-    Walk::Ends(body.len() - rest.len())
+    true
 }
 
 /// What one field does to the walk.
@@ -153,71 +110,56 @@ mod tests {
         b
     }
 
+    fn metadata(name: &[u8], map: &[u8]) -> Vec<u8> {
+        let mut m = string_bytes(name.len() as u32, name);
+        m.extend((map.len() as u32).to_le_bytes());
+        m.extend_from_slice(map);
+        m
+    }
+
     #[test]
     fn strings_that_fit_pass() {
-        let mut body = string_bytes(3, b"rtd");
-        body.extend(string_bytes(0, b""));
-        assert!(fit(op::HEADER, &body));
-        let mut metadata = string_bytes(4, b"name");
         let mut map = string_bytes(1, b"k");
         map.extend(string_bytes(2, b"vv"));
-        metadata.extend((map.len() as u32).to_le_bytes());
-        metadata.extend(map);
-        assert!(fit(op::METADATA, &metadata));
+        assert!(fit(op::METADATA, &metadata(b"name", &map)));
+        let mut channel = vec![0; 4];
+        channel.extend([string_bytes(1, b"t"), string_bytes(0, b"")].concat());
+        channel.extend(0u32.to_le_bytes());
+        assert!(fit(op::CHANNEL, &channel));
     }
 
     #[test]
     fn a_string_claiming_more_than_the_record_is_overlong() {
-        let body = string_bytes(u32::MAX, b"rtd");
-        assert!(!fit(op::HEADER, &body));
-        // The second string of an attachment, after its two timestamps.
-        let mut attachment = vec![0; 16];
-        attachment.extend(string_bytes(1, b"a"));
-        attachment.extend(string_bytes(5, b"abcd"));
-        assert!(!fit(op::ATTACHMENT, &attachment));
-        attachment.push(b'e');
-        assert!(fit(op::ATTACHMENT, &attachment));
+        assert!(!fit(op::METADATA, &string_bytes(u32::MAX, b"rtd")));
+        // The second string of a schema, after its id.
+        let mut schema = vec![0; 2];
+        schema.extend(string_bytes(1, b"a"));
+        schema.extend(string_bytes(5, b"abcd"));
+        assert!(!fit(op::SCHEMA, &schema));
+        schema.push(b'e');
+        assert!(fit(op::SCHEMA, &schema));
     }
 
     #[test]
     fn a_map_value_claiming_more_than_the_record_is_overlong() {
-        let mut metadata = string_bytes(1, b"m");
         let mut map = string_bytes(1, b"k");
         map.extend(string_bytes(0xfff0_0000, b"v"));
-        metadata.extend((map.len() as u32).to_le_bytes());
-        metadata.extend(map);
-        assert!(!fit(op::METADATA, &metadata));
+        assert!(!fit(op::METADATA, &metadata(b"m", &map)));
     }
 
     #[test]
     fn a_value_after_the_maps_length_is_still_checked() {
         // The map's length covers its key only; `mcap` reads the value anyway.
-        let mut metadata = string_bytes(1, b"m");
         let key = string_bytes(1, b"k");
-        metadata.extend((key.len() as u32).to_le_bytes());
-        metadata.extend(key);
-        metadata.extend(string_bytes(0x4143_4d00, b"v"));
-        assert!(!fit(op::METADATA, &metadata));
-    }
-
-    #[test]
-    fn an_attachment_without_room_for_its_crc_is_too_short() {
-        let mut attachment = vec![0; 16];
-        attachment.extend(string_bytes(1, b"a"));
-        attachment.extend(string_bytes(0, b""));
-        attachment.extend(0u64.to_le_bytes());
-        assert!(attachment_too_short(&attachment), "no CRC");
-        attachment.extend([0; 3]);
-        assert!(attachment_too_short(&attachment), "3 of its 4 bytes");
-        attachment.push(0);
-        assert!(!attachment_too_short(&attachment));
-        assert!(!attachment_too_short(&[0; 10]), "a short header: mcap reports it");
+        let mut m = metadata(b"m", &key);
+        m.extend(string_bytes(0x4143_4d00, b"v"));
+        assert!(!fit(op::METADATA, &m));
     }
 
     #[test]
     fn records_cut_short_are_left_to_mcap() {
-        assert!(fit(op::ATTACHMENT, &[0; 10]));
-        assert!(fit(op::HEADER, &[1, 0]));
+        assert!(fit(op::CHANNEL, &[0; 3]));
+        assert!(fit(op::METADATA, &[1, 0]));
         assert!(fit(op::MESSAGE, &[0xff; 64]), "no strings in a message");
     }
 }
