@@ -22,6 +22,7 @@ rate=$(sed -n 's/^stat::average_exec_per_sec: *//p' "$log")
 cov=$(sed -nE 's/.* cov: ([0-9]+) ft: ([0-9]+).*/\1 \/ \2/p' <<<"$done_line")
 corp=$(sed -nE 's/.* corp: ([0-9]+\/[0-9A-Za-z]+).*/\1/p' <<<"$done_line")
 # (find, not ls: with no file, ls fails and pipefail would end the script before its row)
-crashes=$(find artifacts/"$target" -maxdepth 1 -name 'crash-*' 2>/dev/null | wc -l)
+# (an input over -malloc_limit_mb leaves an oom- file: a crash too, since the limit is the replay test's bound)
+crashes=$(find artifacts/"$target" -maxdepth 1 \( -name 'crash-*' -o -name 'oom-*' \) 2>/dev/null | wc -l)
 hangs=$(find artifacts/"$target" -maxdepth 1 -name 'timeout-*' 2>/dev/null | wc -l)
 echo "| \`$target\` | ${execs:-?} | ${rate:-?} | ${elapsed} s | $corp | $cov | $crashes | $hangs | exit $status |"
