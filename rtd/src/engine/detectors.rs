@@ -8,7 +8,7 @@ use super::safety::{Fault, FrameErrorScore, HoldTimer, LimitCrossing, SpeedEnvel
 
 /// The faults one cycle detected, in the order found (the first is the record's root cause). Fixed capacity:
 /// every check adds at most one, and there are fewer checks than this.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, Default)]
 pub(super) struct FaultSet {
     faults: [Option<Fault>; Self::CAPACITY],
     len: usize,
@@ -31,7 +31,8 @@ impl FaultSet {
         }
     }
 
-    /// Empties the set for the next step; the slots keep their old faults, unread (only the first `len` are).
+    /// Empties the set for the next step; the slots keep their old faults, unread (only the first `len` are; so
+    /// the set has no derived `PartialEq`, which would compare them).
     pub(super) fn clear(&mut self) {
         self.len = 0;
     }
